@@ -1,0 +1,60 @@
+//! One trim-and-stability analysis: shooting through a farm, then the EFTM eigenanalysis.
+//! Generic over the system; knows nothing about where columns are integrated.
+
+use floquet_shared::farm::Farm;
+use floquet_shared::shooting::{
+    solve_trim, IterationRecord, ShootingError, ShootingSetup, Theory, TrimSolution,
+};
+use floquet_shared::stability::{condition_number, eftm, floquet_modes, Mode};
+use floquet_shared::system::{linearize, PeriodicSystem};
+use std::time::Instant;
+
+/// What an analysis produced.
+pub struct Analysis {
+    pub trim: TrimSolution,
+    pub modes: Vec<Mode>,
+    /// Eq. (32) on the Newton Jacobian as integrated, and after the equilibration the
+    /// Newton solve uses.
+    pub jacobian_condition: f64,
+    pub scaled_jacobian_condition: f64,
+    /// Symmetry order used in Eq. (15): Q for fast, 1 for classical.
+    pub order: usize,
+    pub stability_s: f64,
+}
+
+pub enum AnalysisError {
+    Shooting(ShootingError),
+    Eigen(String),
+}
+
+pub fn analyze<S: PeriodicSystem>(
+    system: &S,
+    farm: &mut dyn Farm,
+    setup: &ShootingSetup,
+    observer: &mut dyn FnMut(&IterationRecord),
+) -> Result<Analysis, AnalysisError> {
+    let trim = solve_trim(system, farm, setup, system.initial_guess(), observer)
+        .map_err(AnalysisError::Shooting)?;
+    let ts = Instant::now();
+    let (f, order) = match setup.theory {
+        Theory::Fast => (
+            eftm(trim.phi11().as_ref(), system.symmetry()),
+            system.symmetry().blades(),
+        ),
+        Theory::Classical => (trim.phi11(), 1),
+    };
+    let a0 = linearize(system, 0.0, trim.initial_state(), trim.controls());
+    let modes = floquet_modes(f.as_ref(), order, a0.as_ref(), &system.frequency_states())
+        .map_err(AnalysisError::Eigen)?;
+    let jacobian_condition = condition_number(trim.jacobian.as_ref());
+    let scaled_jacobian_condition = condition_number(trim.scaled_jacobian().as_ref());
+    let stability_s = ts.elapsed().as_secs_f64();
+    Ok(Analysis {
+        trim,
+        modes,
+        jacobian_condition,
+        scaled_jacobian_condition,
+        order,
+        stability_s,
+    })
+}

@@ -1,0 +1,326 @@
+//! Reports: the `--json` document (a process boundary, so its types derive Serialize and
+//! live here, away from the model types) and the human-readable summary.
+
+use crate::analysis::Analysis;
+use floquet_shared::case::Case;
+use floquet_shared::shooting::{IterationRecord, ShootingSetup, TrimSolution};
+use serde::Serialize;
+use std::fmt::Write as _;
+
+#[derive(Serialize)]
+pub struct Report {
+    pub case: String,
+    pub kind: String,
+    pub theory: String,
+    pub workers: usize,
+    pub blades: usize,
+    pub states: usize,
+    pub controls: usize,
+    pub order: usize,
+    pub integration: IntegrationReport,
+    pub newton: NewtonReport,
+    pub trim: TrimReport,
+    pub stability: Option<StabilityReport>,
+    pub timing: TimingReport,
+    pub machine: MachineReport,
+}
+
+#[derive(Serialize)]
+pub struct IntegrationReport {
+    pub method: String,
+    pub steps_per_rev: usize,
+    pub rtol: f64,
+    pub atol: f64,
+    /// Shooting interval T (2π/Q fast, 2π classical).
+    pub interval: f64,
+    pub grid_steps: usize,
+}
+
+#[derive(Serialize)]
+pub struct NewtonReport {
+    pub tolerance: f64,
+    pub perturbation: f64,
+    pub max_iterations: usize,
+}
+
+#[derive(Serialize)]
+pub struct TrimReport {
+    pub converged: bool,
+    pub iterations: usize,
+    pub residual_norm: f64,
+    pub controls: Vec<f64>,
+    pub control_names: Vec<String>,
+    pub initial_state: Vec<f64>,
+    pub state_names: Vec<String>,
+    pub jacobian_condition: Option<f64>,
+    pub scaled_jacobian_condition: Option<f64>,
+    pub history: Vec<HistoryReport>,
+}
+
+#[derive(Serialize)]
+pub struct HistoryReport {
+    pub iteration: usize,
+    pub residual_norm: f64,
+    pub damping: Option<f64>,
+    pub step_norm: Option<f64>,
+    pub trials: usize,
+}
+
+#[derive(Serialize)]
+pub struct StabilityReport {
+    /// Q in Eq. (15): the blade count for the fast theory, 1 for the classical one.
+    pub symmetry_order: usize,
+    pub modes: Vec<ModeReport>,
+}
+
+#[derive(Serialize)]
+pub struct ModeReport {
+    pub eigenvalue: [f64; 2],
+    pub multiplier: [f64; 2],
+    pub damping: f64,
+    pub frequency: f64,
+    pub principal_frequency: f64,
+    pub harmonic: i64,
+    pub condition: f64,
+    pub residual: f64,
+    pub dominant_state: String,
+}
+
+#[derive(Serialize)]
+pub struct TimingReport {
+    pub wall_s: f64,
+    pub integrate_s: f64,
+    pub serial_s: f64,
+    pub stability_s: f64,
+    pub integrations: usize,
+}
+
+#[derive(Serialize)]
+pub struct MachineReport {
+    pub cores: usize,
+}
+
+fn history(h: &[IterationRecord]) -> Vec<HistoryReport> {
+    h.iter()
+        .map(|r| HistoryReport {
+            iteration: r.iteration,
+            residual_norm: r.residual_norm,
+            damping: r.damping,
+            step_norm: r.step_norm,
+            trials: r.trials,
+        })
+        .collect()
+}
+
+pub struct Names {
+    pub states: Vec<String>,
+    pub controls: Vec<String>,
+}
+
+pub fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// The report of a run: `analysis` when it got through stability, else just the trim.
+pub fn build(
+    case: &Case,
+    setup: &ShootingSetup,
+    workers: usize,
+    names: &Names,
+    trim: &TrimSolution,
+    analysis: Option<&Analysis>,
+    wall_s: f64,
+) -> Report {
+    let n = case.states();
+    let c = case.controls();
+    let stability = analysis.map(|a| StabilityReport {
+        symmetry_order: a.order,
+        modes: a
+            .modes
+            .iter()
+            .map(|m| ModeReport {
+                eigenvalue: [m.eigenvalue.re, m.eigenvalue.im],
+                multiplier: [m.multiplier.re, m.multiplier.im],
+                damping: m.damping,
+                frequency: m.frequency,
+                principal_frequency: m.principal_frequency,
+                harmonic: m.harmonic,
+                condition: m.condition,
+                residual: m.residual,
+                dominant_state: names.states[m.dominant_state].clone(),
+            })
+            .collect(),
+    });
+    let stability_s = analysis.map_or(0.0, |a| a.stability_s);
+    Report {
+        case: case.name.clone(),
+        kind: case.kind.to_string(),
+        theory: setup.theory.name().to_string(),
+        workers,
+        blades: case.blades(),
+        states: n,
+        controls: c,
+        order: n + c,
+        integration: IntegrationReport {
+            method: setup.integration.method.name().to_string(),
+            steps_per_rev: setup.integration.steps_per_rev,
+            rtol: setup.integration.rtol,
+            atol: setup.integration.atol,
+            interval: trim.interval,
+            grid_steps: trim.grid_steps,
+        },
+        newton: NewtonReport {
+            tolerance: setup.newton.tolerance,
+            perturbation: setup.newton.perturbation,
+            max_iterations: setup.newton.max_iterations,
+        },
+        trim: TrimReport {
+            converged: trim.converged,
+            iterations: trim.history.len(),
+            residual_norm: trim.residual_norm,
+            controls: trim.controls().to_vec(),
+            control_names: names.controls.clone(),
+            initial_state: trim.initial_state().to_vec(),
+            state_names: names.states.clone(),
+            jacobian_condition: analysis.map(|a| a.jacobian_condition),
+            scaled_jacobian_condition: analysis.map(|a| a.scaled_jacobian_condition),
+            history: history(&trim.history),
+        },
+        stability,
+        timing: TimingReport {
+            wall_s,
+            integrate_s: trim.timing.integrate_s,
+            serial_s: (wall_s - trim.timing.integrate_s).max(0.0),
+            stability_s,
+            integrations: trim.integrations,
+        },
+        machine: MachineReport { cores: cores() },
+    }
+}
+
+/// The case summary printed before the run.
+pub fn header(case: &Case, setup: &ShootingSetup, workers: usize) -> String {
+    let n = case.states();
+    let c = case.controls();
+    let ic = &setup.integration;
+    let mut s = String::new();
+    let _ = writeln!(s, "case        {} ({})", case.name, case.kind);
+    let _ = writeln!(
+        s,
+        "model       Q = {} blades, N = {n} states, c = {c} controls, M = N + c = {}",
+        case.blades(),
+        n + c
+    );
+    let farm = if workers == 0 {
+        "in-process (sequential)".to_string()
+    } else {
+        format!("{workers} worker processes")
+    };
+    let integ = match ic.method {
+        floquet_shared::integrate::Method::Rk4 => format!("rk4, {} steps/rev", ic.steps_per_rev),
+        floquet_shared::integrate::Method::Dp45 => {
+            format!("dp45, rtol {:e}, atol {:e}", ic.rtol, ic.atol)
+        }
+    };
+    let _ = writeln!(
+        s,
+        "theory      {}; {integ}; farm: {farm}; {} cores",
+        setup.theory.name(),
+        cores()
+    );
+    s
+}
+
+pub fn iteration_line(r: &IterationRecord) -> String {
+    let opt = |v: Option<f64>, w: usize, p: usize| match v {
+        Some(x) => format!("{x:>w$.p$e}"),
+        None => format!("{:>w$}", "-"),
+    };
+    format!(
+        "{:>5}  {:>12.4e}  {}  {}  {:>6}",
+        r.iteration,
+        r.residual_norm,
+        opt(r.damping, 10, 3),
+        opt(r.step_norm, 12, 4),
+        r.trials
+    )
+}
+
+pub const ITERATION_HEADER: &str = " iter  residual ‖E‖   damping χ   step ‖χΔs‖  trials";
+
+/// The human-readable body after the run.
+pub fn human(report: &Report) -> String {
+    let mut s = String::new();
+    let t = &report.trim;
+    let _ = writeln!(
+        s,
+        "\nNewton iteration ({} integration over T = {:.6}, {} steps)",
+        report.integration.method, report.integration.interval, report.integration.grid_steps
+    );
+    let _ = writeln!(s, "{ITERATION_HEADER}");
+    for h in &t.history {
+        let rec = IterationRecord {
+            iteration: h.iteration,
+            residual_norm: h.residual_norm,
+            damping: h.damping,
+            step_norm: h.step_norm,
+            trials: h.trials,
+        };
+        let _ = writeln!(s, "{}", iteration_line(&rec));
+    }
+    if t.converged {
+        let _ = writeln!(
+            s,
+            "converged after {} iterations: ‖E‖ = {:.3e} (tolerance {:e})",
+            t.iterations, t.residual_norm, report.newton.tolerance
+        );
+    } else {
+        let _ = writeln!(s, "NOT converged: ‖E‖ = {:.3e}", t.residual_norm);
+    }
+    if !t.controls.is_empty() {
+        let _ = writeln!(s, "\nTrim controls");
+        for (name, v) in t.control_names.iter().zip(&t.controls) {
+            let _ = writeln!(s, "  {name:<24} {v:>+.12e}");
+        }
+    }
+    if let Some(st) = &report.stability {
+        let _ = writeln!(
+            s,
+            "\nModes, least damped first (EFTM eigenvalue z̄; damping and frequency per rev, Eq. 15 with Q = {})",
+            st.symmetry_order
+        );
+        let _ = writeln!(
+            s,
+            "{:>4}  {:>13} {:>13}  {:>12}  {:>10}  {:>4}  {:>10}  {:>9}  dominant",
+            "#", "Re z̄", "Im z̄", "damping", "frequency", "j", "condition", "residual"
+        );
+        for (i, m) in st.modes.iter().enumerate() {
+            let _ = writeln!(
+                s,
+                "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+10.5}  {:>4}  {:>10.4}  {:>9.2e}  {}",
+                i + 1,
+                m.eigenvalue[0],
+                m.eigenvalue[1],
+                m.damping,
+                m.frequency,
+                m.harmonic,
+                m.condition,
+                m.residual,
+                m.dominant_state
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\nReliability: cond(Φ) = {:.4e} (Eq. 32); after the Newton solve's scaling {:.4e}",
+            t.jacobian_condition.unwrap_or(f64::NAN),
+            t.scaled_jacobian_condition.unwrap_or(f64::NAN)
+        );
+    }
+    let tm = &report.timing;
+    let _ = writeln!(
+        s,
+        "Timing: wall {:.3} s = integration {:.3} s + serial {:.3} s (stability {:.3} s); {} column integrations",
+        tm.wall_s, tm.integrate_s, tm.serial_s, tm.stability_s, tm.integrations
+    );
+    s
+}

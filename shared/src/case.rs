@@ -1,0 +1,557 @@
+//! Case files (TOML) → systems and settings. The serde schema types here are the
+//! file boundary and stay private; models are built from validated values.
+//!
+//! Every error names the origin (file), the key and what was expected.
+
+use crate::integrate::{IntegrationConfig, Method};
+use crate::models::duffing::{DuffingParams, DuffingRing};
+use crate::models::linear::{Harmonic, LinearSystem};
+use crate::permutation::BladeShift;
+use crate::shooting::NewtonConfig;
+use crate::system::PeriodicSystem;
+use faer::Mat;
+use serde::Deserialize;
+
+/// A bad case: where, which key, what was expected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseError {
+    pub origin: String,
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl std::fmt::Display for CaseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.key {
+            Some(k) => write!(f, "{}: key `{}`: {}", self.origin, k, self.message),
+            None => write!(f, "{}: {}", self.origin, self.message),
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+/// The system a case describes.
+#[derive(Clone, Debug)]
+pub enum CaseSystem {
+    Linear(LinearSystem),
+    Duffing(DuffingRing),
+}
+
+/// A validated case.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub name: String,
+    pub kind: &'static str,
+    pub system: CaseSystem,
+    pub integration: IntegrationConfig,
+    pub newton: NewtonConfig,
+}
+
+/// Runs `$body` with `$s` bound to the case's concrete system (generic code is
+/// monomorphized per system type).
+#[macro_export]
+macro_rules! with_system {
+    ($case:expr, $s:ident => $body:expr) => {
+        match &$case.system {
+            $crate::case::CaseSystem::Linear($s) => $body,
+            $crate::case::CaseSystem::Duffing($s) => $body,
+        }
+    };
+}
+
+impl Case {
+    pub fn symmetry(&self) -> &BladeShift {
+        with_system!(self, s => s.symmetry())
+    }
+
+    pub fn blades(&self) -> usize {
+        self.symmetry().blades()
+    }
+
+    pub fn states(&self) -> usize {
+        with_system!(self, s => s.states())
+    }
+
+    pub fn controls(&self) -> usize {
+        with_system!(self, s => s.controls())
+    }
+}
+
+// ---- file schema (private) -------------------------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IntegrationToml {
+    method: Option<String>,
+    steps_per_rev: Option<i64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NewtonToml {
+    max_iterations: Option<i64>,
+    tolerance: Option<f64>,
+    perturbation: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LinearToml {
+    #[allow(dead_code)]
+    kind: String,
+    name: Option<String>,
+    states: i64,
+    symmetry: Option<SymmetryToml>,
+    matrix: MatrixToml,
+    forcing: Option<ForcingToml>,
+    integration: Option<IntegrationToml>,
+    newton: Option<NewtonToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SymmetryToml {
+    blades: i64,
+    states_per_blade: i64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MatrixToml {
+    a0: Vec<Vec<f64>>,
+    #[serde(default)]
+    harmonic: Vec<MatrixHarmonicToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MatrixHarmonicToml {
+    k: i64,
+    cos: Option<Vec<Vec<f64>>>,
+    sin: Option<Vec<Vec<f64>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ForcingToml {
+    g0: Option<Vec<f64>>,
+    #[serde(default)]
+    harmonic: Vec<ForcingHarmonicToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ForcingHarmonicToml {
+    k: i64,
+    cos: Option<Vec<f64>>,
+    sin: Option<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DuffingCaseToml {
+    #[allow(dead_code)]
+    kind: String,
+    name: Option<String>,
+    duffing: Option<DuffingToml>,
+    integration: Option<IntegrationToml>,
+    newton: Option<NewtonToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct DuffingToml {
+    blades: Option<i64>,
+    omega: Option<f64>,
+    damping: Option<f64>,
+    modulation: Option<f64>,
+    cubic: Option<f64>,
+    forcing: Option<f64>,
+    coupling: Option<f64>,
+    ring: Option<f64>,
+    lag: Option<f64>,
+    targets: Option<Vec<f64>>,
+}
+
+// ---- parsing ---------------------------------------------------------------------------
+
+struct Ctx<'a> {
+    origin: &'a str,
+}
+
+impl Ctx<'_> {
+    fn err(&self, key: impl Into<String>, message: impl Into<String>) -> CaseError {
+        CaseError {
+            origin: self.origin.to_string(),
+            key: Some(key.into()),
+            message: message.into(),
+        }
+    }
+
+    fn toml_err(&self, e: toml::de::Error) -> CaseError {
+        CaseError {
+            origin: self.origin.to_string(),
+            key: None,
+            message: format!("{}", e).trim_end().to_string(),
+        }
+    }
+
+    fn finite(&self, key: &str, v: f64) -> Result<f64, CaseError> {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a finite number, found {v}")))
+        }
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64, CaseError> {
+        self.finite(key, v)?;
+        if v > 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a positive number, found {v}")))
+        }
+    }
+
+    fn nonneg(&self, key: &str, v: f64) -> Result<f64, CaseError> {
+        self.finite(key, v)?;
+        if v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(self.err(key, format!("expected a number ≥ 0, found {v}")))
+        }
+    }
+
+    fn matrix(&self, key: &str, rows: &[Vec<f64>], n: usize) -> Result<Mat<f64>, CaseError> {
+        if rows.len() != n {
+            return Err(self.err(
+                key,
+                format!("expected {n} rows (states = {n}), found {}", rows.len()),
+            ));
+        }
+        for (i, r) in rows.iter().enumerate() {
+            if r.len() != n {
+                return Err(self.err(
+                    format!("{key}[{i}]"),
+                    format!("expected {n} entries (states = {n}), found {}", r.len()),
+                ));
+            }
+            for (j, v) in r.iter().enumerate() {
+                if !v.is_finite() {
+                    return Err(self.err(
+                        format!("{key}[{i}][{j}]"),
+                        format!("expected a finite number, found {v}"),
+                    ));
+                }
+            }
+        }
+        Ok(Mat::from_fn(n, n, |i, j| rows[i][j]))
+    }
+
+    fn vector(&self, key: &str, v: &[f64], n: usize) -> Result<Vec<f64>, CaseError> {
+        if v.len() != n {
+            return Err(self.err(
+                key,
+                format!("expected {n} entries (states = {n}), found {}", v.len()),
+            ));
+        }
+        for (i, x) in v.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(self.err(
+                    format!("{key}[{i}]"),
+                    format!("expected a finite number, found {x}"),
+                ));
+            }
+        }
+        Ok(v.to_vec())
+    }
+
+    fn harmonic_k(&self, key: &str, k: i64) -> Result<u32, CaseError> {
+        if (1..=10_000).contains(&k) {
+            Ok(k as u32)
+        } else {
+            Err(self.err(key, format!("expected a harmonic number k ≥ 1, found {k}")))
+        }
+    }
+
+    fn integration(
+        &self,
+        t: Option<IntegrationToml>,
+        blades: usize,
+    ) -> Result<IntegrationConfig, CaseError> {
+        let mut c = IntegrationConfig::default();
+        if let Some(t) = t {
+            if let Some(m) = t.method {
+                c.method = parse_method(&m).ok_or_else(|| {
+                    self.err(
+                        "integration.method",
+                        format!("expected \"rk4\" or \"dp45\", found \"{m}\""),
+                    )
+                })?;
+            }
+            if let Some(s) = t.steps_per_rev {
+                if s < 1 || s > 100_000_000 {
+                    return Err(self.err(
+                        "integration.steps_per_rev",
+                        format!("expected a positive whole number, found {s}"),
+                    ));
+                }
+                c.steps_per_rev = s as usize;
+            }
+            if let Some(r) = t.rtol {
+                c.rtol = self.positive("integration.rtol", r)?;
+            }
+            if let Some(a) = t.atol {
+                c.atol = self.positive("integration.atol", a)?;
+            }
+        }
+        check_integration(&c, blades).map_err(|(k, m)| self.err(format!("integration.{k}"), m))?;
+        Ok(c)
+    }
+
+    fn newton(&self, t: Option<NewtonToml>) -> Result<NewtonConfig, CaseError> {
+        let mut c = NewtonConfig::default();
+        if let Some(t) = t {
+            if let Some(m) = t.max_iterations {
+                if !(1..=10_000).contains(&m) {
+                    return Err(self.err(
+                        "newton.max_iterations",
+                        format!("expected a whole number from 1 to 10000, found {m}"),
+                    ));
+                }
+                c.max_iterations = m as usize;
+            }
+            if let Some(v) = t.tolerance {
+                c.tolerance = self.positive("newton.tolerance", v)?;
+            }
+            if let Some(v) = t.perturbation {
+                self.positive("newton.perturbation", v)?;
+                if v >= 1e-1 {
+                    return Err(self.err(
+                        "newton.perturbation",
+                        format!("expected a small relative step (< 0.1), found {v}"),
+                    ));
+                }
+                c.perturbation = v;
+            }
+        }
+        Ok(c)
+    }
+}
+
+/// "rk4" / "dp45".
+pub fn parse_method(s: &str) -> Option<Method> {
+    match s {
+        "rk4" => Some(Method::Rk4),
+        "dp45" => Some(Method::Dp45),
+        _ => None,
+    }
+}
+
+/// Integration settings that every theory can run with Q blades: `Err((key, message))`.
+pub fn check_integration(
+    c: &IntegrationConfig,
+    blades: usize,
+) -> Result<(), (&'static str, String)> {
+    if c.steps_per_rev == 0 || c.steps_per_rev % blades != 0 {
+        return Err((
+            "steps_per_rev",
+            format!(
+                "expected a positive multiple of the {blades} blades (fast and classical \
+                 runs share one step size), found {}",
+                c.steps_per_rev
+            ),
+        ));
+    }
+    if !(c.rtol > 0.0 && c.rtol < 1.0) {
+        return Err(("rtol", format!("expected 0 < rtol < 1, found {}", c.rtol)));
+    }
+    if !(c.atol > 0.0 && c.atol.is_finite()) {
+        return Err(("atol", format!("expected atol > 0, found {}", c.atol)));
+    }
+    Ok(())
+}
+
+/// The tolerance on the relative symmetry defect of a linear case.
+pub const SYMMETRY_TOLERANCE: f64 = 1e-11;
+
+/// Parses and validates a case. `origin` names the file (or built-in) in messages.
+pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
+    let cx = Ctx { origin };
+    let table: toml::Table = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+    let kind = match table.get("kind") {
+        None => return Err(cx.err("kind", "missing; expected \"linear\" or \"duffing\"")),
+        Some(toml::Value::String(s)) => s.clone(),
+        Some(v) => {
+            return Err(cx.err(
+                "kind",
+                format!(
+                    "expected a string (\"linear\" or \"duffing\"), found {}",
+                    v.type_str()
+                ),
+            ))
+        }
+    };
+    match kind.as_str() {
+        "linear" => parse_linear(&cx, text),
+        "duffing" => parse_duffing(&cx, text),
+        other => Err(cx.err(
+            "kind",
+            format!("expected \"linear\" or \"duffing\", found \"{other}\""),
+        )),
+    }
+}
+
+fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
+    let t: LinearToml = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+    if !(1..=100_000).contains(&t.states) {
+        return Err(cx.err(
+            "states",
+            format!("expected a whole number ≥ 1, found {}", t.states),
+        ));
+    }
+    let n = t.states as usize;
+    let shift = match &t.symmetry {
+        None => BladeShift::identity(n),
+        Some(s) => {
+            if !(1..=1000).contains(&s.blades) {
+                return Err(cx.err(
+                    "symmetry.blades",
+                    format!("expected Q ≥ 1, found {}", s.blades),
+                ));
+            }
+            if s.states_per_blade < 0 || (s.blades * s.states_per_blade) as usize > n {
+                return Err(cx.err(
+                    "symmetry.states_per_blade",
+                    format!(
+                        "expected blades × states_per_blade ≤ states ({n}), found {} × {}",
+                        s.blades, s.states_per_blade
+                    ),
+                ));
+            }
+            BladeShift::new(s.blades as usize, s.states_per_blade as usize, n)
+        }
+    };
+    let a0 = cx.matrix("matrix.a0", &t.matrix.a0, n)?;
+    let mut harmonics = Vec::new();
+    for (i, h) in t.matrix.harmonic.iter().enumerate() {
+        let key = format!("matrix.harmonic[{i}]");
+        let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
+        let zero = || Mat::<f64>::zeros(n, n);
+        let cos = match &h.cos {
+            Some(m) => cx.matrix(&format!("{key}.cos"), m, n)?,
+            None => zero(),
+        };
+        let sin = match &h.sin {
+            Some(m) => cx.matrix(&format!("{key}.sin"), m, n)?,
+            None => zero(),
+        };
+        harmonics.push(Harmonic { k, cos, sin });
+    }
+    let mut g0 = vec![0.0; n];
+    let mut forcing = Vec::new();
+    if let Some(f) = &t.forcing {
+        if let Some(g) = &f.g0 {
+            g0 = cx.vector("forcing.g0", g, n)?;
+        }
+        for (i, h) in f.harmonic.iter().enumerate() {
+            let key = format!("forcing.harmonic[{i}]");
+            let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
+            let cos = match &h.cos {
+                Some(v) => cx.vector(&format!("{key}.cos"), v, n)?,
+                None => vec![0.0; n],
+            };
+            let sin = match &h.sin {
+                Some(v) => cx.vector(&format!("{key}.sin"), v, n)?,
+                None => vec![0.0; n],
+            };
+            forcing.push((k, cos, sin));
+        }
+    }
+    let name = t.name.clone().unwrap_or_else(|| "linear".into());
+    let q = shift.blades();
+    let sys = LinearSystem::new(name.clone(), a0, harmonics, g0, forcing, shift);
+    if q > 1 {
+        let defect = sys.symmetry_defect();
+        if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
+            return Err(cx.err(
+                "symmetry",
+                format!(
+                    "the declared {q}-fold blade symmetry does not hold: A(ψ+2π/{q}) differs from \
+                     P A(ψ) Pᵀ (or G(ψ+2π/{q}) from P G(ψ)) by {defect:.3e} relative to the \
+                     largest coefficient; expected at most {SYMMETRY_TOLERANCE:e}"
+                ),
+            ));
+        }
+    }
+    Ok(Case {
+        name,
+        kind: "linear",
+        integration: cx.integration(t.integration, q)?,
+        newton: cx.newton(t.newton)?,
+        system: CaseSystem::Linear(sys),
+    })
+}
+
+fn parse_duffing(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
+    let t: DuffingCaseToml = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+    let mut p = DuffingParams::default();
+    if let Some(d) = t.duffing {
+        if let Some(b) = d.blades {
+            if !(1..=1000).contains(&b) {
+                return Err(cx.err("duffing.blades", format!("expected Q ≥ 1, found {b}")));
+            }
+            p.blades = b as usize;
+        }
+        if let Some(v) = d.omega {
+            p.omega = cx.positive("duffing.omega", v)?;
+        }
+        if let Some(v) = d.damping {
+            p.damping = cx.nonneg("duffing.damping", v)?;
+        }
+        if let Some(v) = d.modulation {
+            p.modulation = cx.finite("duffing.modulation", v)?;
+        }
+        if let Some(v) = d.cubic {
+            p.cubic = cx.nonneg("duffing.cubic", v)?;
+        }
+        if let Some(v) = d.forcing {
+            p.forcing = cx.finite("duffing.forcing", v)?;
+        }
+        if let Some(v) = d.coupling {
+            p.coupling = cx.finite("duffing.coupling", v)?;
+        }
+        if let Some(v) = d.ring {
+            p.ring = cx.finite("duffing.ring", v)?;
+        }
+        if let Some(v) = d.lag {
+            p.lag = cx.positive("duffing.lag", v)?;
+        }
+        if let Some(v) = d.targets {
+            if v.len() != 2 {
+                return Err(cx.err(
+                    "duffing.targets",
+                    format!(
+                        "expected 2 numbers (mean, sine harmonic), found {}",
+                        v.len()
+                    ),
+                ));
+            }
+            p.targets = [
+                cx.finite("duffing.targets[0]", v[0])?,
+                cx.finite("duffing.targets[1]", v[1])?,
+            ];
+        }
+    }
+    let q = p.blades;
+    Ok(Case {
+        name: t.name.unwrap_or_else(|| "duffing".into()),
+        kind: "duffing",
+        integration: cx.integration(t.integration, q)?,
+        newton: cx.newton(t.newton)?,
+        system: CaseSystem::Duffing(DuffingRing::new(p)),
+    })
+}

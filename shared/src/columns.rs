@@ -1,0 +1,219 @@
+//! Columns of the shooting batch (the paper's Eqs. 29-31): each column is an augmented
+//! starting vector s = [x(0); c], integrated across the shooting interval together with
+//! the trim integrands, giving y = [x(T); mean of h].
+//!
+//! Columns are integrated in chunks of exactly [`CHUNK_WIDTH`] (padded), and column `g`
+//! of a batch always sits at position `g % CHUNK_WIDTH` of chunk `g / CHUNK_WIDTH`. The
+//! dense products inside a right-hand side therefore see the same shapes whoever
+//! integrates the chunk, so results are bit-for-bit independent of the worker count.
+
+use crate::integrate::{integrate_on_grid, Grid, Method, Stages};
+use crate::ode::BlockOde;
+use crate::system::PeriodicSystem;
+use faer::{MatMut, MatRef};
+
+/// Columns per right-hand-side block. Fixed: changing it changes the last bits.
+pub const CHUNK_WIDTH: usize = 8;
+
+/// How every column of a batch is integrated: one method on one grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IntegrationPlan {
+    pub method: Method,
+    pub grid: Grid,
+}
+
+/// A batch of columns, column-major `rows × count` with `rows = N + c`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColumnBatch {
+    pub rows: usize,
+    pub count: usize,
+    pub data: Vec<f64>,
+}
+
+impl ColumnBatch {
+    pub fn new(rows: usize, count: usize, data: Vec<f64>) -> ColumnBatch {
+        assert_eq!(
+            data.len(),
+            rows * count,
+            "batch data does not match its shape"
+        );
+        ColumnBatch { rows, count, data }
+    }
+
+    pub fn column(&self, j: usize) -> &[f64] {
+        &self.data[j * self.rows..(j + 1) * self.rows]
+    }
+
+    /// Number of chunks of [`CHUNK_WIDTH`] the batch splits into.
+    pub fn chunks(&self) -> usize {
+        self.count.div_ceil(CHUNK_WIDTH)
+    }
+
+    /// Global column range of chunk `k`.
+    pub fn chunk_range(&self, k: usize) -> std::ops::Range<usize> {
+        let a = k * CHUNK_WIDTH;
+        a..(a + CHUNK_WIDTH).min(self.count)
+    }
+}
+
+/// Results in batch order, column-major `rows × count` with `rows = N + K`:
+/// the end state x(T) followed by the interval means of the K trim integrands.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColumnResults {
+    pub rows: usize,
+    pub count: usize,
+    pub data: Vec<f64>,
+}
+
+impl ColumnResults {
+    pub fn column(&self, j: usize) -> &[f64] {
+        &self.data[j * self.rows..(j + 1) * self.rows]
+    }
+}
+
+/// A column's integration produced NaN or Inf.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ColumnError {
+    /// Column index in the batch (0-based; the last column of a Newton batch is s itself).
+    pub column: usize,
+    /// State (or trim-integrand row `N + k`) that went non-finite first.
+    pub row: usize,
+    /// 1-based integration step.
+    pub step: usize,
+    pub t: f64,
+}
+
+impl std::fmt::Display for ColumnError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "integration of column {} became non-finite in row {} at step {} (psi = {:.6})",
+            self.column, self.row, self.step, self.t
+        )
+    }
+}
+
+/// The shooting ODE for one chunk: `[x; q]' = [F(t, x, c); h(t, x, c)]`, the controls held
+/// constant per column. The quadrature rows `q` feed nothing back.
+pub struct ShootingOde<'a, S: PeriodicSystem> {
+    pub system: &'a S,
+    /// `controls × width`, column-major.
+    pub controls: &'a [f64],
+}
+
+impl<S: PeriodicSystem> BlockOde for ShootingOde<'_, S> {
+    type Workspace = S::Workspace;
+
+    fn dim(&self) -> usize {
+        self.system.states() + self.system.trim_integrands()
+    }
+
+    fn workspace(&self, width: usize) -> S::Workspace {
+        self.system.workspace(width)
+    }
+
+    fn rhs(&self, t: f64, y: MatRef<'_, f64>, dy: MatMut<'_, f64>, ws: &mut S::Workspace) {
+        let n = self.system.states();
+        let c = MatRef::from_column_major_slice(self.controls, self.system.controls(), y.ncols());
+        let (dx, h) = dy.split_at_row_mut(n);
+        self.system.rhs_block(t, y.subrows(0, n), c, dx, h, ws);
+    }
+}
+
+/// Reusable buffers for integrating chunks of one system.
+pub struct ChunkWorkspace<S: PeriodicSystem> {
+    ws: S::Workspace,
+    stages: Stages,
+    y: Vec<f64>,
+    controls: Vec<f64>,
+}
+
+impl<S: PeriodicSystem> ChunkWorkspace<S> {
+    pub fn new(system: &S) -> ChunkWorkspace<S> {
+        let dim = system.states() + system.trim_integrands();
+        ChunkWorkspace {
+            ws: system.workspace(CHUNK_WIDTH),
+            stages: Stages::new(dim, CHUNK_WIDTH),
+            y: vec![0.0; dim * CHUNK_WIDTH],
+            controls: vec![0.0; system.controls() * CHUNK_WIDTH],
+        }
+    }
+}
+
+/// Integrates the `count ≤ CHUNK_WIDTH` columns `s` (column-major `(N + c) × count`)
+/// whose first column has batch index `first`, appending `(N + K) × count` results to
+/// `out`. The chunk is padded with copies of its last column.
+pub fn integrate_chunk<S: PeriodicSystem>(
+    system: &S,
+    plan: &IntegrationPlan,
+    s: &[f64],
+    first: usize,
+    cw: &mut ChunkWorkspace<S>,
+    out: &mut Vec<f64>,
+) -> Result<(), ColumnError> {
+    let n = system.states();
+    let nc = system.controls();
+    let k = system.trim_integrands();
+    let rows = n + nc;
+    let dim = n + k;
+    assert_eq!(s.len() % rows, 0, "chunk rows do not match the system");
+    let count = s.len() / rows;
+    assert!(
+        (1..=CHUNK_WIDTH).contains(&count),
+        "chunk of {count} columns"
+    );
+    for j in 0..CHUNK_WIDTH {
+        let src = &s[j.min(count - 1) * rows..][..rows];
+        let y = &mut cw.y[j * dim..(j + 1) * dim];
+        y[..n].copy_from_slice(&src[..n]);
+        y[n..].fill(0.0);
+        cw.controls[j * nc..(j + 1) * nc].copy_from_slice(&src[n..]);
+    }
+    let ode = ShootingOde {
+        system,
+        controls: &cw.controls,
+    };
+    integrate_on_grid(
+        &ode,
+        plan.method,
+        &plan.grid,
+        &mut cw.y,
+        CHUNK_WIDTH,
+        &mut cw.ws,
+        &mut cw.stages,
+    )
+    .map_err(|e| ColumnError {
+        column: first + e.column.min(count - 1),
+        row: e.row,
+        step: e.step,
+        t: e.t,
+    })?;
+    let span = plan.grid.end() - plan.grid.start();
+    for j in 0..count {
+        let y = &cw.y[j * dim..(j + 1) * dim];
+        out.extend_from_slice(&y[..n]);
+        out.extend(y[n..].iter().map(|q| q / span));
+    }
+    Ok(())
+}
+
+/// Integrates a whole batch in-process, chunk by chunk (the sequential reference).
+pub fn integrate_batch<S: PeriodicSystem>(
+    system: &S,
+    plan: &IntegrationPlan,
+    batch: &ColumnBatch,
+    cw: &mut ChunkWorkspace<S>,
+) -> Result<ColumnResults, ColumnError> {
+    let dim = system.states() + system.trim_integrands();
+    let mut data = Vec::with_capacity(dim * batch.count);
+    for ch in 0..batch.chunks() {
+        let r = batch.chunk_range(ch);
+        let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
+        integrate_chunk(system, plan, s, r.start, cw, &mut data)?;
+    }
+    Ok(ColumnResults {
+        rows: dim,
+        count: batch.count,
+        data,
+    })
+}

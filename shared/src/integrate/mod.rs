@@ -1,0 +1,202 @@
+//! Time integrators over a block of columns: fixed-step RK4 and Dormand-Prince 5(4).
+//!
+//! Every integration runs on an explicit [`Grid`] of step boundaries, and every column of a
+//! block takes exactly the same steps. That is what makes finite-difference Jacobian
+//! columns consistent with an adaptive method: the step sequence is chosen once, by
+//! [`adaptive_grid`] on the unperturbed column, and all perturbed columns are then
+//! integrated on that grid ("internal numerical differentiation"). A column's arithmetic
+//! never depends on the other columns in its block.
+
+mod dopri;
+mod rk4;
+
+use crate::ode::BlockOde;
+use faer::{MatMut, MatRef};
+
+pub use dopri::{adaptive_grid, AdaptiveError};
+
+/// Which one-step method advances the block across each grid interval.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Classical fourth-order Runge-Kutta.
+    Rk4,
+    /// Fifth-order Dormand-Prince solution; with adaptive grids chosen by its embedded
+    /// fourth-order error estimate.
+    Dp45,
+}
+
+impl Method {
+    /// The name used in case files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rk4 => "rk4",
+            Method::Dp45 => "dp45",
+        }
+    }
+
+    /// Right-hand-side evaluations per grid step.
+    pub fn stages(self) -> usize {
+        match self {
+            Method::Rk4 => 4,
+            Method::Dp45 => 6,
+        }
+    }
+}
+
+/// Integration settings as a case (or the command line) gives them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntegrationConfig {
+    pub method: Method,
+    /// Fixed-step density: steps per 2π of azimuth (RK4), and the initial step of DP45.
+    /// The same density serves fast (ΔT) and classical (2π) runs so their costs compare.
+    pub steps_per_rev: usize,
+    /// Relative tolerance of the adaptive method.
+    pub rtol: f64,
+    /// Absolute tolerance of the adaptive method.
+    pub atol: f64,
+}
+
+impl Default for IntegrationConfig {
+    fn default() -> Self {
+        IntegrationConfig {
+            method: Method::Rk4,
+            steps_per_rev: 360,
+            rtol: 1e-10,
+            atol: 1e-12,
+        }
+    }
+}
+
+/// Step boundaries `t_0 < t_1 < … < t_n` shared by every column of a batch.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Grid {
+    times: Vec<f64>,
+}
+
+impl Grid {
+    /// `n` equal steps from `t0` to `t1` (the last boundary is `t1` exactly).
+    pub fn uniform(t0: f64, t1: f64, n: usize) -> Grid {
+        assert!(n >= 1, "a grid needs at least one step");
+        let h = (t1 - t0) / n as f64;
+        let mut times: Vec<f64> = (0..n).map(|i| t0 + i as f64 * h).collect();
+        times.push(t1);
+        Grid { times }
+    }
+
+    /// A grid from explicit boundaries; they must increase strictly.
+    pub fn from_times(times: Vec<f64>) -> Option<Grid> {
+        let ok = times.len() >= 2
+            && times.iter().all(|t| t.is_finite())
+            && times.windows(2).all(|w| w[1] > w[0]);
+        ok.then_some(Grid { times })
+    }
+
+    pub fn times(&self) -> &[f64] {
+        &self.times
+    }
+
+    pub fn steps(&self) -> usize {
+        self.times.len() - 1
+    }
+
+    pub fn start(&self) -> f64 {
+        self.times[0]
+    }
+
+    pub fn end(&self) -> f64 {
+        *self.times.last().expect("grid is never empty")
+    }
+}
+
+/// A column became NaN or infinite.
+#[derive(Clone, Debug, PartialEq)]
+pub struct NonFinite {
+    /// Column index within the block.
+    pub column: usize,
+    /// Row (state) index of the first non-finite entry.
+    pub row: usize,
+    /// 1-based step number at whose end it was seen.
+    pub step: usize,
+    /// Time at the end of that step.
+    pub t: f64,
+}
+
+/// Reusable stage storage for one block width.
+pub struct Stages {
+    dim: usize,
+    width: usize,
+    k: Vec<Vec<f64>>,
+    tmp: Vec<f64>,
+    ynew: Vec<f64>,
+}
+
+impl Stages {
+    pub fn new(dim: usize, width: usize) -> Stages {
+        Stages {
+            dim,
+            width,
+            k: (0..7).map(|_| vec![0.0; dim * width]).collect(),
+            tmp: vec![0.0; dim * width],
+            ynew: vec![0.0; dim * width],
+        }
+    }
+}
+
+/// Integrates every column of `y` (column-major `dim × width`, overwritten with the end
+/// state) across every interval of `grid` with `method`.
+pub fn integrate_on_grid<O: BlockOde>(
+    ode: &O,
+    method: Method,
+    grid: &Grid,
+    y: &mut [f64],
+    width: usize,
+    ws: &mut O::Workspace,
+    stages: &mut Stages,
+) -> Result<(), NonFinite> {
+    let dim = ode.dim();
+    assert_eq!(y.len(), dim * width, "block shape mismatch");
+    assert!(
+        stages.dim == dim && stages.width == width,
+        "stage buffers of another shape"
+    );
+    let times = grid.times();
+    for (step, w) in times.windows(2).enumerate() {
+        let (t, h) = (w[0], w[1] - w[0]);
+        match method {
+            Method::Rk4 => rk4::step(ode, t, h, y, width, ws, stages),
+            Method::Dp45 => {
+                // On a given grid the 5th-order solution needs k1..k6 (b7 = 0).
+                eval(ode, t, y, &mut stages.k[0], width, ws);
+                dopri::fifth_order(ode, t, h, y, width, ws, stages);
+                y.copy_from_slice(&stages.ynew);
+            }
+        }
+        if let Some(i) = y.iter().position(|v| !v.is_finite()) {
+            return Err(NonFinite {
+                column: i / dim,
+                row: i % dim,
+                step: step + 1,
+                t: w[1],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// `dy = f(t, y)` on flat column-major storage.
+fn eval<O: BlockOde>(
+    ode: &O,
+    t: f64,
+    y: &[f64],
+    dy: &mut [f64],
+    width: usize,
+    ws: &mut O::Workspace,
+) {
+    let dim = ode.dim();
+    let yv = MatRef::from_column_major_slice(y, dim, width);
+    let dyv = MatMut::from_column_major_slice_mut(dy, dim, width);
+    ode.rhs(t, yv, dyv, ws);
+}
+
+#[cfg(test)]
+mod tests;

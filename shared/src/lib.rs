@@ -1,0 +1,22 @@
+//! The fast-Floquet engine shared by the `floquet` coordinator and its workers.
+//!
+//! Data flows one way: [`case`] (TOML text) → [`models`] (a [`system::PeriodicSystem`]) →
+//! [`columns`] (perturbed initial conditions integrated in fixed-width chunks) →
+//! [`farm`] (who integrates them) → [`shooting`] (Jacobian, damped Newton, Eqs. 23-30 of
+//! the paper) → [`stability`] (EFTM eigenanalysis, Eqs. 15 and 32-35).
+//!
+//! Nothing in this crate does I/O or names a transport: the coordinator reads files and
+//! prints reports, and a farm implementation decides where columns are integrated.
+
+pub mod case;
+pub mod columns;
+pub mod farm;
+pub mod integrate;
+pub mod models;
+pub mod ode;
+pub mod permutation;
+pub mod shooting;
+pub mod stability;
+pub mod system;
+
+pub use faer;

@@ -1,0 +1,156 @@
+//! A nonlinear test system with controls and Q-fold symmetry: Q identical forced Duffing
+//! oscillators ("blades") at azimuths ψ_q = ψ + 2π(q−1)/Q, coupled to their ring
+//! neighbours and to one shared lag state w (a stand-in for a wake):
+//!
+//! u_q'' + 2ζω u_q' + ω²(1 + ε cos ψ_q) u_q + α u_q³
+//!     = c₁ + c₂ sin ψ_q + b cos ψ_q − κ w + k_r (u_{q+1} − 2u_q + u_{q−1})
+//! τ w' = −w + (1/Q) Σ_q u_q
+//!
+//! Trim: the period means of (1/Q) Σ u_q and (2/Q) Σ u_q sin ψ_q equal two targets. Both
+//! integrands are symmetric sums over the blades, so they are ΔT-periodic on the orbit
+//! (the analogue of the paper's Eq. 16) and the fast and classical trims coincide.
+
+use crate::permutation::BladeShift;
+use crate::system::PeriodicSystem;
+use faer::{MatMut, MatRef};
+use std::f64::consts::PI;
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct DuffingParams {
+    pub blades: usize,
+    pub omega: f64,
+    pub damping: f64,
+    pub modulation: f64,
+    pub cubic: f64,
+    pub forcing: f64,
+    pub coupling: f64,
+    pub ring: f64,
+    pub lag: f64,
+    /// Targets of the mean response and of the first sine harmonic.
+    pub targets: [f64; 2],
+}
+
+impl Default for DuffingParams {
+    fn default() -> Self {
+        DuffingParams {
+            blades: 3,
+            omega: 1.4,
+            damping: 0.08,
+            modulation: 0.3,
+            cubic: 0.8,
+            forcing: 0.2,
+            coupling: 0.4,
+            ring: 0.15,
+            lag: 1.5,
+            targets: [0.3, 0.1],
+        }
+    }
+}
+
+#[derive(Clone, Debug)]
+pub struct DuffingRing {
+    p: DuffingParams,
+    shift: BladeShift,
+}
+
+impl DuffingRing {
+    pub fn new(p: DuffingParams) -> DuffingRing {
+        let q = p.blades;
+        DuffingRing {
+            shift: BladeShift::new(q, 2, 2 * q + 1),
+            p,
+        }
+    }
+
+    pub fn params(&self) -> &DuffingParams {
+        &self.p
+    }
+}
+
+impl PeriodicSystem for DuffingRing {
+    type Workspace = ();
+
+    fn states(&self) -> usize {
+        2 * self.p.blades + 1
+    }
+
+    fn controls(&self) -> usize {
+        2
+    }
+
+    fn trim_integrands(&self) -> usize {
+        2
+    }
+
+    fn symmetry(&self) -> &BladeShift {
+        &self.shift
+    }
+
+    fn workspace(&self, _width: usize) {}
+
+    fn rhs_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        mut h: MatMut<'_, f64>,
+        _ws: &mut (),
+    ) {
+        let p = &self.p;
+        let q = p.blades;
+        let w_idx = 2 * q;
+        let qf = q as f64;
+        for j in 0..x.ncols() {
+            let w = x[(w_idx, j)];
+            let (mut mean, mut sine) = (0.0, 0.0);
+            for b in 0..q {
+                let psi = t + 2.0 * PI * b as f64 / qf;
+                let (s, co) = psi.sin_cos();
+                let u = x[(2 * b, j)];
+                let v = x[(2 * b + 1, j)];
+                let up = x[(2 * ((b + 1) % q), j)];
+                let um = x[(2 * ((b + q - 1) % q), j)];
+                let acc = c[(0, j)] + c[(1, j)] * s + p.forcing * co - p.coupling * w
+                    + p.ring * (up - 2.0 * u + um)
+                    - 2.0 * p.damping * p.omega * v
+                    - p.omega * p.omega * (1.0 + p.modulation * co) * u
+                    - p.cubic * u * u * u;
+                dx[(2 * b, j)] = v;
+                dx[(2 * b + 1, j)] = acc;
+                mean += u;
+                sine += u * s;
+            }
+            dx[(w_idx, j)] = (-w + mean / qf) / p.lag;
+            h[(0, j)] = mean / qf;
+            h[(1, j)] = 2.0 * sine / qf;
+        }
+    }
+
+    fn trim_error(&self, means: &[f64], _c: &[f64], delta: &mut [f64]) {
+        delta[0] = means[0] - self.p.targets[0];
+        delta[1] = means[1] - self.p.targets[1];
+    }
+
+    fn initial_guess(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![0.0; self.states()], vec![0.0, 0.0])
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        let mut v = Vec::new();
+        for b in 1..=self.p.blades {
+            v.push(format!("blade{b}.u"));
+            v.push(format!("blade{b}.v"));
+        }
+        v.push("w".into());
+        v
+    }
+
+    fn control_names(&self) -> Vec<String> {
+        vec!["mean_force".into(), "sine_force".into()]
+    }
+
+    fn frequency_states(&self) -> Vec<usize> {
+        (0..self.p.blades).map(|b| 2 * b).collect()
+    }
+}

@@ -1,0 +1,530 @@
+//! Shooting with damped Newton iteration for the periodic trim (the paper's Eqs. 23-31).
+//!
+//! Unknown s = [x(0); c] (M = N + c). The error vector is
+//! E(s) = [x(T) − P x(0); δ] with T = ΔT = 2π/Q and P the blade shift of Eq. (22) for the
+//! fast theory (Eq. 27), or T = 2π and P = I for the classical theory (Eq. 11). Each
+//! iteration integrates the M + 1 columns of X (Eq. 30) through one farm call, forms the
+//! Jacobian Φ by forward differences (Eq. 26), and steps s ← s − χ Φ⁻¹ E (Eq. 28) with the
+//! damping χ halved until the residual norm decreases.
+
+use crate::columns::{ColumnBatch, ColumnError, ColumnResults, IntegrationPlan, ShootingOde};
+use crate::farm::{Farm, FarmError};
+use crate::integrate::{adaptive_grid, AdaptiveError, Grid, IntegrationConfig, Method};
+use crate::permutation::BladeShift;
+use crate::system::PeriodicSystem;
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use std::f64::consts::PI;
+use std::time::Instant;
+
+/// Classical (integrate through 2π, P = I) or fast (through ΔT = 2π/Q, P of Eq. 22).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Theory {
+    Fast,
+    Classical,
+}
+
+impl Theory {
+    pub fn name(self) -> &'static str {
+        match self {
+            Theory::Fast => "fast",
+            Theory::Classical => "classical",
+        }
+    }
+}
+
+/// Newton settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonConfig {
+    pub max_iterations: usize,
+    /// Converged when ‖E‖₂ ≤ tolerance.
+    pub tolerance: f64,
+    /// Relative forward-difference step: εᵢ = perturbation · max(|sᵢ|, 1).
+    pub perturbation: f64,
+    /// The line search gives up below this damping χ.
+    pub min_damping: f64,
+}
+
+impl Default for NewtonConfig {
+    fn default() -> Self {
+        NewtonConfig {
+            max_iterations: 30,
+            tolerance: 1e-10,
+            perturbation: 1e-7,
+            min_damping: 1.0 / 1024.0,
+        }
+    }
+}
+
+/// Everything the shooting method needs besides the system and the farm.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShootingSetup {
+    pub theory: Theory,
+    pub integration: IntegrationConfig,
+    pub newton: NewtonConfig,
+}
+
+/// One Newton iteration, as observers see it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IterationRecord {
+    /// 0-based iteration (one Jacobian batch each).
+    pub iteration: usize,
+    /// ‖E(sₖ)‖₂.
+    pub residual_norm: f64,
+    /// The damping χ of the step taken from this iterate (None at convergence).
+    pub damping: Option<f64>,
+    /// ‖χ Φ⁻¹ E‖₂ of that step.
+    pub step_norm: Option<f64>,
+    /// Residual evaluations of the line search (1 when the full step was accepted).
+    pub trials: usize,
+}
+
+/// Timing split of a trim solution.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ShootingTiming {
+    /// Wall time inside `Farm::integrate`.
+    pub integrate_s: f64,
+    /// Everything else in the Newton loop: adaptive grid selection, Jacobian assembly,
+    /// scaling, LU, line-search bookkeeping.
+    pub serial_s: f64,
+}
+
+/// The result of the shooting method.
+#[derive(Clone, Debug)]
+pub struct TrimSolution {
+    pub theory: Theory,
+    pub converged: bool,
+    /// N, states.
+    pub states: usize,
+    /// s = [x(0); c] of the last iterate.
+    pub s: Vec<f64>,
+    pub residual_norm: f64,
+    pub history: Vec<IterationRecord>,
+    /// ∂[x(T); δ]/∂s at the last iterate (M × M): its leading N × N block Φ11 converges to
+    /// the transition matrix φ(T).
+    pub phi: Mat<f64>,
+    /// The Newton Jacobian Φ − [P 0; 0 0] (Eq. 26).
+    pub jacobian: Mat<f64>,
+    /// Row and column scales (powers of two) of the Newton solve: `diag(r) J diag(c)`.
+    pub row_scale: Vec<f64>,
+    pub col_scale: Vec<f64>,
+    /// Forward-difference steps εᵢ actually applied.
+    pub perturbations: Vec<f64>,
+    /// Real (unpadded) column integrations done.
+    pub integrations: usize,
+    /// Shooting interval T.
+    pub interval: f64,
+    /// Steps of the last grid.
+    pub grid_steps: usize,
+    pub timing: ShootingTiming,
+}
+
+impl TrimSolution {
+    pub fn initial_state(&self) -> &[f64] {
+        &self.s[..self.states]
+    }
+
+    pub fn controls(&self) -> &[f64] {
+        &self.s[self.states..]
+    }
+
+    /// Φ11, the converged estimate of φ(T).
+    pub fn phi11(&self) -> Mat<f64> {
+        let n = self.states;
+        self.phi.subrows(0, n).subcols(0, n).to_owned()
+    }
+
+    /// The Newton system after row/column equilibration.
+    pub fn scaled_jacobian(&self) -> Mat<f64> {
+        let m = self.jacobian.nrows();
+        Mat::from_fn(m, m, |i, j| {
+            self.row_scale[i] * self.jacobian[(i, j)] * self.col_scale[j]
+        })
+    }
+}
+
+/// Why the shooting method stopped without a trim.
+#[derive(Debug)]
+pub enum ShootingError {
+    /// The farm failed, or the unperturbed column went non-finite.
+    Farm(FarmError),
+    /// DP45 could not choose a grid for the unperturbed column.
+    Grid(AdaptiveError),
+    /// The setup cannot be run (e.g. steps per rev not a multiple of Q).
+    Setup(String),
+    /// Newton did not converge; the history shows how it went.
+    NotConverged {
+        reason: String,
+        solution: Box<TrimSolution>,
+    },
+}
+
+impl std::fmt::Display for ShootingError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ShootingError::Farm(e) => write!(f, "{e}"),
+            ShootingError::Grid(e) => write!(f, "adaptive step selection failed: {e:?}"),
+            ShootingError::Setup(m) => f.write_str(m),
+            ShootingError::NotConverged { reason, .. } => {
+                write!(f, "Newton iteration did not converge: {reason}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for ShootingError {}
+
+/// The shooting interval T, its permutation, and how grids are made.
+struct Interval<'a, S: PeriodicSystem> {
+    system: &'a S,
+    shift: BladeShift,
+    t_end: f64,
+    setup: ShootingSetup,
+    fixed: Option<Grid>,
+}
+
+impl<'a, S: PeriodicSystem> Interval<'a, S> {
+    fn new(system: &'a S, setup: ShootingSetup) -> Result<Self, ShootingError> {
+        let n = system.states();
+        let (shift, q) = match setup.theory {
+            Theory::Fast => (system.symmetry().clone(), system.symmetry().blades()),
+            Theory::Classical => (BladeShift::identity(n), 1),
+        };
+        let spr = setup.integration.steps_per_rev;
+        if spr == 0 || spr % q != 0 {
+            return Err(ShootingError::Setup(format!(
+                "steps per rev ({spr}) must be a positive multiple of the {q} blades so that \
+                 fast and classical runs share one step size"
+            )));
+        }
+        let t_end = 2.0 * PI / q as f64;
+        let fixed = match setup.integration.method {
+            Method::Rk4 => Some(Grid::uniform(0.0, t_end, spr / q)),
+            Method::Dp45 => None,
+        };
+        Ok(Interval {
+            system,
+            shift,
+            t_end,
+            setup,
+            fixed,
+        })
+    }
+
+    /// The grid on which the batch at `s` is integrated: uniform for RK4; for DP45 the
+    /// grid that error control picks for the unperturbed column s, so all perturbed
+    /// columns take the same steps.
+    fn grid(&self, s: &[f64]) -> Result<Grid, ShootingError> {
+        if let Some(g) = &self.fixed {
+            return Ok(g.clone());
+        }
+        let n = self.system.states();
+        let k = self.system.trim_integrands();
+        let ode = ShootingOde {
+            system: self.system,
+            controls: &s[n..],
+        };
+        let mut y0 = s[..n].to_vec();
+        y0.extend(std::iter::repeat_n(0.0, k));
+        let ic = self.setup.integration;
+        let h0 = 2.0 * PI / ic.steps_per_rev as f64;
+        adaptive_grid(&ode, &y0, 0.0, self.t_end, ic.rtol, ic.atol, h0, 10_000_000)
+            .map_err(ShootingError::Grid)
+    }
+
+    /// E(s) from the result column `y = [x(T); means]`.
+    fn residual(&self, s: &[f64], y: &[f64]) -> Vec<f64> {
+        let n = self.system.states();
+        let nc = self.system.controls();
+        let mut e = vec![0.0; n + nc];
+        let mut px = vec![0.0; n];
+        self.shift.apply(&s[..n], &mut px);
+        for i in 0..n {
+            e[i] = y[i] - px[i];
+        }
+        self.system.trim_error(&y[n..], &s[n..], &mut e[n..]);
+        e
+    }
+
+    /// [x(T); δ] (the solution vector y of Eq. 25).
+    fn solution_vector(&self, s: &[f64], y: &[f64]) -> Vec<f64> {
+        let n = self.system.states();
+        let nc = self.system.controls();
+        let mut v = vec![0.0; n + nc];
+        v[..n].copy_from_slice(&y[..n]);
+        self.system.trim_error(&y[n..], &s[n..], &mut v[n..]);
+        v
+    }
+}
+
+fn norm(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+/// Power-of-two scale that brings `m` near 1 (exact in floating point).
+fn pow2_scale(m: f64) -> f64 {
+    if m > 0.0 && m.is_finite() {
+        (-(m.log2().round())).exp2()
+    } else {
+        1.0
+    }
+}
+
+/// Counts wall time spent inside the farm.
+struct TimedFarm<'f> {
+    farm: &'f mut dyn Farm,
+    seconds: f64,
+    integrations: usize,
+}
+
+impl TimedFarm<'_> {
+    fn run(&mut self, plan: &IntegrationPlan, b: &ColumnBatch) -> Result<ColumnResults, FarmError> {
+        let t = Instant::now();
+        let r = self.farm.integrate(plan, b);
+        self.seconds += t.elapsed().as_secs_f64();
+        self.integrations += b.count;
+        r
+    }
+}
+
+/// Finds the periodic trim from `start = (x(0), c)`. `observer` sees each iteration.
+pub fn solve_trim<S: PeriodicSystem>(
+    system: &S,
+    farm: &mut dyn Farm,
+    setup: &ShootingSetup,
+    start: (Vec<f64>, Vec<f64>),
+    observer: &mut dyn FnMut(&IterationRecord),
+) -> Result<TrimSolution, ShootingError> {
+    let t_total = Instant::now();
+    let n = system.states();
+    let nc = system.controls();
+    let m = n + nc;
+    assert_eq!(start.0.len(), n, "initial state length");
+    assert_eq!(start.1.len(), nc, "initial controls length");
+    let iv = Interval::new(system, *setup)?;
+    let cfg = setup.newton;
+    let mut farm = TimedFarm {
+        farm,
+        seconds: 0.0,
+        integrations: 0,
+    };
+
+    let mut s: Vec<f64> = start.0.into_iter().chain(start.1).collect();
+    let mut history = Vec::new();
+
+    loop {
+        let iteration = history.len();
+        // Eq. (30): M perturbed columns, then s itself.
+        let grid = iv.grid(&s)?;
+        let grid_steps = grid.steps();
+        let plan = IntegrationPlan {
+            method: setup.integration.method,
+            grid,
+        };
+        let mut data = Vec::with_capacity(m * (m + 1));
+        let mut eps = Vec::with_capacity(m);
+        for i in 0..m {
+            let mut col = s.clone();
+            let step = cfg.perturbation * s[i].abs().max(1.0);
+            col[i] = s[i] + step;
+            eps.push(col[i] - s[i]); // the step actually representable
+            data.extend_from_slice(&col);
+        }
+        data.extend_from_slice(&s);
+        let batch = ColumnBatch::new(m, m + 1, data);
+        let res = farm.run(&plan, &batch).map_err(ShootingError::Farm)?;
+        let y_nom = res.column(m);
+        let e = iv.residual(&s, y_nom);
+        let rnorm = norm(&e);
+        let base = iv.solution_vector(&s, y_nom);
+        // Eq. (26): Φ column i = (yⁱ − y)/εᵢ.
+        let mut phi = Mat::<f64>::zeros(m, m);
+        for (i, &ei) in eps.iter().enumerate() {
+            let yi = iv.solution_vector(&batch.column(i).to_vec(), res.column(i));
+            for r in 0..m {
+                phi[(r, i)] = (yi[r] - base[r]) / ei;
+            }
+        }
+        let mut jac = phi.clone();
+        for r in 0..n {
+            jac[(r, iv.shift.source(r))] -= 1.0;
+        }
+        // Equilibrate: columns first, then rows, by powers of two.
+        let col_scale: Vec<f64> = (0..m)
+            .map(|j| pow2_scale((0..m).map(|i| jac[(i, j)].abs()).fold(0.0, f64::max)))
+            .collect();
+        let row_scale: Vec<f64> = (0..m)
+            .map(|i| {
+                pow2_scale(
+                    (0..m)
+                        .map(|j| (jac[(i, j)] * col_scale[j]).abs())
+                        .fold(0.0, f64::max),
+                )
+            })
+            .collect();
+
+        let make_solution = |s: &Vec<f64>,
+                             history: &Vec<IterationRecord>,
+                             farm: &TimedFarm,
+                             converged: bool,
+                             phi: Mat<f64>,
+                             jac: Mat<f64>| {
+            let wall = t_total.elapsed().as_secs_f64();
+            TrimSolution {
+                theory: setup.theory,
+                converged,
+                states: n,
+                s: s.clone(),
+                residual_norm: rnorm,
+                history: history.clone(),
+                phi,
+                jacobian: jac,
+                row_scale: row_scale.clone(),
+                col_scale: col_scale.clone(),
+                perturbations: eps.clone(),
+                integrations: farm.integrations,
+                interval: iv.t_end,
+                grid_steps,
+                timing: ShootingTiming {
+                    integrate_s: farm.seconds,
+                    serial_s: (wall - farm.seconds).max(0.0),
+                },
+            }
+        };
+
+        if !rnorm.is_finite() {
+            let rec = IterationRecord {
+                iteration,
+                residual_norm: rnorm,
+                damping: None,
+                step_norm: None,
+                trials: 0,
+            };
+            observer(&rec);
+            history.push(rec);
+            return Err(ShootingError::NotConverged {
+                reason: "the residual is not finite".into(),
+                solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+            });
+        }
+        if rnorm <= cfg.tolerance {
+            let rec = IterationRecord {
+                iteration,
+                residual_norm: rnorm,
+                damping: None,
+                step_norm: None,
+                trials: 0,
+            };
+            observer(&rec);
+            history.push(rec);
+            return Ok(make_solution(&s, &history, &farm, true, phi, jac));
+        }
+        if iteration + 1 >= cfg.max_iterations {
+            let rec = IterationRecord {
+                iteration,
+                residual_norm: rnorm,
+                damping: None,
+                step_norm: None,
+                trials: 0,
+            };
+            observer(&rec);
+            history.push(rec);
+            return Err(ShootingError::NotConverged {
+                reason: format!(
+                    "{} iterations without reaching ‖E‖ ≤ {:e} (last ‖E‖ = {rnorm:.3e})",
+                    cfg.max_iterations, cfg.tolerance
+                ),
+                solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+            });
+        }
+
+        // Newton direction Δ = Φ⁻¹ E via diag(r) J diag(c) z = diag(r) E, Δ = diag(c) z.
+        let scaled = Mat::from_fn(m, m, |i, j| row_scale[i] * jac[(i, j)] * col_scale[j]);
+        let rhs = Mat::from_fn(m, 1, |i, _| row_scale[i] * e[i]);
+        let z = scaled.partial_piv_lu().solve(&rhs);
+        let delta: Vec<f64> = (0..m).map(|i| col_scale[i] * z[(i, 0)]).collect();
+        if delta.iter().any(|d| !d.is_finite()) {
+            let rec = IterationRecord {
+                iteration,
+                residual_norm: rnorm,
+                damping: None,
+                step_norm: None,
+                trials: 0,
+            };
+            observer(&rec);
+            history.push(rec);
+            return Err(ShootingError::NotConverged {
+                reason: "the Newton Jacobian is singular".into(),
+                solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+            });
+        }
+
+        // Damped step, Eq. (28): halve χ until ‖E‖ decreases.
+        let mut chi = 1.0;
+        let mut trials = 0;
+        let accepted = loop {
+            let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
+            trials += 1;
+            let tnorm = match trial_residual(&iv, &mut farm, &trial) {
+                Ok(v) => norm(&v),
+                Err(ShootingError::Farm(FarmError::NonFinite(_))) | Err(ShootingError::Grid(_)) => {
+                    f64::INFINITY
+                }
+                Err(other) => return Err(other),
+            };
+            if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
+                break Some(trial);
+            }
+            chi *= 0.5;
+            if chi < cfg.min_damping {
+                break None;
+            }
+        };
+        let step_norm = chi * norm(&delta);
+        let rec = IterationRecord {
+            iteration,
+            residual_norm: rnorm,
+            damping: Some(chi),
+            step_norm: Some(step_norm),
+            trials,
+        };
+        observer(&rec);
+        history.push(rec);
+        match accepted {
+            Some(t) => s = t,
+            None => {
+                return Err(ShootingError::NotConverged {
+                    reason: format!(
+                        "the line search found no decrease of ‖E‖ = {rnorm:.3e} down to damping {:e}",
+                        cfg.min_damping
+                    ),
+                    solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+                });
+            }
+        }
+    }
+}
+
+/// E at a trial point: the unperturbed column alone.
+fn trial_residual<S: PeriodicSystem>(
+    iv: &Interval<'_, S>,
+    farm: &mut TimedFarm,
+    s: &[f64],
+) -> Result<Vec<f64>, ShootingError> {
+    let grid = iv.grid(s)?;
+    let plan = IntegrationPlan {
+        method: iv.setup.integration.method,
+        grid,
+    };
+    let batch = ColumnBatch::new(s.len(), 1, s.to_vec());
+    let res = farm.run(&plan, &batch).map_err(ShootingError::Farm)?;
+    Ok(iv.residual(s, res.column(0)))
+}
+
+/// The column error of a farm failure, if it was one.
+pub fn column_error(e: &ShootingError) -> Option<&ColumnError> {
+    match e {
+        ShootingError::Farm(FarmError::NonFinite(c)) => Some(c),
+        _ => None,
+    }
+}

@@ -1,0 +1,328 @@
+//! Stability from the equivalent Floquet transition matrix (EFTM) and the reliability
+//! figures of the paper.
+//!
+//! - EFTM F = Pᵀ Φ11 (rotor-model spec §8; the paper's "[P φ(ΔT)]"), a row permutation
+//!   of Φ11; for the classical theory F = Φ11 = φ(2π), the FTM itself.
+//! - Eq. (15): damping σ̄ = (Q/2π) ln|z̄|, frequency ξ̄ = (Q/2π) arg z̄ + jQ, full-period
+//!   multiplier z = z̄^Q (Eq. 14).
+//! - The integer j by the derivative-to-state ratio of the eigenvector's dominant
+//!   component (the paper's adaptation of its Ref. 4): ρ = (A(0) v)_d / v_d,
+//!   j = round((Im ρ − ξ̄)/Q).
+//! - Eq. (32) Jacobian condition number from the SVD; Eq. (34) eigenvalue condition
+//!   ‖x‖‖y‖/|yᵀx| with Fᵀy = λy; Eq. (35) residual ‖Fx − λx‖/‖λx‖.
+
+use crate::permutation::BladeShift;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd;
+use faer::{c64, diag::Diag, Mat, MatRef, Par};
+use std::f64::consts::PI;
+
+/// F = Pᵀ Φ11: row r of Φ11 becomes row `source(r)`… inverted: (Pᵀ x)[source(r)] = x[r].
+pub fn eftm(phi11: MatRef<'_, f64>, shift: &BladeShift) -> Mat<f64> {
+    let n = phi11.nrows();
+    assert_eq!(shift.states(), n);
+    let mut f = Mat::<f64>::zeros(n, n);
+    for r in 0..n {
+        let dst = shift.source(r);
+        for j in 0..n {
+            f[(dst, j)] = phi11[(r, j)];
+        }
+    }
+    f
+}
+
+/// Eq. (32): σ_max / σ_min.
+pub fn condition_number(a: MatRef<'_, f64>) -> f64 {
+    match a.singular_values() {
+        Ok(sv) if !sv.is_empty() => {
+            let max = sv.iter().cloned().fold(0.0, f64::max);
+            let min = sv.iter().cloned().fold(f64::INFINITY, f64::min);
+            if min > 0.0 {
+                max / min
+            } else {
+                f64::INFINITY
+            }
+        }
+        _ => f64::NAN,
+    }
+}
+
+/// Eigenvalues with right (A x = λ x) and left (Aᵀ y = λ y, no conjugate) vectors.
+pub struct Eigenpairs {
+    pub values: Vec<c64>,
+    pub right: Mat<c64>,
+    pub left: Mat<c64>,
+}
+
+/// Eigen-decomposition of a real nonsymmetric matrix (the DGEEV equivalent) by faer.
+pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, String> {
+    let n = a.nrows();
+    assert_eq!(n, a.ncols(), "square matrix");
+    if a.as_ref().has_nan() || !a.as_ref().is_all_finite() {
+        return Err("the matrix has non-finite entries".into());
+    }
+    let mut re = Diag::<f64>::zeros(n);
+    let mut im = Diag::<f64>::zeros(n);
+    let mut ul = Mat::<f64>::zeros(n, n);
+    let mut ur = Mat::<f64>::zeros(n, n);
+    let yes = evd::ComputeEigenvectors::Yes;
+    let mut buf = MemBuffer::new(evd::evd_scratch::<f64>(
+        n,
+        yes,
+        yes,
+        Par::Seq,
+        Default::default(),
+    ));
+    evd::evd_real(
+        a,
+        re.as_mut(),
+        im.as_mut(),
+        Some(ul.as_mut()),
+        Some(ur.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|e| format!("eigenvalue iteration failed: {e:?}"))?;
+    let mut values = vec![c64::new(0.0, 0.0); n];
+    let mut right = Mat::<c64>::zeros(n, n);
+    let mut left = Mat::<c64>::zeros(n, n);
+    let mut j = 0;
+    while j < n {
+        if im[j] == 0.0 || j + 1 == n {
+            values[j] = c64::new(re[j], 0.0);
+            for i in 0..n {
+                right[(i, j)] = c64::new(ur[(i, j)], 0.0);
+                left[(i, j)] = c64::new(ul[(i, j)], 0.0);
+            }
+            j += 1;
+        } else {
+            // Packed pair: λ = re ± i im, right x = u_j ± i u_{j+1}, and (faer follows the
+            // LAPACK convention uᴴA = λuᴴ) left y = conj(u) = l_j ∓ i l_{j+1}.
+            values[j] = c64::new(re[j], im[j]);
+            values[j + 1] = c64::new(re[j], -im[j]);
+            for i in 0..n {
+                right[(i, j)] = c64::new(ur[(i, j)], ur[(i, j + 1)]);
+                right[(i, j + 1)] = c64::new(ur[(i, j)], -ur[(i, j + 1)]);
+                left[(i, j)] = c64::new(ul[(i, j)], -ul[(i, j + 1)]);
+                left[(i, j + 1)] = c64::new(ul[(i, j)], ul[(i, j + 1)]);
+            }
+            j += 2;
+        }
+    }
+    Ok(Eigenpairs {
+        values,
+        right,
+        left,
+    })
+}
+
+fn cnorm(v: impl Iterator<Item = c64>) -> f64 {
+    v.map(|z| z.norm_sqr()).sum::<f64>().sqrt()
+}
+
+/// Eq. (34): ‖x‖‖y‖ / |yᵀx| (1 for a normal matrix, large near a defective one).
+pub fn eigenvalue_condition(x: &[c64], y: &[c64]) -> f64 {
+    let dot: c64 = x.iter().zip(y).map(|(a, b)| a * b).sum();
+    cnorm(x.iter().copied()) * cnorm(y.iter().copied()) / dot.norm()
+}
+
+/// Eq. (35): ‖A x − λ x‖ / ‖λ x‖.
+pub fn eigenpair_residual(a: MatRef<'_, f64>, lambda: c64, x: &[c64]) -> f64 {
+    let n = a.nrows();
+    let mut r = 0.0;
+    for i in 0..n {
+        let mut s = c64::new(0.0, 0.0);
+        for (j, xj) in x.iter().enumerate() {
+            s += xj * a[(i, j)];
+        }
+        r += (s - lambda * x[i]).norm_sqr();
+    }
+    r.sqrt() / (lambda.norm() * cnorm(x.iter().copied()))
+}
+
+/// One Floquet mode from the EFTM.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mode {
+    /// z̄, eigenvalue of the EFTM (of the FTM for the classical theory).
+    pub eigenvalue: c64,
+    /// z = z̄^Q, the full-period Floquet multiplier.
+    pub multiplier: c64,
+    /// σ̄ = (Q/2π) ln|z̄|, per rev.
+    pub damping: f64,
+    /// ξ̄ = (Q/2π) arg z̄ ∈ (−Q/2, Q/2], per rev.
+    pub principal_frequency: f64,
+    /// ξ̄ + jQ with j from the eigenvector-derivative rule, per rev.
+    pub frequency: f64,
+    /// j.
+    pub harmonic: i64,
+    /// Eq. (34).
+    pub condition: f64,
+    /// Eq. (35).
+    pub residual: f64,
+    /// State index of the dominant component used to resolve j.
+    pub dominant_state: usize,
+    /// The right eigenvector (unit 2-norm).
+    pub vector: Vec<c64>,
+}
+
+/// Modes of the EFTM `f` of a system with symmetry order `q` (1 for the classical FTM).
+///
+/// `a0` is A(0) = ∂F/∂x on the periodic orbit at ψ = 0, and `candidates` the states
+/// allowed as dominant components when resolving the frequency's integer multiple.
+/// Sorted least damped first.
+pub fn floquet_modes(
+    f: MatRef<'_, f64>,
+    q: usize,
+    a0: MatRef<'_, f64>,
+    candidates: &[usize],
+) -> Result<Vec<Mode>, String> {
+    let n = f.nrows();
+    let ep = eigenpairs(f)?;
+    let qf = q as f64;
+    let mut modes = Vec::with_capacity(n);
+    for k in 0..n {
+        let z = ep.values[k];
+        let mut x: Vec<c64> = (0..n).map(|i| ep.right[(i, k)]).collect();
+        let y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
+        let xn = cnorm(x.iter().copied());
+        if xn > 0.0 {
+            for v in &mut x {
+                *v /= xn;
+            }
+        }
+        let condition = eigenvalue_condition(&x, &y);
+        let residual = eigenpair_residual(f, z, &x);
+        let damping = qf / (2.0 * PI) * z.norm().ln();
+        let principal = qf / (2.0 * PI) * z.arg();
+        let d = candidates
+            .iter()
+            .copied()
+            .max_by(|&a, &b| x[a].norm().total_cmp(&x[b].norm()))
+            .unwrap_or(0);
+        let mut harmonic = 0;
+        if x[d].norm() > 0.0 {
+            let mut w = c64::new(0.0, 0.0);
+            for (j, xj) in x.iter().enumerate() {
+                w += xj * a0[(d, j)];
+            }
+            let rho = w / x[d];
+            let j = ((rho.im - principal) / qf).round();
+            if j.is_finite() {
+                harmonic = j as i64;
+            }
+        }
+        let mut multiplier = c64::new(1.0, 0.0);
+        for _ in 0..q {
+            multiplier *= z;
+        }
+        modes.push(Mode {
+            eigenvalue: z,
+            multiplier,
+            damping,
+            principal_frequency: principal,
+            frequency: principal + harmonic as f64 * qf,
+            harmonic,
+            condition,
+            residual,
+            dominant_state: d,
+            vector: x,
+        });
+    }
+    modes.sort_by(|a, b| {
+        b.damping
+            .total_cmp(&a.damping)
+            .then(b.frequency.total_cmp(&a.frequency))
+    });
+    Ok(modes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rebuild_checks(a: &Mat<f64>) {
+        let n = a.nrows();
+        let ep = eigenpairs(a.as_ref()).unwrap();
+        for k in 0..n {
+            let lam = ep.values[k];
+            let x: Vec<c64> = (0..n).map(|i| ep.right[(i, k)]).collect();
+            let y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
+            // A x = λ x.
+            assert!(
+                eigenpair_residual(a.as_ref(), lam, &x) < 1e-13,
+                "right pair {k}"
+            );
+            // Aᵀ y = λ y.
+            let at = a.transpose().to_owned();
+            assert!(
+                eigenpair_residual(at.as_ref(), lam, &y) < 1e-13,
+                "left pair {k}"
+            );
+        }
+    }
+
+    #[test]
+    fn eigenpairs_rebuild_their_matrix() {
+        let a = faer::mat![
+            [0.1, 2.0, 0.3, -0.4],
+            [-1.5, 0.2, 0.7, 0.1],
+            [0.4, -0.3, 0.9, 2.2],
+            [0.0, 0.5, -1.7, 0.3]
+        ];
+        rebuild_checks(&a);
+        let b = Mat::from_fn(9, 9, |i, j| {
+            ((i * 7 + j * 3) % 11) as f64 - 5.0 + (i == j) as u8 as f64
+        });
+        rebuild_checks(&b);
+    }
+
+    #[test]
+    fn condition_number_of_a_known_matrix() {
+        // Q diag(10, 2, 0.5) Qᵀ with an orthogonal Q (a Givens rotation and a reflection):
+        // condition 20 exactly.
+        let (c, s) = (0.6, 0.8);
+        let q = faer::mat![[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, -1.0]];
+        let d = faer::mat![[10.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 0.5]];
+        let a = &q * &d * q.transpose();
+        assert!((condition_number(a.as_ref()) - 20.0).abs() < 1e-12);
+        // Singular: infinite.
+        let z = faer::mat![[1.0, 2.0], [2.0, 4.0]];
+        assert!(condition_number(z.as_ref()) > 1e15);
+    }
+
+    #[test]
+    fn eigenvalue_condition_of_a_triangular_matrix() {
+        // [[a, b], [0, d]]: κ(a) = sqrt(1 + (b/(a-d))²) (Wilkinson).
+        let (a, b, d) = (0.9, 3.0, 0.4);
+        let m = faer::mat![[a, b], [0.0, d]];
+        let modes =
+            floquet_modes(m.as_ref(), 1, Mat::<f64>::zeros(2, 2).as_ref(), &[0, 1]).unwrap();
+        let expect = (1.0 + (b / (a - d)).powi(2)).sqrt();
+        for md in &modes {
+            assert!(
+                (md.condition - expect).abs() < 1e-12,
+                "{} vs {expect}",
+                md.condition
+            );
+            assert!(md.residual < 1e-15);
+        }
+        // A normal (symmetric) matrix: condition 1.
+        let s = faer::mat![[2.0, 1.0], [1.0, 3.0]];
+        let modes =
+            floquet_modes(s.as_ref(), 1, Mat::<f64>::zeros(2, 2).as_ref(), &[0, 1]).unwrap();
+        for md in &modes {
+            assert!((md.condition - 1.0).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn eftm_is_p_transpose_times_phi() {
+        let p = BladeShift::new(3, 1, 4);
+        let phi = Mat::from_fn(4, 4, |i, j| (10 * i + j) as f64);
+        // Dense P with (P x)[r] = x[source(r)].
+        let pm = Mat::from_fn(4, 4, |r, j| (p.source(r) == j) as u8 as f64);
+        let expect = pm.transpose() * &phi;
+        assert_eq!(eftm(phi.as_ref(), &p), expect);
+    }
+}

@@ -1,0 +1,106 @@
+//! The periodic system the shooting method trims: `x' = F(ψ, x, c)` with period 2π in the
+//! azimuth ψ, controls `c`, Q-fold blade symmetry, and trim integrands whose average over
+//! the shooting interval gives the trim error δ (the paper's Eq. 9).
+
+use crate::permutation::BladeShift;
+use faer::{MatMut, MatRef};
+
+/// A 2π-periodic system with controls and blade symmetry, evaluated on blocks of columns.
+///
+/// Symmetry contract (what fast Floquet theory relies on):
+/// `F(ψ + 2π/Q, P x, c) = P F(ψ, x, c)`, and the trim integrands `h` are invariant,
+/// `h(ψ + 2π/Q, P x, c) = h(ψ, x, c)`.
+pub trait PeriodicSystem: Send + Sync {
+    /// Scratch reused between calls on blocks of one width.
+    type Workspace: Send;
+
+    /// N, structural and aerodynamic states.
+    fn states(&self) -> usize;
+
+    /// c, control inputs; also the number of trim equations (the Newton system is square).
+    fn controls(&self) -> usize;
+
+    /// K, trim integrands accumulated by quadrature alongside the states.
+    fn trim_integrands(&self) -> usize;
+
+    /// The blade permutation of Eq. (22); Q = 1 when the system declares no symmetry.
+    fn symmetry(&self) -> &BladeShift;
+
+    fn workspace(&self, width: usize) -> Self::Workspace;
+
+    /// For every column j: `dx[:, j] = F(t, x[:, j], c[:, j])` and `h[:, j]` = the trim
+    /// integrands. `x`, `dx` are `N × w`, `c` is `controls × w`, `h` is `K × w`.
+    fn rhs_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        dx: MatMut<'_, f64>,
+        h: MatMut<'_, f64>,
+        ws: &mut Self::Workspace,
+    );
+
+    /// δ = f(mean integrands, c), length `controls()`. `means` has length K.
+    fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]);
+
+    /// A starting point for Newton: (x(0), c).
+    fn initial_guess(&self) -> (Vec<f64>, Vec<f64>);
+
+    fn state_names(&self) -> Vec<String>;
+
+    fn control_names(&self) -> Vec<String>;
+
+    /// States whose eigenvector component may serve as the dominant one when the
+    /// frequency's integer multiple is resolved (rotor: flap and lag displacements).
+    fn frequency_states(&self) -> Vec<usize> {
+        (0..self.states()).collect()
+    }
+}
+
+/// A(t) = ∂F/∂x at (t, x, c) by forward differences, evaluated in blocks of
+/// [`crate::columns::CHUNK_WIDTH`] columns (so the result does not depend on who calls).
+pub fn linearize<S: PeriodicSystem>(system: &S, t: f64, x: &[f64], c: &[f64]) -> faer::Mat<f64> {
+    use crate::columns::CHUNK_WIDTH as W;
+    let n = system.states();
+    let nc = system.controls();
+    let k = system.trim_integrands();
+    let mut ws = system.workspace(W);
+    let mut a = faer::Mat::<f64>::zeros(n, n);
+    let cblock: Vec<f64> = (0..W).flat_map(|_| c.iter().copied()).collect();
+    let cref = MatRef::from_column_major_slice(&cblock, nc, W);
+    let mut xb = vec![0.0; n * W];
+    let mut dx = vec![0.0; n * W];
+    let mut h = vec![0.0; k * W];
+    // Column 0 of every block is the unperturbed point, the rest perturb one state each.
+    let mut j0 = 0;
+    while j0 < n {
+        let cnt = (n - j0).min(W - 1);
+        let mut steps = [0.0; W];
+        for col in 0..W {
+            let dst = &mut xb[col * n..(col + 1) * n];
+            dst.copy_from_slice(x);
+            if col >= 1 && col <= cnt {
+                let j = j0 + col - 1;
+                let e = 1e-7 * x[j].abs().max(1.0);
+                dst[j] = x[j] + e;
+                steps[col] = dst[j] - x[j];
+            }
+        }
+        system.rhs_block(
+            t,
+            MatRef::from_column_major_slice(&xb, n, W),
+            cref,
+            MatMut::from_column_major_slice_mut(&mut dx, n, W),
+            MatMut::from_column_major_slice_mut(&mut h, k, W),
+            &mut ws,
+        );
+        for col in 1..=cnt {
+            let j = j0 + col - 1;
+            for i in 0..n {
+                a[(i, j)] = (dx[col * n + i] - dx[i]) / steps[col];
+            }
+        }
+        j0 += cnt;
+    }
+    a
+}
