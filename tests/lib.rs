@@ -1,1 +1,222 @@
-//! Helpers shared by the cross-crate tests.
+//! Helpers shared by the cross-crate tests: deterministic random symmetric systems, a
+//! one-call trim, and eigenvalue-set matching.
+
+use floquet_shared::faer::{c64, Mat};
+use floquet_shared::farm::SequentialFarm;
+use floquet_shared::integrate::{IntegrationConfig, Method};
+use floquet_shared::models::linear::{Harmonic, LinearSystem};
+use floquet_shared::permutation::BladeShift;
+use floquet_shared::shooting::{solve_trim, NewtonConfig, ShootingSetup, Theory, TrimSolution};
+use floquet_shared::stability::{eftm, floquet_modes, Mode};
+use floquet_shared::system::{linearize, PeriodicSystem};
+use std::f64::consts::PI;
+
+/// A small deterministic generator (SplitMix64) so tests need no crate and never flake.
+pub struct Rng(u64);
+
+impl Rng {
+    pub fn new(seed: u64) -> Rng {
+        Rng(seed)
+    }
+
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [-1, 1).
+    pub fn sym(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+}
+
+/// A random linear system with exact Q-fold blade symmetry, built from blade-relative
+/// templates: the block coupling blade q to blade q' is T_{(q'−q) mod Q}(ψ_q), blade q's
+/// coupling to the shared states U(ψ_q), theirs to blade q V(ψ_q), and the shared block
+/// a function of Qψ. Then A(ψ+ΔT) = P A(ψ) Pᵀ holds identically.
+pub fn random_symmetric_linear(
+    seed: u64,
+    q: usize,
+    nb: usize,
+    ns: usize,
+    kmax: u32,
+) -> LinearSystem {
+    let mut rng = Rng::new(seed);
+    let n = q * nb + ns;
+    let mut a0 = Mat::<f64>::zeros(n, n);
+    let mut hc: Vec<Mat<f64>> = (0..=kmax).map(|_| Mat::zeros(n, n)).collect();
+    let mut hs: Vec<Mat<f64>> = (0..=kmax).map(|_| Mat::zeros(n, n)).collect();
+    // Templates: [harmonic 0..=kmax][cos/sin] nb×nb (T_d), nb×ns (U), ns×nb (V).
+    let mut tmpl = |r: usize, c: usize, scale: f64| -> Vec<[Mat<f64>; 2]> {
+        (0..=kmax)
+            .map(|k| {
+                let s = if k == 0 {
+                    scale
+                } else {
+                    0.5 * scale / k as f64
+                };
+                [
+                    Mat::from_fn(r, c, |_, _| s * rng.sym()),
+                    Mat::from_fn(r, c, |_, _| if k == 0 { 0.0 } else { s * rng.sym() }),
+                ]
+            })
+            .collect()
+    };
+    let t: Vec<Vec<[Mat<f64>; 2]>> = (0..q).map(|_| tmpl(nb, nb, 0.4)).collect();
+    let u = tmpl(nb, ns, 0.3);
+    let v = tmpl(ns, nb, 0.3);
+    // Adds template `tm` evaluated at ψ + θ into rows r0.., cols c0...
+    let mut place = |tm: &Vec<[Mat<f64>; 2]>, theta: f64, r0: usize, c0: usize| {
+        for (k, [tc, ts]) in tm.iter().enumerate() {
+            let (sk, ck) = (k as f64 * theta).sin_cos();
+            for i in 0..tc.nrows() {
+                for j in 0..tc.ncols() {
+                    if k == 0 {
+                        a0[(r0 + i, c0 + j)] += tc[(i, j)];
+                    } else {
+                        hc[k][(r0 + i, c0 + j)] += tc[(i, j)] * ck + ts[(i, j)] * sk;
+                        hs[k][(r0 + i, c0 + j)] += -tc[(i, j)] * sk + ts[(i, j)] * ck;
+                    }
+                }
+            }
+        }
+    };
+    for b in 0..q {
+        let theta = 2.0 * PI * b as f64 / q as f64;
+        for (d, td) in t.iter().enumerate() {
+            let b2 = (b + d) % q;
+            place(td, theta, b * nb, b2 * nb);
+        }
+        if ns > 0 {
+            place(&u, theta, b * nb, q * nb);
+            place(&v, theta, q * nb, b * nb);
+        }
+    }
+    // Damping on the diagonal keeps the multipliers moderate.
+    for i in 0..n {
+        a0[(i, i)] -= 0.3;
+    }
+    // The shared block: a function of Qψ only (harmonic Q, if within kmax).
+    for i in 0..ns {
+        for j in 0..ns {
+            a0[(q * nb + i, q * nb + j)] += 0.2 * rng.sym();
+            if (q as u32) <= kmax {
+                hc[q][(q * nb + i, q * nb + j)] += 0.1 * rng.sym();
+            }
+        }
+    }
+    // Forcing: blade template g(ψ_q) with harmonics 0..=kmax, shared constant.
+    let gt: Vec<[Vec<f64>; 2]> = (0..=kmax)
+        .map(|_| {
+            [
+                (0..nb).map(|_| 0.2 * rng.sym()).collect(),
+                (0..nb).map(|_| 0.2 * rng.sym()).collect(),
+            ]
+        })
+        .collect();
+    let mut g0 = vec![0.0; n];
+    let mut gf: Vec<(u32, Vec<f64>, Vec<f64>)> = (1..=kmax)
+        .map(|k| (k, vec![0.0; n], vec![0.0; n]))
+        .collect();
+    for b in 0..q {
+        let theta = 2.0 * PI * b as f64 / q as f64;
+        for (k, [gc, gs]) in gt.iter().enumerate() {
+            let (sk, ck) = (k as f64 * theta).sin_cos();
+            for i in 0..nb {
+                if k == 0 {
+                    g0[b * nb + i] += gc[i];
+                } else {
+                    gf[k - 1].1[b * nb + i] += gc[i] * ck + gs[i] * sk;
+                    gf[k - 1].2[b * nb + i] += -gc[i] * sk + gs[i] * ck;
+                }
+            }
+        }
+    }
+    for i in 0..ns {
+        g0[q * nb + i] = 0.1 * rng.sym();
+    }
+    let harmonics = (1..=kmax as usize)
+        .map(|k| Harmonic {
+            k: k as u32,
+            cos: hc[k].clone(),
+            sin: hs[k].clone(),
+        })
+        .collect();
+    LinearSystem::new(
+        format!("random-q{q}-nb{nb}-ns{ns}"),
+        a0,
+        harmonics,
+        g0,
+        gf,
+        BladeShift::new(q, nb, n),
+    )
+}
+
+pub fn setup(theory: Theory, method: Method, steps_per_rev: usize) -> ShootingSetup {
+    ShootingSetup {
+        theory,
+        integration: IntegrationConfig {
+            method,
+            steps_per_rev,
+            ..IntegrationConfig::default()
+        },
+        newton: NewtonConfig::default(),
+    }
+}
+
+/// Trim from the system's own initial guess on the in-process farm.
+pub fn trim<S: PeriodicSystem>(sys: &S, setup: &ShootingSetup) -> TrimSolution {
+    let mut farm = SequentialFarm::new(sys);
+    solve_trim(sys, &mut farm, setup, sys.initial_guess(), &mut |_| {})
+        .unwrap_or_else(|e| panic!("trim failed: {e}"))
+}
+
+/// The modes of a converged trim: EFTM for fast, FTM for classical.
+pub fn modes<S: PeriodicSystem>(sys: &S, sol: &TrimSolution) -> Vec<Mode> {
+    let (f, q) = match sol.theory {
+        Theory::Fast => (
+            eftm(sol.phi11().as_ref(), sys.symmetry()),
+            sys.symmetry().blades(),
+        ),
+        Theory::Classical => (sol.phi11(), 1),
+    };
+    let a0 = linearize(sys, 0.0, sol.initial_state(), sol.controls());
+    floquet_modes(f.as_ref(), q, a0.as_ref(), &sys.frequency_states()).unwrap()
+}
+
+/// Largest distance from each of `a` to a distinct nearest member of `b`, relative to
+/// max(1, |a|) (greedy matching, closest pairs first).
+pub fn match_sets(a: &[c64], b: &[c64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "eigenvalue counts differ");
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            pairs.push(((x - y).norm() / x.norm().max(1.0), i, j));
+        }
+    }
+    pairs.sort_by(|p, q| p.0.total_cmp(&q.0));
+    let (mut ua, mut ub) = (vec![false; a.len()], vec![false; b.len()]);
+    let mut worst: f64 = 0.0;
+    for (d, i, j) in pairs {
+        if !ua[i] && !ub[j] {
+            ua[i] = true;
+            ub[j] = true;
+            worst = worst.max(d);
+        }
+    }
+    worst
+}
+
+pub fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let num: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt();
+    let den: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-300);
+    num / den
+}

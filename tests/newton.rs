@@ -1,1 +1,184 @@
+//! Damped Newton on the nonlinear test system: quadratic convergence, damping exactly
+//! when the full step would increase the residual, and honest failure reports.
 
+use floquet_shared::columns::{ColumnBatch, IntegrationPlan};
+use floquet_shared::faer::{linalg::solvers::Solve, Mat};
+use floquet_shared::farm::{Farm, SequentialFarm};
+use floquet_shared::integrate::{Grid, Method};
+use floquet_shared::models::duffing::{DuffingParams, DuffingRing};
+use floquet_shared::shooting::{solve_trim, IterationRecord, ShootingError, Theory, TrimSolution};
+use floquet_shared::system::PeriodicSystem;
+use floquet_tests::*;
+
+/// ‖E(s)‖ evaluated independently of the Newton loop: integrate s alone and form
+/// x(ΔT) − P x(0) and δ by hand.
+fn residual_norm(sys: &DuffingRing, s: &[f64]) -> f64 {
+    let n = sys.states();
+    let q = sys.symmetry().blades();
+    let plan = IntegrationPlan {
+        method: Method::Rk4,
+        grid: Grid::uniform(0.0, 2.0 * std::f64::consts::PI / q as f64, 360 / q),
+    };
+    let mut farm = SequentialFarm::new(sys);
+    let r = farm
+        .integrate(&plan, &ColumnBatch::new(s.len(), 1, s.to_vec()))
+        .unwrap();
+    let y = r.column(0);
+    let mut px = vec![0.0; n];
+    sys.symmetry().apply(&s[..n], &mut px);
+    let mut e2 = 0.0;
+    for i in 0..n {
+        e2 += (y[i] - px[i]).powi(2);
+    }
+    let mut d = [0.0; 2];
+    sys.trim_error(&y[n..], &s[n..], &mut d);
+    (e2 + d[0] * d[0] + d[1] * d[1]).sqrt()
+}
+
+fn poor_start(sys: &DuffingRing) -> (Vec<f64>, Vec<f64>) {
+    let n = sys.states();
+    let x: Vec<f64> = (0..n)
+        .map(|i| if i % 2 == 0 { 1.5 } else { -1.0 })
+        .collect();
+    (x, vec![2.0, -1.5])
+}
+
+fn run(sys: &DuffingRing, max_iterations: usize) -> Result<TrimSolution, ShootingError> {
+    let mut st = setup(Theory::Fast, Method::Rk4, 360);
+    st.newton.max_iterations = max_iterations;
+    let mut farm = SequentialFarm::new(sys);
+    solve_trim(sys, &mut farm, &st, poor_start(sys), &mut |_| {})
+}
+
+#[test]
+fn quadratic_convergence_from_a_poor_start() {
+    let sys = DuffingRing::new(DuffingParams::default());
+    let sol = run(&sys, 40).unwrap();
+    let r: Vec<f64> = sol.history.iter().map(|h| h.residual_norm).collect();
+    assert!(r[0] > 1.0, "the start should be poor: ‖E₀‖ = {}", r[0]);
+    assert!(sol.residual_norm <= 1e-11);
+    // Residuals decrease monotonically (the line search guarantees it).
+    for w in r.windows(2) {
+        assert!(w[1] < w[0], "{r:?}");
+    }
+    // In the quadratic regime r_{k+1} ≤ C r_k², until the forward-difference floor.
+    let mut checked = 0;
+    for w in r.windows(2) {
+        if w[0] < 1e-2 && w[1] > 1e-13 {
+            assert!(
+                w[1] <= 10.0 * w[0] * w[0],
+                "not quadratic: {:e} → {:e}",
+                w[0],
+                w[1]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked >= 1, "no iterations in the quadratic regime: {r:?}");
+    // Full steps once close.
+    let last_step = &sol.history[sol.history.len() - 2];
+    assert_eq!(last_step.damping, Some(1.0));
+}
+
+#[test]
+fn damping_is_used_exactly_when_the_full_step_increases_the_residual() {
+    let sys = DuffingRing::new(DuffingParams::default());
+    let sol = run(&sys, 40).unwrap();
+    let k = sol
+        .history
+        .iter()
+        .position(|h| h.damping.is_some_and(|c| c < 1.0))
+        .expect("the poor start must need a damped step");
+    for h in &sol.history[..k] {
+        assert_eq!(h.damping, Some(1.0));
+    }
+    // Reconstruct iterate k and its Newton step outside the solver.
+    let at_k = match run(&sys, k + 1) {
+        Err(ShootingError::NotConverged { solution, .. }) => solution,
+        other => panic!(
+            "expected a stop at iteration {k}, got {:?}",
+            other.map(|_| ())
+        ),
+    };
+    let s = at_k.s.clone();
+    let m = s.len();
+    let rk = residual_norm(&sys, &s);
+    assert!((rk - sol.history[k].residual_norm).abs() <= 1e-12 * rk);
+    // E(s_k) and Δ = J⁻¹ E with an unscaled LU (independent of the solver's scaling).
+    let n = sys.states();
+    let plan = IntegrationPlan {
+        method: Method::Rk4,
+        grid: Grid::uniform(0.0, 2.0 * std::f64::consts::PI / 3.0, 120),
+    };
+    let mut farm = SequentialFarm::new(&sys);
+    let y = farm
+        .integrate(&plan, &ColumnBatch::new(m, 1, s.clone()))
+        .unwrap();
+    let y = y.column(0);
+    let mut e = Mat::<f64>::zeros(m, 1);
+    let mut px = vec![0.0; n];
+    sys.symmetry().apply(&s[..n], &mut px);
+    for i in 0..n {
+        e[(i, 0)] = y[i] - px[i];
+    }
+    let mut d = [0.0; 2];
+    sys.trim_error(&y[n..], &s[n..], &mut d);
+    e[(n, 0)] = d[0];
+    e[(n + 1, 0)] = d[1];
+    let delta = at_k.jacobian.partial_piv_lu().solve(&e);
+    let full: Vec<f64> = (0..m).map(|i| s[i] - delta[(i, 0)]).collect();
+    let r_full = residual_norm(&sys, &full);
+    assert!(
+        !r_full.is_finite() || r_full > (1.0 - 1e-4) * rk,
+        "the full step would have decreased ‖E‖ ({rk:e} → {r_full:e}) yet χ = {:?}",
+        sol.history[k].damping
+    );
+}
+
+#[test]
+fn linear_system_converges_in_one_newton_step() {
+    let sys = random_symmetric_linear(9, 3, 2, 1, 2);
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
+    // The first step is exact but for the forward-difference Jacobian's round-off
+    // (relative ~1e-9 at ε = 1e-7); a second one reaches the tolerance.
+    let r: Vec<f64> = sol.history.iter().map(|h| h.residual_norm).collect();
+    assert!(r.len() <= 3, "{r:?}");
+    assert!(r[1] <= 1e-7 * r[0], "{r:?}");
+}
+
+#[test]
+fn iteration_limit_reports_history() {
+    let sys = DuffingRing::new(DuffingParams::default());
+    let mut seen: Vec<IterationRecord> = Vec::new();
+    let mut st = setup(Theory::Fast, Method::Rk4, 360);
+    st.newton.max_iterations = 2;
+    let mut farm = SequentialFarm::new(&sys);
+    let err = solve_trim(&sys, &mut farm, &st, poor_start(&sys), &mut |r| {
+        seen.push(r.clone())
+    })
+    .unwrap_err();
+    match err {
+        ShootingError::NotConverged { reason, solution } => {
+            assert!(reason.contains("2 iterations"), "{reason}");
+            assert!(!solution.converged);
+            assert_eq!(solution.history.len(), 2);
+            assert_eq!(seen, solution.history);
+        }
+        other => panic!("unexpected {other}"),
+    }
+}
+
+#[test]
+fn steps_per_rev_must_be_a_multiple_of_the_blades() {
+    let sys = DuffingRing::new(DuffingParams::default());
+    let mut farm = SequentialFarm::new(&sys);
+    let err = solve_trim(
+        &sys,
+        &mut farm,
+        &setup(Theory::Fast, Method::Rk4, 100),
+        sys.initial_guess(),
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(matches!(err, ShootingError::Setup(ref m) if m.contains("multiple of the 3 blades")));
+}

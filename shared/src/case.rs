@@ -7,7 +7,7 @@ use crate::integrate::{IntegrationConfig, Method};
 use crate::models::duffing::{DuffingParams, DuffingRing};
 use crate::models::linear::{Harmonic, LinearSystem};
 use crate::permutation::BladeShift;
-use crate::shooting::NewtonConfig;
+use crate::shooting::{NewtonConfig, StabilityJacobian};
 use crate::system::PeriodicSystem;
 use faer::Mat;
 use serde::Deserialize;
@@ -95,6 +95,8 @@ struct NewtonToml {
     max_iterations: Option<i64>,
     tolerance: Option<f64>,
     perturbation: Option<f64>,
+    stability_jacobian: Option<String>,
+    central_perturbation: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -336,6 +338,28 @@ impl Ctx<'_> {
                     ));
                 }
                 c.perturbation = v;
+            }
+            if let Some(v) = t.central_perturbation {
+                self.positive("newton.central_perturbation", v)?;
+                if v >= 1e-1 {
+                    return Err(self.err(
+                        "newton.central_perturbation",
+                        format!("expected a small relative step (< 0.1), found {v}"),
+                    ));
+                }
+                c.central_perturbation = v;
+            }
+            if let Some(v) = t.stability_jacobian {
+                c.stability_jacobian = match v.as_str() {
+                    "central" => StabilityJacobian::Central,
+                    "forward" => StabilityJacobian::Forward,
+                    _ => {
+                        return Err(self.err(
+                            "newton.stability_jacobian",
+                            format!("expected \"central\" or \"forward\", found \"{v}\""),
+                        ))
+                    }
+                };
             }
         }
         Ok(c)

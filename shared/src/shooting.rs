@@ -43,15 +43,41 @@ pub struct NewtonConfig {
     pub perturbation: f64,
     /// The line search gives up below this damping χ.
     pub min_damping: f64,
+    /// How the converged Jacobian (and so the EFTM) is built.
+    pub stability_jacobian: StabilityJacobian,
+    /// Relative step of the central differences: εᵢ = central_perturbation · max(|sᵢ|, 1).
+    pub central_perturbation: f64,
+}
+
+/// The converged Jacobian, from which the EFTM and the reliability figures come.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StabilityJacobian {
+    /// The forward-difference Jacobian of the converged cycle (the paper's procedure;
+    /// error O(ε) ≈ 1e-7).
+    Forward,
+    /// Rebuilt by central differences at the converged point (2M more integrations;
+    /// error O(ε²) ≈ 1e-10).
+    Central,
+}
+
+impl StabilityJacobian {
+    pub fn name(self) -> &'static str {
+        match self {
+            StabilityJacobian::Forward => "forward",
+            StabilityJacobian::Central => "central",
+        }
+    }
 }
 
 impl Default for NewtonConfig {
     fn default() -> Self {
         NewtonConfig {
             max_iterations: 30,
-            tolerance: 1e-10,
+            tolerance: 1e-11,
             perturbation: 1e-7,
             min_damping: 1.0 / 1024.0,
+            stability_jacobian: StabilityJacobian::Central,
+            central_perturbation: 1e-5,
         }
     }
 }
@@ -287,69 +313,100 @@ impl TimedFarm<'_> {
     }
 }
 
-/// Finds the periodic trim from `start = (x(0), c)`. `observer` sees each iteration.
-pub fn solve_trim<S: PeriodicSystem>(
-    system: &S,
-    farm: &mut dyn Farm,
-    setup: &ShootingSetup,
-    start: (Vec<f64>, Vec<f64>),
-    observer: &mut dyn FnMut(&IterationRecord),
-) -> Result<TrimSolution, ShootingError> {
-    let t_total = Instant::now();
-    let n = system.states();
-    let nc = system.controls();
-    let m = n + nc;
-    assert_eq!(start.0.len(), n, "initial state length");
-    assert_eq!(start.1.len(), nc, "initial controls length");
-    let iv = Interval::new(system, *setup)?;
-    let cfg = setup.newton;
-    let mut farm = TimedFarm {
-        farm,
-        seconds: 0.0,
-        integrations: 0,
-    };
+/// The Jacobian at the converged iterate.
+struct Linearization {
+    phi: Mat<f64>,
+    eps: Vec<f64>,
+}
 
-    let mut s: Vec<f64> = start.0.into_iter().chain(start.1).collect();
-    let mut history = Vec::new();
+impl<S: PeriodicSystem> Interval<'_, S> {
+    fn plan(&self, s: &[f64]) -> Result<IntegrationPlan, ShootingError> {
+        Ok(IntegrationPlan {
+            method: self.setup.integration.method,
+            grid: self.grid(s)?,
+        })
+    }
 
-    loop {
-        let iteration = history.len();
-        // Eq. (30): M perturbed columns, then s itself.
-        let grid = iv.grid(&s)?;
-        let grid_steps = grid.steps();
-        let plan = IntegrationPlan {
-            method: setup.integration.method,
-            grid,
-        };
+    /// Eqs. (29)-(31), (26): the M perturbed columns and s itself; returns E(s) and Φ
+    /// by forward differences.
+    fn forward(
+        &self,
+        farm: &mut TimedFarm,
+        s: &[f64],
+        plan: &IntegrationPlan,
+    ) -> Result<(Vec<f64>, Linearization), ShootingError> {
+        let m = s.len();
+        let rel = self.setup.newton.perturbation;
         let mut data = Vec::with_capacity(m * (m + 1));
         let mut eps = Vec::with_capacity(m);
         for i in 0..m {
-            let mut col = s.clone();
-            let step = cfg.perturbation * s[i].abs().max(1.0);
-            col[i] = s[i] + step;
+            let mut col = s.to_vec();
+            col[i] = s[i] + rel * s[i].abs().max(1.0);
             eps.push(col[i] - s[i]); // the step actually representable
             data.extend_from_slice(&col);
         }
-        data.extend_from_slice(&s);
+        data.extend_from_slice(s);
         let batch = ColumnBatch::new(m, m + 1, data);
-        let res = farm.run(&plan, &batch).map_err(ShootingError::Farm)?;
+        let res = farm.run(plan, &batch).map_err(ShootingError::Farm)?;
         let y_nom = res.column(m);
-        let e = iv.residual(&s, y_nom);
-        let rnorm = norm(&e);
-        let base = iv.solution_vector(&s, y_nom);
-        // Eq. (26): Φ column i = (yⁱ − y)/εᵢ.
+        let e = self.residual(s, y_nom);
+        let base = self.solution_vector(s, y_nom);
         let mut phi = Mat::<f64>::zeros(m, m);
         for (i, &ei) in eps.iter().enumerate() {
-            let yi = iv.solution_vector(&batch.column(i).to_vec(), res.column(i));
+            let yi = self.solution_vector(batch.column(i), res.column(i));
             for r in 0..m {
                 phi[(r, i)] = (yi[r] - base[r]) / ei;
             }
         }
+        Ok((e, Linearization { phi, eps }))
+    }
+
+    /// Φ by central differences: 2M columns s ± εᵢ eᵢ, truncation error O(ε²) instead of
+    /// the forward difference's O(ε), for the converged Jacobian the EFTM comes from.
+    fn central(
+        &self,
+        farm: &mut TimedFarm,
+        s: &[f64],
+        plan: &IntegrationPlan,
+    ) -> Result<Linearization, ShootingError> {
+        let m = s.len();
+        let rel = self.setup.newton.central_perturbation;
+        let mut data = Vec::with_capacity(m * 2 * m);
+        let mut eps = Vec::with_capacity(m);
+        for i in 0..m {
+            let h = rel * s[i].abs().max(1.0);
+            let mut plus = s.to_vec();
+            let mut minus = s.to_vec();
+            plus[i] = s[i] + h;
+            minus[i] = s[i] - h;
+            eps.push(plus[i] - minus[i]);
+            data.extend_from_slice(&plus);
+            data.extend_from_slice(&minus);
+        }
+        let batch = ColumnBatch::new(m, 2 * m, data);
+        let res = farm.run(plan, &batch).map_err(ShootingError::Farm)?;
+        let mut phi = Mat::<f64>::zeros(m, m);
+        for (i, &d) in eps.iter().enumerate() {
+            let yp = self.solution_vector(batch.column(2 * i), res.column(2 * i));
+            let ym = self.solution_vector(batch.column(2 * i + 1), res.column(2 * i + 1));
+            for r in 0..m {
+                phi[(r, i)] = (yp[r] - ym[r]) / d;
+            }
+        }
+        Ok(Linearization {
+            phi,
+            eps: eps.iter().map(|d| 0.5 * d).collect(),
+        })
+    }
+
+    /// J = Φ − [P 0; 0 0] (Eq. 26) and its power-of-two equilibration.
+    fn jacobian(&self, phi: &Mat<f64>) -> (Mat<f64>, Vec<f64>, Vec<f64>) {
+        let n = self.system.states();
+        let m = phi.nrows();
         let mut jac = phi.clone();
         for r in 0..n {
-            jac[(r, iv.shift.source(r))] -= 1.0;
+            jac[(r, self.shift.source(r))] -= 1.0;
         }
-        // Equilibrate: columns first, then rows, by powers of two.
         let col_scale: Vec<f64> = (0..m)
             .map(|j| pow2_scale((0..m).map(|i| jac[(i, j)].abs()).fold(0.0, f64::max)))
             .collect();
@@ -362,143 +419,189 @@ pub fn solve_trim<S: PeriodicSystem>(
                 )
             })
             .collect();
+        (jac, row_scale, col_scale)
+    }
+}
 
-        let make_solution = |s: &Vec<f64>,
-                             history: &Vec<IterationRecord>,
-                             farm: &TimedFarm,
-                             converged: bool,
-                             phi: Mat<f64>,
-                             jac: Mat<f64>| {
-            let wall = t_total.elapsed().as_secs_f64();
-            TrimSolution {
-                theory: setup.theory,
-                converged,
-                states: n,
-                s: s.clone(),
-                residual_norm: rnorm,
-                history: history.clone(),
-                phi,
-                jacobian: jac,
-                row_scale: row_scale.clone(),
-                col_scale: col_scale.clone(),
-                perturbations: eps.clone(),
-                integrations: farm.integrations,
-                interval: iv.t_end,
-                grid_steps,
-                timing: ShootingTiming {
-                    integrate_s: farm.seconds,
-                    serial_s: (wall - farm.seconds).max(0.0),
-                },
-            }
+/// Finds the periodic trim from `start = (x(0), c)`. `observer` sees each iteration.
+///
+/// Every Newton iteration integrates the paper's M + 1 columns. At convergence the
+/// Jacobian for stability is, by default, rebuilt by central differences (2M columns;
+/// `NewtonConfig::stability_jacobian`), because the forward difference's O(ε) error would
+/// limit the multipliers to about 1e-7.
+pub fn solve_trim<S: PeriodicSystem>(
+    system: &S,
+    farm: &mut dyn Farm,
+    setup: &ShootingSetup,
+    start: (Vec<f64>, Vec<f64>),
+    observer: &mut dyn FnMut(&IterationRecord),
+) -> Result<TrimSolution, ShootingError> {
+    let t_total = Instant::now();
+    let n = system.states();
+    let nc = system.controls();
+    assert_eq!(start.0.len(), n, "initial state length");
+    assert_eq!(start.1.len(), nc, "initial controls length");
+    let iv = Interval::new(system, *setup)?;
+    let cfg = setup.newton;
+    let mut farm = TimedFarm {
+        farm,
+        seconds: 0.0,
+        integrations: 0,
+    };
+    let mut s: Vec<f64> = start.0.into_iter().chain(start.1).collect();
+    let mut history: Vec<IterationRecord> = Vec::new();
+    // E(s) when the line search already computed it.
+    let mut known: Option<Vec<f64>> = None;
+
+    let finish = |s: Vec<f64>,
+                  rnorm: f64,
+                  history: Vec<IterationRecord>,
+                  farm: &TimedFarm,
+                  converged: bool,
+                  lin: Linearization,
+                  grid_steps: usize|
+     -> TrimSolution {
+        let (jacobian, row_scale, col_scale) = iv.jacobian(&lin.phi);
+        let wall = t_total.elapsed().as_secs_f64();
+        TrimSolution {
+            theory: setup.theory,
+            converged,
+            states: n,
+            s,
+            residual_norm: rnorm,
+            history,
+            phi: lin.phi,
+            jacobian,
+            row_scale,
+            col_scale,
+            perturbations: lin.eps,
+            integrations: farm.integrations,
+            interval: iv.t_end,
+            grid_steps,
+            timing: ShootingTiming {
+                integrate_s: farm.seconds,
+                serial_s: (wall - farm.seconds).max(0.0),
+            },
+        }
+    };
+    let record = |history: &mut Vec<IterationRecord>,
+                  observer: &mut dyn FnMut(&IterationRecord),
+                  rnorm: f64,
+                  step: Option<(f64, f64)>,
+                  trials: usize| {
+        let rec = IterationRecord {
+            iteration: history.len(),
+            residual_norm: rnorm,
+            damping: step.map(|p| p.0),
+            step_norm: step.map(|p| p.1),
+            trials,
         };
+        observer(&rec);
+        history.push(rec);
+    };
 
-        if !rnorm.is_finite() {
-            let rec = IterationRecord {
-                iteration,
-                residual_norm: rnorm,
-                damping: None,
-                step_norm: None,
-                trials: 0,
+    loop {
+        let plan = iv.plan(&s)?;
+        let grid_steps = plan.grid.steps();
+        // Converged at a point the line search already evaluated: only the stability
+        // Jacobian is left to build.
+        if let Some(e) = known.as_ref().filter(|e| norm(e) <= cfg.tolerance) {
+            let rnorm = norm(e);
+            let lin = match cfg.stability_jacobian {
+                StabilityJacobian::Central => iv.central(&mut farm, &s, &plan)?,
+                StabilityJacobian::Forward => iv.forward(&mut farm, &s, &plan)?.1,
             };
-            observer(&rec);
-            history.push(rec);
+            record(&mut history, observer, rnorm, None, 0);
+            return Ok(finish(s, rnorm, history, &farm, true, lin, grid_steps));
+        }
+        let (e, lin) = iv.forward(&mut farm, &s, &plan)?;
+        let rnorm = norm(&e);
+        if !rnorm.is_finite() {
+            record(&mut history, observer, rnorm, None, 0);
+            let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
             return Err(ShootingError::NotConverged {
                 reason: "the residual is not finite".into(),
-                solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+                solution: Box::new(sol),
             });
         }
         if rnorm <= cfg.tolerance {
-            let rec = IterationRecord {
-                iteration,
-                residual_norm: rnorm,
-                damping: None,
-                step_norm: None,
-                trials: 0,
+            let lin = match cfg.stability_jacobian {
+                StabilityJacobian::Central => iv.central(&mut farm, &s, &plan)?,
+                StabilityJacobian::Forward => lin,
             };
-            observer(&rec);
-            history.push(rec);
-            return Ok(make_solution(&s, &history, &farm, true, phi, jac));
+            record(&mut history, observer, rnorm, None, 0);
+            return Ok(finish(s, rnorm, history, &farm, true, lin, grid_steps));
         }
-        if iteration + 1 >= cfg.max_iterations {
-            let rec = IterationRecord {
-                iteration,
-                residual_norm: rnorm,
-                damping: None,
-                step_norm: None,
-                trials: 0,
-            };
-            observer(&rec);
-            history.push(rec);
+        if history.len() + 1 >= cfg.max_iterations {
+            record(&mut history, observer, rnorm, None, 0);
+            let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
             return Err(ShootingError::NotConverged {
                 reason: format!(
                     "{} iterations without reaching ‖E‖ ≤ {:e} (last ‖E‖ = {rnorm:.3e})",
                     cfg.max_iterations, cfg.tolerance
                 ),
-                solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+                solution: Box::new(sol),
             });
         }
 
-        // Newton direction Δ = Φ⁻¹ E via diag(r) J diag(c) z = diag(r) E, Δ = diag(c) z.
+        // Newton direction Δ = J⁻¹ E via diag(r) J diag(c) z = diag(r) E, Δ = diag(c) z.
+        let m = s.len();
+        let (jac, row_scale, col_scale) = iv.jacobian(&lin.phi);
         let scaled = Mat::from_fn(m, m, |i, j| row_scale[i] * jac[(i, j)] * col_scale[j]);
         let rhs = Mat::from_fn(m, 1, |i, _| row_scale[i] * e[i]);
         let z = scaled.partial_piv_lu().solve(&rhs);
         let delta: Vec<f64> = (0..m).map(|i| col_scale[i] * z[(i, 0)]).collect();
         if delta.iter().any(|d| !d.is_finite()) {
-            let rec = IterationRecord {
-                iteration,
-                residual_norm: rnorm,
-                damping: None,
-                step_norm: None,
-                trials: 0,
-            };
-            observer(&rec);
-            history.push(rec);
+            record(&mut history, observer, rnorm, None, 0);
+            let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
             return Err(ShootingError::NotConverged {
                 reason: "the Newton Jacobian is singular".into(),
-                solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+                solution: Box::new(sol),
             });
         }
 
-        // Damped step, Eq. (28): halve χ until ‖E‖ decreases.
+        // Damped step, Eq. (28): halve χ until ‖E‖ decreases enough (Armijo, 1e-4).
         let mut chi = 1.0;
         let mut trials = 0;
         let accepted = loop {
             let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
             trials += 1;
-            let tnorm = match trial_residual(&iv, &mut farm, &trial) {
-                Ok(v) => norm(&v),
+            let te = match trial_residual(&iv, &mut farm, &trial) {
+                Ok(v) => Some(v),
                 Err(ShootingError::Farm(FarmError::NonFinite(_))) | Err(ShootingError::Grid(_)) => {
-                    f64::INFINITY
+                    None
                 }
                 Err(other) => return Err(other),
             };
+            let tnorm = te.as_ref().map_or(f64::INFINITY, |v| norm(v));
             if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
-                break Some(trial);
+                break Some((trial, te));
             }
             chi *= 0.5;
             if chi < cfg.min_damping {
                 break None;
             }
         };
-        let step_norm = chi * norm(&delta);
-        let rec = IterationRecord {
-            iteration,
-            residual_norm: rnorm,
-            damping: Some(chi),
-            step_norm: Some(step_norm),
+        record(
+            &mut history,
+            observer,
+            rnorm,
+            Some((chi, chi * norm(&delta))),
             trials,
-        };
-        observer(&rec);
-        history.push(rec);
+        );
         match accepted {
-            Some(t) => s = t,
+            Some((t, te)) => {
+                s = t;
+                known = te;
+            }
             None => {
+                let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
                 return Err(ShootingError::NotConverged {
                     reason: format!(
                         "the line search found no decrease of ‖E‖ = {rnorm:.3e} down to damping {:e}",
                         cfg.min_damping
                     ),
-                    solution: Box::new(make_solution(&s, &history, &farm, false, phi, jac)),
+                    solution: Box::new(sol),
                 });
             }
         }
