@@ -217,7 +217,7 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
             Theory::Classical => (BladeShift::identity(n), 1),
         };
         let spr = setup.integration.steps_per_rev;
-        if spr == 0 || spr % q != 0 {
+        if spr == 0 || !spr.is_multiple_of(q) {
             return Err(ShootingError::Setup(format!(
                 "steps per rev ({spr}) must be a positive multiple of the {q} blades so that \
                  fast and classical runs share one step size"

@@ -151,12 +151,12 @@ pub fn adaptive_grid<O: BlockOde>(
             eval(ode, tn, ynew, &mut tail[0], 1, &mut ws);
         }
         let mut acc = 0.0;
-        for i in 0..dim {
+        for (i, (yi, yn)) in y.iter().zip(&s.ynew).enumerate() {
             let mut e = 0.0;
             for (j, ej) in E.iter().enumerate() {
                 e += ej * s.k[j][i];
             }
-            let sc = atol + rtol * y[i].abs().max(s.ynew[i].abs());
+            let sc = atol + rtol * yi.abs().max(yn.abs());
             let r = h * e / sc;
             acc += r * r;
         }

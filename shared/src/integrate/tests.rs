@@ -62,9 +62,8 @@ impl Analytic for Modulated {
 fn run<O: Analytic>(ode: &O, method: Method, y0: &[f64], t1: f64, n: usize) -> f64 {
     let grid = Grid::uniform(0.0, t1, n);
     let mut y = y0.to_vec();
-    let mut ws = ode.workspace(1);
     let mut st = Stages::new(ode.dim(), 1);
-    integrate_on_grid(ode, method, &grid, &mut y, 1, &mut ws, &mut st).unwrap();
+    integrate_on_grid(ode, method, &grid, &mut y, 1, &mut (), &mut st).unwrap();
     let ex = ode.exact(y0, t1);
     y.iter()
         .zip(&ex)

@@ -1,0 +1,164 @@
+//! Black-box tests of the real `floquet` binary: outputs, JSON fields, exit codes and
+//! messages for bad input.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn floquet(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_floquet"))
+        .args(args)
+        .output()
+        .expect("run floquet")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn temp(name: &str, contents: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("floquet-cli-{}-{name}", std::process::id()));
+    std::fs::write(&p, contents).unwrap();
+    p
+}
+
+fn case_path(name: &str) -> String {
+    format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+#[test]
+fn default_analysis_runs() {
+    let o = floquet(&["analyze"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("duffing-ring") && out.contains("converged after"), "{out}");
+    assert!(out.contains("Modes") && out.contains("Trim controls"), "{out}");
+}
+
+#[test]
+fn json_has_the_documented_fields() {
+    let j = std::env::temp_dir().join(format!("floquet-cli-{}-out.json", std::process::id()));
+    let o = floquet(&["analyze", "duffing-ring", "--json", j.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{:?}", text(&o));
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    assert_eq!(v["case"], "duffing-ring");
+    assert_eq!(v["theory"], "fast");
+    assert_eq!(v["workers"], 0);
+    assert_eq!(v["blades"], 3);
+    assert_eq!(v["states"], 7);
+    assert_eq!(v["controls"], 2);
+    assert_eq!(v["order"], 9);
+    let t = &v["trim"];
+    assert_eq!(t["converged"], true);
+    assert!(t["iterations"].as_u64().unwrap() >= 2);
+    assert!(t["residual_norm"].as_f64().unwrap() <= 1e-11);
+    assert_eq!(t["controls"].as_array().unwrap().len(), 2);
+    assert_eq!(t["control_names"].as_array().unwrap().len(), 2);
+    assert_eq!(t["initial_state"].as_array().unwrap().len(), 7);
+    assert!(t["jacobian_condition"].as_f64().unwrap() >= 1.0);
+    assert!(t["history"][0]["residual_norm"].as_f64().unwrap() > 0.0);
+    let modes = v["stability"]["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 7);
+    for m in modes {
+        for key in ["eigenvalue", "multiplier"] {
+            assert_eq!(m[key].as_array().unwrap().len(), 2, "{key}");
+        }
+        for key in ["damping", "frequency", "condition", "residual"] {
+            assert!(m[key].is_f64(), "{key}: {m}");
+        }
+        // multiplier = eigenvalue^Q.
+        let (a, b) = (m["eigenvalue"][0].as_f64().unwrap(), m["eigenvalue"][1].as_f64().unwrap());
+        let z = (a * a * a - 3.0 * a * b * b, 3.0 * a * a * b - b * b * b);
+        assert!((z.0 - m["multiplier"][0].as_f64().unwrap()).abs() < 1e-14);
+        assert!((z.1 - m["multiplier"][1].as_f64().unwrap()).abs() < 1e-14);
+    }
+    for key in ["wall_s", "integrate_s", "serial_s"] {
+        assert!(v["timing"][key].as_f64().unwrap() >= 0.0, "{key}");
+    }
+    assert!(v["timing"]["integrations"].as_u64().unwrap() > 0);
+    let _ = std::fs::remove_file(j);
+}
+
+#[test]
+fn case_files_and_overrides() {
+    let p = case_path("hill-ring-q3.toml");
+    for extra in [&["--theory", "classical"][..], &["--integrator", "dp45", "--rtol", "1e-9"][..]] {
+        let mut args = vec!["analyze", p.as_str()];
+        args.extend_from_slice(extra);
+        let o = floquet(&args);
+        assert!(o.status.success(), "{extra:?}: {:?}", text(&o));
+    }
+}
+
+#[test]
+fn cases_are_listed_with_orders() {
+    let o = floquet(&["cases"]);
+    let (out, _) = text(&o);
+    assert!(o.status.success());
+    for name in ["duffing-ring", "duffing-ring-q4", "hill-ring-q3", "mathieu"] {
+        assert!(out.contains(name), "{out}");
+    }
+    assert!(out.lines().any(|l| l.starts_with("duffing-ring ") && l.contains(" 9 ")), "{out}");
+}
+
+fn assert_input_error(o: &Output, needles: &[&str]) {
+    let (out, err) = text(o);
+    assert_eq!(o.status.code(), Some(2), "stdout {out}\nstderr {err}");
+    for n in needles {
+        assert!(err.contains(n), "missing `{n}` in: {err}");
+    }
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_input_exits_2_with_a_clear_message() {
+    assert_input_error(&floquet(&["analyze", "no/such/case.toml"]), &["no/such/case.toml", "no such file"]);
+    assert_input_error(&floquet(&["analyze", "nonesuch"]), &["nonesuch", "built-in", "mathieu"]);
+    let syntax = temp("syntax.toml", "kind = \"linear\"\nstates = = 2\n");
+    assert_input_error(&floquet(&["analyze", syntax.to_str().unwrap()]), &[syntax.to_str().unwrap(), "line 2"]);
+    let unknown = temp("unknown.toml", "kind = \"duffing\"\n[duffing]\nomgea = 1.0\n");
+    assert_input_error(&floquet(&["analyze", unknown.to_str().unwrap()]), &["omgea", "unknown field"]);
+    let asym = temp(
+        "asym.toml",
+        "kind = \"linear\"\nstates = 2\n[symmetry]\nblades = 2\nstates_per_blade = 1\n[matrix]\na0 = [[-1.0, 0.0], [0.0, -2.0]]\n",
+    );
+    assert_input_error(&floquet(&["analyze", asym.to_str().unwrap()]), &["`symmetry`", "does not hold"]);
+    assert_input_error(&floquet(&["analyze", "--steps-per-rev", "100"]), &["--steps-per-rev", "multiple of the 3 blades"]);
+    assert_input_error(&floquet(&["analyze", "--rtol", "2"]), &["--rtol"]);
+    assert_input_error(&floquet(&["analyze", "--theory", "slow"]), &["slow"]);
+    for p in [syntax, unknown, asym] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+#[test]
+fn non_convergence_exits_3_with_history() {
+    let c = temp("maxit.toml", "kind = \"duffing\"\n[newton]\nmax_iterations = 2\n");
+    let j = std::env::temp_dir().join(format!("floquet-cli-{}-maxit.json", std::process::id()));
+    let o = floquet(&["analyze", c.to_str().unwrap(), "--json", j.to_str().unwrap()]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(3), "{out}\n{err}");
+    assert!(err.contains("did not converge"), "{err}");
+    assert!(out.contains("NOT converged"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    assert_eq!(v["trim"]["converged"], false);
+    assert_eq!(v["trim"]["history"].as_array().unwrap().len(), 2);
+    assert!(v["stability"].is_null());
+    let _ = std::fs::remove_file(c);
+    let _ = std::fs::remove_file(j);
+}
+
+#[test]
+fn non_finite_integration_names_column_and_step() {
+    let c = temp(
+        "blowup.toml",
+        "kind = \"linear\"\nstates = 1\n[matrix]\na0 = [[10000.0]]\n[forcing]\ng0 = [1.0]\n",
+    );
+    let o = floquet(&["analyze", c.to_str().unwrap()]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(4), "{out}\n{err}");
+    assert!(err.contains("non-finite") && err.contains("column") && err.contains("step"), "{err}");
+    let _ = std::fs::remove_file(c);
+}
