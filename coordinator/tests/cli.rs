@@ -33,14 +33,26 @@ fn default_analysis_runs() {
     let o = floquet(&["analyze"]);
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
-    assert!(out.contains("duffing-ring") && out.contains("converged after"), "{out}");
-    assert!(out.contains("Modes") && out.contains("Trim controls"), "{out}");
+    assert!(
+        out.contains("duffing-ring") && out.contains("converged after"),
+        "{out}"
+    );
+    assert!(
+        out.contains("Modes") && out.contains("Trim controls"),
+        "{out}"
+    );
 }
 
 #[test]
 fn json_has_the_documented_fields() {
     let j = std::env::temp_dir().join(format!("floquet-cli-{}-out.json", std::process::id()));
-    let o = floquet(&["analyze", "duffing-ring", "--json", j.to_str().unwrap(), "--quiet"]);
+    let o = floquet(&[
+        "analyze",
+        "duffing-ring",
+        "--json",
+        j.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert!(o.status.success(), "{:?}", text(&o));
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
     assert_eq!(v["case"], "duffing-ring");
@@ -69,7 +81,10 @@ fn json_has_the_documented_fields() {
             assert!(m[key].is_f64(), "{key}: {m}");
         }
         // multiplier = eigenvalue^Q.
-        let (a, b) = (m["eigenvalue"][0].as_f64().unwrap(), m["eigenvalue"][1].as_f64().unwrap());
+        let (a, b) = (
+            m["eigenvalue"][0].as_f64().unwrap(),
+            m["eigenvalue"][1].as_f64().unwrap(),
+        );
         let z = (a * a * a - 3.0 * a * b * b, 3.0 * a * a * b - b * b * b);
         assert!((z.0 - m["multiplier"][0].as_f64().unwrap()).abs() < 1e-14);
         assert!((z.1 - m["multiplier"][1].as_f64().unwrap()).abs() < 1e-14);
@@ -84,7 +99,10 @@ fn json_has_the_documented_fields() {
 #[test]
 fn case_files_and_overrides() {
     let p = case_path("hill-ring-q3.toml");
-    for extra in [&["--theory", "classical"][..], &["--integrator", "dp45", "--rtol", "1e-9"][..]] {
+    for extra in [
+        &["--theory", "classical"][..],
+        &["--integrator", "dp45", "--rtol", "1e-9"][..],
+    ] {
         let mut args = vec!["analyze", p.as_str()];
         args.extend_from_slice(extra);
         let o = floquet(&args);
@@ -100,7 +118,11 @@ fn cases_are_listed_with_orders() {
     for name in ["duffing-ring", "duffing-ring-q4", "hill-ring-q3", "mathieu"] {
         assert!(out.contains(name), "{out}");
     }
-    assert!(out.lines().any(|l| l.starts_with("duffing-ring ") && l.contains(" 9 ")), "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("duffing-ring ") && l.contains(" 9 ")),
+        "{out}"
+    );
 }
 
 fn assert_input_error(o: &Output, needles: &[&str]) {
@@ -114,18 +136,39 @@ fn assert_input_error(o: &Output, needles: &[&str]) {
 
 #[test]
 fn bad_input_exits_2_with_a_clear_message() {
-    assert_input_error(&floquet(&["analyze", "no/such/case.toml"]), &["no/such/case.toml", "no such file"]);
-    assert_input_error(&floquet(&["analyze", "nonesuch"]), &["nonesuch", "built-in", "mathieu"]);
+    assert_input_error(
+        &floquet(&["analyze", "no/such/case.toml"]),
+        &["no/such/case.toml", "no such file"],
+    );
+    assert_input_error(
+        &floquet(&["analyze", "nonesuch"]),
+        &["nonesuch", "built-in", "mathieu"],
+    );
     let syntax = temp("syntax.toml", "kind = \"linear\"\nstates = = 2\n");
-    assert_input_error(&floquet(&["analyze", syntax.to_str().unwrap()]), &[syntax.to_str().unwrap(), "line 2"]);
-    let unknown = temp("unknown.toml", "kind = \"duffing\"\n[duffing]\nomgea = 1.0\n");
-    assert_input_error(&floquet(&["analyze", unknown.to_str().unwrap()]), &["omgea", "unknown field"]);
+    assert_input_error(
+        &floquet(&["analyze", syntax.to_str().unwrap()]),
+        &[syntax.to_str().unwrap(), "line 2"],
+    );
+    let unknown = temp(
+        "unknown.toml",
+        "kind = \"duffing\"\n[duffing]\nomgea = 1.0\n",
+    );
+    assert_input_error(
+        &floquet(&["analyze", unknown.to_str().unwrap()]),
+        &["omgea", "unknown field"],
+    );
     let asym = temp(
         "asym.toml",
         "kind = \"linear\"\nstates = 2\n[symmetry]\nblades = 2\nstates_per_blade = 1\n[matrix]\na0 = [[-1.0, 0.0], [0.0, -2.0]]\n",
     );
-    assert_input_error(&floquet(&["analyze", asym.to_str().unwrap()]), &["`symmetry`", "does not hold"]);
-    assert_input_error(&floquet(&["analyze", "--steps-per-rev", "100"]), &["--steps-per-rev", "multiple of the 3 blades"]);
+    assert_input_error(
+        &floquet(&["analyze", asym.to_str().unwrap()]),
+        &["`symmetry`", "does not hold"],
+    );
+    assert_input_error(
+        &floquet(&["analyze", "--steps-per-rev", "100"]),
+        &["--steps-per-rev", "multiple of the 3 blades"],
+    );
     assert_input_error(&floquet(&["analyze", "--rtol", "2"]), &["--rtol"]);
     assert_input_error(&floquet(&["analyze", "--theory", "slow"]), &["slow"]);
     for p in [syntax, unknown, asym] {
@@ -135,9 +178,17 @@ fn bad_input_exits_2_with_a_clear_message() {
 
 #[test]
 fn non_convergence_exits_3_with_history() {
-    let c = temp("maxit.toml", "kind = \"duffing\"\n[newton]\nmax_iterations = 2\n");
+    let c = temp(
+        "maxit.toml",
+        "kind = \"duffing\"\n[newton]\nmax_iterations = 2\n",
+    );
     let j = std::env::temp_dir().join(format!("floquet-cli-{}-maxit.json", std::process::id()));
-    let o = floquet(&["analyze", c.to_str().unwrap(), "--json", j.to_str().unwrap()]);
+    let o = floquet(&[
+        "analyze",
+        c.to_str().unwrap(),
+        "--json",
+        j.to_str().unwrap(),
+    ]);
     let (out, err) = text(&o);
     assert_eq!(o.status.code(), Some(3), "{out}\n{err}");
     assert!(err.contains("did not converge"), "{err}");
@@ -159,6 +210,9 @@ fn non_finite_integration_names_column_and_step() {
     let o = floquet(&["analyze", c.to_str().unwrap()]);
     let (out, err) = text(&o);
     assert_eq!(o.status.code(), Some(4), "{out}\n{err}");
-    assert!(err.contains("non-finite") && err.contains("column") && err.contains("step"), "{err}");
+    assert!(
+        err.contains("non-finite") && err.contains("column") && err.contains("step"),
+        "{err}"
+    );
     let _ = std::fs::remove_file(c);
 }

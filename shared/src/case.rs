@@ -629,9 +629,15 @@ a0 = [[0.0, 1.0], [-1.3, -0.02]]
     #[test]
     fn wrong_type_is_named() {
         let s = err(&GOOD.replace("states = 2", "states = \"two\""));
-        assert!(s.contains("states = \"two\"") && s.contains("expected a whole number"), "{s}");
+        assert!(
+            s.contains("states = \"two\"") && s.contains("expected a whole number"),
+            "{s}"
+        );
         let s = err("kind = 3\n");
-        assert!(s.contains("`kind`") && s.contains("expected a string"), "{s}");
+        assert!(
+            s.contains("`kind`") && s.contains("expected a string"),
+            "{s}"
+        );
     }
 
     #[test]
@@ -645,9 +651,15 @@ a0 = [[0.0, 1.0], [-1.3, -0.02]]
     #[test]
     fn inconsistent_sizes_are_named() {
         let s = err(&GOOD.replace("states = 2", "states = 3"));
-        assert!(s.contains("`matrix.a0`") && s.contains("expected 3 rows"), "{s}");
+        assert!(
+            s.contains("`matrix.a0`") && s.contains("expected 3 rows"),
+            "{s}"
+        );
         let s = err(&GOOD.replace("[-1.3, -0.02]", "[-1.3]"));
-        assert!(s.contains("`matrix.a0[1]`") && s.contains("expected 2 entries"), "{s}");
+        assert!(
+            s.contains("`matrix.a0[1]`") && s.contains("expected 2 entries"),
+            "{s}"
+        );
         let s = err(&format!("{GOOD}\n[forcing]\ng0 = [1.0]\n"));
         assert!(s.contains("`forcing.g0`"), "{s}");
     }
@@ -655,30 +667,49 @@ a0 = [[0.0, 1.0], [-1.3, -0.02]]
     #[test]
     fn non_finite_numbers_are_refused() {
         let s = err(&GOOD.replace("-1.3", "nan"));
-        assert!(s.contains("`matrix.a0[1][0]`") && s.contains("finite"), "{s}");
+        assert!(
+            s.contains("`matrix.a0[1][0]`") && s.contains("finite"),
+            "{s}"
+        );
         let s = err(&format!("{GOOD}\n[integration]\nrtol = inf\n"));
         assert!(s.contains("`integration.rtol`"), "{s}");
     }
 
     #[test]
     fn out_of_range_values_are_refused() {
-        let s = err(&format!("{GOOD}\n[symmetry]\nblades = 0\nstates_per_blade = 1\n"));
-        assert!(s.contains("`symmetry.blades`") && s.contains("Q ≥ 1"), "{s}");
-        let s = err(&format!("{GOOD}\n[symmetry]\nblades = 2\nstates_per_blade = 2\n"));
+        let s = err(&format!(
+            "{GOOD}\n[symmetry]\nblades = 0\nstates_per_blade = 1\n"
+        ));
+        assert!(
+            s.contains("`symmetry.blades`") && s.contains("Q ≥ 1"),
+            "{s}"
+        );
+        let s = err(&format!(
+            "{GOOD}\n[symmetry]\nblades = 2\nstates_per_blade = 2\n"
+        ));
         assert!(s.contains("`symmetry.states_per_blade`"), "{s}");
         let s = err(&GOOD.replace("states = 2", "states = 0"));
         assert!(s.contains("`states`"), "{s}");
         let s = err(&format!("{GOOD}\n[[matrix.harmonic]]\nk = 0\n"));
         assert!(s.contains("`matrix.harmonic[0].k`"), "{s}");
         let s = err(&format!("{GOOD}\n[integration]\nmethod = \"euler\"\n"));
-        assert!(s.contains("`integration.method`") && s.contains("rk4"), "{s}");
-        let s = err("kind = \"duffing\"\n[duffing]\nblades = 3\n[integration]\nsteps_per_rev = 100\n");
-        assert!(s.contains("`integration.steps_per_rev`") && s.contains("multiple of the 3"), "{s}");
+        assert!(
+            s.contains("`integration.method`") && s.contains("rk4"),
+            "{s}"
+        );
+        let s =
+            err("kind = \"duffing\"\n[duffing]\nblades = 3\n[integration]\nsteps_per_rev = 100\n");
+        assert!(
+            s.contains("`integration.steps_per_rev`") && s.contains("multiple of the 3"),
+            "{s}"
+        );
         let s = err("kind = \"duffing\"\n[duffing]\nlag = -1.0\n");
         assert!(s.contains("`duffing.lag`") && s.contains("positive"), "{s}");
         let s = err("kind = \"duffing\"\n[duffing]\ntargets = [1.0]\n");
         assert!(s.contains("`duffing.targets`"), "{s}");
-        let s = err(&format!("{GOOD}\n[newton]\nstability_jacobian = \"backward\"\n"));
+        let s = err(&format!(
+            "{GOOD}\n[newton]\nstability_jacobian = \"backward\"\n"
+        ));
         assert!(s.contains("`newton.stability_jacobian`"), "{s}");
     }
 
