@@ -6,6 +6,7 @@
 mod analysis;
 mod builtin;
 mod report;
+mod shm_farm;
 
 use analysis::{analyze, AnalysisError};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -40,6 +41,25 @@ enum Command {
     Analyze(AnalyzeArgs),
     /// List the built-in cases with their orders.
     Cases,
+    /// Run a worker process of a farm (what `analyze` spawns; start by hand to attach
+    /// a coordinator with `--farm NAME`).
+    Worker(WorkerArgs),
+}
+
+#[derive(clap::Args)]
+struct WorkerArgs {
+    /// The farm to serve (letters, digits, '-').
+    #[arg(long)]
+    farm: String,
+    /// Exit when standard input closes (used by a coordinator that spawns workers).
+    #[arg(long)]
+    watch_stdin: bool,
+    /// Seconds to wait for a coordinator's case.
+    #[arg(long, default_value_t = 3600.0)]
+    case_timeout: f64,
+    /// iceoryx2 log messages on stderr.
+    #[arg(long, short)]
+    verbose: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -66,9 +86,23 @@ struct AnalyzeArgs {
     /// Floquet theory.
     #[arg(long, value_enum, default_value = "fast")]
     theory: TheoryArg,
-    /// Worker processes integrating the columns; 0 = in-process sequential.
-    #[arg(long, default_value_t = 0)]
-    workers: usize,
+    /// Worker processes integrating the columns (default: the available cores);
+    /// 0 = in-process sequential.
+    #[arg(long)]
+    workers: Option<usize>,
+    /// Attach to hand-started workers of this farm (`floquet worker --farm NAME`)
+    /// instead of spawning them.
+    #[arg(long, value_name = "NAME")]
+    farm: Option<String>,
+    /// Seconds a worker may hold a chunk before it is treated as dead.
+    #[arg(long, default_value_t = 60.0)]
+    worker_timeout: f64,
+    /// Seconds to wait for workers to report ready.
+    #[arg(long, default_value_t = 30.0)]
+    startup_timeout: f64,
+    /// iceoryx2 log messages on stderr.
+    #[arg(long, short)]
+    verbose: bool,
     /// Integrator (overrides the case's [integration] method).
     #[arg(long, value_enum)]
     integrator: Option<MethodArg>,
@@ -112,6 +146,7 @@ fn main() -> ExitCode {
             list_cases();
             Ok(())
         }
+        Command::Worker(w) => run_worker(w),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -143,19 +178,41 @@ fn list_cases() {
     }
 }
 
-/// Reads CASE as a file if one exists there, else as a built-in name.
-fn load_case(arg: Option<&str>) -> Result<Case, Failure> {
+fn iceoryx_log(verbose: bool) {
+    use iceoryx2::prelude::{set_log_level, LogLevel};
+    set_log_level(if verbose {
+        LogLevel::Info
+    } else {
+        LogLevel::Fatal
+    });
+}
+
+fn run_worker(w: WorkerArgs) -> Result<(), Failure> {
+    iceoryx_log(w.verbose);
+    let opts = floquet_worker::WorkerOptions {
+        farm: w.farm,
+        watch_stdin: w.watch_stdin,
+        case_timeout: std::time::Duration::from_secs_f64(w.case_timeout.max(0.0)),
+    };
+    floquet_worker::run(&opts).map_err(|e| Failure::input(format!("worker: {e}")))
+}
+
+/// Reads CASE as a file if one exists there, else as a built-in name; returns the case
+/// and its text (which workers receive).
+fn load_case(arg: Option<&str>) -> Result<(Case, String), Failure> {
     let name = arg.unwrap_or(builtin::DEFAULT_CASE);
     let path = Path::new(name);
     if path.is_file() {
         let text = std::fs::read_to_string(path)
             .map_err(|e| Failure::input(format!("{}: cannot read: {e}", path.display())))?;
-        return parse_case(&text, &path.display().to_string())
-            .map_err(|e| Failure::input(e.to_string()));
+        let case = parse_case(&text, &path.display().to_string())
+            .map_err(|e| Failure::input(e.to_string()))?;
+        return Ok((case, text));
     }
     if let Some(b) = builtin::find(name) {
-        return parse_case(b.text, &format!("built-in case `{}`", b.name))
-            .map_err(|e| Failure::input(e.to_string()));
+        let case = parse_case(b.text, &format!("built-in case `{}`", b.name))
+            .map_err(|e| Failure::input(e.to_string()))?;
+        return Ok((case, b.text.to_string()));
     }
     let names: Vec<&str> = builtin::BUILTINS.iter().map(|b| b.name).collect();
     if path.exists() {
@@ -169,7 +226,7 @@ fn load_case(arg: Option<&str>) -> Result<Case, Failure> {
 
 fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let wall = Instant::now();
-    let mut case = load_case(a.case.as_deref())?;
+    let (mut case, text) = load_case(a.case.as_deref())?;
     if let Some(m) = a.integrator {
         case.integration.method = match m {
             MethodArg::Rk4 => Method::Rk4,
@@ -187,13 +244,34 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     }
     check_integration(&case.integration, case.blades())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
-    if a.workers > 0 {
+    iceoryx_log(a.verbose);
+    let workers = a.workers.unwrap_or_else(report::cores);
+    if workers > floquet_shared::messages::MAX_WORKERS {
         return Err(Failure::input(format!(
-            "--workers {}: the multi-process farm is not available yet; use --workers 0 \
-             (in-process sequential)",
-            a.workers
+            "--workers {workers}: at most {} workers",
+            floquet_shared::messages::MAX_WORKERS
         )));
     }
+    for (flag, v) in [
+        ("--worker-timeout", a.worker_timeout),
+        ("--startup-timeout", a.startup_timeout),
+    ] {
+        if !(v > 0.0 && v.is_finite()) {
+            return Err(Failure::input(format!(
+                "{flag} {v}: expected a positive number of seconds"
+            )));
+        }
+    }
+    let farm = if workers == 0 && a.farm.is_none() {
+        None
+    } else {
+        Some(shm_farm::FarmOptions {
+            workers,
+            attach: a.farm.clone(),
+            chunk_timeout: std::time::Duration::from_secs_f64(a.worker_timeout),
+            startup_timeout: std::time::Duration::from_secs_f64(a.startup_timeout),
+        })
+    };
     let setup = ShootingSetup {
         theory: match a.theory {
             TheoryArg::Fast => Theory::Fast,
@@ -203,25 +281,82 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         newton: case.newton,
     };
     let progress = !a.quiet && std::io::stderr().is_terminal();
-    print!("{}", report::header(&case, &setup, a.workers));
-    let _ = std::io::stdout().flush();
-    with_system!(case, sys => run_system(sys, &case, &setup, a.workers, progress, a.json.as_deref(), wall))
+    let run = Run {
+        case: &case,
+        text: &text,
+        setup: &setup,
+        farm,
+        progress,
+        json: a.json.as_deref(),
+        wall,
+    };
+    with_system!(case, sys => run.go(sys))
+}
+
+/// One `analyze` run, generic over the case's system.
+struct Run<'a> {
+    case: &'a Case,
+    text: &'a str,
+    setup: &'a ShootingSetup,
+    farm: Option<shm_farm::FarmOptions>,
+    progress: bool,
+    json: Option<&'a Path>,
+    wall: Instant,
+}
+
+impl Run<'_> {
+    fn go<S: PeriodicSystem>(&self, sys: &S) -> Result<(), Failure> {
+        let mut farm: Box<dyn Farm + '_> = match &self.farm {
+            None => Box::new(SequentialFarm::new(sys)),
+            Some(opts) => {
+                let ic = &self.setup.integration;
+                let max_grid = match ic.method {
+                    Method::Rk4 => ic.steps_per_rev + 1,
+                    Method::Dp45 => 4 * ic.steps_per_rev + 1,
+                };
+                let f = shm_farm::ShmFarm::start(
+                    opts,
+                    self.text,
+                    sys.states() + sys.controls(),
+                    sys.states() + sys.trim_integrands(),
+                    max_grid,
+                )
+                .map_err(|m| Failure {
+                    code: if m == shm_farm::INTERRUPTED { 130 } else { 1 },
+                    message: format!("worker farm: {m}"),
+                })?;
+                Box::new(f)
+            }
+        };
+        let workers = farm.workers();
+        print!("{}", report::header(self.case, self.setup, workers));
+        let _ = std::io::stdout().flush();
+        run_system(
+            sys,
+            self.case,
+            self.setup,
+            farm.as_mut(),
+            self.progress,
+            self.json,
+            self.wall,
+        )
+    }
 }
 
 fn run_system<S: PeriodicSystem>(
     sys: &S,
     case: &Case,
     setup: &ShootingSetup,
-    workers: usize,
+    farm: &mut dyn Farm,
     progress: bool,
     json: Option<&Path>,
     wall: Instant,
 ) -> Result<(), Failure> {
+    let workers = farm.workers();
     let names = report::Names {
         states: sys.state_names(),
         controls: sys.control_names(),
     };
-    let mut farm: Box<dyn Farm + '_> = Box::new(SequentialFarm::new(sys));
     if progress {
         eprintln!("{}", report::ITERATION_HEADER);
     }
@@ -230,7 +365,8 @@ fn run_system<S: PeriodicSystem>(
             eprintln!("{}", report::iteration_line(r));
         }
     };
-    let outcome = analyze(sys, farm.as_mut(), setup, &mut observer);
+    let outcome = analyze(sys, farm, setup, &mut observer);
+    let stats = farm.stats();
     let (rep, failure) = match outcome {
         Ok(an) => (
             report::build(
@@ -240,6 +376,7 @@ fn run_system<S: PeriodicSystem>(
                 &names,
                 &an.trim,
                 Some(&an),
+                &stats,
                 wall.elapsed().as_secs_f64(),
             ),
             None,
@@ -252,6 +389,7 @@ fn run_system<S: PeriodicSystem>(
                 &names,
                 &solution,
                 None,
+                &stats,
                 wall.elapsed().as_secs_f64(),
             ),
             Some(Failure {
@@ -264,10 +402,12 @@ fn run_system<S: PeriodicSystem>(
                 Some(c) => describe_column_error(c, &names, sys.states(), sys.controls()),
                 None => e.to_string(),
             };
-            let code = if matches!(e, ShootingError::Setup(_)) {
-                2
-            } else {
-                4
+            use floquet_shared::farm::FarmError;
+            let code = match &e {
+                ShootingError::Setup(_) => 2,
+                ShootingError::Farm(FarmError::Failed(m)) if m == shm_farm::INTERRUPTED => 130,
+                ShootingError::Farm(FarmError::Failed(_)) => 1,
+                _ => 4,
             };
             return Err(Failure { code, message });
         }

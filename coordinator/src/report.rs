@@ -89,9 +89,23 @@ pub struct ModeReport {
 #[derive(Serialize)]
 pub struct TimingReport {
     pub wall_s: f64,
+    /// Wall time inside the farm (integration, plus IPC for worker farms).
     pub integrate_s: f64,
+    /// Everything else: Jacobian assembly, LU, line search, eigenanalysis, start-up.
     pub serial_s: f64,
     pub stability_s: f64,
+    /// Coordinator time touching shared memory: publishing columns + gathering results.
+    pub ipc_s: f64,
+    pub publish_s: f64,
+    pub gather_s: f64,
+    /// Coordinator time blocked waiting for workers.
+    pub wait_s: f64,
+    /// Busy integration time of each worker.
+    pub worker_busy_s: Vec<f64>,
+    pub chunks_sent: usize,
+    pub workers_lost: usize,
+    /// Spawning the workers until all were ready.
+    pub farm_startup_s: f64,
     pub integrations: usize,
 }
 
@@ -122,6 +136,7 @@ pub fn cores() -> usize {
 }
 
 /// The report of a run: `analysis` when it got through stability, else just the trim.
+#[allow(clippy::too_many_arguments)]
 pub fn build(
     case: &Case,
     setup: &ShootingSetup,
@@ -129,6 +144,7 @@ pub fn build(
     names: &Names,
     trim: &TrimSolution,
     analysis: Option<&Analysis>,
+    stats: &floquet_shared::farm::FarmStats,
     wall_s: f64,
 ) -> Report {
     let n = case.states();
@@ -190,8 +206,16 @@ pub fn build(
         timing: TimingReport {
             wall_s,
             integrate_s: trim.timing.integrate_s,
-            serial_s: (wall_s - trim.timing.integrate_s).max(0.0),
+            serial_s: (wall_s - trim.timing.integrate_s - stats.startup_s).max(0.0),
             stability_s,
+            ipc_s: stats.publish_s + stats.gather_s,
+            publish_s: stats.publish_s,
+            gather_s: stats.gather_s,
+            wait_s: stats.wait_s,
+            worker_busy_s: stats.worker_busy_s.clone(),
+            chunks_sent: stats.chunks_sent,
+            workers_lost: stats.workers_lost,
+            farm_startup_s: stats.startup_s,
             integrations: trim.integrations,
         },
         machine: MachineReport { cores: cores() },
@@ -322,5 +346,13 @@ pub fn human(report: &Report) -> String {
         "Timing: wall {:.3} s = integration {:.3} s + serial {:.3} s (stability {:.3} s); {} column integrations",
         tm.wall_s, tm.integrate_s, tm.serial_s, tm.stability_s, tm.integrations
     );
+    if report.workers > 0 {
+        let busy: Vec<String> = tm.worker_busy_s.iter().map(|b| format!("{b:.3}")).collect();
+        let _ = writeln!(
+            s,
+            "Farm: {} workers (ready in {:.3} s); IPC {:.4} s (publish {:.4} + gather {:.4}), waiting {:.3} s; worker busy [{}] s; {} chunks sent, {} workers lost",
+            report.workers, tm.farm_startup_s, tm.ipc_s, tm.publish_s, tm.gather_s, tm.wait_s, busy.join(", "), tm.chunks_sent, tm.workers_lost
+        );
+    }
     s
 }

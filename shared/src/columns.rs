@@ -141,15 +141,15 @@ impl<S: PeriodicSystem> ChunkWorkspace<S> {
 }
 
 /// Integrates the `count ≤ CHUNK_WIDTH` columns `s` (column-major `(N + c) × count`)
-/// whose first column has batch index `first`, appending `(N + K) × count` results to
-/// `out`. The chunk is padded with copies of its last column.
+/// whose first column has batch index `first`, writing the `(N + K) × count` results to
+/// `out` (exactly that long). The chunk is padded with copies of its last column.
 pub fn integrate_chunk<S: PeriodicSystem>(
     system: &S,
     plan: &IntegrationPlan,
     s: &[f64],
     first: usize,
     cw: &mut ChunkWorkspace<S>,
-    out: &mut Vec<f64>,
+    out: &mut [f64],
 ) -> Result<(), ColumnError> {
     let n = system.states();
     let nc = system.controls();
@@ -191,8 +191,11 @@ pub fn integrate_chunk<S: PeriodicSystem>(
     let span = plan.grid.end() - plan.grid.start();
     for j in 0..count {
         let y = &cw.y[j * dim..(j + 1) * dim];
-        out.extend_from_slice(&y[..n]);
-        out.extend(y[n..].iter().map(|q| q / span));
+        let o = &mut out[j * dim..(j + 1) * dim];
+        o[..n].copy_from_slice(&y[..n]);
+        for (oq, q) in o[n..].iter_mut().zip(&y[n..]) {
+            *oq = q / span;
+        }
     }
     Ok(())
 }
@@ -205,11 +208,12 @@ pub fn integrate_batch<S: PeriodicSystem>(
     cw: &mut ChunkWorkspace<S>,
 ) -> Result<ColumnResults, ColumnError> {
     let dim = system.states() + system.trim_integrands();
-    let mut data = Vec::with_capacity(dim * batch.count);
+    let mut data = vec![0.0; dim * batch.count];
     for ch in 0..batch.chunks() {
         let r = batch.chunk_range(ch);
         let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
-        integrate_chunk(system, plan, s, r.start, cw, &mut data)?;
+        let out = &mut data[r.start * dim..r.end * dim];
+        integrate_chunk(system, plan, s, r.start, cw, out)?;
     }
     Ok(ColumnResults {
         rows: dim,

@@ -38,6 +38,30 @@ pub trait Farm {
 
     /// Worker processes behind this farm (0 = in-process).
     fn workers(&self) -> usize;
+
+    /// Where the farm's time went so far (zeros for in-process farms).
+    fn stats(&self) -> FarmStats {
+        FarmStats::default()
+    }
+}
+
+/// A farm's own instrumentation, accumulated over all batches.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FarmStats {
+    /// Seconds from starting the workers until they were ready (not part of any batch).
+    pub startup_s: f64,
+    /// Coordinator time writing columns into shared memory and notifying workers.
+    pub publish_s: f64,
+    /// Coordinator time reading results out of shared memory into the batch result.
+    pub gather_s: f64,
+    /// Coordinator time blocked waiting for workers.
+    pub wait_s: f64,
+    /// Busy integration time of each worker slot (in the order workers joined).
+    pub worker_busy_s: Vec<f64>,
+    /// Chunks handed out (including ones re-sent after a worker was lost).
+    pub chunks_sent: usize,
+    /// Workers that died or hung and were dropped.
+    pub workers_lost: usize,
 }
 
 /// Integrates every chunk in the calling thread.

@@ -5,13 +5,16 @@
 //! [`farm`] (who integrates them) → [`shooting`] (Jacobian, damped Newton, Eqs. 23-30 of
 //! the paper) → [`stability`] (EFTM eigenanalysis, Eqs. 15 and 32-35).
 //!
-//! Nothing in this crate does I/O or names a transport: the coordinator reads files and
-//! prints reports, and a farm implementation decides where columns are integrated.
+//! The numerics do no I/O and never name a transport: the coordinator reads files and
+//! prints reports, and a farm implementation decides where columns are integrated. The
+//! one module that names the transport is [`messages`], the process boundary of the
+//! shared-memory farm (its services, headers, and the cleanup of its files).
 
 pub mod case;
 pub mod columns;
 pub mod farm;
 pub mod integrate;
+pub mod messages;
 pub mod models;
 pub mod ode;
 pub mod permutation;

@@ -1,0 +1,607 @@
+//! The zero-copy multi-process farm: the coordinator side. Chunks of columns are written
+//! once into shared memory (one task sample per chunk) and handed to workers on demand:
+//! each worker holds at most `DEPTH` chunks, so a slow or oversubscribed worker simply
+//! takes fewer. Results are the same whoever integrates a chunk (see `columns`).
+//!
+//! Faults: a worker that exits (spawned: `try_wait`; attached: its pid disappears) or
+//! keeps a chunk longer than the timeout is dropped and its chunks go back to the queue.
+//! On drop the farm shuts its workers down, reaps them, and removes every file of its
+//! iceoryx2 prefix.
+
+use floquet_shared::columns::{
+    ColumnBatch, ColumnError, ColumnResults, IntegrationPlan, CHUNK_WIDTH,
+};
+use floquet_shared::farm::{Farm, FarmError, FarmStats};
+use floquet_shared::integrate::Method;
+use floquet_shared::messages::{self as msg, CaseHeader, TaskHeader};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::collections::VecDeque;
+use std::os::unix::process::CommandExt;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// How the farm gets its workers.
+#[derive(Clone, Debug)]
+pub struct FarmOptions {
+    /// Spawn this many workers (ignored when attaching).
+    pub workers: usize,
+    /// Attach to hand-started workers of this farm name instead of spawning.
+    pub attach: Option<String>,
+    /// A worker holding a chunk longer than this is treated as dead.
+    pub chunk_timeout: Duration,
+    /// How long to wait for workers to report ready.
+    pub startup_timeout: Duration,
+}
+
+struct WorkerSlot {
+    pid: u64,
+    child: Option<Child>,
+    tasks: msg::TaskPublisher,
+    _task_svc: PubSubFactory<msg::Ipc, [f64], TaskHeader>,
+    notifier: Notifier<msg::Ipc>,
+    _wake_svc: EventFactory<msg::Ipc>,
+    /// (chunk, sent at) of the current batch.
+    outstanding: Vec<(usize, Instant)>,
+    alive: bool,
+    busy_s: f64,
+}
+
+/// The iceoryx2 side, dropped before the farm's files are removed.
+struct Ports {
+    node: Node<msg::Ipc>,
+    _case_svc: PubSubFactory<msg::Ipc, [u8], CaseHeader>,
+    case_pub: msg::CasePublisher,
+    _results_svc: PubSubFactory<msg::Ipc, [f64], msg::ResultHeader>,
+    results: msg::ResultSubscriber,
+    _wake_svc: EventFactory<msg::Ipc>,
+    listener: Listener<msg::Ipc>,
+    workers: Vec<WorkerSlot>,
+}
+
+pub struct ShmFarm {
+    name: String,
+    own: bool,
+    ports: Option<Ports>,
+    /// Spawned processes that died before they could report ready.
+    pending_children: Vec<Child>,
+    session: u64,
+    batch: u64,
+    rows: usize,
+    result_rows: usize,
+    max_task_len: usize,
+    timeout: Duration,
+    stats: FarmStats,
+}
+
+/// The message of a farm stopped by Ctrl-C or SIGTERM.
+pub const INTERRUPTED: &str = "interrupted";
+
+fn pid_alive(pid: u64) -> bool {
+    std::path::Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Removes what coordinators killed earlier left behind: farms named `r<pid>-…` whose
+/// pid no longer runs (iceoryx2's dead-node cleanup covers named farms).
+fn remove_stale_farms() {
+    let root = msg::config("x").global.root_path().to_string();
+    let dirs = [
+        "/dev/shm".to_string(),
+        root.clone(),
+        format!("{root}/services"),
+        format!("{root}/nodes"),
+    ];
+    let mut stale = std::collections::BTreeSet::new();
+    for e in dirs
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flat_map(|rd| rd.flatten())
+    {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(rest) = name.strip_prefix("fq_r") else {
+            continue;
+        };
+        let Some((pid, tail)) = rest.split_once('-') else {
+            continue;
+        };
+        let Some((stamp, _)) = tail.split_once('_') else {
+            continue;
+        };
+        if let Ok(p) = pid.parse::<u64>() {
+            if !pid_alive(p) {
+                stale.insert(format!("r{pid}-{stamp}"));
+            }
+        }
+    }
+    for farm in stale {
+        msg::remove_farm_files(&farm);
+    }
+}
+
+impl ShmFarm {
+    /// Starts (or attaches to) the workers and hands them the case.
+    pub fn start(
+        opts: &FarmOptions,
+        case_text: &str,
+        rows: usize,
+        result_rows: usize,
+        max_grid_len: usize,
+    ) -> Result<ShmFarm, String> {
+        remove_stale_farms();
+        let pid = std::process::id() as u64;
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_nanos() as u64);
+        let (name, own) = match &opts.attach {
+            Some(n) => {
+                if !msg::valid_farm_name(n) {
+                    return Err(format!(
+                        "--farm {n}: expected letters, digits and '-' (at most 64)"
+                    ));
+                }
+                (n.clone(), false)
+            }
+            None => (format!("r{pid}-{:x}", nanos & 0xffff_ffff_ffff), true),
+        };
+        let session = nanos ^ (pid << 40) | 1;
+        let node = msg::node(&name, "floquet-coordinator")?;
+        let case_svc = msg::case_service(&node)?;
+        let case_pub = case_svc
+            .publisher_builder()
+            .initial_max_slice_len(case_text.len().max(1))
+            .create()
+            .map_err(|e| format!("case publisher: {e:?}"))?;
+        let results_svc = msg::results_service(&node)?;
+        let results = results_svc
+            .subscriber_builder()
+            .create()
+            .map_err(|e| format!("results subscriber: {e:?}"))?;
+        let wake_svc = msg::wake_service(&node, None)?;
+        let listener = msg::listener(&wake_svc)?;
+        let max_task_len = max_grid_len + CHUNK_WIDTH * rows;
+        let header = CaseHeader {
+            session,
+            hash: msg::fnv1a(case_text.as_bytes()),
+            coordinator_pid: pid,
+            rows: rows as u64,
+            result_rows: result_rows as u64,
+            max_task_len: max_task_len as u64,
+        };
+        let sample = case_pub
+            .loan_slice_uninit(case_text.len())
+            .map_err(|e| format!("case loan: {e:?}"))?;
+        let mut sample = sample.write_from_slice(case_text.as_bytes());
+        *sample.user_header_mut() = header;
+        sample.send().map_err(|e| format!("case send: {e:?}"))?;
+
+        let mut farm = ShmFarm {
+            name: name.clone(),
+            own,
+            ports: Some(Ports {
+                node,
+                _case_svc: case_svc,
+                case_pub,
+                _results_svc: results_svc,
+                results,
+                _wake_svc: wake_svc,
+                listener,
+                workers: Vec::new(),
+            }),
+            pending_children: Vec::new(),
+            session,
+            batch: 0,
+            rows,
+            result_rows,
+            max_task_len,
+            timeout: opts.chunk_timeout,
+            stats: FarmStats::default(),
+        };
+        let expected = if own {
+            let exe =
+                std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
+            for _ in 0..opts.workers {
+                let child = Command::new(&exe)
+                    .args([
+                        "worker",
+                        "--farm",
+                        &name,
+                        "--watch-stdin",
+                        "--case-timeout",
+                        "60",
+                    ])
+                    .stdin(Stdio::piped())
+                    .stdout(Stdio::null())
+                    .stderr(Stdio::inherit())
+                    .process_group(0) // Ctrl-C reaches the coordinator, which stops them
+                    .spawn()
+                    .map_err(|e| format!("cannot start a worker process: {e}"))?;
+                farm.pending_children.push(child);
+            }
+            opts.workers
+        } else {
+            // Every hand-started worker already waiting on this farm.
+            msg::alive_worker_nodes(&name).max(1)
+        };
+        // Wait for READY.
+        let t0 = Instant::now();
+        loop {
+            farm.poll(Duration::from_millis(20), None)
+                .map_err(|e| e.to_string())?;
+            let ready = farm.alive_workers();
+            if ready >= expected {
+                break;
+            }
+            if own {
+                farm.pending_children
+                    .retain_mut(|c| !matches!(c.try_wait(), Ok(Some(_))));
+                if ready + farm.pending_children.len() < expected
+                    && farm.pending_children.is_empty()
+                    && ready == 0
+                {
+                    return Err("every worker process exited before it was ready".into());
+                }
+            }
+            if t0.elapsed() > opts.startup_timeout {
+                if ready > 0 {
+                    break; // go on with the workers that came up
+                }
+                return Err(match &opts.attach {
+                    Some(n) => format!(
+                        "no worker of farm `{n}` reported ready within {:.0} s: start them with \
+                         `floquet worker --farm {n}` (or floquet-worker --farm {n})",
+                        opts.startup_timeout.as_secs_f64()
+                    ),
+                    None => format!(
+                        "no worker reported ready within {:.0} s",
+                        opts.startup_timeout.as_secs_f64()
+                    ),
+                });
+            }
+        }
+        farm.stats = FarmStats {
+            worker_busy_s: farm.stats.worker_busy_s.clone(),
+            startup_s: t0.elapsed().as_secs_f64(),
+            ..FarmStats::default()
+        };
+        Ok(farm)
+    }
+
+    fn alive_workers(&self) -> usize {
+        self.ports
+            .as_ref()
+            .map_or(0, |p| p.workers.iter().filter(|w| w.alive).count())
+    }
+
+    /// Adds a worker that reported ready.
+    fn join(&mut self, pid: u64) -> Result<(), String> {
+        let ports = self.ports.as_mut().expect("ports live until drop");
+        if ports.workers.iter().any(|w| w.pid == pid) {
+            return Ok(());
+        }
+        let task_svc = msg::task_service(&ports.node, pid)?;
+        let tasks = task_svc
+            .publisher_builder()
+            .initial_max_slice_len(self.max_task_len)
+            .allocation_strategy(AllocationStrategy::PowerOfTwo)
+            .create()
+            .map_err(|e| format!("task publisher: {e:?}"))?;
+        let wake_svc = msg::wake_service(&ports.node, Some(pid))?;
+        let notifier = msg::notifier(&wake_svc)?;
+        let child = self
+            .pending_children
+            .iter()
+            .position(|c| c.id() as u64 == pid)
+            .map(|i| self.pending_children.swap_remove(i));
+        ports.workers.push(WorkerSlot {
+            pid,
+            child,
+            tasks,
+            _task_svc: task_svc,
+            notifier,
+            _wake_svc: wake_svc,
+            outstanding: Vec::new(),
+            alive: true,
+            busy_s: 0.0,
+        });
+        self.stats.worker_busy_s.push(0.0);
+        Ok(())
+    }
+
+    /// Waits up to `timeout` for results and handles them: READY joins a worker, OK fills
+    /// `out` (when `batch` is the current one), errors end the batch.
+    fn poll(
+        &mut self,
+        timeout: Duration,
+        batch: Option<u64>,
+    ) -> Result<Vec<(usize, Vec<f64>)>, FarmError> {
+        let failed = FarmError::Failed;
+        let ports = self.ports.as_ref().expect("ports live until drop");
+        // Hands the case (history) to workers that subscribed since the last call.
+        let _ = ports.case_pub.update_connections();
+        let waitset = WaitSetBuilder::new()
+            .create::<msg::Ipc>()
+            .map_err(|e| failed(format!("waitset: {e:?}")))?;
+        let guard = waitset
+            .attach_notification(&ports.listener)
+            .map_err(|e| failed(format!("waitset attach: {e:?}")))?;
+        let tw = Instant::now();
+        let r = waitset.wait_and_process_once_with_timeout(
+            |_| {
+                let _ = ports.listener.try_wait(|_| {});
+                CallbackProgression::Continue
+            },
+            timeout,
+        );
+        drop(guard);
+        self.stats.wait_s += tw.elapsed().as_secs_f64();
+        match r {
+            Ok(WaitSetRunResult::Interrupt) | Ok(WaitSetRunResult::TerminationRequest) => {
+                return Err(failed(INTERRUPTED.into()))
+            }
+            Ok(_) => {}
+            Err(e) => return Err(failed(format!("wait: {e:?}"))),
+        }
+        let tg = Instant::now();
+        let mut joined = Vec::new();
+        let mut got = Vec::new();
+        let mut failure = None;
+        while let Some(s) = ports
+            .results
+            .receive()
+            .map_err(|e| failed(format!("results receive: {e:?}")))?
+        {
+            let h = *s.user_header();
+            if h.session != self.session {
+                continue;
+            }
+            match h.kind {
+                msg::RESULT_READY => joined.push(h.worker),
+                msg::RESULT_ERROR => failure = Some(failed(msg::decode_message(s.payload()))),
+                msg::RESULT_NONFINITE if batch == Some(h.batch) => {
+                    failure = Some(FarmError::NonFinite(ColumnError {
+                        column: h.column as usize,
+                        row: h.row as usize,
+                        step: h.step as usize,
+                        t: h.t,
+                    }));
+                }
+                msg::RESULT_OK => {
+                    if let Some(b) = batch {
+                        if b == h.batch && h.rows as usize == self.result_rows {
+                            let slot = ports.workers.iter().position(|w| w.pid == h.worker);
+                            got.push((h.chunk as usize, s.payload().to_vec(), slot, h.busy_ns));
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        self.stats.gather_s += tg.elapsed().as_secs_f64();
+        for pid in joined {
+            self.join(pid).map_err(failed)?;
+        }
+        if let Some(f) = failure {
+            return Err(f);
+        }
+        let ports = self.ports.as_mut().expect("ports live until drop");
+        let mut done = Vec::new();
+        for (chunk, data, slot, busy) in got {
+            if let Some(i) = slot {
+                let w = &mut ports.workers[i];
+                w.outstanding.retain(|(c, _)| *c != chunk);
+                w.busy_s += busy as f64 * 1e-9;
+                self.stats.worker_busy_s[i] = w.busy_s;
+            }
+            done.push((chunk, data));
+        }
+        Ok(done)
+    }
+
+    /// Drops workers that exited or hung; returns their chunks to the queue.
+    fn check_workers(&mut self, pending: &mut VecDeque<usize>, completed: &[bool]) {
+        let timeout = self.timeout;
+        let ports = self.ports.as_mut().expect("ports live until drop");
+        for w in ports.workers.iter_mut().filter(|w| w.alive) {
+            let exited = match &mut w.child {
+                Some(c) => !matches!(c.try_wait(), Ok(None)),
+                None => !pid_alive(w.pid),
+            };
+            let hung = w.outstanding.iter().any(|(_, t)| t.elapsed() > timeout);
+            if exited || hung {
+                if let Some(c) = &mut w.child {
+                    let _ = c.kill();
+                    let _ = c.wait();
+                }
+                w.alive = false;
+                self.stats.workers_lost += 1;
+                let why = if exited { "exited" } else { "timed out" };
+                eprintln!(
+                    "warning: worker {} {why}; its {} chunk(s) go to the others",
+                    w.pid,
+                    w.outstanding.len()
+                );
+                for (c, _) in w.outstanding.drain(..) {
+                    if !completed[c] {
+                        pending.push_front(c);
+                    }
+                }
+            }
+        }
+    }
+
+    fn dispatch(
+        &mut self,
+        plan: &IntegrationPlan,
+        batch: &ColumnBatch,
+        pending: &mut VecDeque<usize>,
+    ) -> Result<(), String> {
+        let tp = Instant::now();
+        let times = plan.grid.times();
+        let gl = times.len();
+        let rows = batch.rows;
+        let method = match plan.method {
+            Method::Rk4 => 0,
+            Method::Dp45 => 1,
+        };
+        let ports = self.ports.as_mut().expect("ports live until drop");
+        // Round-robin, one chunk per worker per pass, so every worker starts at once.
+        let mut notify = vec![false; ports.workers.len()];
+        for _ in 0..msg::DEPTH {
+            for (k, w) in ports.workers.iter_mut().enumerate() {
+                if !w.alive || w.outstanding.len() >= msg::DEPTH {
+                    continue;
+                }
+                let Some(chunk) = pending.pop_front() else {
+                    break;
+                };
+                let r = batch.chunk_range(chunk);
+                let cols = &batch.data[r.start * rows..r.end * rows];
+                let sample = w
+                    .tasks
+                    .loan_slice_uninit(gl + cols.len())
+                    .map_err(|e| format!("task loan: {e:?}"))?;
+                let mut sample =
+                    sample.write_from_fn(|i| if i < gl { times[i] } else { cols[i - gl] });
+                *sample.user_header_mut() = TaskHeader {
+                    session: self.session,
+                    batch: self.batch,
+                    kind: msg::TASK_CHUNK,
+                    chunk: chunk as u32,
+                    first_column: r.start as u32,
+                    count: r.len() as u32,
+                    rows: rows as u32,
+                    grid_len: gl as u32,
+                    method,
+                    _pad: 0,
+                };
+                sample.send().map_err(|e| format!("task send: {e:?}"))?;
+                w.outstanding.push((chunk, Instant::now()));
+                self.stats.chunks_sent += 1;
+                notify[k] = true;
+            }
+        }
+        for (w, n) in ports.workers.iter().zip(notify) {
+            if n {
+                let _ = w.notifier.notify();
+            }
+        }
+        self.stats.publish_s += tp.elapsed().as_secs_f64();
+        Ok(())
+    }
+}
+
+impl Farm for ShmFarm {
+    fn integrate(
+        &mut self,
+        plan: &IntegrationPlan,
+        batch: &ColumnBatch,
+    ) -> Result<ColumnResults, FarmError> {
+        if batch.rows != self.rows {
+            return Err(FarmError::Failed(format!(
+                "batch of {} rows for a farm of {}",
+                batch.rows, self.rows
+            )));
+        }
+        self.batch += 1;
+        let id = self.batch;
+        let dim = self.result_rows;
+        let nchunks = batch.chunks();
+        let mut pending: VecDeque<usize> = (0..nchunks).collect();
+        let mut completed = vec![false; nchunks];
+        let mut left = nchunks;
+        let mut data = vec![0.0; dim * batch.count];
+        while left > 0 {
+            self.check_workers(&mut pending, &completed);
+            if self.alive_workers() == 0 {
+                return Err(FarmError::Failed(format!(
+                    "no worker is left (of farm {}) with {left} of {nchunks} chunks unfinished",
+                    self.name
+                )));
+            }
+            self.dispatch(plan, batch, &mut pending)
+                .map_err(FarmError::Failed)?;
+            let got = self.poll(Duration::from_millis(50), Some(id))?;
+            let tg = Instant::now();
+            for (chunk, values) in got {
+                if chunk >= nchunks || completed[chunk] {
+                    continue; // a duplicate after a re-send: identical, ignore
+                }
+                let r = batch.chunk_range(chunk);
+                if values.len() != r.len() * dim {
+                    return Err(FarmError::Failed(format!(
+                        "chunk {chunk}: {} result values for {} columns of {dim}",
+                        values.len(),
+                        r.len()
+                    )));
+                }
+                data[r.start * dim..r.end * dim].copy_from_slice(&values);
+                completed[chunk] = true;
+                left -= 1;
+            }
+            self.stats.gather_s += tg.elapsed().as_secs_f64();
+        }
+        Ok(ColumnResults {
+            rows: dim,
+            count: batch.count,
+            data,
+        })
+    }
+
+    fn workers(&self) -> usize {
+        self.alive_workers()
+    }
+
+    fn stats(&self) -> FarmStats {
+        self.stats.clone()
+    }
+}
+
+impl Drop for ShmFarm {
+    fn drop(&mut self) {
+        let Some(mut ports) = self.ports.take() else {
+            return;
+        };
+        for w in ports.workers.iter_mut().filter(|w| w.alive) {
+            if let Ok(s) = w.tasks.loan_slice(0) {
+                let mut s = s;
+                *s.user_header_mut() = TaskHeader {
+                    session: self.session,
+                    kind: msg::TASK_SHUTDOWN,
+                    ..Default::default()
+                };
+                let _ = s.send();
+                let _ = w.notifier.notify();
+            }
+        }
+        let deadline = Instant::now() + Duration::from_secs(3);
+        for w in ports.workers.iter_mut() {
+            if let Some(c) = &mut w.child {
+                drop(c.stdin.take());
+                while Instant::now() < deadline && matches!(c.try_wait(), Ok(None)) {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+        for c in self.pending_children.iter_mut() {
+            drop(c.stdin.take());
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        drop(ports);
+        // Hand-started workers exit on the shutdown task; give them the same time. Their
+        // nodes (not their pids: a zombie has none) say when the farm is empty.
+        while Instant::now() < deadline && msg::alive_nodes(&self.name) > 0 {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        if self.own || msg::alive_nodes(&self.name) == 0 {
+            msg::remove_farm_files(&self.name);
+        }
+    }
+}

@@ -1,0 +1,441 @@
+//! The shared-memory worker farm, black-box: results identical to in-process for every
+//! worker count, a SIGKILLed or hung worker loses no work, interrupts and killed
+//! coordinators leave no shared memory behind.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_floquet")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("floquet-farm-{}-{name}", std::process::id()))
+}
+
+fn case_path(name: &str) -> String {
+    format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The JSON result without the parts that legitimately differ between runs.
+fn result_json(path: &PathBuf) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let o = v.as_object_mut().unwrap();
+    o.remove("timing");
+    o.remove("workers");
+    v
+}
+
+fn run_json(args: &[&str], tag: &str) -> (Output, serde_json::Value) {
+    let j = tmp(&format!("{tag}.json"));
+    let mut a = args.to_vec();
+    let js = j.to_str().unwrap().to_string();
+    a.extend_from_slice(&["--json", &js, "--quiet"]);
+    let o = Command::new(bin()).args(&a).output().unwrap();
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = result_json(&j);
+    let _ = std::fs::remove_file(j);
+    (o, v)
+}
+
+/// Files of farm prefixes `fq_r<pid>-…` still on disk.
+fn farm_files_of(pid: u32) -> Vec<String> {
+    let prefix = format!("fq_r{pid}-");
+    let mut out = Vec::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(d) = stack.pop() {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            if e.path().is_dir() {
+                stack.push(e.path());
+            } else if e.file_name().to_string_lossy().starts_with(&prefix) {
+                out.push(e.path().display().to_string());
+            }
+        }
+    }
+    out
+}
+
+fn children_of(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(p) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{p}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...
+        let Some(after) = stat.rsplit_once(')').map(|x| x.1) else {
+            continue;
+        };
+        let f: Vec<&str> = after.split_whitespace().collect();
+        if f.get(1).and_then(|v| v.parse::<u32>().ok()) == Some(pid) && f[0] != "Z" {
+            out.push(p);
+        }
+    }
+    out
+}
+
+fn signal(pid: u32, sig: &str) {
+    let ok = Command::new("kill")
+        .args([sig, &pid.to_string()])
+        .status()
+        .unwrap()
+        .success();
+    assert!(ok, "kill {sig} {pid}");
+}
+
+fn wait_children(c: &Child, n: usize) -> Vec<u32> {
+    let t = Instant::now();
+    loop {
+        let k = children_of(c.id());
+        if k.len() >= n || t.elapsed() > Duration::from_secs(20) {
+            return k;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// A linear case big enough to run a few seconds at the given step density.
+fn slow_case() -> PathBuf {
+    let n = 40;
+    let mut rows = Vec::new();
+    for i in 0..n {
+        let r: Vec<String> = (0..n)
+            .map(|j| {
+                let v = if i == j {
+                    -0.5
+                } else {
+                    0.02 * (((i * 7 + j * 3) % 5) as f64 - 2.0)
+                };
+                format!("{v:?}")
+            })
+            .collect();
+        rows.push(format!("[{}]", r.join(", ")));
+    }
+    let g: Vec<String> = (0..n)
+        .map(|i| format!("{:?}", 0.01 * (i % 3) as f64))
+        .collect();
+    let text = format!(
+        "kind = \"linear\"\nname = \"slow\"\nstates = {n}\n[matrix]\na0 = [{}]\n[[matrix.harmonic]]\nk = 1\ncos = [{}]\n[forcing]\ng0 = [{}]\n",
+        rows.join(", "),
+        rows.join(", "),
+        g.join(", ")
+    );
+    let p = tmp("slow.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn results_do_not_depend_on_the_worker_count() {
+    for case in ["duffing-ring", "hill-ring-q3", "mathieu"] {
+        let (_, base) = run_json(&["analyze", case, "--workers", "0"], &format!("{case}-0"));
+        for w in ["1", "2", "3"] {
+            let (_, v) = run_json(&["analyze", case, "--workers", w], &format!("{case}-{w}"));
+            assert_eq!(v, base, "{case} with {w} workers differs from in-process");
+        }
+    }
+    // And for the adaptive integrator and the classical theory.
+    let (_, a) = run_json(
+        &[
+            "analyze",
+            "duffing-ring",
+            "--workers",
+            "0",
+            "--integrator",
+            "dp45",
+            "--theory",
+            "classical",
+        ],
+        "dp0",
+    );
+    let (_, b) = run_json(
+        &[
+            "analyze",
+            "duffing-ring",
+            "--workers",
+            "2",
+            "--integrator",
+            "dp45",
+            "--theory",
+            "classical",
+        ],
+        "dp2",
+    );
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_killed_worker_loses_no_work() {
+    let case = slow_case();
+    let c = case.to_str().unwrap();
+    let (_, base) = run_json(
+        &["analyze", c, "--workers", "0", "--steps-per-rev", "6000"],
+        "kill-base",
+    );
+    let j = tmp("kill.json");
+    let child = Command::new(bin())
+        .args([
+            "analyze",
+            c,
+            "--workers",
+            "2",
+            "--steps-per-rev",
+            "6000",
+            "--quiet",
+            "--json",
+            j.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let workers = wait_children(&child, 2);
+    assert_eq!(workers.len(), 2, "workers did not start");
+    std::thread::sleep(Duration::from_millis(700));
+    let t = Instant::now();
+    signal(workers[0], "-KILL");
+    let cpid = child.id();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("worker {} exited", workers[0])),
+        "{err}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(60));
+    let full: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    assert_eq!(full["timing"]["workers_lost"], 1);
+    assert_eq!(
+        result_json(&j),
+        base,
+        "the disturbed run differs from the undisturbed one"
+    );
+    assert!(farm_files_of(cpid).is_empty(), "{:?}", farm_files_of(cpid));
+    let _ = std::fs::remove_file(j);
+}
+
+#[test]
+fn a_hung_worker_times_out_and_its_work_moves() {
+    let case = slow_case();
+    let c = case.to_str().unwrap();
+    let (_, base) = run_json(
+        &["analyze", c, "--workers", "0", "--steps-per-rev", "3000"],
+        "hang-base",
+    );
+    let j = tmp("hang.json");
+    let child = Command::new(bin())
+        .args([
+            "analyze",
+            c,
+            "--workers",
+            "2",
+            "--steps-per-rev",
+            "3000",
+            "--worker-timeout",
+            "1",
+            "--quiet",
+            "--json",
+            j.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let workers = wait_children(&child, 2);
+    assert_eq!(workers.len(), 2);
+    std::thread::sleep(Duration::from_millis(300));
+    signal(workers[1], "-STOP"); // alive, holding its chunks, never answering
+    let cpid = child.id();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("timed out"), "{err}");
+    assert_eq!(result_json(&j), base);
+    assert!(farm_files_of(cpid).is_empty());
+    let _ = std::fs::remove_file(j);
+}
+
+#[test]
+fn no_worker_left_stops_with_a_message() {
+    let case = slow_case();
+    let child = Command::new(bin())
+        .args([
+            "analyze",
+            case.to_str().unwrap(),
+            "--workers",
+            "1",
+            "--steps-per-rev",
+            "3000",
+            "--worker-timeout",
+            "1",
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let workers = wait_children(&child, 1);
+    std::thread::sleep(Duration::from_millis(300));
+    signal(workers[0], "-STOP");
+    let t = Instant::now();
+    let cpid = child.id();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(err.contains("no worker is left"), "{err}");
+    assert!(t.elapsed() < Duration::from_secs(20));
+    assert!(farm_files_of(cpid).is_empty());
+    // The stopped worker was killed, not left behind.
+    assert!(
+        !std::path::Path::new(&format!("/proc/{}/stat", workers[0])).exists()
+            || std::fs::read_to_string(format!("/proc/{}/stat", workers[0]))
+                .unwrap()
+                .contains(" Z ")
+    );
+}
+
+#[test]
+fn ctrl_c_stops_workers_and_cleans_up() {
+    let case = slow_case();
+    let child = Command::new(bin())
+        .args([
+            "analyze",
+            case.to_str().unwrap(),
+            "--workers",
+            "2",
+            "--steps-per-rev",
+            "6000",
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let workers = wait_children(&child, 2);
+    std::thread::sleep(Duration::from_millis(500));
+    signal(child.id(), "-INT");
+    let cpid = child.id();
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    for w in workers {
+        assert!(
+            !std::path::Path::new(&format!("/proc/{w}")).exists(),
+            "worker {w} still runs"
+        );
+    }
+    assert!(farm_files_of(cpid).is_empty(), "{:?}", farm_files_of(cpid));
+}
+
+#[test]
+fn files_of_a_killed_coordinator_are_cleaned_by_the_next_run() {
+    let case = slow_case();
+    let mut child = Command::new(bin())
+        .args([
+            "analyze",
+            case.to_str().unwrap(),
+            "--workers",
+            "1",
+            "--steps-per-rev",
+            "6000",
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let workers = wait_children(&child, 1);
+    std::thread::sleep(Duration::from_millis(400));
+    // Kill the whole run at once, so nobody of it cleans up.
+    let cpid = child.id();
+    for w in &workers {
+        signal(*w, "-KILL");
+    }
+    signal(cpid, "-KILL");
+    let _ = child.wait();
+    let t = Instant::now();
+    while workers
+        .iter()
+        .any(|w| std::path::Path::new(&format!("/proc/{w}")).exists())
+    {
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "killed worker still runs"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // Every process of that run died at once, so only a later run can remove its files
+    // (a coordinator of a parallel test may already have done so).
+    let o = Command::new(bin())
+        .args(["analyze", "mathieu", "--workers", "1", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    assert!(
+        farm_files_of(cpid).is_empty(),
+        "stale files survived: {:?}",
+        farm_files_of(cpid)
+    );
+}
+
+#[test]
+fn hand_started_workers_can_be_attached() {
+    let farm = format!("t{}", std::process::id());
+    let mut workers: Vec<Child> = (0..2)
+        .map(|_| {
+            Command::new(bin())
+                .args(["worker", "--farm", &farm, "--case-timeout", "30"])
+                .stdin(Stdio::null())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let (_, base) = run_json(
+        &["analyze", "duffing-ring", "--workers", "0"],
+        "attach-base",
+    );
+    let (o, v) = run_json(&["analyze", "duffing-ring", "--farm", &farm], "attach");
+    assert_eq!(v, base);
+    let _ = o;
+    for w in workers.iter_mut() {
+        let s = w.wait().unwrap();
+        assert!(s.success(), "a worker did not shut down cleanly");
+    }
+    let prefix = format!("fq_{farm}_");
+    let left: Vec<String> = std::fs::read_dir("/dev/shm")
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with(&prefix))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
+
+#[test]
+fn attaching_to_an_empty_farm_fails_clearly() {
+    let o = Command::new(bin())
+        .args(["analyze", "--farm", "nobody-here", "--startup-timeout", "1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("no worker of farm `nobody-here`")
+            && err.contains("floquet worker --farm nobody-here"),
+        "{err}"
+    );
+    let _ = case_path("mathieu.toml");
+}

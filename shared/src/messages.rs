@@ -1,0 +1,346 @@
+//! The process boundary of the worker farm: every shared-memory service and every type
+//! that crosses it is defined here, once, so coordinator and workers always open
+//! services with identical settings (iceoryx2 treats them as minimum requirements).
+//!
+//! Layout of one farm (`prefix` unique per run, so parallel runs never meet):
+//!
+//! | service | pattern | payload | direction |
+//! |---|---|---|---|
+//! | `case` | publish-subscribe, history 1 | `[u8]` TOML text + [`CaseHeader`] | coordinator → all workers |
+//! | `task/<pid>` | publish-subscribe | `[f64]`: grid times, then the chunk's columns + [`TaskHeader`] | coordinator → one worker |
+//! | `results` | publish-subscribe | `[f64]`: the chunk's results + [`ResultHeader`] | workers → coordinator |
+//! | `wake/coordinator`, `wake/<pid>` | event | - | wake-ups, so nobody busy-spins |
+//!
+//! Only numbers move after start-up; the case travels once, with a hash the workers check.
+
+use crate::columns::CHUNK_WIDTH;
+use iceoryx2::config::Config;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+/// The most worker processes one farm serves (a service limit).
+pub const MAX_WORKERS: usize = 64;
+/// Chunks a worker may have in flight: one integrating, one queued, so it never idles
+/// waiting for the next assignment.
+pub const DEPTH: usize = 2;
+/// Largest error text a worker can report.
+pub const MAX_MESSAGE: usize = 2048;
+
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct CaseHeader {
+    pub session: u64,
+    /// FNV-1a 64 of the case text.
+    pub hash: u64,
+    pub coordinator_pid: u64,
+    /// Columns per batch row (N + c) and result rows (N + K), for sizing the ports.
+    pub rows: u64,
+    pub result_rows: u64,
+    /// Largest task payload (grid + columns) the coordinator will send.
+    pub max_task_len: u64,
+}
+
+pub const TASK_CHUNK: u32 = 0;
+pub const TASK_SHUTDOWN: u32 = 1;
+
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct TaskHeader {
+    pub session: u64,
+    pub batch: u64,
+    pub kind: u32,
+    pub chunk: u32,
+    /// Batch index of the chunk's first column.
+    pub first_column: u32,
+    pub count: u32,
+    /// Rows per column, N + c.
+    pub rows: u32,
+    /// Grid boundaries at the start of the payload.
+    pub grid_len: u32,
+    /// 0 = RK4, 1 = DP45.
+    pub method: u32,
+    pub _pad: u32,
+}
+
+pub const RESULT_READY: u32 = 0;
+pub const RESULT_OK: u32 = 1;
+pub const RESULT_NONFINITE: u32 = 2;
+pub const RESULT_ERROR: u32 = 3;
+
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[repr(C)]
+pub struct ResultHeader {
+    pub session: u64,
+    /// The worker's process id.
+    pub worker: u64,
+    pub batch: u64,
+    /// Nanoseconds the worker spent integrating this chunk.
+    pub busy_ns: u64,
+    pub kind: u32,
+    pub chunk: u32,
+    pub count: u32,
+    /// Rows per result column, N + K (or the byte length of an error message).
+    pub rows: u32,
+    /// For RESULT_NONFINITE: batch column, row and step; `t` the time.
+    pub column: u32,
+    pub row: u32,
+    pub step: u32,
+    pub _pad: u32,
+    pub t: f64,
+}
+
+pub type Ipc = ipc::Service;
+pub type CasePublisher = Publisher<Ipc, [u8], CaseHeader>;
+pub type CaseSubscriber = Subscriber<Ipc, [u8], CaseHeader>;
+pub type TaskPublisher = Publisher<Ipc, [f64], TaskHeader>;
+pub type TaskSubscriber = Subscriber<Ipc, [f64], TaskHeader>;
+pub type ResultPublisher = Publisher<Ipc, [f64], ResultHeader>;
+pub type ResultSubscriber = Subscriber<Ipc, [f64], ResultHeader>;
+
+/// FNV-1a, 64 bit: the case hash workers verify.
+pub fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+/// The iceoryx2 file prefix of a farm: every shared-memory file and every file under
+/// iceoryx2's root starts with it, which is what cleanup removes.
+pub fn prefix_for(farm: &str) -> String {
+    format!("fq_{farm}_")
+}
+
+/// A farm name is used in file names: letters, digits and '-' only, at most 64.
+pub fn valid_farm_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= 64
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '-')
+}
+
+/// iceoryx2's configuration for a farm, built in code (no config file is read).
+pub fn config(farm: &str) -> Config {
+    let mut c = Config::default();
+    c.global.prefix = FileName::new(prefix_for(farm).as_bytes()).expect("valid farm name");
+    c
+}
+
+/// A node of the farm; `LogLevel` is set by the caller (CLI verbosity).
+pub fn node(farm: &str, name: &str) -> Result<Node<Ipc>, String> {
+    NodeBuilder::new()
+        .config(&config(farm))
+        .name(&NodeName::new(name).map_err(|e| format!("node name: {e:?}"))?)
+        .create::<Ipc>()
+        .map_err(|e| format!("cannot create the iceoryx2 node: {e:?}"))
+}
+
+fn sname(s: &str) -> Result<ServiceName, String> {
+    ServiceName::new(s).map_err(|e| format!("service name {s}: {e:?}"))
+}
+
+/// The case service (history 1: a worker that subscribes late still gets the case).
+pub fn case_service(
+    node: &Node<Ipc>,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [u8], CaseHeader>,
+    String,
+> {
+    node.service_builder(&sname("case")?)
+        .publish_subscribe::<[u8]>()
+        .user_header::<CaseHeader>()
+        .history_size(1)
+        .subscriber_max_buffer_size(1)
+        .max_publishers(1)
+        .max_subscribers(MAX_WORKERS)
+        .max_nodes(MAX_WORKERS + 2)
+        .open_or_create()
+        .map_err(|e| format!("case service: {e:?}"))
+}
+
+/// The per-worker task service.
+pub fn task_service(
+    node: &Node<Ipc>,
+    worker: u64,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [f64], TaskHeader>,
+    String,
+> {
+    node.service_builder(&sname(&format!("task/{worker}"))?)
+        .publish_subscribe::<[f64]>()
+        .user_header::<TaskHeader>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(DEPTH + 1)
+        .subscriber_max_borrowed_samples(2)
+        .max_publishers(1)
+        .max_subscribers(1)
+        .max_nodes(4)
+        .open_or_create()
+        .map_err(|e| format!("task service: {e:?}"))
+}
+
+/// The results service shared by all workers.
+pub fn results_service(
+    node: &Node<Ipc>,
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [f64], ResultHeader>,
+    String,
+> {
+    node.service_builder(&sname("results")?)
+        .publish_subscribe::<[f64]>()
+        .user_header::<ResultHeader>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(MAX_WORKERS * (DEPTH + 2))
+        .subscriber_max_borrowed_samples(2)
+        .max_publishers(MAX_WORKERS)
+        .max_subscribers(1)
+        .max_nodes(MAX_WORKERS + 2)
+        .open_or_create()
+        .map_err(|e| format!("results service: {e:?}"))
+}
+
+/// The wake-up event of the coordinator (`None`) or of one worker.
+pub fn wake_service(
+    node: &Node<Ipc>,
+    worker: Option<u64>,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, String> {
+    let n = match worker {
+        None => "wake/coordinator".to_string(),
+        Some(w) => format!("wake/{w}"),
+    };
+    node.service_builder(&sname(&n)?)
+        .event()
+        .max_notifiers(MAX_WORKERS + 2)
+        .max_listeners(2)
+        .max_nodes(MAX_WORKERS + 2)
+        .open_or_create()
+        .map_err(|e| format!("event service {n}: {e:?}"))
+}
+
+pub fn listener(
+    f: &iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+) -> Result<Listener<Ipc>, String> {
+    f.listener_builder()
+        .create()
+        .map_err(|e| format!("listener: {e:?}"))
+}
+
+pub fn notifier(
+    f: &iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+) -> Result<Notifier<Ipc>, String> {
+    f.notifier_builder()
+        .create()
+        .map_err(|e| format!("notifier: {e:?}"))
+}
+
+/// Result payload length for chunks of `result_rows`, large enough for error text.
+pub fn result_slice_len(result_rows: usize) -> usize {
+    (CHUNK_WIDTH * result_rows).max(MAX_MESSAGE)
+}
+
+/// Error text travels as one byte per f64 (rare, short).
+pub fn encode_message(msg: &str, out: &mut Vec<f64>) {
+    out.clear();
+    out.extend(msg.bytes().take(MAX_MESSAGE).map(|b| b as f64));
+}
+
+pub fn decode_message(v: &[f64]) -> String {
+    let bytes: Vec<u8> = v.iter().map(|x| *x as u8).collect();
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+/// Nodes of the farm whose process still runs.
+pub fn alive_nodes(farm: &str) -> usize {
+    let mut n = 0;
+    let _ = Node::<Ipc>::list(&config(farm), |state| {
+        if matches!(state, NodeState::Alive(_)) {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    });
+    n
+}
+
+/// Worker nodes of the farm whose process still runs (hand-started workers waiting).
+pub fn alive_worker_nodes(farm: &str) -> usize {
+    use iceoryx2::node::NodeView;
+    let mut n = 0;
+    let _ = Node::<Ipc>::list(&config(farm), |state| {
+        if let NodeState::Alive(v) = &state {
+            if v.details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == "floquet-worker")
+            {
+                n += 1;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    n
+}
+
+/// Removes every file of a farm's prefix from /dev/shm and iceoryx2's root directory.
+/// Call only when no process of the farm is left.
+pub fn remove_farm_files(farm: &str) -> usize {
+    let prefix = prefix_for(farm);
+    let mut removed = 0;
+    let root = std::path::PathBuf::from(config(farm).global.root_path().to_string());
+    let mut dirs = vec![std::path::PathBuf::from("/dev/shm"), root.clone()];
+    for sub in ["services", "nodes"] {
+        dirs.push(root.join(sub));
+    }
+    // Node directories hold files with the prefix too.
+    if let Ok(rd) = std::fs::read_dir(root.join("nodes")) {
+        for e in rd.flatten() {
+            if e.path().is_dir() {
+                dirs.push(e.path());
+            }
+        }
+    }
+    for d in &dirs {
+        let Ok(rd) = std::fs::read_dir(d) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let name = e.file_name();
+            // Not only regular files: iceoryx2's event endpoints are sockets.
+            if name.to_string_lossy().starts_with(&prefix)
+                && !e.path().is_dir()
+                && std::fs::remove_file(e.path()).is_ok()
+            {
+                removed += 1;
+            }
+        }
+    }
+    // Empty node directories left behind by this farm's nodes.
+    for d in dirs.iter().skip(4) {
+        let _ = std::fs::remove_dir(d); // fails unless empty: other runs' nodes stay
+    }
+    removed
+}
+
+/// Farm files of this prefix still present (for tests and diagnostics).
+pub fn farm_files(farm: &str) -> Vec<String> {
+    let prefix = prefix_for(farm);
+    let mut out = Vec::new();
+    let root = std::path::PathBuf::from(config(farm).global.root_path().to_string());
+    let mut stack = vec![std::path::PathBuf::from("/dev/shm"), root];
+    while let Some(d) = stack.pop() {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if e.file_name().to_string_lossy().starts_with(&prefix) {
+                out.push(p.display().to_string());
+            }
+        }
+    }
+    out
+}

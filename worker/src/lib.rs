@@ -1,0 +1,325 @@
+//! The worker process of the shared-memory farm: receives the case once, then integrates
+//! the column chunks the coordinator assigns it and publishes their results.
+//!
+//! The worker depends on `floquet-shared` only. It holds a task sample (a zero-copy view
+//! of the coordinator's columns) only while integrating it, and writes its results
+//! straight into a loaned result sample.
+
+use floquet_shared::case::parse_case;
+use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan};
+use floquet_shared::integrate::{Grid, Method};
+use floquet_shared::messages::{self as msg, ResultHeader};
+use floquet_shared::system::PeriodicSystem;
+use floquet_shared::with_system;
+use iceoryx2::prelude::*;
+use iceoryx2::waitset::WaitSetRunResult;
+use std::io::Read;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// How a worker is run.
+#[derive(Clone, Debug)]
+pub struct WorkerOptions {
+    pub farm: String,
+    /// Exit when standard input closes (set by a coordinator that spawns its workers, so
+    /// they never outlive it, even when it is killed).
+    pub watch_stdin: bool,
+    /// Give up when no case arrives within this time.
+    pub case_timeout: Duration,
+}
+
+/// Why a worker stopped early.
+#[derive(Debug)]
+pub struct WorkerError(pub String);
+
+impl std::fmt::Display for WorkerError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+fn pid_alive(pid: u64) -> bool {
+    std::path::Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Serves one coordinator session on farm `opts.farm`.
+pub fn run(opts: &WorkerOptions) -> Result<(), WorkerError> {
+    if !msg::valid_farm_name(&opts.farm) {
+        return Err(WorkerError(format!(
+            "--farm {}: expected letters, digits and '-' (at most 64)",
+            opts.farm
+        )));
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    if opts.watch_stdin {
+        let s = stop.clone();
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 64];
+            let mut stdin = std::io::stdin();
+            while let Ok(n) = stdin.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+            }
+            s.store(true, Ordering::SeqCst);
+        });
+    }
+    let pid = std::process::id() as u64;
+    let node = msg::node(&opts.farm, "floquet-worker").map_err(WorkerError)?;
+    let case_svc = msg::case_service(&node).map_err(WorkerError)?;
+    let case_sub = case_svc
+        .subscriber_builder()
+        .history_request(1)
+        .create()
+        .map_err(|e| WorkerError(format!("case subscriber: {e:?}")))?;
+    let results_svc = msg::results_service(&node).map_err(WorkerError)?;
+    let coord_wake = msg::wake_service(&node, None).map_err(WorkerError)?;
+    let coord_notifier = msg::notifier(&coord_wake).map_err(WorkerError)?;
+
+    // Wait for the case.
+    let started = Instant::now();
+    let (header, text) = loop {
+        if stop.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        match case_sub.receive() {
+            Ok(Some(s)) => break (*s.user_header(), s.payload().to_vec()),
+            Ok(None) => {}
+            Err(e) => return Err(WorkerError(format!("case: {e:?}"))),
+        }
+        if started.elapsed() > opts.case_timeout {
+            return Err(WorkerError(format!(
+                "no case arrived on farm {} within {:?}",
+                opts.farm, opts.case_timeout
+            )));
+        }
+        if node.wait(Duration::from_millis(20)).is_err() {
+            return Ok(()); // termination requested
+        }
+    };
+    let publisher = results_svc
+        .publisher_builder()
+        .initial_max_slice_len(msg::result_slice_len(header.result_rows as usize))
+        .create()
+        .map_err(|e| WorkerError(format!("results publisher: {e:?}")))?;
+    let report_error = |text: &str| {
+        let mut v = Vec::new();
+        msg::encode_message(text, &mut v);
+        if let Ok(s) = publisher.loan_slice_uninit(v.len()) {
+            let mut s = s.write_from_slice(&v);
+            *s.user_header_mut() = ResultHeader {
+                session: header.session,
+                worker: pid,
+                kind: msg::RESULT_ERROR,
+                rows: v.len() as u32,
+                ..Default::default()
+            };
+            let _ = s.send();
+            let _ = coord_notifier.notify();
+        }
+    };
+    if msg::fnv1a(&text) != header.hash {
+        let m = "the case text does not match its hash".to_string();
+        report_error(&m);
+        return Err(WorkerError(m));
+    }
+    let text = String::from_utf8_lossy(&text).into_owned();
+    let case = match parse_case(&text, "the case sent by the coordinator") {
+        Ok(c) => c,
+        Err(e) => {
+            let m = format!("worker {pid} cannot use the case: {e}");
+            report_error(&m);
+            return Err(WorkerError(m));
+        }
+    };
+    let ctx = Session {
+        pid,
+        header,
+        node: &node,
+        publisher: &publisher,
+        coord_notifier: &coord_notifier,
+        stop: &stop,
+    };
+    with_system!(case, sys => ctx.serve(sys))
+}
+
+struct Session<'a> {
+    pid: u64,
+    header: msg::CaseHeader,
+    node: &'a Node<msg::Ipc>,
+    publisher: &'a msg::ResultPublisher,
+    coord_notifier: &'a iceoryx2::port::notifier::Notifier<msg::Ipc>,
+    stop: &'a AtomicBool,
+}
+
+impl Session<'_> {
+    fn serve<S: PeriodicSystem>(&self, sys: &S) -> Result<(), WorkerError> {
+        let e = |m: String| WorkerError(m);
+        let task_svc = msg::task_service(self.node, self.pid).map_err(e)?;
+        let tasks = task_svc
+            .subscriber_builder()
+            .create()
+            .map_err(|x| WorkerError(format!("task subscriber: {x:?}")))?;
+        let wake_svc = msg::wake_service(self.node, Some(self.pid)).map_err(e)?;
+        let listener = msg::listener(&wake_svc).map_err(e)?;
+        let waitset = WaitSetBuilder::new()
+            .create::<msg::Ipc>()
+            .map_err(|x| WorkerError(format!("waitset: {x:?}")))?;
+        let _guard = waitset
+            .attach_notification(&listener)
+            .map_err(|x| WorkerError(format!("waitset attach: {x:?}")))?;
+
+        let rows = sys.states() + sys.controls();
+        let dim = sys.states() + sys.trim_integrands();
+        if self.header.rows as usize != rows || self.header.result_rows as usize != dim {
+            let m = format!(
+                "worker {}: the coordinator's layout ({} rows, {} result rows) does not match the case ({rows}, {dim})",
+                self.pid, self.header.rows, self.header.result_rows
+            );
+            self.send_error(&m);
+            return Err(WorkerError(m));
+        }
+        let mut cw = ChunkWorkspace::new(sys);
+        let mut grid_cache: Option<(Vec<f64>, Grid)> = None;
+        self.send(msg::RESULT_READY, 0, 0, 0, 0, &[]);
+
+        loop {
+            if self.stop.load(Ordering::SeqCst) || !pid_alive(self.header.coordinator_pid) {
+                return Ok(());
+            }
+            match waitset.wait_and_process_once_with_timeout(
+                |_| {
+                    let _ = listener.try_wait(|_| {});
+                    CallbackProgression::Continue
+                },
+                Duration::from_millis(200),
+            ) {
+                Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
+                    return Ok(())
+                }
+                Ok(_) => {}
+                Err(x) => return Err(WorkerError(format!("wait: {x:?}"))),
+            }
+            loop {
+                let sample = match tasks.receive() {
+                    Ok(Some(s)) => s,
+                    Ok(None) => break,
+                    Err(x) => return Err(WorkerError(format!("task receive: {x:?}"))),
+                };
+                let h = *sample.user_header();
+                if h.session != self.header.session {
+                    continue;
+                }
+                if h.kind == msg::TASK_SHUTDOWN {
+                    return Ok(());
+                }
+                let payload = sample.payload();
+                let (gl, cnt) = (h.grid_len as usize, h.count as usize);
+                let layout_ok = h.rows as usize == rows
+                    && gl >= 2
+                    && (1..=floquet_shared::columns::CHUNK_WIDTH).contains(&cnt)
+                    && payload.len() == gl + cnt * rows
+                    && h.method <= 1;
+                if !layout_ok {
+                    let m = format!(
+                        "worker {}: batch {} chunk {} has a layout that does not match the case \
+                         ({} rows per column for {rows}, {} values for grid {gl} + {cnt} columns)",
+                        self.pid,
+                        h.batch,
+                        h.chunk,
+                        h.rows,
+                        payload.len()
+                    );
+                    self.send_error(&m);
+                    return Err(WorkerError(m));
+                }
+                let times = &payload[..gl];
+                let grid = match &grid_cache {
+                    Some((t, g)) if t.as_slice() == times => g.clone(),
+                    _ => {
+                        let Some(g) = Grid::from_times(times.to_vec()) else {
+                            let m = format!(
+                                "worker {}: batch {} has an invalid grid",
+                                self.pid, h.batch
+                            );
+                            self.send_error(&m);
+                            return Err(WorkerError(m));
+                        };
+                        grid_cache = Some((times.to_vec(), g.clone()));
+                        g
+                    }
+                };
+                let plan = IntegrationPlan {
+                    method: if h.method == 0 {
+                        Method::Rk4
+                    } else {
+                        Method::Dp45
+                    },
+                    grid,
+                };
+                let mut out = self
+                    .publisher
+                    .loan_slice(cnt * dim)
+                    .map_err(|x| WorkerError(format!("result loan: {x:?}")))?;
+                let t0 = Instant::now();
+                let r = integrate_chunk(
+                    sys,
+                    &plan,
+                    &payload[gl..],
+                    h.first_column as usize,
+                    &mut cw,
+                    out.payload_mut(),
+                );
+                let busy = t0.elapsed().as_nanos() as u64;
+                drop(sample); // release the coordinator's columns before publishing
+                let mut rh = ResultHeader {
+                    session: self.header.session,
+                    worker: self.pid,
+                    batch: h.batch,
+                    busy_ns: busy,
+                    kind: msg::RESULT_OK,
+                    chunk: h.chunk,
+                    count: cnt as u32,
+                    rows: dim as u32,
+                    ..Default::default()
+                };
+                if let Err(ce) = r {
+                    rh.kind = msg::RESULT_NONFINITE;
+                    rh.column = ce.column as u32;
+                    rh.row = ce.row as u32;
+                    rh.step = ce.step as u32;
+                    rh.t = ce.t;
+                }
+                *out.user_header_mut() = rh;
+                out.send()
+                    .map_err(|x| WorkerError(format!("result send: {x:?}")))?;
+                let _ = self.coord_notifier.notify();
+            }
+        }
+    }
+
+    fn send(&self, kind: u32, batch: u64, chunk: u32, count: u32, rows: u32, data: &[f64]) {
+        if let Ok(s) = self.publisher.loan_slice_uninit(data.len()) {
+            let mut s = s.write_from_slice(data);
+            *s.user_header_mut() = ResultHeader {
+                session: self.header.session,
+                worker: self.pid,
+                batch,
+                kind,
+                chunk,
+                count,
+                rows,
+                ..Default::default()
+            };
+            let _ = s.send();
+            let _ = self.coord_notifier.notify();
+        }
+    }
+
+    fn send_error(&self, m: &str) {
+        let mut v = Vec::new();
+        msg::encode_message(m, &mut v);
+        self.send(msg::RESULT_ERROR, 0, 0, 0, v.len() as u32, &v);
+    }
+}
