@@ -4,6 +4,7 @@
 //! failure (non-finite integration, eigenvalue iteration failure); 1 I/O failure.
 
 mod analysis;
+mod bench;
 mod builtin;
 mod report;
 mod shm_farm;
@@ -41,9 +42,28 @@ enum Command {
     Analyze(AnalyzeArgs),
     /// List the built-in cases with their orders.
     Cases,
+    /// Benchmark the farm's transport: round trips of one batch (M + 1 columns of M)
+    /// against an in-process copy of the same bytes.
+    BenchIpc(BenchIpcArgs),
     /// Run a worker process of a farm (what `analyze` spawns; start by hand to attach
     /// a coordinator with `--farm NAME`).
     Worker(WorkerArgs),
+}
+
+#[derive(clap::Args)]
+struct BenchIpcArgs {
+    /// Orders M to measure (rounded up to odd: the echo system has M = 2B + 3).
+    #[arg(long, value_delimiter = ',', default_value = "101,431,2001")]
+    orders: Vec<usize>,
+    /// Worker processes.
+    #[arg(long, default_value_t = 2)]
+    workers: usize,
+    /// Timed round trips per order (the median is reported).
+    #[arg(long, default_value_t = 30)]
+    repeats: usize,
+    /// Write the results as JSON.
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -147,6 +167,7 @@ fn main() -> ExitCode {
             Ok(())
         }
         Command::Worker(w) => run_worker(w),
+        Command::BenchIpc(b) => run_bench_ipc(b),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -185,6 +206,31 @@ fn iceoryx_log(verbose: bool) {
     } else {
         LogLevel::Fatal
     });
+}
+
+fn run_bench_ipc(b: BenchIpcArgs) -> Result<(), Failure> {
+    iceoryx_log(false);
+    if b.workers == 0 || b.workers > floquet_shared::messages::MAX_WORKERS || b.repeats == 0 {
+        return Err(Failure::input(
+            "bench-ipc: --workers must be 1..=64 and --repeats at least 1",
+        ));
+    }
+    if b.orders.iter().any(|&m| !(4..=20_000).contains(&m)) {
+        return Err(Failure::input("bench-ipc: --orders must lie in 4..=20000"));
+    }
+    let r = bench::bench_ipc(&b.orders, b.workers, b.repeats).map_err(|m| Failure {
+        code: 1,
+        message: format!("bench-ipc: {m}"),
+    })?;
+    bench::print(&r);
+    if let Some(p) = b.json {
+        let text = serde_json::to_string_pretty(&r).expect("report serializes");
+        std::fs::write(&p, text + "\n").map_err(|e| Failure {
+            code: 1,
+            message: format!("{}: cannot write JSON: {e}", p.display()),
+        })?;
+    }
+    Ok(())
 }
 
 fn run_worker(w: WorkerArgs) -> Result<(), Failure> {

@@ -79,6 +79,9 @@ pub struct ShmFarm {
     stats: FarmStats,
 }
 
+/// Receives (chunk, results) straight from shared memory.
+type ResultSink<'a> = dyn FnMut(usize, &[f64]) -> Result<(), FarmError> + 'a;
+
 /// The message of a farm stopped by Ctrl-C or SIGTERM.
 pub const INTERRUPTED: &str = "interrupted";
 
@@ -230,7 +233,7 @@ impl ShmFarm {
         // Wait for READY.
         let t0 = Instant::now();
         loop {
-            farm.poll(Duration::from_millis(20), None)
+            farm.poll(Duration::from_millis(20), None, 0, &mut |_, _| Ok(()))
                 .map_err(|e| e.to_string())?;
             let ready = farm.alive_workers();
             if ready >= expected {
@@ -312,13 +315,16 @@ impl ShmFarm {
         Ok(())
     }
 
-    /// Waits up to `timeout` for results and handles them: READY joins a worker, OK fills
-    /// `out` (when `batch` is the current one), errors end the batch.
+    /// Waits up to `timeout` for results and handles them: READY joins a worker, OK
+    /// results of the current `batch` (with `result_rows` per column) are returned,
+    /// errors end the batch.
     fn poll(
         &mut self,
         timeout: Duration,
         batch: Option<u64>,
-    ) -> Result<Vec<(usize, Vec<f64>)>, FarmError> {
+        result_rows: usize,
+        sink: &mut ResultSink<'_>,
+    ) -> Result<(), FarmError> {
         let failed = FarmError::Failed;
         let ports = self.ports.as_ref().expect("ports live until drop");
         // Hands the case (history) to workers that subscribed since the last call.
@@ -372,9 +378,11 @@ impl ShmFarm {
                 }
                 msg::RESULT_OK => {
                     if let Some(b) = batch {
-                        if b == h.batch && h.rows as usize == self.result_rows {
+                        if b == h.batch && h.rows as usize == result_rows {
                             let slot = ports.workers.iter().position(|w| w.pid == h.worker);
-                            got.push((h.chunk as usize, s.payload().to_vec(), slot, h.busy_ns));
+                            // Straight from shared memory into the batch result.
+                            sink(h.chunk as usize, s.payload())?;
+                            got.push((h.chunk as usize, slot, h.busy_ns));
                         }
                     }
                 }
@@ -389,17 +397,15 @@ impl ShmFarm {
             return Err(f);
         }
         let ports = self.ports.as_mut().expect("ports live until drop");
-        let mut done = Vec::new();
-        for (chunk, data, slot, busy) in got {
+        for (chunk, slot, busy) in got {
             if let Some(i) = slot {
                 let w = &mut ports.workers[i];
                 w.outstanding.retain(|(c, _)| *c != chunk);
                 w.busy_s += busy as f64 * 1e-9;
                 self.stats.worker_busy_s[i] = w.busy_s;
             }
-            done.push((chunk, data));
         }
-        Ok(done)
+        Ok(())
     }
 
     /// Drops workers that exited or hung; returns their chunks to the queue.
@@ -439,6 +445,7 @@ impl ShmFarm {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
         pending: &mut VecDeque<usize>,
+        kind: u32,
     ) -> Result<(), String> {
         let tp = Instant::now();
         let times = plan.grid.times();
@@ -470,7 +477,7 @@ impl ShmFarm {
                 *sample.user_header_mut() = TaskHeader {
                     session: self.session,
                     batch: self.batch,
-                    kind: msg::TASK_CHUNK,
+                    kind,
                     chunk: chunk as u32,
                     first_column: r.start as u32,
                     count: r.len() as u32,
@@ -495,11 +502,14 @@ impl ShmFarm {
     }
 }
 
-impl Farm for ShmFarm {
-    fn integrate(
+impl ShmFarm {
+    /// One batch through the workers: integrated (`TASK_CHUNK`) or echoed back
+    /// (`TASK_ECHO`, the transport benchmark).
+    fn run_batch(
         &mut self,
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
+        kind: u32,
     ) -> Result<ColumnResults, FarmError> {
         if batch.rows != self.rows {
             return Err(FarmError::Failed(format!(
@@ -509,7 +519,11 @@ impl Farm for ShmFarm {
         }
         self.batch += 1;
         let id = self.batch;
-        let dim = self.result_rows;
+        let dim = if kind == msg::TASK_ECHO {
+            self.rows
+        } else {
+            self.result_rows
+        };
         let nchunks = batch.chunks();
         let mut pending: VecDeque<usize> = (0..nchunks).collect();
         let mut completed = vec![false; nchunks];
@@ -523,13 +537,11 @@ impl Farm for ShmFarm {
                     self.name
                 )));
             }
-            self.dispatch(plan, batch, &mut pending)
+            self.dispatch(plan, batch, &mut pending, kind)
                 .map_err(FarmError::Failed)?;
-            let got = self.poll(Duration::from_millis(50), Some(id))?;
-            let tg = Instant::now();
-            for (chunk, values) in got {
+            let mut sink = |chunk: usize, values: &[f64]| {
                 if chunk >= nchunks || completed[chunk] {
-                    continue; // a duplicate after a re-send: identical, ignore
+                    return Ok(()); // a duplicate after a re-send: identical, ignore
                 }
                 let r = batch.chunk_range(chunk);
                 if values.len() != r.len() * dim {
@@ -539,17 +551,37 @@ impl Farm for ShmFarm {
                         r.len()
                     )));
                 }
-                data[r.start * dim..r.end * dim].copy_from_slice(&values);
+                data[r.start * dim..r.end * dim].copy_from_slice(values);
                 completed[chunk] = true;
                 left -= 1;
-            }
-            self.stats.gather_s += tg.elapsed().as_secs_f64();
+                Ok(())
+            };
+            self.poll(Duration::from_millis(50), Some(id), dim, &mut sink)?;
         }
         Ok(ColumnResults {
             rows: dim,
             count: batch.count,
             data,
         })
+    }
+
+    /// Round trip of a batch without integration (see `TASK_ECHO`).
+    pub fn echo(&mut self, batch: &ColumnBatch) -> Result<ColumnResults, FarmError> {
+        let plan = IntegrationPlan {
+            method: Method::Rk4,
+            grid: floquet_shared::integrate::Grid::uniform(0.0, 1.0, 1),
+        };
+        self.run_batch(&plan, batch, msg::TASK_ECHO)
+    }
+}
+
+impl Farm for ShmFarm {
+    fn integrate(
+        &mut self,
+        plan: &IntegrationPlan,
+        batch: &ColumnBatch,
+    ) -> Result<ColumnResults, FarmError> {
+        self.run_batch(plan, batch, msg::TASK_CHUNK)
     }
 
     fn workers(&self) -> usize {

@@ -57,7 +57,15 @@ fn json_has_the_documented_fields() {
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
     assert_eq!(v["case"], "duffing-ring");
     assert_eq!(v["theory"], "fast");
-    assert_eq!(v["workers"], 0);
+    // The default farm: one worker per core.
+    assert_eq!(v["workers"], v["machine"]["cores"]);
+    assert_eq!(
+        v["timing"]["worker_busy_s"].as_array().unwrap().len(),
+        v["workers"].as_u64().unwrap() as usize
+    );
+    for key in ["ipc_s", "wait_s", "farm_startup_s"] {
+        assert!(v["timing"][key].as_f64().unwrap() >= 0.0, "{key}");
+    }
     assert_eq!(v["blades"], 3);
     assert_eq!(v["states"], 7);
     assert_eq!(v["controls"], 2);

@@ -45,6 +45,9 @@ pub struct CaseHeader {
 
 pub const TASK_CHUNK: u32 = 0;
 pub const TASK_SHUTDOWN: u32 = 1;
+/// Benchmark task: the worker returns the columns unchanged (transport + touching the
+/// data, no integration).
+pub const TASK_ECHO: u32 = 2;
 
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]

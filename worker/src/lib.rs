@@ -216,6 +216,29 @@ impl Session<'_> {
                 }
                 let payload = sample.payload();
                 let (gl, cnt) = (h.grid_len as usize, h.count as usize);
+                if h.kind == msg::TASK_ECHO {
+                    let cols = &payload[(h.grid_len as usize).min(payload.len())..];
+                    let mut out = self
+                        .publisher
+                        .loan_slice_uninit(cols.len())
+                        .map_err(|x| WorkerError(format!("result loan: {x:?}")))?
+                        .write_from_slice(cols);
+                    drop(sample);
+                    *out.user_header_mut() = ResultHeader {
+                        session: self.header.session,
+                        worker: self.pid,
+                        batch: h.batch,
+                        kind: msg::RESULT_OK,
+                        chunk: h.chunk,
+                        count: h.count,
+                        rows: h.rows,
+                        ..Default::default()
+                    };
+                    out.send()
+                        .map_err(|x| WorkerError(format!("result send: {x:?}")))?;
+                    let _ = self.coord_notifier.notify();
+                    continue;
+                }
                 let layout_ok = h.rows as usize == rows
                     && gl >= 2
                     && (1..=floquet_shared::columns::CHUNK_WIDTH).contains(&cnt)
