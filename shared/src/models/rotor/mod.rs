@@ -1,0 +1,716 @@
+//! Isolated Q-bladed rotor: rigid flap-lag blades with root springs (spec §3), sectional
+//! velocities with reversed flow (§4), ONERA dynamic stall or quasi-steady aerodynamics
+//! (§5), Peters-He / Pitt-Peters / dynamic-uniform / frozen inflow (§6), hub loads and
+//! propulsive trim (§7). The spec is `shared/docs/rotor-model.md` beside the project.
+//!
+//! State layout (§2.1): blade-major — per blade β, β′, (ζ, ζ′,) then 5 ONERA states per
+//! element — followed by the wake states. Controls c = [θ0, θ1c, θ1s, αs] (rad).
+
+pub mod airfoil;
+pub mod wake;
+
+use crate::permutation::BladeShift;
+use crate::system::PeriodicSystem;
+use airfoil::Airfoil;
+use faer::linalg::matmul::matmul;
+use faer::linalg::solvers::Solve;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
+use std::f64::consts::PI;
+use wake::PetersHe;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BladeModel {
+    Flap,
+    FlapLag,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Aerodynamics {
+    Onera,
+    QsLinear,
+    QsLinearPi,
+    QsStatic,
+    Classical,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Inflow {
+    PetersHe,
+    PittPeters,
+    DynamicUniform,
+    Frozen,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kinematics {
+    Exact,
+    SmallAngle,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stations {
+    Gauss,
+    Midpoint,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TrimForm {
+    Exact,
+    SmallAngle,
+}
+
+/// Everything a rotor case sets (defaults: the paper's baseline and the spec's choices).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RotorParams {
+    pub blades: usize,
+    pub elements: usize,
+    pub stations: Stations,
+    pub blade_model: BladeModel,
+    pub aerodynamics: Aerodynamics,
+    pub inflow: Inflow,
+    pub wake_harmonics: usize,
+    /// Frozen inflow: the constant λ_i, or None for momentum theory from C_w.
+    pub frozen_inflow: Option<f64>,
+    pub kinematics: Kinematics,
+    pub hinge_offset: f64,
+    pub advance_ratio: f64,
+    pub weight_coefficient: f64,
+    pub flat_plate_area: f64,
+    pub lock_number: f64,
+    pub flap_frequency: f64,
+    pub lag_frequency: f64,
+    pub solidity: f64,
+    pub lift_slope: f64,
+    pub profile_drag: f64,
+    /// Linear twist θtw (rad), about r = 0.75.
+    pub twist: f64,
+    pub trim_form: TrimForm,
+}
+
+impl Default for RotorParams {
+    fn default() -> Self {
+        RotorParams {
+            blades: 4,
+            elements: 10,
+            stations: Stations::Gauss,
+            blade_model: BladeModel::FlapLag,
+            aerodynamics: Aerodynamics::Onera,
+            inflow: Inflow::PetersHe,
+            wake_harmonics: 19,
+            frozen_inflow: None,
+            kinematics: Kinematics::Exact,
+            hinge_offset: 0.0,
+            advance_ratio: 0.3,
+            weight_coefficient: 0.00375,
+            flat_plate_area: 0.01,
+            lock_number: 5.0,
+            flap_frequency: 1.15,
+            lag_frequency: 1.14,
+            solidity: 0.05,
+            lift_slope: 6.28,
+            profile_drag: 0.0079,
+            twist: 0.0,
+            trim_form: TrimForm::Exact,
+        }
+    }
+}
+
+/// Gauss-Legendre nodes and weights on [−1, 1] (Newton on Pₙ; exact to round-off).
+pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut x = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    for i in 0..n.div_ceil(2) {
+        let mut z = (PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut dp = 0.0;
+        for _ in 0..100 {
+            let (mut p0, mut p1) = (1.0, z);
+            for k in 2..=n {
+                let kf = k as f64;
+                let p2 = ((2.0 * kf - 1.0) * z * p1 - (kf - 1.0) * p0) / kf;
+                p0 = p1;
+                p1 = p2;
+            }
+            let p = if n == 0 {
+                1.0
+            } else if n == 1 {
+                z
+            } else {
+                p1
+            };
+            let pm1 = if n == 1 { 1.0 } else { p0 };
+            dp = n as f64 * (z * p - pm1) / (z * z - 1.0);
+            let dz = p / dp;
+            z -= dz;
+            if dz.abs() < 1e-16 {
+                break;
+            }
+        }
+        x[i] = -z;
+        x[n - 1 - i] = z;
+        let wi = 2.0 / ((1.0 - z * z) * dp * dp);
+        w[i] = wi;
+        w[n - 1 - i] = wi;
+    }
+    (x, w)
+}
+
+/// The rotor as a [`PeriodicSystem`].
+#[derive(Clone, Debug)]
+pub struct Rotor {
+    p: RotorParams,
+    air: Airfoil,
+    rho: Vec<f64>,
+    w: Vec<f64>,
+    r: Vec<f64>,
+    eps_s: f64,
+    k_beta: f64,
+    k_zeta: f64,
+    b_hat: f64,
+    /// States per blade and its parts.
+    nb: usize,
+    lag: bool,
+    onera: bool,
+    nw: usize,
+    ph: Option<PetersHe>,
+    /// φ of every Peters-He state at every station (E × Nw).
+    phi: Mat<f64>,
+    shift: BladeShift,
+}
+
+/// Scratch for one block width.
+pub struct RotorWorkspace {
+    /// Inflow basis at the current azimuth, (Q·E) × Nw.
+    s: Mat<f64>,
+    s_t: f64,
+    lam: Mat<f64>,
+    fz: Mat<f64>,
+    tau: Mat<f64>,
+    lc: Mat<f64>,
+    ls: Mat<f64>,
+}
+
+/// Instantaneous rotor loads (C_T, C_H, C_Y, C_l, C_m).
+pub const LOAD_NAMES: [&str; 5] = [
+    "thrust_coefficient",
+    "drag_coefficient",
+    "side_force_coefficient",
+    "roll_moment_coefficient",
+    "pitch_moment_coefficient",
+];
+
+impl Rotor {
+    /// Builds the model; parameters must be validated (the case loader does it).
+    pub fn new(p: RotorParams) -> Rotor {
+        let e = p.hinge_offset;
+        let len = 1.0 - e;
+        let (rho, w): (Vec<f64>, Vec<f64>) = match p.stations {
+            Stations::Gauss => {
+                let (g, gw) = gauss_legendre(p.elements);
+                (
+                    g.iter().map(|x| 0.5 * len * (x + 1.0)).collect(),
+                    gw.iter().map(|x| 0.5 * len * x).collect(),
+                )
+            }
+            Stations::Midpoint => (
+                (0..p.elements)
+                    .map(|k| len * (k as f64 + 0.5) / p.elements as f64)
+                    .collect(),
+                vec![len / p.elements as f64; p.elements],
+            ),
+        };
+        let r: Vec<f64> = rho.iter().map(|x| e + x).collect();
+        let eps_s = 1.5 * e / (1.0 - e);
+        let lag = p.blade_model == BladeModel::FlapLag;
+        let onera = p.aerodynamics == Aerodynamics::Onera;
+        let nb = if lag { 4 } else { 2 } + if onera { 5 * p.elements } else { 0 };
+        let ph = (p.inflow == Inflow::PetersHe).then(|| PetersHe::new(p.wake_harmonics));
+        let nw = match p.inflow {
+            Inflow::PetersHe => ph.as_ref().map_or(0, |x| x.len()),
+            Inflow::PittPeters => 3,
+            Inflow::DynamicUniform => 1,
+            Inflow::Frozen => 0,
+        };
+        let phi = match &ph {
+            Some(ph) => Mat::from_fn(p.elements, nw, |k, s| {
+                wake::phi(ph.states[s].m, ph.states[s].n, r[k])
+            }),
+            None => Mat::zeros(p.elements, nw),
+        };
+        let n = p.blades * nb + nw;
+        Rotor {
+            air: Airfoil::new(p.lift_slope, p.profile_drag),
+            k_beta: p.flap_frequency.powi(2) - 1.0 - eps_s,
+            k_zeta: p.lag_frequency.powi(2) - eps_s,
+            b_hat: p.solidity * PI / (2.0 * p.blades as f64),
+            shift: BladeShift::new(p.blades, nb, n),
+            rho,
+            w,
+            r,
+            eps_s,
+            nb,
+            lag,
+            onera,
+            nw,
+            ph,
+            phi,
+            p,
+        }
+    }
+
+    pub fn params(&self) -> &RotorParams {
+        &self.p
+    }
+
+    pub fn states_per_blade(&self) -> usize {
+        self.nb
+    }
+
+    pub fn wake_states(&self) -> usize {
+        self.nw
+    }
+
+    pub fn stations(&self) -> (&[f64], &[f64]) {
+        (&self.r, &self.w)
+    }
+
+    pub fn airfoil(&self) -> &Airfoil {
+        &self.air
+    }
+
+    /// Frozen inflow: the given λ, or momentum theory λ = C_w / (2√(μ² + (λf + λ)²)),
+    /// a function of the controls (through λf = μ tan αs) only.
+    pub fn frozen_lambda(&self, lambda_f: f64) -> f64 {
+        if let Some(l) = self.p.frozen_inflow {
+            return l;
+        }
+        let (mu, cw) = (self.p.advance_ratio, self.p.weight_coefficient);
+        let mut l = (cw / 2.0).sqrt();
+        for _ in 0..60 {
+            let vt = (mu * mu + (lambda_f + l).powi(2)).sqrt();
+            let f = 2.0 * l * vt - cw;
+            let df = 2.0 * vt + 2.0 * l * (lambda_f + l) / vt;
+            let dl = f / df;
+            l -= dl;
+            if dl.abs() < 1e-16 {
+                break;
+            }
+        }
+        l
+    }
+
+    /// Fills the inflow basis S(ψ): λ_i at (blade q, station k) = S[(qE + k), :] · wake.
+    fn basis(&self, t: f64, s: &mut Mat<f64>) {
+        let (q, e) = (self.p.blades, self.p.elements);
+        for b in 0..q {
+            let psi = t + 2.0 * PI * b as f64 / q as f64;
+            for k in 0..e {
+                let row = b * e + k;
+                match self.p.inflow {
+                    Inflow::PetersHe => {
+                        let ph = self.ph.as_ref().expect("Peters-He states");
+                        for (c, st) in ph.states.iter().enumerate() {
+                            let ang = st.m as f64 * psi;
+                            let f = if st.sine { ang.sin() } else { ang.cos() };
+                            s[(row, c)] = self.phi[(k, c)] * f;
+                        }
+                    }
+                    Inflow::PittPeters => {
+                        let rr = self.r[k];
+                        s[(row, 0)] = 1.0;
+                        s[(row, 1)] = rr * psi.sin();
+                        s[(row, 2)] = rr * psi.cos();
+                    }
+                    Inflow::DynamicUniform => s[(row, 0)] = 1.0,
+                    Inflow::Frozen => {}
+                }
+            }
+        }
+    }
+
+    /// Mean inflow, mass-flow parameters and skew for one column (spec 6.6):
+    /// (λm, V_T, V, X).
+    fn mass_flow(&self, lambda_f: f64, lambda_m: f64) -> (f64, f64, f64, f64) {
+        let mu = self.p.advance_ratio;
+        let lam = lambda_f + lambda_m;
+        let vt = (mu * mu + lam * lam).sqrt().max(1e-10);
+        let v = (mu * mu + lam * (lam + lambda_m)) / vt;
+        let x = mu / (vt + lam).max(1e-10);
+        (lambda_m, vt, v, x)
+    }
+}
+
+impl PeriodicSystem for Rotor {
+    type Workspace = RotorWorkspace;
+
+    fn states(&self) -> usize {
+        self.p.blades * self.nb + self.nw
+    }
+
+    fn controls(&self) -> usize {
+        4
+    }
+
+    fn trim_integrands(&self) -> usize {
+        5
+    }
+
+    fn symmetry(&self) -> &BladeShift {
+        &self.shift
+    }
+
+    fn workspace(&self, width: usize) -> RotorWorkspace {
+        let qe = self.p.blades * self.p.elements;
+        let (nc, ns) = match &self.ph {
+            Some(ph) => (ph.cos_count, ph.len() - ph.cos_count),
+            None => (0, 0),
+        };
+        RotorWorkspace {
+            s: Mat::zeros(qe, self.nw),
+            s_t: f64::NAN,
+            lam: Mat::zeros(qe, width),
+            fz: Mat::zeros(qe, width),
+            tau: Mat::zeros(self.nw, width),
+            lc: Mat::zeros(nc, nc),
+            ls: Mat::zeros(ns, ns),
+        }
+    }
+
+    fn rhs_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        mut h: MatMut<'_, f64>,
+        ws: &mut RotorWorkspace,
+    ) {
+        let p = &self.p;
+        let (q, e) = (p.blades, p.elements);
+        let qf = q as f64;
+        let width = x.ncols();
+        let wake0 = q * self.nb;
+        let mu = p.advance_ratio;
+        let small =
+            p.kinematics == Kinematics::SmallAngle || p.aerodynamics == Aerodynamics::Classical;
+        let (ga, a) = (p.lock_number, p.lift_slope);
+        let sq = p.solidity / qf;
+        // Induced inflow at every station of every blade, all columns: λ_i = S(ψ) X_w.
+        if self.nw > 0 {
+            if ws.s_t.to_bits() != t.to_bits() {
+                self.basis(t, &mut ws.s);
+                ws.s_t = t;
+            }
+            matmul(
+                ws.lam.as_mut().subcols_mut(0, width),
+                Accum::Replace,
+                ws.s.as_ref(),
+                x.subrows(wake0, self.nw),
+                1.0,
+                Par::Seq,
+            );
+        }
+        for j in 0..width {
+            let (th0, th1c, th1s, alpha_s) = (c[(0, j)], c[(1, j)], c[(2, j)], c[(3, j)]);
+            let lambda_f = mu * alpha_s.tan();
+            let lam_frozen = if p.inflow == Inflow::Frozen {
+                self.frozen_lambda(lambda_f)
+            } else {
+                0.0
+            };
+            let mut loads = [0.0; 5];
+            for b in 0..q {
+                let o = b * self.nb;
+                let psi = t + 2.0 * PI * b as f64 / qf;
+                let (sp, cp) = psi.sin_cos();
+                let beta = x[(o, j)];
+                let beta_d = x[(o + 1, j)];
+                let (zeta, zeta_d) = if self.lag {
+                    (x[(o + 2, j)], x[(o + 3, j)])
+                } else {
+                    (0.0, 0.0)
+                };
+                let (sb, cb, sz, cz) = if small {
+                    (beta, 1.0, zeta, 1.0)
+                } else {
+                    (beta.sin(), beta.cos(), zeta.sin(), zeta.cos())
+                };
+                let theta_r = th0 + th1c * cp + th1s * sp;
+                let (mut qb, mut qz) = (0.0, 0.0);
+                let el0 = o + if self.lag { 4 } else { 2 };
+                for k in 0..e {
+                    let (rho, wk, rk) = (self.rho[k], self.w[k], self.r[k]);
+                    let li = if self.nw > 0 {
+                        ws.lam[(b * e + k, j)]
+                    } else {
+                        lam_frozen
+                    };
+                    let lam = lambda_f + li;
+                    let theta = theta_r + p.twist * (rk - 0.75);
+                    let (ut, up) = if small {
+                        (
+                            rk - rho * zeta_d + mu * (sp - zeta * cp),
+                            lam + rho * beta_d + mu * beta * cp,
+                        )
+                    } else {
+                        let (s_pz, c_pz) = (psi - zeta).sin_cos();
+                        (
+                            rho * cb * (1.0 - zeta_d) + p.hinge_offset * cz + mu * s_pz,
+                            lam * cb + mu * sb * c_pz + rho * beta_d + p.hinge_offset * sb * sz,
+                        )
+                    };
+                    let (f3, fl) = if p.aerodynamics == Aerodynamics::Classical {
+                        (
+                            0.5 * a * (ut * ut * theta - ut * up),
+                            0.5 * (a * (ut * up * theta - up * up) + p.profile_drag * ut * ut),
+                        )
+                    } else {
+                        let u = (ut * ut + up * up).sqrt();
+                        let alpha = theta - up.atan2(ut);
+                        let (cl, cd) = match p.aerodynamics {
+                            Aerodynamics::QsLinear => {
+                                let at = if ut != 0.0 {
+                                    theta - (up / ut).atan()
+                                } else {
+                                    theta - up.signum() * PI / 2.0
+                                };
+                                (a * at, p.profile_drag)
+                            }
+                            Aerodynamics::QsLinearPi => (self.air.cl_lin(alpha), p.profile_drag),
+                            Aerodynamics::QsStatic => {
+                                (self.air.cl_static(alpha), self.air.cd_static(alpha))
+                            }
+                            Aerodynamics::Onera => {
+                                let so = el0 + 5 * k;
+                                let s = [
+                                    x[(so, j)],
+                                    x[(so + 1, j)],
+                                    x[(so + 2, j)],
+                                    x[(so + 3, j)],
+                                    x[(so + 4, j)],
+                                ];
+                                let mut ds = [0.0; 5];
+                                let r = self.air.onera(alpha, u / self.b_hat, &s, &mut ds);
+                                for (i, v) in ds.iter().enumerate() {
+                                    dx[(so + i, j)] = *v;
+                                }
+                                r
+                            }
+                            Aerodynamics::Classical => unreachable!(),
+                        };
+                        (0.5 * u * (cl * ut - cd * up), 0.5 * u * (cl * up + cd * ut))
+                    };
+                    qb += ga / a * wk * rho * f3;
+                    qz += ga / a * wk * rho * cb * fl;
+                    // Element force and position, rotating frame → hub (spec 7.1).
+                    let fx = -fl * sz - f3 * sb * cz;
+                    let fy = -fl * cz + f3 * sb * sz;
+                    let fzz = f3 * cb;
+                    let (fxh, fyh) = (fx * cp - fy * sp, fx * sp + fy * cp);
+                    let rx = p.hinge_offset + rho * cb * cz;
+                    let ry = -rho * cb * sz;
+                    let rz = rho * sb;
+                    let (rxh, ryh) = (rx * cp - ry * sp, rx * sp + ry * cp);
+                    let mx = ryh * fzz - rz * fyh;
+                    let my = rz * fxh - rxh * fzz;
+                    loads[0] += sq * wk * fzz;
+                    loads[1] += sq * wk * fxh;
+                    loads[2] += sq * wk * fyh;
+                    loads[3] -= sq * wk * mx;
+                    loads[4] += sq * wk * my;
+                    ws.fz[(b * e + k, j)] = wk * fzz;
+                }
+                // Blade equations (3.1)-(3.2), solved for β″ and ζ″.
+                dx[(o, j)] = beta_d;
+                let (sbcb, cb2) = if small {
+                    (beta, 1.0)
+                } else {
+                    (sb * cb, cb * cb)
+                };
+                dx[(o + 1, j)] =
+                    qb - sbcb * (1.0 - zeta_d).powi(2) - self.eps_s * sb * cz - self.k_beta * beta;
+                if self.lag {
+                    dx[(o + 2, j)] = zeta_d;
+                    dx[(o + 3, j)] = (qz
+                        - 2.0 * sbcb * beta_d * (1.0 - zeta_d)
+                        - self.eps_s * cb * sz
+                        - self.k_zeta * zeta)
+                        / cb2;
+                }
+            }
+            for (i, v) in loads.iter().enumerate() {
+                h[(i, j)] = *v;
+            }
+        }
+        if self.nw == 0 {
+            return;
+        }
+        // Wake forcing τ = Sᵀ (w f_Z), then the wake equations per column.
+        matmul(
+            ws.tau.as_mut().subcols_mut(0, width),
+            Accum::Replace,
+            ws.s.as_ref().transpose(),
+            ws.fz.as_ref().subcols(0, width),
+            1.0,
+            Par::Seq,
+        );
+        for j in 0..width {
+            let lambda_f = mu * c[(3, j)].tan();
+            match p.inflow {
+                Inflow::DynamicUniform => {
+                    let l0 = x[(wake0, j)];
+                    let (_, vt, _, _) = self.mass_flow(lambda_f, l0);
+                    let ct = sq * ws.tau[(0, j)];
+                    dx[(wake0, j)] = (ct - 2.0 * vt * l0) * 3.0 * PI / 8.0;
+                }
+                Inflow::PittPeters => {
+                    let l = [x[(wake0, j)], x[(wake0 + 1, j)], x[(wake0 + 2, j)]];
+                    let (_, vt, v, xx) = self.mass_flow(lambda_f, l[0]);
+                    let k = 15.0 * PI / 64.0 * xx;
+                    let lpp = faer::mat![
+                        [0.5, 0.0, -k],
+                        [0.0, 2.0 * (1.0 + xx * xx), 0.0],
+                        [k, 0.0, 2.0 * (1.0 - xx * xx)]
+                    ];
+                    let rhs = Mat::from_fn(3, 1, |i, _| l[i]);
+                    let y = lpp.partial_piv_lu().solve(&rhs);
+                    let m = [8.0 / (3.0 * PI), 16.0 / (45.0 * PI), 16.0 / (45.0 * PI)];
+                    let vh = [vt, v, v];
+                    for i in 0..3 {
+                        let f = sq * ws.tau[(i, j)];
+                        dx[(wake0 + i, j)] = (f - vh[i] * y[(i, 0)]) / m[i];
+                    }
+                }
+                Inflow::PetersHe => {
+                    let ph = self.ph.as_ref().expect("Peters-He states");
+                    let nc = ph.cos_count;
+                    let lm = 3f64.sqrt() * x[(wake0, j)];
+                    let (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
+                    ph.gains(xx, &mut ws.lc, &mut ws.ls);
+                    let ns = ph.len() - nc;
+                    let ac = Mat::from_fn(nc, 1, |i, _| x[(wake0 + i, j)]);
+                    let yc = ws.lc.partial_piv_lu().solve(&ac);
+                    let ys = if ns > 0 {
+                        let as_ = Mat::from_fn(ns, 1, |i, _| x[(wake0 + nc + i, j)]);
+                        ws.ls.partial_piv_lu().solve(&as_)
+                    } else {
+                        Mat::zeros(0, 1)
+                    };
+                    for (i, st) in ph.states.iter().enumerate() {
+                        let scale = if st.m == 0 { 0.5 * sq } else { sq };
+                        let tau = scale * ws.tau[(i, j)];
+                        let vh = if st.m == 0 && st.n == 1 { vt } else { v };
+                        let y = if i < nc { yc[(i, 0)] } else { ys[(i - nc, 0)] };
+                        dx[(wake0 + i, j)] = (0.5 * tau - vh * y) / wake::k_nm(st.m, st.n);
+                    }
+                }
+                Inflow::Frozen => {}
+            }
+        }
+    }
+
+    fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]) {
+        let p = &self.p;
+        let (ct, ch, cl, cm) = (means[0], means[1], means[3], means[4]);
+        let a_s = c[3];
+        let mu = p.advance_ratio;
+        match p.trim_form {
+            TrimForm::Exact => {
+                let cdp = 0.5 * (mu / a_s.cos()).powi(2) * p.flat_plate_area;
+                delta[0] = ct * a_s.cos() + ch * a_s.sin() - p.weight_coefficient;
+                delta[1] = ct * a_s.sin() - ch * a_s.cos() - cdp;
+            }
+            TrimForm::SmallAngle => {
+                delta[0] = ct - p.weight_coefficient;
+                delta[1] = p.weight_coefficient * a_s - ch - 0.5 * mu * mu * p.flat_plate_area;
+            }
+        }
+        delta[2] = cl;
+        delta[3] = cm;
+    }
+
+    fn initial_guess(&self) -> (Vec<f64>, Vec<f64>) {
+        let mut x = vec![0.0; self.states()];
+        let p = &self.p;
+        let lmom = if p.advance_ratio > 0.05 {
+            p.weight_coefficient / (2.0 * p.advance_ratio)
+        } else {
+            (p.weight_coefficient / 2.0).sqrt()
+        };
+        let w0 = p.blades * self.nb;
+        match p.inflow {
+            Inflow::PetersHe => x[w0] = lmom / 3f64.sqrt(),
+            Inflow::PittPeters | Inflow::DynamicUniform => x[w0] = lmom,
+            Inflow::Frozen => {}
+        }
+        let c = [
+            8f64,
+            2.0,
+            -4.0,
+            if p.advance_ratio > 0.0 { 6.0 } else { 0.0 },
+        ]
+        .iter()
+        .map(|d| d.to_radians())
+        .collect();
+        (x, c)
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        let mut v = Vec::with_capacity(self.states());
+        for b in 1..=self.p.blades {
+            v.push(format!("blade{b}.beta"));
+            v.push(format!("blade{b}.beta_dot"));
+            if self.lag {
+                v.push(format!("blade{b}.zeta"));
+                v.push(format!("blade{b}.zeta_dot"));
+            }
+            if self.onera {
+                for k in 1..=self.p.elements {
+                    for s in ["x1", "y1", "y2", "d1", "d2"] {
+                        v.push(format!("blade{b}.e{k}.{s}"));
+                    }
+                }
+            }
+        }
+        match &self.ph {
+            Some(ph) => {
+                for st in &ph.states {
+                    let kind = if st.sine { "beta" } else { "alpha" };
+                    v.push(format!("wake.{kind}_{}_{}", st.m, st.n));
+                }
+            }
+            None => match self.p.inflow {
+                Inflow::PittPeters => {
+                    v.extend(["wake.lambda0", "wake.lambda_s", "wake.lambda_c"].map(String::from))
+                }
+                Inflow::DynamicUniform => v.push("wake.lambda0".into()),
+                _ => {}
+            },
+        }
+        v
+    }
+
+    fn control_names(&self) -> Vec<String> {
+        [
+            "collective",
+            "lateral_cyclic",
+            "longitudinal_cyclic",
+            "shaft_tilt",
+        ]
+        .map(String::from)
+        .to_vec()
+    }
+
+    fn frequency_states(&self) -> Vec<usize> {
+        let mut v = Vec::new();
+        for b in 0..self.p.blades {
+            v.push(b * self.nb);
+            if self.lag {
+                v.push(b * self.nb + 2);
+            }
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests;

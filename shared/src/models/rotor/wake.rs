@@ -1,0 +1,341 @@
+//! Peters-He finite-state dynamic wake (rotor-model spec §6): shape functions φₙᵐ (6.2),
+//! apparent mass K (6.3), gain matrices L(X) from the closed-form Γ (6.4)-(6.5), and the
+//! state ordering of §2.1 (cosine states by m then n, then sine states).
+
+use faer::Mat;
+use std::f64::consts::PI;
+
+fn double_factorial(n: i64) -> f64 {
+    if n <= 0 {
+        1.0
+    } else {
+        (1..=n).rev().step_by(2).map(|k| k as f64).product()
+    }
+}
+
+/// Hₙᵐ = (n+m−1)!!(n−m−1)!! / ((n+m)!!(n−m)!!).
+pub fn h_nm(m: usize, n: usize) -> f64 {
+    let (m, n) = (m as i64, n as i64);
+    double_factorial(n + m - 1) * double_factorial(n - m - 1)
+        / (double_factorial(n + m) * double_factorial(n - m))
+}
+
+/// Kₙᵐ = (2/π) Hₙᵐ.
+pub fn k_nm(m: usize, n: usize) -> f64 {
+    2.0 / PI * h_nm(m, n)
+}
+
+/// φₙᵐ(r̂) = Pₙᵐ(ν)/(ρₙᵐ ν) with ν = √(1 − r̂²), by the Legendre recurrence (spec §6.1,
+/// stable to n = 20 where the polynomial sum is not).
+pub fn phi(m: usize, n: usize, r: f64) -> f64 {
+    let nu = (1.0 - r * r).max(0.0).sqrt();
+    // φ has the polynomial form in r̂; at the rim (ν = 0) use the limit by evaluating
+    // just inside.
+    let nu = nu.max(1e-12);
+    let mf = m as f64;
+    // P_m^m = (2m−1)!! (1−ν²)^{m/2}, no Condon-Shortley phase.
+    let mut pmm = double_factorial(2 * m as i64 - 1) * (1.0 - nu * nu).max(0.0).powf(mf / 2.0);
+    let pn = if n == m {
+        pmm
+    } else {
+        let mut pm1 = (2.0 * mf + 1.0) * nu * pmm;
+        let mut k = m + 1;
+        while k < n {
+            let kf = k as f64;
+            let next = ((2.0 * kf + 1.0) * nu * pm1 - (kf + mf) * pmm) / (kf - mf + 1.0);
+            pmm = pm1;
+            pm1 = next;
+            k += 1;
+        }
+        pm1
+    };
+    // ρ² = (n+m)! / ((2n+1)(n−m)!)
+    let mut ratio = 1.0; // (n+m)!/(n−m)!
+    for k in (n - m + 1)..=(n + m) {
+        ratio *= k as f64;
+    }
+    let rho = (ratio / (2.0 * n as f64 + 1.0)).sqrt();
+    pn / (rho * nu)
+}
+
+/// Γⱼₙʳᵐ of (6.5): row (r, j), column (m, n).
+pub fn gamma(r: usize, j: usize, m: usize, n: usize) -> f64 {
+    let (ri, ji, mi, ni) = (r as i64, j as i64, m as i64, n as i64);
+    let hh = (h_nm(m, n) * h_nm(r, j)).sqrt();
+    if (ri + mi) % 2 == 0 {
+        let sign = if ((ni + ji - 2 * ri) / 2) % 2 == 0 {
+            1.0
+        } else {
+            -1.0
+        };
+        let s = ((2 * ni + 1) as f64 * (2 * ji + 1) as f64).sqrt();
+        let d = ((ji + ni) * (ji + ni + 2) * ((ji - ni) * (ji - ni) - 1)) as f64;
+        sign * 2.0 * s / (hh * d)
+    } else if (ji - ni).abs() == 1 {
+        let sgn = (ri - mi).signum() as f64;
+        PI / 2.0 * sgn / (hh * ((2 * ni + 1) as f64 * (2 * ji + 1) as f64).sqrt())
+    } else {
+        0.0
+    }
+}
+
+/// One wake state: harmonic m, radial index n, cosine or sine.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct WakeState {
+    pub m: usize,
+    pub n: usize,
+    pub sine: bool,
+}
+
+/// The Peters-He state set for highest harmonic Mh, in the spec's order.
+#[derive(Clone, Debug)]
+pub struct PetersHe {
+    pub harmonics: usize,
+    pub states: Vec<WakeState>,
+    pub cos_count: usize,
+    /// Γ for the cosine block (Nc × Nc) and the sine block (Ns × Ns), X-independent.
+    gamma_c: Mat<f64>,
+    gamma_s: Mat<f64>,
+}
+
+impl PetersHe {
+    pub fn new(harmonics: usize) -> PetersHe {
+        let mut cos = Vec::new();
+        let mut sin = Vec::new();
+        for m in 0..=harmonics {
+            let mut n = m + 1;
+            while n <= harmonics + 1 {
+                cos.push(WakeState { m, n, sine: false });
+                if m > 0 {
+                    sin.push(WakeState { m, n, sine: true });
+                }
+                n += 2;
+            }
+        }
+        let gc = Mat::from_fn(cos.len(), cos.len(), |a, b| {
+            gamma(cos[a].m, cos[a].n, cos[b].m, cos[b].n)
+        });
+        let gs = Mat::from_fn(sin.len(), sin.len(), |a, b| {
+            gamma(sin[a].m, sin[a].n, sin[b].m, sin[b].n)
+        });
+        let cos_count = cos.len();
+        let mut states = cos;
+        states.extend(sin);
+        PetersHe {
+            harmonics,
+            states,
+            cos_count,
+            gamma_c: gc,
+            gamma_s: gs,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.states.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.states.is_empty()
+    }
+
+    /// Lᶜ(X) and Lˢ(X) of (6.4) into the given matrices.
+    pub fn gains(&self, x: f64, lc: &mut Mat<f64>, ls: &mut Mat<f64>) {
+        let nc = self.cos_count;
+        let cos = &self.states[..nc];
+        let sin = &self.states[nc..];
+        let pw = |k: usize| if k == 0 { 1.0 } else { x.powi(k as i32) };
+        for (a, ra) in cos.iter().enumerate() {
+            for (b, cb) in cos.iter().enumerate() {
+                let (r, m) = (ra.m, cb.m);
+                let f = if r == 0 {
+                    pw(m)
+                } else {
+                    let l = r.min(m);
+                    let s = if l % 2 == 0 { 1.0 } else { -1.0 };
+                    pw(m.abs_diff(r)) + s * pw(m + r)
+                };
+                lc[(a, b)] = f * self.gamma_c[(a, b)];
+            }
+        }
+        for (a, ra) in sin.iter().enumerate() {
+            for (b, cb) in sin.iter().enumerate() {
+                let (r, m) = (ra.m, cb.m);
+                let l = r.min(m);
+                let s = if l % 2 == 0 { 1.0 } else { -1.0 };
+                ls[(a, b)] = (pw(m.abs_diff(r)) - s * pw(m + r)) * self.gamma_s[(a, b)];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shape_functions_match_the_spec_table() {
+        let rows: [(usize, usize, f64, f64, f64); 8] = [
+            (0, 1, 1.0, 1.7320508076, 1.7320508076),
+            (0, 3, 4.0 / 9.0, 0.9921567416, -2.7118950938),
+            (1, 2, 2.0 / 3.0, 1.3693063938, 2.4647515088),
+            (1, 4, 16.0 / 45.0, 1.8866823560, -2.5206076276),
+            (2, 3, 8.0 / 15.0, 0.9057110466, 2.9345037911),
+            (3, 4, 16.0 / 35.0, 0.5546324797, 3.2346166214),
+            (0, 5, 64.0 / 225.0, -0.8550673288, 1.6476577380),
+            (2, 5, 32.0 / 105.0, 1.8774398189, -2.0925193245),
+        ];
+        for (m, n, h, p5, p9) in rows {
+            assert!((h_nm(m, n) - h).abs() < 1e-14, "H({m},{n})");
+            assert!((k_nm(m, n) - 2.0 / PI * h).abs() < 1e-14);
+            assert!(
+                (phi(m, n, 0.5) - p5).abs() < 1e-9,
+                "φ({m},{n})(0.5) = {}",
+                phi(m, n, 0.5)
+            );
+            assert!(
+                (phi(m, n, 0.9) - p9).abs() < 1e-9,
+                "φ({m},{n})(0.9) = {}",
+                phi(m, n, 0.9)
+            );
+        }
+        // Closed forms.
+        let r: f64 = 0.37;
+        assert!((phi(0, 3, r) - 7f64.sqrt() * (1.0 - 2.5 * r * r)).abs() < 1e-13);
+        assert!((phi(1, 4, r) - 5f64.sqrt() * (3.0 - 21.0 / 4.0 * r * r) * r).abs() < 1e-13);
+        assert!((phi(3, 4, r) - 3.0 * 35f64.sqrt() / 4.0 * r.powi(3)).abs() < 1e-13);
+    }
+
+    /// ∫₀¹ f(r) dr by composite Gauss-Legendre (10 points on 50 panels).
+    fn integrate(f: impl Fn(f64) -> f64) -> f64 {
+        let (x, w) = crate::models::rotor::gauss_legendre(10);
+        let panels = 50;
+        let mut s = 0.0;
+        for p in 0..panels {
+            let (a, b) = (p as f64 / panels as f64, (p + 1) as f64 / panels as f64);
+            for (xi, wi) in x.iter().zip(&w) {
+                let t = a + (b - a) * 0.5 * (xi + 1.0);
+                s += 0.5 * (b - a) * wi * f(t);
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn shape_functions_are_orthonormal() {
+        for m in 0..4 {
+            for j in (m + 1..m + 8).step_by(2) {
+                for n in (m + 1..m + 8).step_by(2) {
+                    // r = sin θ removes the √(1 − r²) singularity at the rim.
+                    let v = integrate(|u| {
+                        let th = u * PI / 2.0;
+                        let (r, c) = (th.sin(), th.cos());
+                        PI / 2.0 * phi(m, j, r) * phi(m, n, r) * c * c * r
+                    });
+                    let e = if j == n { 1.0 } else { 0.0 };
+                    assert!((v - e).abs() < 1e-12, "m {m} j {j} n {n}: {v}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gamma_matches_the_spec_table_and_the_galerkin_identity() {
+        let table = [
+            ((0, 1, 0, 1), 0.75),
+            ((0, 1, 0, 3), 0.190940653956),
+            ((0, 3, 0, 3), 0.65625),
+            ((0, 1, 1, 2), -0.496729413290),
+            ((1, 2, 0, 1), 0.496729413290),
+            ((1, 2, 1, 2), 0.625),
+            ((1, 2, 2, 3), -0.445278904396),
+            ((2, 3, 1, 2), 0.445278904396),
+            ((0, 3, 1, 2), -0.487778600638),
+            ((1, 2, 0, 3), 0.487778600638),
+            ((0, 1, 2, 3), 0.174304172195),
+            ((1, 4, 1, 2), 0.191366386155),
+        ];
+        for ((r, j, m, n), v) in table {
+            assert!(
+                (gamma(r, j, m, n) - v).abs() < 1e-11,
+                "Γ({r},{j}|{m},{n}) = {}",
+                gamma(r, j, m, n)
+            );
+        }
+        // At X = 0 the same-m entries are Galerkin integrals of φ φ (1 − r²) r.
+        for m in 0..4 {
+            for j in (m + 1..m + 8).step_by(2) {
+                for n in (m + 1..m + 8).step_by(2) {
+                    // L(0) = Γ on the same-m blocks (the X^{m+r} term vanishes).
+                    let g = integrate(|r| phi(m, j, r) * phi(m, n, r) * (1.0 - r * r) * r);
+                    assert!(
+                        (gamma(m, j, m, n) - g).abs() < 1e-6,
+                        "m {m} j {j} n {n}: Γ {} vs {g}",
+                        gamma(m, j, m, n)
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn gain_matrices_for_two_harmonics_at_half_skew() {
+        let ph = PetersHe::new(2);
+        assert_eq!(ph.len(), 6);
+        let expect_c = [
+            [0.75, 0.190940654, -0.2483647066, 0.043576043],
+            [0.190940654, 0.65625, -0.2438893003, 0.1497678868],
+            [0.4967294133, 0.4877786006, 0.46875, -0.1669795891],
+            [0.0871520861, 0.2995357736, 0.1669795891, 0.5810546875],
+        ];
+        let expect_s = [[0.78125, -0.2782993152], [0.2782993152, 0.5126953125]];
+        let mut lc = Mat::zeros(4, 4);
+        let mut ls = Mat::zeros(2, 2);
+        ph.gains(0.5, &mut lc, &mut ls);
+        for i in 0..4 {
+            for j in 0..4 {
+                assert!(
+                    (lc[(i, j)] - expect_c[i][j]).abs() < 1e-9,
+                    "Lc[{i},{j}] = {}",
+                    lc[(i, j)]
+                );
+            }
+        }
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((ls[(i, j)] - expect_s[i][j]).abs() < 1e-9, "Ls[{i},{j}]");
+            }
+        }
+    }
+
+    #[test]
+    fn one_harmonic_matches_the_explicit_matrices() {
+        let ph = PetersHe::new(1);
+        assert_eq!(ph.len(), 3);
+        let x = 0.37;
+        let mut lc = Mat::zeros(2, 2);
+        let mut ls = Mat::zeros(1, 1);
+        ph.gains(x, &mut lc, &mut ls);
+        let s10 = 10f64.sqrt();
+        let e = [
+            [0.75, -PI / (2.0 * s10) * x],
+            [PI / s10 * x, 0.625 * (1.0 - x * x)],
+        ];
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((lc[(i, j)] - e[i][j]).abs() < 1e-14);
+            }
+        }
+        assert!((ls[(0, 0)] - 0.625 * (1.0 + x * x)).abs() < 1e-14);
+        assert!((k_nm(0, 1) - 2.0 / PI).abs() < 1e-15);
+        assert!((k_nm(1, 2) - 4.0 / (3.0 * PI)).abs() < 1e-15);
+    }
+
+    #[test]
+    fn state_counts() {
+        for mh in 0..=19 {
+            assert_eq!(PetersHe::new(mh).len(), (mh + 1) * (mh + 2) / 2);
+        }
+        let p = PetersHe::new(19);
+        assert_eq!(p.cos_count, 110);
+    }
+}
