@@ -6,6 +6,10 @@
 use crate::integrate::{IntegrationConfig, Method};
 use crate::models::duffing::{DuffingParams, DuffingRing};
 use crate::models::linear::{Harmonic, LinearSystem};
+use crate::models::rotor::{
+    Aerodynamics, BladeModel, Inflow, Kinematics, MeanInflow, Rotor, RotorParams, Stations,
+    TrimForm,
+};
 use crate::permutation::BladeShift;
 use crate::shooting::{NewtonConfig, StabilityJacobian};
 use crate::system::PeriodicSystem;
@@ -36,6 +40,7 @@ impl std::error::Error for CaseError {}
 pub enum CaseSystem {
     Linear(LinearSystem),
     Duffing(DuffingRing),
+    Rotor(Rotor),
 }
 
 /// A validated case.
@@ -56,6 +61,7 @@ macro_rules! with_system {
         match &$case.system {
             $crate::case::CaseSystem::Linear($s) => $body,
             $crate::case::CaseSystem::Duffing($s) => $body,
+            $crate::case::CaseSystem::Rotor($s) => $body,
         }
     };
 }
@@ -176,6 +182,62 @@ struct DuffingToml {
     ring: Option<f64>,
     lag: Option<f64>,
     targets: Option<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotorCaseToml {
+    #[allow(dead_code)]
+    kind: String,
+    name: Option<String>,
+    rotor: Option<RotorToml>,
+    flight: Option<FlightToml>,
+    blade: Option<BladeToml>,
+    trim: Option<TrimToml>,
+    integration: Option<IntegrationToml>,
+    newton: Option<NewtonToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotorToml {
+    blades: Option<i64>,
+    elements: Option<i64>,
+    stations: Option<String>,
+    blade_model: Option<String>,
+    aerodynamics: Option<String>,
+    inflow: Option<String>,
+    wake_harmonics: Option<i64>,
+    mean_inflow: Option<String>,
+    frozen_inflow: Option<f64>,
+    kinematics: Option<String>,
+    hinge_offset: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FlightToml {
+    advance_ratio: Option<f64>,
+    weight_coefficient: Option<f64>,
+    flat_plate_area: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BladeToml {
+    lock_number: Option<f64>,
+    flap_frequency: Option<f64>,
+    lag_frequency: Option<f64>,
+    solidity: Option<f64>,
+    lift_slope: Option<f64>,
+    profile_drag: Option<f64>,
+    twist: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrimToml {
+    form: Option<String>,
 }
 
 // ---- parsing ---------------------------------------------------------------------------
@@ -428,9 +490,10 @@ pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
     match kind.as_str() {
         "linear" => parse_linear(&cx, text),
         "duffing" => parse_duffing(&cx, text),
+        "rotor" => parse_rotor(&cx, text),
         other => Err(cx.err(
             "kind",
-            format!("expected \"linear\" or \"duffing\", found \"{other}\""),
+            format!("expected \"linear\", \"duffing\" or \"rotor\", found \"{other}\""),
         )),
     }
 }
@@ -523,6 +586,260 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         integration: cx.integration(t.integration, q)?,
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Linear(sys),
+    })
+}
+
+fn choice<T: Copy>(
+    cx: &Ctx,
+    key: &str,
+    v: &Option<String>,
+    options: &[(&str, T)],
+    default: T,
+) -> Result<T, CaseError> {
+    match v {
+        None => Ok(default),
+        Some(s) => options
+            .iter()
+            .find(|(n, _)| n == s)
+            .map(|(_, t)| *t)
+            .ok_or_else(|| {
+                let names: Vec<String> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                cx.err(
+                    key,
+                    format!("expected {}, found \"{s}\"", names.join(" | ")),
+                )
+            }),
+    }
+}
+
+fn whole(
+    cx: &Ctx,
+    key: &str,
+    v: Option<i64>,
+    lo: i64,
+    hi: i64,
+    default: usize,
+) -> Result<usize, CaseError> {
+    match v {
+        None => Ok(default),
+        Some(x) if (lo..=hi).contains(&x) => Ok(x as usize),
+        Some(x) => Err(cx.err(
+            key,
+            format!("expected a whole number from {lo} to {hi}, found {x}"),
+        )),
+    }
+}
+
+fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
+    let t: RotorCaseToml = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+    let mut p = RotorParams::default();
+    let r = t.rotor.unwrap_or(RotorToml {
+        blades: None,
+        elements: None,
+        stations: None,
+        blade_model: None,
+        aerodynamics: None,
+        inflow: None,
+        wake_harmonics: None,
+        mean_inflow: None,
+        frozen_inflow: None,
+        kinematics: None,
+        hinge_offset: None,
+    });
+    p.blades = whole(cx, "rotor.blades", r.blades, 1, 1000, p.blades)?;
+    p.elements = whole(cx, "rotor.elements", r.elements, 1, 1000, p.elements)?;
+    p.stations = choice(
+        cx,
+        "rotor.stations",
+        &r.stations,
+        &[("gauss", Stations::Gauss), ("midpoint", Stations::Midpoint)],
+        p.stations,
+    )?;
+    p.blade_model = choice(
+        cx,
+        "rotor.blade_model",
+        &r.blade_model,
+        &[
+            ("flap", BladeModel::Flap),
+            ("flap-lag", BladeModel::FlapLag),
+        ],
+        p.blade_model,
+    )?;
+    p.aerodynamics = choice(
+        cx,
+        "rotor.aerodynamics",
+        &r.aerodynamics,
+        &[
+            ("onera", Aerodynamics::Onera),
+            ("qs-linear", Aerodynamics::QsLinear),
+            ("qs-linear-pi", Aerodynamics::QsLinearPi),
+            ("qs-static", Aerodynamics::QsStatic),
+            ("classical", Aerodynamics::Classical),
+        ],
+        p.aerodynamics,
+    )?;
+    p.inflow = choice(
+        cx,
+        "rotor.inflow",
+        &r.inflow,
+        &[
+            ("peters-he", Inflow::PetersHe),
+            ("pitt-peters", Inflow::PittPeters),
+            ("dynamic-uniform", Inflow::DynamicUniform),
+            ("frozen", Inflow::Frozen),
+        ],
+        p.inflow,
+    )?;
+    if r.wake_harmonics.is_some() && p.inflow != Inflow::PetersHe {
+        return Err(cx.err(
+            "rotor.wake_harmonics",
+            "only goes with inflow = \"peters-he\"",
+        ));
+    }
+    p.wake_harmonics = whole(
+        cx,
+        "rotor.wake_harmonics",
+        r.wake_harmonics,
+        0,
+        60,
+        p.wake_harmonics,
+    )?;
+    if r.mean_inflow.is_some() && p.inflow != Inflow::PetersHe {
+        return Err(cx.err("rotor.mean_inflow", "only goes with inflow = \"peters-he\""));
+    }
+    p.mean_inflow = choice(
+        cx,
+        "rotor.mean_inflow",
+        &r.mean_inflow,
+        &[
+            ("sqrt3", MeanInflow::Sqrt3),
+            ("momentum", MeanInflow::Momentum),
+        ],
+        p.mean_inflow,
+    )?;
+    if let Some(v) = r.frozen_inflow {
+        if p.inflow != Inflow::Frozen {
+            return Err(cx.err("rotor.frozen_inflow", "only goes with inflow = \"frozen\""));
+        }
+        p.frozen_inflow = Some(cx.finite("rotor.frozen_inflow", v)?);
+    }
+    let classical = p.aerodynamics == Aerodynamics::Classical;
+    p.kinematics = choice(
+        cx,
+        "rotor.kinematics",
+        &r.kinematics,
+        &[
+            ("exact", Kinematics::Exact),
+            ("small-angle", Kinematics::SmallAngle),
+        ],
+        if classical {
+            Kinematics::SmallAngle
+        } else {
+            Kinematics::Exact
+        },
+    )?;
+    if classical && p.kinematics == Kinematics::Exact {
+        return Err(cx.err(
+            "rotor.kinematics",
+            "classical aerodynamics implies \"small-angle\" kinematics",
+        ));
+    }
+    if let Some(v) = r.hinge_offset {
+        cx.nonneg("rotor.hinge_offset", v)?;
+        if v >= 0.5 {
+            return Err(cx.err(
+                "rotor.hinge_offset",
+                format!("expected 0 ≤ e < 0.5 (fraction of R), found {v}"),
+            ));
+        }
+        p.hinge_offset = v;
+    }
+    if let Some(f) = t.flight {
+        if let Some(v) = f.advance_ratio {
+            cx.nonneg("flight.advance_ratio", v)?;
+            if v >= 1.0 {
+                return Err(cx.err(
+                    "flight.advance_ratio",
+                    format!("expected 0 ≤ μ < 1, found {v}"),
+                ));
+            }
+            p.advance_ratio = v;
+        }
+        if let Some(v) = f.weight_coefficient {
+            p.weight_coefficient = cx.positive("flight.weight_coefficient", v)?;
+        }
+        if let Some(v) = f.flat_plate_area {
+            p.flat_plate_area = cx.nonneg("flight.flat_plate_area", v)?;
+        }
+    }
+    if let Some(b) = t.blade {
+        if let Some(v) = b.lock_number {
+            p.lock_number = cx.positive("blade.lock_number", v)?;
+        }
+        if let Some(v) = b.flap_frequency {
+            p.flap_frequency = cx.positive("blade.flap_frequency", v)?;
+        }
+        if let Some(v) = b.lag_frequency {
+            p.lag_frequency = cx.positive("blade.lag_frequency", v)?;
+        }
+        if let Some(v) = b.solidity {
+            cx.positive("blade.solidity", v)?;
+            if v >= 1.0 {
+                return Err(cx.err("blade.solidity", format!("expected 0 < σ < 1, found {v}")));
+            }
+            p.solidity = v;
+        }
+        if let Some(v) = b.lift_slope {
+            p.lift_slope = cx.positive("blade.lift_slope", v)?;
+        }
+        if let Some(v) = b.profile_drag {
+            p.profile_drag = cx.nonneg("blade.profile_drag", v)?;
+        }
+        if let Some(v) = b.twist {
+            p.twist = cx.finite("blade.twist", v)?;
+        }
+    }
+    // Root springs must not be negative (spec 3.1): P_β² ≥ 1 + ε_S, ω_ζ² ≥ ε_S.
+    let eps_s = 1.5 * p.hinge_offset / (1.0 - p.hinge_offset);
+    if p.flap_frequency.powi(2) < 1.0 + eps_s {
+        return Err(cx.err(
+            "blade.flap_frequency",
+            format!(
+                "expected a rotating flap frequency ≥ √(1 + 1.5e/(1−e)) = {:.4} per rev (a hinged blade's centrifugal stiffness alone gives that), found {}",
+                (1.0 + eps_s).sqrt(),
+                p.flap_frequency
+            ),
+        ));
+    }
+    if p.blade_model == BladeModel::FlapLag && p.lag_frequency.powi(2) < eps_s {
+        return Err(cx.err(
+            "blade.lag_frequency",
+            format!(
+                "expected a rotating lag frequency ≥ √(1.5e/(1−e)) = {:.4} per rev, found {}",
+                eps_s.sqrt(),
+                p.lag_frequency
+            ),
+        ));
+    }
+    if let Some(tr) = t.trim {
+        p.trim_form = choice(
+            cx,
+            "trim.form",
+            &tr.form,
+            &[
+                ("exact", TrimForm::Exact),
+                ("small-angle", TrimForm::SmallAngle),
+            ],
+            p.trim_form,
+        )?;
+    }
+    let q = p.blades;
+    Ok(Case {
+        name: t.name.unwrap_or_else(|| "rotor".into()),
+        kind: "rotor",
+        integration: cx.integration(t.integration, q)?,
+        newton: cx.newton(t.newton)?,
+        system: CaseSystem::Rotor(Rotor::new(p)),
     })
 }
 

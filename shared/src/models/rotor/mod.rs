@@ -41,6 +41,16 @@ pub enum Inflow {
     Frozen,
 }
 
+/// The Peters-He mean inflow λm (spec 6.4).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeanInflow {
+    /// λm = √3 α₁⁰.
+    Sqrt3,
+    /// λm = (2/√3) [(Lᶜ)⁻¹ α]₀₁, which reproduces momentum theory in steady flow;
+    /// L depends on X and X on λm, so it is solved by fixed-point iteration.
+    Momentum,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Kinematics {
     Exact,
@@ -69,6 +79,7 @@ pub struct RotorParams {
     pub aerodynamics: Aerodynamics,
     pub inflow: Inflow,
     pub wake_harmonics: usize,
+    pub mean_inflow: MeanInflow,
     /// Frozen inflow: the constant λ_i, or None for momentum theory from C_w.
     pub frozen_inflow: Option<f64>,
     pub kinematics: Kinematics,
@@ -97,6 +108,7 @@ impl Default for RotorParams {
             aerodynamics: Aerodynamics::Onera,
             inflow: Inflow::PetersHe,
             wake_harmonics: 19,
+            mean_inflow: MeanInflow::Sqrt3,
             frozen_inflow: None,
             kinematics: Kinematics::Exact,
             hinge_offset: 0.0,
@@ -583,12 +595,26 @@ impl PeriodicSystem for Rotor {
                 Inflow::PetersHe => {
                     let ph = self.ph.as_ref().expect("Peters-He states");
                     let nc = ph.cos_count;
-                    let lm = 3f64.sqrt() * x[(wake0, j)];
-                    let (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
-                    ph.gains(xx, &mut ws.lc, &mut ws.ls);
-                    let ns = ph.len() - nc;
                     let ac = Mat::from_fn(nc, 1, |i, _| x[(wake0 + i, j)]);
-                    let yc = ws.lc.partial_piv_lu().solve(&ac);
+                    let mut lm = 3f64.sqrt() * x[(wake0, j)];
+                    let (mut vt, mut v) = (0.0, 0.0);
+                    let mut yc = Mat::zeros(nc, 1);
+                    for _ in 0..60 {
+                        let xx;
+                        (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
+                        ph.gains(xx, &mut ws.lc, &mut ws.ls);
+                        yc = ws.lc.partial_piv_lu().solve(&ac);
+                        if p.mean_inflow == MeanInflow::Sqrt3 {
+                            break;
+                        }
+                        let next = 2.0 / 3f64.sqrt() * yc[(0, 0)];
+                        let done = (next - lm).abs() <= 1e-15 * lm.abs().max(1e-3);
+                        lm = next;
+                        if done {
+                            break;
+                        }
+                    }
+                    let ns = ph.len() - nc;
                     let ys = if ns > 0 {
                         let as_ = Mat::from_fn(ns, 1, |i, _| x[(wake0 + nc + i, j)]);
                         ws.ls.partial_piv_lu().solve(&as_)
