@@ -13,6 +13,8 @@ use std::time::Instant;
 pub struct Analysis {
     pub trim: TrimSolution,
     pub modes: Vec<Mode>,
+    /// The system's name for each mode, where it can tell.
+    pub labels: Vec<Option<String>>,
     /// Eq. (32) on the Newton Jacobian as integrated, and after the equilibration the
     /// Newton solve uses.
     pub jacobian_condition: f64,
@@ -46,12 +48,17 @@ pub fn analyze<S: PeriodicSystem>(
     let a0 = linearize(system, 0.0, trim.initial_state(), trim.controls());
     let modes = floquet_modes(f.as_ref(), order, a0.as_ref(), &system.frequency_states())
         .map_err(AnalysisError::Eigen)?;
+    let labels = modes
+        .iter()
+        .map(|m| system.mode_label(&m.vector, m.phase_index))
+        .collect();
     let jacobian_condition = condition_number(trim.jacobian.as_ref());
     let scaled_jacobian_condition = condition_number(trim.scaled_jacobian().as_ref());
     let stability_s = ts.elapsed().as_secs_f64();
     Ok(Analysis {
         trim,
         modes,
+        labels,
         jacobian_condition,
         scaled_jacobian_condition,
         order,

@@ -42,12 +42,23 @@ enum Command {
     Analyze(AnalyzeArgs),
     /// List the built-in cases with their orders.
     Cases,
+    /// The state layout of a case, without running it.
+    Info(InfoArgs),
     /// Benchmark the farm's transport: round trips of one batch (M + 1 columns of M)
     /// against an in-process copy of the same bytes.
     BenchIpc(BenchIpcArgs),
     /// Run a worker process of a farm (what `analyze` spawns; start by hand to attach
     /// a coordinator with `--farm NAME`).
     Worker(WorkerArgs),
+}
+
+#[derive(clap::Args)]
+struct InfoArgs {
+    /// A case file (TOML) or a built-in case name.
+    case: Option<String>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(clap::Args)]
@@ -159,6 +170,12 @@ impl Failure {
 }
 
 fn main() -> ExitCode {
+    // Like any Unix filter: a closed pipe (`floquet … | head`) ends the process quietly
+    // instead of a panic on the next print.
+    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Analyze(a) => run_analyze(a),
@@ -167,6 +184,7 @@ fn main() -> ExitCode {
             Ok(())
         }
         Command::Worker(w) => run_worker(w),
+        Command::Info(i) => run_info(i),
         Command::BenchIpc(b) => run_bench_ipc(b),
     };
     match result {
@@ -206,6 +224,66 @@ fn iceoryx_log(verbose: bool) {
     } else {
         LogLevel::Fatal
     });
+}
+
+fn run_info(i: InfoArgs) -> Result<(), Failure> {
+    let (case, _) = load_case(i.case.as_deref())?;
+    let (names, outputs, controls) = with_system!(case, sys => (sys.state_names(), sys.trim_integrand_names(), sys.control_names()));
+    let sym = case.symmetry();
+    let nb = sym.states_per_blade();
+    let info = serde_json::json!({
+        "case": case.name,
+        "kind": case.kind,
+        "states": case.states(),
+        "controls": case.controls(),
+        "order": case.states() + case.controls(),
+        "blades": sym.blades(),
+        "blade_states": nb,
+        "wake_states": sym.shared_states(),
+        "first_blade_state_names": names[..nb].to_vec(),
+        "shared_state_names": names[sym.blades() * nb..].to_vec(),
+        "control_names": controls,
+        "trim_outputs": outputs,
+        "integration": {
+            "method": case.integration.method.name(),
+            "steps_per_rev": case.integration.steps_per_rev,
+        },
+    });
+    if i.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&info).expect("serializes")
+        );
+    } else {
+        println!("case          {} ({})", case.name, case.kind);
+        println!(
+            "order         M = N + c = {} + {} = {}",
+            case.states(),
+            case.controls(),
+            case.states() + case.controls()
+        );
+        println!(
+            "layout        {} blades × {} states, then {} shared (wake) states",
+            sym.blades(),
+            nb,
+            sym.shared_states()
+        );
+        println!("blade 1       {}", names[..nb].join(", "));
+        if sym.shared_states() > 0 {
+            let shared = &names[sym.blades() * nb..];
+            let shown: Vec<&str> = shared.iter().take(12).map(|s| s.as_str()).collect();
+            let more = if shared.len() > 12 {
+                format!(", … ({} in all)", shared.len())
+            } else {
+                String::new()
+            };
+            println!("shared        {}{more}", shown.join(", "));
+        }
+        if !controls.is_empty() {
+            println!("controls      {}", controls.join(", "));
+        }
+    }
+    Ok(())
 }
 
 fn run_bench_ipc(b: BenchIpcArgs) -> Result<(), Failure> {
@@ -402,6 +480,7 @@ fn run_system<S: PeriodicSystem>(
     let names = report::Names {
         states: sys.state_names(),
         controls: sys.control_names(),
+        outputs: sys.trim_integrand_names(),
     };
     if progress {
         eprintln!("{}", report::ITERATION_HEADER);

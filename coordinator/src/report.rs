@@ -55,6 +55,8 @@ pub struct TrimReport {
     pub jacobian_condition: Option<f64>,
     pub scaled_jacobian_condition: Option<f64>,
     pub history: Vec<HistoryReport>,
+    /// Interval means of the trim integrands at the solution (rotor: C_T, C_H, …).
+    pub outputs: std::collections::BTreeMap<String, f64>,
 }
 
 #[derive(Serialize)]
@@ -84,6 +86,10 @@ pub struct ModeReport {
     pub condition: f64,
     pub residual: f64,
     pub dominant_state: String,
+    /// Im ρ of the frequency rule (rotating-frame frequency estimate).
+    pub rotating_frequency: f64,
+    pub phase_index: i64,
+    pub label: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -129,6 +135,7 @@ fn history(h: &[IterationRecord]) -> Vec<HistoryReport> {
 pub struct Names {
     pub states: Vec<String>,
     pub controls: Vec<String>,
+    pub outputs: Vec<String>,
 }
 
 pub fn cores() -> usize {
@@ -154,7 +161,8 @@ pub fn build(
         modes: a
             .modes
             .iter()
-            .map(|m| ModeReport {
+            .enumerate()
+            .map(|(i, m)| ModeReport {
                 eigenvalue: [m.eigenvalue.re, m.eigenvalue.im],
                 multiplier: [m.multiplier.re, m.multiplier.im],
                 damping: m.damping,
@@ -164,6 +172,9 @@ pub fn build(
                 condition: m.condition,
                 residual: m.residual,
                 dominant_state: names.states[m.dominant_state].clone(),
+                rotating_frequency: m.rotating_frequency,
+                phase_index: m.phase_index,
+                label: a.labels.get(i).cloned().flatten(),
             })
             .collect(),
     });
@@ -201,6 +212,12 @@ pub fn build(
             jacobian_condition: analysis.map(|a| a.jacobian_condition),
             scaled_jacobian_condition: analysis.map(|a| a.scaled_jacobian_condition),
             history: history(&trim.history),
+            outputs: names
+                .outputs
+                .iter()
+                .cloned()
+                .zip(trim.trim_outputs.iter().copied())
+                .collect(),
         },
         stability,
         timing: TimingReport {
@@ -315,10 +332,14 @@ pub fn human(report: &Report) -> String {
         );
         let _ = writeln!(
             s,
-            "{:>4}  {:>13} {:>13}  {:>12}  {:>10}  {:>4}  {:>10}  {:>9}  dominant",
+            "{:>4}  {:>13} {:>13}  {:>12}  {:>10}  {:>4}  {:>10}  {:>9}  mode",
             "#", "Re z̄", "Im z̄", "damping", "frequency", "j", "condition", "residual"
         );
-        for (i, m) in st.modes.iter().enumerate() {
+        // Both members of a conjugate pair are in the JSON; the table shows the member
+        // with the positive frequency (and real eigenvalues), at most MAX_ROWS of them.
+        const MAX_ROWS: usize = 40;
+        let shown: Vec<&ModeReport> = st.modes.iter().filter(|m| m.frequency >= 0.0).collect();
+        for (i, m) in shown.iter().take(MAX_ROWS).enumerate() {
             let _ = writeln!(
                 s,
                 "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+10.5}  {:>4}  {:>10.4}  {:>9.2e}  {}",
@@ -330,7 +351,15 @@ pub fn human(report: &Report) -> String {
                 m.harmonic,
                 m.condition,
                 m.residual,
-                m.dominant_state
+                m.label.clone().unwrap_or_else(|| m.dominant_state.clone())
+            );
+        }
+        if shown.len() > MAX_ROWS {
+            let _ = writeln!(
+                s,
+                "   … {} more modes (all {} eigenvalues are in --json)",
+                shown.len() - MAX_ROWS,
+                st.modes.len()
             );
         }
         let _ = writeln!(

@@ -125,6 +125,8 @@ pub struct TrimSolution {
     /// s = [x(0); c] of the last iterate.
     pub s: Vec<f64>,
     pub residual_norm: f64,
+    /// Interval means of the trim integrands at s (e.g. C_T, C_H, C_Y, C_l, C_m).
+    pub trim_outputs: Vec<f64>,
     pub history: Vec<IterationRecord>,
     /// ∂[x(T); δ]/∂s at the last iterate (M × M): its leading N × N block Φ11 converges to
     /// the transition matrix φ(T).
@@ -334,7 +336,7 @@ impl<S: PeriodicSystem> Interval<'_, S> {
         farm: &mut TimedFarm,
         s: &[f64],
         plan: &IntegrationPlan,
-    ) -> Result<(Vec<f64>, Linearization), ShootingError> {
+    ) -> Result<(Vec<f64>, Linearization, Vec<f64>), ShootingError> {
         let m = s.len();
         let rel = self.setup.newton.perturbation;
         let mut data = Vec::with_capacity(m * (m + 1));
@@ -358,7 +360,8 @@ impl<S: PeriodicSystem> Interval<'_, S> {
                 phi[(r, i)] = (yi[r] - base[r]) / ei;
             }
         }
-        Ok((e, Linearization { phi, eps }))
+        let means = y_nom[self.system.states()..].to_vec();
+        Ok((e, Linearization { phi, eps }, means))
     }
 
     /// Φ by central differences: 2M columns s ± εᵢ eᵢ, truncation error O(ε²) instead of
@@ -451,10 +454,11 @@ pub fn solve_trim<S: PeriodicSystem>(
     let mut s: Vec<f64> = start.0.into_iter().chain(start.1).collect();
     let mut history: Vec<IterationRecord> = Vec::new();
     // E(s) when the line search already computed it.
-    let mut known: Option<Vec<f64>> = None;
+    let mut known: Option<(Vec<f64>, Vec<f64>)> = None;
 
     let finish = |s: Vec<f64>,
                   rnorm: f64,
+                  means: Vec<f64>,
                   history: Vec<IterationRecord>,
                   farm: &TimedFarm,
                   converged: bool,
@@ -469,6 +473,7 @@ pub fn solve_trim<S: PeriodicSystem>(
             states: n,
             s,
             residual_norm: rnorm,
+            trim_outputs: means,
             history,
             phi: lin.phi,
             jacobian,
@@ -505,20 +510,23 @@ pub fn solve_trim<S: PeriodicSystem>(
         let grid_steps = plan.grid.steps();
         // Converged at a point the line search already evaluated: only the stability
         // Jacobian is left to build.
-        if let Some(e) = known.as_ref().filter(|e| norm(e) <= cfg.tolerance) {
+        if let Some((e, means)) = known.as_ref().filter(|(e, _)| norm(e) <= cfg.tolerance) {
             let rnorm = norm(e);
+            let means = means.clone();
             let lin = match cfg.stability_jacobian {
                 StabilityJacobian::Central => iv.central(&mut farm, &s, &plan)?,
                 StabilityJacobian::Forward => iv.forward(&mut farm, &s, &plan)?.1,
             };
             record(&mut history, observer, rnorm, None, 0);
-            return Ok(finish(s, rnorm, history, &farm, true, lin, grid_steps));
+            return Ok(finish(
+                s, rnorm, means, history, &farm, true, lin, grid_steps,
+            ));
         }
-        let (e, lin) = iv.forward(&mut farm, &s, &plan)?;
+        let (e, lin, means) = iv.forward(&mut farm, &s, &plan)?;
         let rnorm = norm(&e);
         if !rnorm.is_finite() {
             record(&mut history, observer, rnorm, None, 0);
-            let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
+            let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
             return Err(ShootingError::NotConverged {
                 reason: "the residual is not finite".into(),
                 solution: Box::new(sol),
@@ -530,11 +538,13 @@ pub fn solve_trim<S: PeriodicSystem>(
                 StabilityJacobian::Forward => lin,
             };
             record(&mut history, observer, rnorm, None, 0);
-            return Ok(finish(s, rnorm, history, &farm, true, lin, grid_steps));
+            return Ok(finish(
+                s, rnorm, means, history, &farm, true, lin, grid_steps,
+            ));
         }
         if history.len() + 1 >= cfg.max_iterations {
             record(&mut history, observer, rnorm, None, 0);
-            let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
+            let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
             return Err(ShootingError::NotConverged {
                 reason: format!(
                     "{} iterations without reaching ‖E‖ ≤ {:e} (last ‖E‖ = {rnorm:.3e})",
@@ -553,7 +563,7 @@ pub fn solve_trim<S: PeriodicSystem>(
         let delta: Vec<f64> = (0..m).map(|i| col_scale[i] * z[(i, 0)]).collect();
         if delta.iter().any(|d| !d.is_finite()) {
             record(&mut history, observer, rnorm, None, 0);
-            let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
+            let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
             return Err(ShootingError::NotConverged {
                 reason: "the Newton Jacobian is singular".into(),
                 solution: Box::new(sol),
@@ -573,7 +583,7 @@ pub fn solve_trim<S: PeriodicSystem>(
                 }
                 Err(other) => return Err(other),
             };
-            let tnorm = te.as_ref().map_or(f64::INFINITY, |v| norm(v));
+            let tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
             if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
                 break Some((trial, te));
             }
@@ -595,7 +605,7 @@ pub fn solve_trim<S: PeriodicSystem>(
                 known = te;
             }
             None => {
-                let sol = finish(s, rnorm, history, &farm, false, lin, grid_steps);
+                let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
                 return Err(ShootingError::NotConverged {
                     reason: format!(
                         "the line search found no decrease of ‖E‖ = {rnorm:.3e} down to damping {:e}",
@@ -608,12 +618,12 @@ pub fn solve_trim<S: PeriodicSystem>(
     }
 }
 
-/// E at a trial point: the unperturbed column alone.
+/// E at a trial point (and the trim outputs there): the unperturbed column alone.
 fn trial_residual<S: PeriodicSystem>(
     iv: &Interval<'_, S>,
     farm: &mut TimedFarm,
     s: &[f64],
-) -> Result<Vec<f64>, ShootingError> {
+) -> Result<(Vec<f64>, Vec<f64>), ShootingError> {
     let grid = iv.grid(s)?;
     let plan = IntegrationPlan {
         method: iv.setup.integration.method,
@@ -621,7 +631,8 @@ fn trial_residual<S: PeriodicSystem>(
     };
     let batch = ColumnBatch::new(s.len(), 1, s.to_vec());
     let res = farm.run(&plan, &batch).map_err(ShootingError::Farm)?;
-    Ok(iv.residual(s, res.column(0)))
+    let y = res.column(0);
+    Ok((iv.residual(s, y), y[iv.system.states()..].to_vec()))
 }
 
 /// The column error of a farm failure, if it was one.

@@ -156,6 +156,11 @@ pub struct Mode {
     pub frequency: f64,
     /// j.
     pub harmonic: i64,
+    /// Im ρ, the derivative-to-state ratio's estimate of the rotating-frame frequency.
+    pub rotating_frequency: f64,
+    /// p = round(frequency − Im ρ) ∈ (−Q/2, Q/2]: the inter-blade phase index (0
+    /// collective, +1 progressive, −1 regressive) for the fast theory.
+    pub phase_index: i64,
     /// Eq. (34).
     pub condition: f64,
     /// Eq. (35).
@@ -201,12 +206,14 @@ pub fn floquet_modes(
             .max_by(|&a, &b| x[a].norm().total_cmp(&x[b].norm()))
             .unwrap_or(0);
         let mut harmonic = 0;
+        let mut rot = f64::NAN;
         if x[d].norm() > 0.0 {
             let mut w = c64::new(0.0, 0.0);
             for (j, xj) in x.iter().enumerate() {
                 w += xj * a0[(d, j)];
             }
             let rho = w / x[d];
+            rot = rho.im;
             let j = ((rho.im - principal) / qf).round();
             if j.is_finite() {
                 harmonic = j as i64;
@@ -216,13 +223,27 @@ pub fn floquet_modes(
         for _ in 0..q {
             multiplier *= z;
         }
+        let frequency = principal + harmonic as f64 * qf;
+        // p of the conjugate member with Im ρ > 0, so both members share it.
+        let phase_index = if rot.is_finite() {
+            let p = (frequency - rot).round() as i64;
+            if rot < 0.0 {
+                -p
+            } else {
+                p
+            }
+        } else {
+            0
+        };
         modes.push(Mode {
             eigenvalue: z,
             multiplier,
             damping,
             principal_frequency: principal,
-            frequency: principal + harmonic as f64 * qf,
+            frequency,
             harmonic,
+            rotating_frequency: rot,
+            phase_index,
             condition,
             residual,
             dominant_state: d,

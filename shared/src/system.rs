@@ -55,6 +55,19 @@ pub trait PeriodicSystem: Send + Sync {
     fn frequency_states(&self) -> Vec<usize> {
         (0..self.states()).collect()
     }
+
+    /// Names of the K trim integrands (reported as the trim outputs).
+    fn trim_integrand_names(&self) -> Vec<String> {
+        (1..=self.trim_integrands())
+            .map(|k| format!("h{k}"))
+            .collect()
+    }
+
+    /// A physical name for a mode from its (unit) eigenvector and the frequency rule's
+    /// inter-blade phase index, where the system can tell.
+    fn mode_label(&self, _vector: &[faer::c64], _phase_index: i64) -> Option<String> {
+        None
+    }
 }
 
 /// A(t) = ∂F/∂x at (t, x, c) by forward differences, evaluated in blocks of

@@ -726,6 +726,60 @@ impl PeriodicSystem for Rotor {
         .to_vec()
     }
 
+    fn trim_integrand_names(&self) -> Vec<String> {
+        LOAD_NAMES.map(String::from).to_vec()
+    }
+
+    /// flap/lag from the largest blade displacement component; "wake" when a wake state
+    /// reaches half the largest displacement; "dynamic stall" when an ONERA state is 300
+    /// times it (heuristic thresholds, set on the M = 94 baseline);
+    /// collective/progressive/regressive from p.
+    fn mode_label(&self, v: &[faer::c64], p: i64) -> Option<String> {
+        let disp = self.frequency_states();
+        let (mut best, mut best_i) = (0.0, 0);
+        for &i in &disp {
+            if v[i].norm() > best {
+                best = v[i].norm();
+                best_i = i;
+            }
+        }
+        let wake0 = self.p.blades * self.nb;
+        let wmax = v[wake0..].iter().map(|z| z.norm()).fold(0.0, f64::max);
+        // Blade modes carry wake components of a few percent of their largest
+        // displacement; wake modes of the order of it (0.78 for the M = 94 wake mode).
+        if wmax > 0.5 * best {
+            return Some("wake".into());
+        }
+        if self.onera {
+            let mut amax: f64 = 0.0;
+            for b in 0..self.p.blades {
+                let el0 = b * self.nb + if self.lag { 4 } else { 2 };
+                for z in &v[el0..el0 + 5 * self.p.elements] {
+                    amax = amax.max(z.norm());
+                }
+            }
+            // Blade modes carry ONERA components ~30-50 times their largest displacement
+            // (M = 94), the aerodynamic modes 10³-10⁵ times.
+            if amax > 300.0 * best {
+                return Some("dynamic stall".into());
+            }
+        }
+        let dof = if best_i % self.nb == 0 { "flap" } else { "lag" };
+        let q = self.p.blades as i64;
+        let kind = match p {
+            0 => "collective".to_string(),
+            1 => "progressive".to_string(),
+            -1 => "regressive".to_string(),
+            _ if q % 2 == 0 && p.abs() == q / 2 => "differential".to_string(),
+            _ => format!("p={p}"),
+        };
+        Some(if q == 1 {
+            dof.to_string()
+        } else {
+            format!("{dof} {kind}")
+        })
+    }
+
     fn frequency_states(&self) -> Vec<usize> {
         let mut v = Vec::new();
         for b in 0..self.p.blades {
