@@ -35,8 +35,9 @@ impl std::fmt::Display for CaseError {
 
 impl std::error::Error for CaseError {}
 
-/// The system a case describes.
+/// The system a case describes (one per run: the size difference does not matter).
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
 pub enum CaseSystem {
     Linear(LinearSystem),
     Duffing(DuffingRing),

@@ -6,6 +6,9 @@
 //! State layout (§2.1): blade-major — per blade β, β′, (ζ, ζ′,) then 5 ONERA states per
 //! element — followed by the wake states. Controls c = [θ0, θ1c, θ1s, αs] (rad).
 
+// The paper's lift slope is 6.28 per rad, a measured value, not 2π.
+#![allow(clippy::approx_constant)]
+
 pub mod airfoil;
 pub mod wake;
 

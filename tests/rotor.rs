@@ -1,0 +1,395 @@
+//! The rotor model against independent references (rotor-model spec §10): textbook
+//! hover and forward-flight flapping, momentum theory, the spec's prototype trim and
+//! modes, fast against classical theory, and the ONERA limits.
+// The paper's lift slope is 6.28 per rad, not 2π.
+#![allow(clippy::approx_constant)]
+
+use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
+use floquet_shared::integrate::{adaptive_grid, integrate_on_grid, Method, Stages};
+use floquet_shared::models::rotor::airfoil::Airfoil;
+use floquet_shared::models::rotor::{Rotor, LOAD_NAMES};
+use floquet_shared::ode::BlockOde;
+use floquet_shared::shooting::Theory;
+use floquet_shared::stability::eigenpairs;
+use floquet_shared::system::PeriodicSystem;
+use floquet_tests::*;
+use std::f64::consts::PI;
+
+fn rotor(text: &str) -> Rotor {
+    match parse_case(text, "test").unwrap().system {
+        CaseSystem::Rotor(r) => r,
+        _ => panic!("rotor case expected"),
+    }
+}
+
+fn case_file(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+fn deg(x: f64) -> f64 {
+    x.to_degrees()
+}
+
+/// The paper's M = 94 baseline (ONERA + Peters-He, Q = 3, E = 5, Mh = 1) against the
+/// spec's independent prototype (RK4, 240 steps per ΔT): trim to 1e-3 deg, and the
+/// structural modes (damping, frequency) to their printed digits.
+#[test]
+fn baseline_m94_matches_the_prototype_and_trims_exactly() {
+    let sys = rotor(&case_file("paper-q3-e5-h1.toml"));
+    assert_eq!(sys.states() + 4, 94);
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 720));
+    let c = sol.controls();
+    for (got, want, name) in [
+        (deg(c[0]), 9.6084, "θ0"),
+        (deg(c[1]), 1.3093, "θ1c"),
+        (deg(c[2]), -5.5732, "θ1s"),
+        (deg(c[3]), 7.1976, "αs"),
+    ] {
+        assert!(
+            (got - want).abs() < 1e-3,
+            "{name}: {got:.5}° vs prototype {want}°"
+        );
+    }
+    // Vertical force balance (7.1) to 1e-8 relative, moments vanish.
+    let out = &sol.trim_outputs;
+    let (ct, ch) = (out[0], out[1]);
+    let cw = 0.00375;
+    let vertical = ct * c[3].cos() + ch * c[3].sin();
+    assert!(
+        ((vertical - cw) / cw).abs() < 1e-8,
+        "C_T cos αs + C_H sin αs = {vertical:e}"
+    );
+    assert!(
+        out[3].abs() < 1e-12 && out[4].abs() < 1e-12,
+        "{:?} {:?}",
+        LOAD_NAMES,
+        out
+    );
+    let modes = modes(&sys, &sol);
+    let find = |f: f64| {
+        modes
+            .iter()
+            .filter(|m| m.frequency > 0.0)
+            .min_by(|a, b| (a.frequency - f).abs().total_cmp(&(b.frequency - f).abs()))
+            .unwrap()
+            .clone()
+    };
+    // (damping, frequency) printed by the spec: lag regressive / collective / progressive,
+    // flap regressive / collective / progressive.
+    for (sigma, omega) in [
+        (-0.001151f64, 0.1421f64),
+        (-0.000657, 1.1419),
+        (-0.000585, 2.1420),
+        (-0.2705, 0.1313),
+        (-0.2955, 1.1022),
+        (-0.3066, 2.1092),
+    ] {
+        let m = find(omega);
+        assert!(
+            (m.frequency - omega).abs() < 1e-4,
+            "frequency {} vs {omega}",
+            m.frequency
+        );
+        let digits = if sigma.abs() < 0.01 { 1e-6 } else { 1e-4 };
+        assert!(
+            (m.damping - sigma).abs() <= digits,
+            "damping {} vs {sigma}",
+            m.damping
+        );
+    }
+}
+
+/// Fast and classical theory on the full ONERA + Peters-He flap-lag model (M = 94):
+/// the same trim and eig(EFTM)^Q = eig(FTM).
+#[test]
+fn fast_and_classical_agree_on_the_m94_rotor() {
+    let sys = rotor(&case_file("paper-q3-e5-h1.toml"));
+    let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
+    let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, 360));
+    let d = rel_diff(&f.s, &c.s);
+    assert!(d < 1e-9, "trim differs by {d:e}");
+    let zf: Vec<c64> = modes(&sys, &f).iter().map(|m| m.multiplier).collect();
+    let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
+    let e = match_sets(&zf, &zc);
+    assert!(e < 1e-8, "multipliers differ by {e:e}");
+}
+
+/// Oracle 1: hover, flap only, QS-linear, frozen λ = 0, c_d0 = 0: exponents
+/// −γ/16 ± i√(P² − (γ/16)²) with the inter-blade shifts p = 0, ±1.
+#[test]
+fn hover_flap_oracle() {
+    let sys = rotor(&case_file("hover-flap.toml"));
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+    let g = 5.0 / 16.0;
+    let wd = (1.15f64 * 1.15 - g * g).sqrt();
+    let mut pos: Vec<f64> = modes(&sys, &sol)
+        .iter()
+        .inspect(|m| assert!((m.damping + g).abs() < 1e-8, "damping {}", m.damping))
+        .map(|m| m.frequency)
+        .filter(|f| *f > 0.0)
+        .collect();
+    pos.sort_by(f64::total_cmp);
+    let expect = [wd - 1.0, wd, wd + 1.0];
+    for (a, b) in pos.iter().zip(expect) {
+        assert!((a - b).abs() < 1e-8, "{pos:?} vs {expect:?}");
+    }
+    assert!((wd - 1.106727).abs() < 1e-6);
+}
+
+/// The classical flapping equation (10.1) of the spec, integrated directly.
+struct Flapping {
+    gamma: f64,
+    p: f64,
+    mu: f64,
+}
+
+impl BlockOde for Flapping {
+    type Workspace = ();
+    fn dim(&self) -> usize {
+        2
+    }
+    fn workspace(&self, _w: usize) {}
+    fn rhs(&self, t: f64, y: MatRef<'_, f64>, mut dy: MatMut<'_, f64>, _ws: &mut ()) {
+        let g = self.gamma / 8.0;
+        let (s, c) = t.sin_cos();
+        for j in 0..y.ncols() {
+            let (b, bd) = (y[(0, j)], y[(1, j)]);
+            dy[(0, j)] = bd;
+            dy[(1, j)] = -g * (1.0 + 4.0 / 3.0 * self.mu * s) * bd
+                - (self.p * self.p
+                    + g * (4.0 / 3.0 * self.mu * c + self.mu * self.mu * (2.0 * t).sin()))
+                    * b;
+        }
+    }
+}
+
+/// Oracle 3: classical aerodynamics, flap only, frozen inflow, μ = 0.3: the model's
+/// full-period multipliers equal those of (10.1) (each blade contributes the same pair).
+#[test]
+fn forward_flight_classical_flapping_oracle() {
+    let sys = rotor(&case_file("flap-classical-mu03.toml"));
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+    let ode = Flapping {
+        gamma: 5.0,
+        p: 1.15,
+        mu: 0.3,
+    };
+    let mut ftm = Mat::<f64>::zeros(2, 2);
+    for j in 0..2 {
+        let mut y = vec![0.0; 2];
+        y[j] = 1.0;
+        let grid = adaptive_grid(&ode, &y, 0.0, 2.0 * PI, 1e-13, 1e-15, 0.01, 1_000_000).unwrap();
+        let mut st = Stages::new(2, 1);
+        integrate_on_grid(&ode, Method::Dp45, &grid, &mut y, 1, &mut (), &mut st).unwrap();
+        ftm[(0, j)] = y[0];
+        ftm[(1, j)] = y[1];
+    }
+    let reference = eigenpairs(ftm.as_ref()).unwrap().values;
+    // The spec's printed value.
+    for z in &reference {
+        assert!(
+            (z.re - 0.113123).abs() < 1e-6 && (z.im.abs() - 0.083102).abs() < 1e-6,
+            "{z}"
+        );
+    }
+    let z: Vec<c64> = modes(&sys, &sol).iter().map(|m| m.multiplier).collect();
+    let repeated: Vec<c64> = (0..3).flat_map(|_| reference.iter().copied()).collect();
+    let e = match_sets(&z, &repeated);
+    assert!(
+        e < 1e-9,
+        "multipliers differ from the flapping equation's by {e:e}"
+    );
+}
+
+fn hover_text(inflow: &str, extra: &str) -> String {
+    hover_text_e(inflow, extra, 6)
+}
+
+fn hover_text_e(inflow: &str, extra: &str, elements: usize) -> String {
+    format!(
+        "kind = \"rotor\"\n[rotor]\nblades = 3\nelements = {elements}\nblade_model = \"flap\"\naerodynamics = \"qs-linear\"\ninflow = \"{inflow}\"\n{extra}\n[flight]\nadvance_ratio = 0.0\n"
+    )
+}
+
+/// Oracle 6: dynamic-uniform inflow in hover is momentum theory exactly, λ0 = √(C_T/2);
+/// oracle 7: Peters-He with one axisymmetric state gives λm = (3/4)√C_T.
+#[test]
+fn hover_inflow_limits() {
+    let du = rotor(&hover_text("dynamic-uniform", ""));
+    let sol = trim(&du, &setup(Theory::Fast, Method::Rk4, 360));
+    let ct = sol.trim_outputs[0];
+    let l0 = sol.initial_state()[du.states() - 1];
+    assert!(
+        (l0 - (ct / 2.0).sqrt()).abs() < 1e-10,
+        "λ0 {l0} vs √(C_T/2) {}",
+        (ct / 2.0).sqrt()
+    );
+    let ph = rotor(&hover_text("peters-he", "wake_harmonics = 0"));
+    let sol = trim(&ph, &setup(Theory::Fast, Method::Rk4, 360));
+    let ct = sol.trim_outputs[0];
+    let lm = 3f64.sqrt() * sol.initial_state()[ph.states() - 1];
+    assert!(
+        (lm - 0.75 * ct.sqrt()).abs() < 1e-10,
+        "λm {lm} vs (3/4)√C_T {}",
+        0.75 * ct.sqrt()
+    );
+    // The momentum mean-inflow option reproduces momentum theory instead.
+    let pm = rotor(&hover_text(
+        "peters-he",
+        "wake_harmonics = 0\nmean_inflow = \"momentum\"",
+    ));
+    let sol = trim(&pm, &setup(Theory::Fast, Method::Rk4, 360));
+    let ct = sol.trim_outputs[0];
+    let a10 = sol.initial_state()[pm.states() - 1];
+    // Steady state: λm = (2/√3)(α/L₀₀) with L₀₀ = 3/4.
+    let lm = 2.0 / 3f64.sqrt() * a10 / 0.75;
+    assert!(
+        (lm - (ct / 2.0).sqrt()).abs() < 1e-10,
+        "λm {lm} vs √(C_T/2)"
+    );
+}
+
+/// The steady Peters-He mean inflow λm = √3 α₁⁰ converges as radial states are added
+/// (hover, same thrust; spec §6.7).
+#[test]
+fn peters_he_mean_inflow_converges_with_harmonics() {
+    let mut values = Vec::new();
+    for mh in [1, 3, 5, 7] {
+        let r = rotor(&hover_text_e(
+            "peters-he",
+            &format!("wake_harmonics = {mh}"),
+            12,
+        ));
+        let sol = trim(&r, &setup(Theory::Fast, Method::Rk4, 360));
+        let w0 = r.states() - r.wake_states();
+        let lm = 3f64.sqrt() * sol.initial_state()[w0];
+        values.push((lm, (sol.trim_outputs[0] / 2.0).sqrt()));
+    }
+    eprintln!("(λm, √(C_T/2)) for Mh = 1, 3, 5, 7: {values:?}");
+    let d: Vec<f64> = values.windows(2).map(|w| (w[1].0 - w[0].0).abs()).collect();
+    assert!(d[1] < d[0] && d[2] < d[1], "no convergence: {values:?}");
+    // Mh = 1 sits 6 % above momentum theory (the exact (3/4)√C_T is tested above); with
+    // more radial states λm ends within 1 % of it, slightly below, as the spec's
+    // prototype found (0.04449 against 0.04464 at Mh = 3).
+    let (lm, mom) = values[3];
+    assert!(((lm - mom) / mom).abs() < 0.01 && lm < mom, "{values:?}");
+}
+
+/// ONERA attached flow, small angles, constant U: c_l/(aα̂) = (λ + α_L ik)/(λ + ik),
+/// the one-lag Theodorsen approximation, checked by integrating the state equation.
+#[test]
+fn onera_attached_flow_frequency_response() {
+    let air = Airfoil::new(6.28, 0.0079);
+    let omega = 40.0; // U/b̂ per radian
+    let k = 0.3; // reduced frequency on the semichord
+    let amp = 1e-3;
+    // α(ψ) = amp sin(k ω ψ); integrate x1 with RK4 at a fine step for 40 periods.
+    let w = k * omega;
+    let h = 2.0 * PI / w / 2000.0;
+    let mut s = [(1.0 - air.alpha_l) * 0.0, 0.0, 0.0, 0.0, 0.0];
+    let (mut t, mut cl_hist) = (0.0, Vec::new());
+    let mut ds = [0.0; 5];
+    let steps = 2000 * 40;
+    for i in 0..steps {
+        // RK4 on the 5 states with α(t).
+        let f = |tt: f64, st: &[f64; 5], out: &mut [f64; 5]| {
+            let mut d = [0.0; 5];
+            air.onera(amp * (w * tt).sin(), omega, st, &mut d);
+            *out = d;
+        };
+        let (mut k1, mut k2, mut k3, mut k4) = ([0.0; 5], [0.0; 5], [0.0; 5], [0.0; 5]);
+        f(t, &s, &mut k1);
+        let add = |a: &[f64; 5], b: &[f64; 5], c: f64| {
+            let mut o = [0.0; 5];
+            for j in 0..5 {
+                o[j] = a[j] + c * b[j];
+            }
+            o
+        };
+        f(t + h / 2.0, &add(&s, &k1, h / 2.0), &mut k2);
+        f(t + h / 2.0, &add(&s, &k2, h / 2.0), &mut k3);
+        f(t + h, &add(&s, &k3, h), &mut k4);
+        for j in 0..5 {
+            s[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+        }
+        t += h;
+        if i >= steps - 2000 {
+            let (cl, _) = air.onera(amp * (w * t).sin(), omega, &s, &mut ds);
+            cl_hist.push((t, cl));
+        }
+    }
+    // Fundamental of c_l over the last period.
+    let (mut cs, mut sn) = (0.0, 0.0);
+    for (tt, cl) in &cl_hist {
+        cs += cl * (w * tt).cos();
+        sn += cl * (w * tt).sin();
+    }
+    let nh = cl_hist.len() as f64;
+    let measured = c64::new(2.0 * sn / nh, 2.0 * cs / nh) / (6.28 * amp);
+    let ik = c64::new(0.0, k);
+    let expect =
+        (c64::new(air.lambda_l, 0.0) + ik * air.alpha_l) / (c64::new(air.lambda_l, 0.0) + ik);
+    assert!((measured - expect).norm() < 2e-3, "{measured} vs {expect}");
+}
+
+/// A pitch oscillation through stall: the lift lags the static curve (a hysteresis loop
+/// of finite area, clockwise for lift) and returns to it once the angle is held.
+#[test]
+fn onera_dynamic_stall_hysteresis() {
+    let air = Airfoil::new(6.28, 0.0079);
+    let omega = 20.0;
+    let (mean, amp, w) = (12f64.to_radians(), 8f64.to_radians(), 0.05 * omega);
+    let alpha = |t: f64| mean + amp * (w * t).sin();
+    let mut s = [
+        (1.0 - air.alpha_l) * air.cl_lin(alpha(0.0)),
+        -air.delta_cl(alpha(0.0)),
+        0.0,
+        0.0,
+        0.0,
+    ];
+    s[2] = air.e2 / 3.0 * air.delta_cl(alpha(0.0)).powi(3);
+    let h = 2.0 * PI / w / 4000.0;
+    let mut t = 0.0;
+    let mut area = 0.0;
+    let mut prev: Option<(f64, f64)> = None;
+    let mut ds = [0.0; 5];
+    for i in 0..4000 * 6 {
+        let mut d = [0.0; 5];
+        air.onera(alpha(t), omega, &s, &mut d);
+        let mid: Vec<f64> = (0..5).map(|j| s[j] + 0.5 * h * d[j]).collect();
+        let mut d2 = [0.0; 5];
+        air.onera(alpha(t + 0.5 * h), omega, &mid, &mut d2);
+        for j in 0..5 {
+            s[j] += h * d2[j];
+        }
+        t += h;
+        if i >= 4000 * 5 {
+            let (cl, _) = air.onera(alpha(t), omega, &s, &mut ds);
+            if let Some((a0, c0)) = prev {
+                area += 0.5 * (cl + c0) * (alpha(t) - a0);
+            }
+            prev = Some((alpha(t), cl));
+        }
+    }
+    // ∮ c_l dα over one cycle: nonzero (hysteresis). Lift is lower on the downstroke
+    // (pitching down) than on the upstroke → the loop integral ∮ c_l dα > 0.
+    assert!(area.abs() > 1e-3, "no hysteresis: area {area}");
+    assert!(area > 0.0, "loop orientation: area {area}");
+    // Hold the angle: the lift relaxes to the static curve.
+    let held = alpha(t);
+    for _ in 0..200_000 {
+        let mut d = [0.0; 5];
+        air.onera(held, omega, &s, &mut d);
+        for j in 0..5 {
+            s[j] += 1e-3 * d[j];
+        }
+    }
+    let (cl, cd) = air.onera(held, omega, &s, &mut ds);
+    assert!(
+        (cl - air.cl_static(held)).abs() < 1e-6,
+        "{cl} vs static {}",
+        air.cl_static(held)
+    );
+    assert!((cd - air.cd_static(held)).abs() < 1e-6);
+}
