@@ -143,7 +143,12 @@ impl PetersHe {
         let nc = self.cos_count;
         let cos = &self.states[..nc];
         let sin = &self.states[nc..];
-        let pw = |k: usize| if k == 0 { 1.0 } else { x.powi(k as i32) };
+        // X^k for k ≤ 2 Mh, once, instead of a power per entry.
+        let mut pws = vec![1.0; 2 * self.harmonics + 2];
+        for k in 1..pws.len() {
+            pws[k] = pws[k - 1] * x;
+        }
+        let pw = |k: usize| pws[k];
         for (a, ra) in cos.iter().enumerate() {
             for (b, cb) in cos.iter().enumerate() {
                 let (r, m) = (ra.m, cb.m);

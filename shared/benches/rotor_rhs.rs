@@ -1,0 +1,57 @@
+//! One right-hand-side evaluation of a block of CHUNK_WIDTH columns of the rotor model
+//! at M = 94, 430 and about 2000 (where the run time of a trim goes).
+//!
+//! `cargo bench -p floquet-shared --bench rotor_rhs`
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use floquet_shared::columns::CHUNK_WIDTH;
+use floquet_shared::faer::{MatMut, MatRef};
+use floquet_shared::models::rotor::{Rotor, RotorParams};
+use floquet_shared::system::PeriodicSystem;
+
+fn rotor(q: usize, e: usize, mh: usize) -> Rotor {
+    Rotor::new(RotorParams {
+        blades: q,
+        elements: e,
+        wake_harmonics: mh,
+        ..RotorParams::default()
+    })
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rotor_rhs_block");
+    // M = 94, 430, and 2004 = 4(4 + 5·50) + 946 + 4 (Q = 4, E = 50, Mh = 42).
+    for (q, e, mh) in [(3, 5, 1), (4, 10, 19), (4, 50, 42)] {
+        let r = rotor(q, e, mh);
+        let n = r.states();
+        let m = n + 4;
+        let (x0, c0) = r.initial_guess();
+        let x: Vec<f64> = (0..CHUNK_WIDTH).flat_map(|_| x0.iter().copied()).collect();
+        let cc: Vec<f64> = (0..CHUNK_WIDTH).flat_map(|_| c0.iter().copied()).collect();
+        let mut dx = vec![0.0; n * CHUNK_WIDTH];
+        let mut h = vec![0.0; 5 * CHUNK_WIDTH];
+        let mut ws = r.workspace(CHUNK_WIDTH);
+        let mut t = 0.0;
+        g.bench_with_input(BenchmarkId::new("M", m), &m, |b, _| {
+            b.iter(|| {
+                t += 1e-3; // a new azimuth each call, as in an integration
+                r.rhs_block(
+                    t,
+                    MatRef::from_column_major_slice(&x, n, CHUNK_WIDTH),
+                    MatRef::from_column_major_slice(&cc, 4, CHUNK_WIDTH),
+                    MatMut::from_column_major_slice_mut(&mut dx, n, CHUNK_WIDTH),
+                    MatMut::from_column_major_slice_mut(&mut h, 5, CHUNK_WIDTH),
+                    &mut ws,
+                );
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
+    targets = bench
+}
+criterion_main!(benches);
