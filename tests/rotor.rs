@@ -393,3 +393,82 @@ fn onera_dynamic_stall_hysteresis() {
     );
     assert!((cd - air.cd_static(held)).abs() < 1e-6);
 }
+
+/// The uniform-inflow closed form (spec §10 oracles 4-5, the first-harmonic balance of the
+/// textbook flapping equation with zero hub moment, i.e. β1c = β1s = 0, the thrust
+/// formula C_T/σ = (a/2)[θ0/3 (1 + 3/2 μ²) + μ/2 θ1s − λ/2], Glauert's momentum inflow and
+/// the propulsive balance tan αs = (C_Dp + σ c_d0 μ/4)/C_T) lands within 1° of the
+/// baseline trim of the full ONERA + Peters-He model (they differ by 0.1°-0.6°).
+#[test]
+fn baseline_trim_is_near_the_uniform_inflow_closed_form() {
+    let (mu, cw, fa, g, p, s, a, cd0) = (
+        0.3f64,
+        0.00375,
+        0.01,
+        5.0 / 8.0,
+        1.15f64,
+        0.05,
+        6.28,
+        0.0079,
+    );
+    let (mut al, mut lam) = (0.1f64, 0.04f64);
+    let (mut th0, mut th1c, mut th1s) = (0.0, 0.0, 0.0);
+    for _ in 0..200 {
+        let ct = cw / al.cos();
+        let li = ct / (2.0 * (mu * mu + lam * lam).sqrt());
+        lam = mu * al.tan() + li;
+        let a11 = (1.0 + 1.5 * mu * mu) / 3.0;
+        let a12 = mu / 2.0;
+        let a21 = 8.0 / 3.0 * mu;
+        let a22 = 1.0 + 1.5 * mu * mu;
+        let b1 = 2.0 * ct / (s * a) + lam / 2.0;
+        let b2 = 2.0 * mu * lam;
+        let det = a11 * a22 - a12 * a21;
+        th0 = (b1 * a22 - a12 * b2) / det;
+        th1s = (a11 * b2 - a21 * b1) / det;
+        let beta0 = g * (th0 * (1.0 + mu * mu) + 4.0 / 3.0 * mu * th1s - 4.0 / 3.0 * lam) / (p * p);
+        th1c = 4.0 / 3.0 * mu * beta0 / (1.0 + mu * mu / 2.0);
+        let cdp = 0.5 * (mu / al.cos()).powi(2) * fa;
+        al = ((cdp + s * cd0 * mu / 4.0) / ct).atan();
+    }
+    let sys = rotor(&case_file("paper-q3-e5-h1.toml"));
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
+    let c = sol.controls();
+    for (got, est, name) in [
+        (c[0], th0, "θ0"),
+        (c[1], th1c, "θ1c"),
+        (c[2], th1s, "θ1s"),
+        (c[3], al, "αs"),
+    ] {
+        assert!(
+            (deg(got) - deg(est)).abs() < 1.0,
+            "{name}: trim {:.3}° vs closed form {:.3}°",
+            deg(got),
+            deg(est)
+        );
+    }
+}
+
+/// Oracle 1a: the same hover flapping with profile drag: γ → γ(1 + c_d0/a) in the damping.
+#[test]
+fn hover_flap_oracle_with_profile_drag() {
+    let text = case_file("hover-flap.toml").replace("profile_drag = 0.0", "profile_drag = 0.0079");
+    let sys = rotor(&text);
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+    let g = 5.0 * (1.0 + 0.0079 / 6.28) / 16.0;
+    let wd = (1.15f64 * 1.15 - g * g).sqrt();
+    for m in modes(&sys, &sol) {
+        assert!(
+            (m.damping + g).abs() < 1e-8,
+            "damping {} vs {}",
+            m.damping,
+            -g
+        );
+        let f = m.frequency.abs();
+        let off = [wd - 1.0, wd, wd + 1.0]
+            .iter()
+            .map(|e| (f - e).abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!(off < 1e-8, "frequency {f}");
+    }
+}

@@ -320,8 +320,19 @@ pub fn human(report: &Report) -> String {
     }
     if !t.controls.is_empty() {
         let _ = writeln!(s, "\nTrim controls");
+        let angles = report.kind == "rotor";
         for (name, v) in t.control_names.iter().zip(&t.controls) {
-            let _ = writeln!(s, "  {name:<24} {v:>+.12e}");
+            if angles {
+                let _ = writeln!(s, "  {name:<24} {v:>+.12e} rad  ({:>+.6}°)", v.to_degrees());
+            } else {
+                let _ = writeln!(s, "  {name:<24} {v:>+.12e}");
+            }
+        }
+        if !t.outputs.is_empty() && angles {
+            let _ = writeln!(s, "Rotor loads at the trim (interval means)");
+            for (name, v) in &t.outputs {
+                let _ = writeln!(s, "  {name:<24} {v:>+.9e}");
+            }
         }
     }
     if let Some(st) = &report.stability {

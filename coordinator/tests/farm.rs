@@ -147,7 +147,16 @@ fn results_do_not_depend_on_the_worker_count() {
     }
     // The rotor: ONERA + Peters-He flap-lag, M = 94.
     let rotor = case_path("paper-q3-e5-h1.toml");
-    let args = |w: &'static str| vec!["analyze", rotor.as_str(), "--steps-per-rev", "180", "--workers", w];
+    let args = |w: &'static str| {
+        vec![
+            "analyze",
+            rotor.as_str(),
+            "--steps-per-rev",
+            "180",
+            "--workers",
+            w,
+        ]
+    };
     let (_, r0) = run_json(&args("0"), "rotor-0");
     let (_, r2) = run_json(&args("2"), "rotor-2");
     let (_, r3) = run_json(&args("3"), "rotor-3");
