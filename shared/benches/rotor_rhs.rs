@@ -1,5 +1,5 @@
 //! One right-hand-side evaluation of a block of CHUNK_WIDTH columns of the rotor model
-//! at M = 94, 430 and about 2000 (where the run time of a trim goes).
+//! at M = 94, 430 and 1966 (where the run time of a trim goes).
 //!
 //! `cargo bench -p floquet-shared --bench rotor_rhs`
 
@@ -20,7 +20,7 @@ fn rotor(q: usize, e: usize, mh: usize) -> Rotor {
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("rotor_rhs_block");
-    // M = 94, 430, and 2004 = 4(4 + 5·50) + 946 + 4 (Q = 4, E = 50, Mh = 42).
+    // M = 94, 430, and 1966 = 4(4 + 5·50) + 946 + 4 (Q = 4, E = 50, Mh = 42).
     for (q, e, mh) in [(3, 5, 1), (4, 10, 19), (4, 50, 42)] {
         let r = rotor(q, e, mh);
         let n = r.states();
