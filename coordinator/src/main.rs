@@ -7,6 +7,7 @@ mod analysis;
 mod bench;
 mod builtin;
 mod report;
+mod scaling;
 mod shm_farm;
 
 use analysis::{analyze, AnalysisError};
@@ -44,12 +45,85 @@ enum Command {
     Cases,
     /// The state layout of a case, without running it.
     Info(InfoArgs),
+    /// Processor scaling: t_p against worker count, speedup, efficiency, serial
+    /// fraction (the paper's Eqs. 36-45).
+    Scale(ScaleArgs),
+    /// The paper's four analyses side by side (its Table 1): sequential and parallel,
+    /// classical and fast.
+    Compare(CompareArgs),
+    /// Run time against model order M for rotor models of growing size.
+    Orders(OrdersArgs),
     /// Benchmark the farm's transport: round trips of one batch (M + 1 columns of M)
     /// against an in-process copy of the same bytes.
     BenchIpc(BenchIpcArgs),
     /// Run a worker process of a farm (what `analyze` spawns; start by hand to attach
     /// a coordinator with `--farm NAME`).
     Worker(WorkerArgs),
+}
+
+#[derive(clap::Args)]
+struct ScaleArgs {
+    /// A case file (TOML) or a built-in case name.
+    case: Option<String>,
+    /// Worker counts to measure.
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    workers: Vec<usize>,
+    /// Runs per worker count (the median is used).
+    #[arg(long, default_value_t = 3)]
+    repeats: usize,
+    #[arg(long, value_enum, default_value = "fast")]
+    theory: TheoryArg,
+    #[arg(long)]
+    steps_per_rev: Option<usize>,
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    #[arg(long, value_name = "FILE")]
+    csv: Option<PathBuf>,
+    /// SVG plot: speedup and efficiency against p with the ideal line, 1/E_p against p.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct CompareArgs {
+    /// A case file (TOML) or a built-in case name.
+    case: Option<String>,
+    /// Workers of the parallel analyses (default: the available cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    #[arg(long)]
+    steps_per_rev: Option<usize>,
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct OrdersArgs {
+    #[arg(long, default_value_t = 4)]
+    blades: usize,
+    #[arg(long, value_delimiter = ',', default_value = "5,10")]
+    elements: Vec<usize>,
+    #[arg(long, value_delimiter = ',', default_value = "1,4")]
+    harmonics: Vec<usize>,
+    /// Workers of the parallel runs (default: the available cores).
+    #[arg(long)]
+    workers: Option<usize>,
+    #[arg(long, default_value_t = 360)]
+    steps_per_rev: usize,
+    /// Skip the sequential (in-process) runs.
+    #[arg(long)]
+    parallel_only: bool,
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
+    /// SVG plot of t against M on log-log axes.
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
+    #[arg(long, short)]
+    quiet: bool,
 }
 
 #[derive(clap::Args)]
@@ -185,6 +259,9 @@ fn main() -> ExitCode {
         }
         Command::Worker(w) => run_worker(w),
         Command::Info(i) => run_info(i),
+        Command::Scale(a) => run_scale(a),
+        Command::Compare(a) => run_compare(a),
+        Command::Orders(a) => run_orders(a),
         Command::BenchIpc(b) => run_bench_ipc(b),
     };
     match result {
@@ -224,6 +301,441 @@ fn iceoryx_log(verbose: bool) {
     } else {
         LogLevel::Fatal
     });
+}
+
+/// What every benchmark output names: the machine and the case's size.
+fn case_facts(case: &Case) -> serde_json::Value {
+    let (e, mh) = match &case.system {
+        floquet_shared::case::CaseSystem::Rotor(r) => {
+            let p = r.params();
+            let mh = (p.inflow == floquet_shared::models::rotor::Inflow::PetersHe)
+                .then_some(p.wake_harmonics);
+            (Some(p.elements), mh)
+        }
+        _ => (None, None),
+    };
+    serde_json::json!({
+        "case": case.name,
+        "order": case.states() + case.controls(),
+        "blades": case.blades(),
+        "states": case.states(),
+        "elements": e,
+        "wake_harmonics": mh,
+        "method": case.integration.method.name(),
+        "steps_per_rev": case.integration.steps_per_rev,
+        "cores": report::cores(),
+    })
+}
+
+fn facts_line(f: &serde_json::Value) -> String {
+    let opt = |k: &str| f[k].as_u64().map_or("-".to_string(), |v| v.to_string());
+    format!(
+        "{}: M = {}, Q = {}, E = {}, Mh = {}, {} with {} steps/rev; this machine has {} cores",
+        f["case"].as_str().unwrap_or("?"),
+        f["order"],
+        f["blades"],
+        opt("elements"),
+        opt("wake_harmonics"),
+        f["method"].as_str().unwrap_or("?"),
+        f["steps_per_rev"],
+        f["cores"]
+    )
+}
+
+fn bench_setup(case: &Case, theory: Theory) -> ShootingSetup {
+    ShootingSetup {
+        theory,
+        integration: case.integration,
+        newton: case.newton,
+    }
+}
+
+fn farm_opts(workers: usize) -> shm_farm::FarmOptions {
+    shm_farm::FarmOptions {
+        workers,
+        attach: None,
+        chunk_timeout: std::time::Duration::from_secs(3600),
+        startup_timeout: std::time::Duration::from_secs(60),
+    }
+}
+
+fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<(), Failure> {
+    let text = serde_json::to_string_pretty(v).expect("serializes");
+    std::fs::write(path, text + "\n").map_err(|e| Failure {
+        code: 1,
+        message: format!("{}: cannot write: {e}", path.display()),
+    })
+}
+
+fn run_failure(m: String) -> Failure {
+    Failure {
+        code: 1,
+        message: m,
+    }
+}
+
+fn load_with_steps(case: Option<&str>, steps: Option<usize>) -> Result<(Case, String), Failure> {
+    let (mut case, text) = load_case(case)?;
+    if let Some(s) = steps {
+        case.integration.steps_per_rev = s;
+    }
+    check_integration(&case.integration, case.blades())
+        .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
+    Ok((case, text))
+}
+
+fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
+    iceoryx_log(false);
+    if a.workers.is_empty()
+        || a.workers
+            .iter()
+            .any(|&w| w == 0 || w > floquet_shared::messages::MAX_WORKERS)
+    {
+        return Err(Failure::input(
+            "--workers: expected a list of worker counts from 1 to 64",
+        ));
+    }
+    if a.repeats == 0 {
+        return Err(Failure::input("--repeats: expected at least 1"));
+    }
+    let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
+    let theory = match a.theory {
+        TheoryArg::Fast => Theory::Fast,
+        TheoryArg::Classical => Theory::Classical,
+    };
+    let setup = bench_setup(&case, theory);
+    let facts = case_facts(&case);
+    let cores = report::cores();
+    let mut ws = a.workers.clone();
+    if !ws.contains(&1) {
+        ws.insert(0, 1); // S_p needs t_1
+    }
+    ws.sort_unstable();
+    ws.dedup();
+    let pb = scaling::progress(((ws.len() + 1) * a.repeats) as u64, a.quiet);
+    let mut seq = Vec::new();
+    for _ in 0..a.repeats {
+        pb.set_message("in-process");
+        seq.push(scaling::timed_run(&case, &text, &setup, None).map_err(run_failure)?);
+        pb.inc(1);
+    }
+    let mut raw = Vec::new();
+    for &p in &ws {
+        let mut runs = Vec::new();
+        for _ in 0..a.repeats {
+            pb.set_message(format!("{p} workers"));
+            runs.push(
+                scaling::timed_run(&case, &text, &setup, Some(&farm_opts(p)))
+                    .map_err(run_failure)?,
+            );
+            pb.inc(1);
+        }
+        raw.push((p, runs));
+    }
+    pb.finish_and_clear();
+    let med = |v: &[scaling::Timed], f: fn(&scaling::Timed) -> f64| {
+        scaling::median(&v.iter().map(f).collect::<Vec<_>>())
+    };
+    let t1 = med(&raw[0].1, |t| t.wall_s);
+    let points: Vec<scaling::ScalePoint> = raw
+        .iter()
+        .map(|(p, runs)| {
+            let tp = med(runs, |t| t.wall_s);
+            let sp = t1 / tp;
+            scaling::ScalePoint {
+                workers: *p,
+                t_p: tp,
+                t_min: runs.iter().map(|t| t.wall_s).fold(f64::INFINITY, f64::min),
+                t_max: runs.iter().map(|t| t.wall_s).fold(0.0, f64::max),
+                speedup: sp,
+                efficiency: sp / *p as f64,
+                serial_fraction: scaling::serial_fraction(sp, *p),
+                oversubscribed: *p > cores,
+                integrate_s: med(runs, |t| t.integrate_s),
+                serial_s: med(runs, |t| t.serial_s),
+                ipc_s: med(runs, |t| t.ipc_s),
+            }
+        })
+        .collect();
+    let fit = scaling::fit(&points);
+    let t_seq = med(&seq, |t| t.wall_s);
+    println!(
+        "processor scaling, {} theory — {}",
+        theory.name(),
+        facts_line(&facts)
+    );
+    println!(
+        "in-process sequential: {t_seq:.3} s (median of {}; worker runs exclude the farm's start-up)",
+        a.repeats
+    );
+    println!(
+        "{:>4} {:>10} {:>22} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
+        "p", "t_p s", "[min, max]", "S_p", "E_p", "f", "integr. s", "serial s", "IPC s"
+    );
+    for p in &points {
+        println!(
+            "{:>4} {:>10.4} {:>22} {:>8.3} {:>8.3} {:>8} {:>10.4} {:>10.4} {:>9.4}{}",
+            p.workers,
+            p.t_p,
+            format!("[{:.4}, {:.4}]", p.t_min, p.t_max),
+            p.speedup,
+            p.efficiency,
+            p.serial_fraction.map_or("-".into(), |f| format!("{f:.4}")),
+            p.integrate_s,
+            p.serial_s,
+            p.ipc_s,
+            if p.oversubscribed {
+                "  (oversubscribed)"
+            } else {
+                ""
+            }
+        );
+    }
+    println!(
+        "fit t_p = t1s + t1p/p (Eq. 39): t1s = {:.4} s, t1p = {:.4} s, f = {:.4} (Eq. 40), slope of 1/E_p = {:.4} (Eq. 45), rms residual {:.2e} s",
+        fit.t1s, fit.t1p, fit.serial_fraction, fit.inv_efficiency_slope, fit.residual_rms
+    );
+    println!(
+        "measured serial share at p = 1: {:.4}",
+        fit.measured_serial_fraction
+    );
+    if let Some(path) = &a.json {
+        write_json(
+            path,
+            &serde_json::json!({
+                "facts": facts, "cores": cores, "theory": theory.name(), "repeats": a.repeats,
+                "in_process": {"t": t_seq, "runs": seq},
+                "points": points, "fit": fit,
+                "runs": raw.iter().map(|(p, r)| serde_json::json!({"workers": p, "runs": r})).collect::<Vec<_>>(),
+            }),
+        )?;
+    }
+    if let Some(path) = &a.csv {
+        let mut t = String::from(
+            "workers,t_p,t_min,t_max,speedup,efficiency,serial_fraction,oversubscribed\n",
+        );
+        for p in &points {
+            t += &format!(
+                "{},{},{},{},{},{},{},{}\n",
+                p.workers,
+                p.t_p,
+                p.t_min,
+                p.t_max,
+                p.speedup,
+                p.efficiency,
+                p.serial_fraction.map_or(String::new(), |f| f.to_string()),
+                p.oversubscribed
+            );
+        }
+        std::fs::write(path, t).map_err(|e| run_failure(format!("{}: {e}", path.display())))?;
+    }
+    if let Some(path) = &a.plot {
+        scaling::plot_scaling(path, &points, &fit, &case.name).map_err(run_failure)?;
+    }
+    Ok(())
+}
+
+fn run_compare(a: CompareArgs) -> Result<(), Failure> {
+    iceoryx_log(false);
+    let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
+    let workers = a.workers.unwrap_or_else(report::cores).max(1);
+    let facts = case_facts(&case);
+    let pb = scaling::progress(4, a.quiet);
+    let mut rows = Vec::new();
+    for (name, theory, w) in [
+        ("sequential classical", Theory::Classical, 0),
+        ("sequential fast", Theory::Fast, 0),
+        ("parallel classical", Theory::Classical, workers),
+        ("parallel fast", Theory::Fast, workers),
+    ] {
+        pb.set_message(name);
+        let setup = bench_setup(&case, theory);
+        let farm = (w > 0).then(|| farm_opts(w));
+        let t = scaling::timed_run(&case, &text, &setup, farm.as_ref()).map_err(run_failure)?;
+        pb.inc(1);
+        rows.push((name, theory, w, t));
+    }
+    pb.finish_and_clear();
+    println!(
+        "four analyses (the paper's Table 1) — {}",
+        facts_line(&facts)
+    );
+    println!(
+        "{:<22} {:>7} {:>9} {:>5} {:>8} {:>12} {:>11} {:>10} {:>11} {:>10}",
+        "analysis",
+        "workers",
+        "wall s",
+        "its",
+        "integr.",
+        "cond(Φ)",
+        "mode cond",
+        "residual",
+        "lag-r cond",
+        "residual"
+    );
+    let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$e}"));
+    for (name, _, w, t) in &rows {
+        println!(
+            "{:<22} {:>7} {:>9.4} {:>5} {:>8} {:>12.5e} {:>11.5} {:>10.2e} {:>11} {:>10}",
+            name,
+            w,
+            t.wall_s,
+            t.iterations,
+            t.integrations,
+            t.jacobian_condition,
+            t.mode_condition,
+            t.mode_residual,
+            t.lag_regressive_condition
+                .map_or("-".into(), |c| format!("{c:.5}")),
+            opt(t.lag_regressive_residual, 2)
+        );
+    }
+    let w = |i: usize| rows[i].3.wall_s;
+    let ratios = serde_json::json!({
+        "classical_over_fast_sequential": w(0) / w(1),
+        "classical_over_fast_parallel": w(2) / w(3),
+        "sequential_over_parallel_fast": w(1) / w(3),
+    });
+    println!(
+        "classical/fast: {:.2} sequential, {:.2} parallel (Q = {}); sequential/parallel (fast): {:.2}",
+        w(0) / w(1),
+        w(2) / w(3),
+        case.blades(),
+        w(1) / w(3)
+    );
+    if let Some(path) = &a.json {
+        let analyses: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(name, th, w, t)| {
+                serde_json::json!({
+                    "name": name, "theory": th.name(), "workers": w, "wall_s": t.wall_s,
+                    "iterations": t.iterations, "integrations": t.integrations,
+                    "jacobian_condition": t.jacobian_condition, "mode_condition": t.mode_condition,
+                    "mode_residual": t.mode_residual,
+                    "lag_regressive_condition": t.lag_regressive_condition,
+                    "lag_regressive_residual": t.lag_regressive_residual,
+                })
+            })
+            .collect();
+        write_json(
+            path,
+            &serde_json::json!({"facts": facts, "analyses": analyses, "ratios": ratios}),
+        )?;
+    }
+    Ok(())
+}
+
+fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
+    iceoryx_log(false);
+    if a.blades == 0
+        || a.elements.iter().any(|&e| e == 0)
+        || a.elements.is_empty()
+        || a.harmonics.is_empty()
+    {
+        return Err(Failure::input(
+            "orders: --blades and --elements must be positive, with at least one --harmonics",
+        ));
+    }
+    let workers = a.workers.unwrap_or_else(report::cores).max(1);
+    let mut combos = Vec::new();
+    for &e in &a.elements {
+        for &h in &a.harmonics {
+            combos.push((e, h));
+        }
+    }
+    let runs_per = if a.parallel_only { 1 } else { 2 };
+    let pb = scaling::progress((combos.len() * runs_per) as u64, a.quiet);
+    let mut rows = Vec::new();
+    for (e, h) in combos {
+        let text = format!(
+            "kind = \"rotor\"\nname = \"orders-q{q}-e{e}-h{h}\"\n[rotor]\nblades = {q}\nelements = {e}\nwake_harmonics = {h}\n[integration]\nsteps_per_rev = {s}\n",
+            q = a.blades,
+            s = a.steps_per_rev
+        );
+        let case = parse_case(&text, "orders").map_err(|x| Failure::input(x.to_string()))?;
+        let setup = bench_setup(&case, Theory::Fast);
+        let m = case.states() + case.controls();
+        pb.set_message(format!("M = {m}"));
+        let seq = if a.parallel_only {
+            None
+        } else {
+            let t = scaling::timed_run(&case, &text, &setup, None).map_err(run_failure)?;
+            pb.inc(1);
+            Some(t)
+        };
+        let par = scaling::timed_run(&case, &text, &setup, Some(&farm_opts(workers)))
+            .map_err(run_failure)?;
+        pb.inc(1);
+        rows.push((m, e, h, seq, par));
+    }
+    pb.finish_and_clear();
+    rows.sort_by_key(|r| r.0);
+    println!(
+        "run time against order (Q = {}, fast theory, rk4 {} steps/rev, {} workers; {} cores)",
+        a.blades,
+        a.steps_per_rev,
+        workers,
+        report::cores()
+    );
+    println!(
+        "{:>6} {:>4} {:>4} {:>14} {:>14}",
+        "M", "E", "Mh", "sequential s", "parallel s"
+    );
+    for (m, e, h, s, p) in &rows {
+        println!(
+            "{:>6} {:>4} {:>4} {:>14} {:>14.4}",
+            m,
+            e,
+            h,
+            s.as_ref()
+                .map_or("-".into(), |t| format!("{:.4}", t.wall_s)),
+            p.wall_s
+        );
+    }
+    let exponent = |pts: &[(f64, f64)]| {
+        (pts.len() >= 2).then(|| {
+            let x: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
+            let y: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
+            scaling::linear_fit(&x, &y).1
+        })
+    };
+    let seq_pts: Vec<(f64, f64)> = rows
+        .iter()
+        .filter_map(|r| r.3.as_ref().map(|t| (r.0 as f64, t.wall_s)))
+        .collect();
+    let par_pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.0 as f64, r.4.wall_s)).collect();
+    let (es, ep) = (exponent(&seq_pts), exponent(&par_pts));
+    println!(
+        "fitted growth t ∝ M^b: sequential b = {}, parallel b = {} (the paper: ≈ 2.4 for its sequential code)",
+        es.map_or("-".into(), |b| format!("{b:.2}")),
+        ep.map_or("-".into(), |b| format!("{b:.2}"))
+    );
+    if let Some(path) = &a.json {
+        let pts: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(m, e, h, s, p)| {
+                serde_json::json!({"order": m, "elements": e, "wake_harmonics": h,
+                    "sequential_s": s.as_ref().map(|t| t.wall_s), "parallel_s": p.wall_s,
+                    "iterations": p.iterations})
+            })
+            .collect();
+        write_json(
+            path,
+            &serde_json::json!({"blades": a.blades, "workers": workers, "cores": report::cores(),
+                "steps_per_rev": a.steps_per_rev, "points": pts,
+                "exponent": {"sequential": es, "parallel": ep}}),
+        )?;
+    }
+    if let Some(path) = &a.plot {
+        scaling::plot_orders(
+            path,
+            &seq_pts,
+            &par_pts,
+            &format!("run time against order (Q = {})", a.blades),
+        )
+        .map_err(run_failure)?;
+    }
+    Ok(())
 }
 
 fn run_info(i: InfoArgs) -> Result<(), Failure> {
