@@ -472,3 +472,98 @@ fn hover_flap_oracle_with_profile_drag() {
         assert!(off < 1e-8, "frequency {f}");
     }
 }
+
+/// β of blade 1 over one revolution of the trimmed orbit, sampled at `n` equal steps.
+fn blade1_flapping(sys: &Rotor, x0: &[f64], c: &[f64], n: usize) -> Vec<f64> {
+    use floquet_shared::columns::ShootingOde;
+    use floquet_shared::integrate::Grid;
+    let ode = ShootingOde {
+        system: sys,
+        controls: c,
+    };
+    let mut y = x0.to_vec();
+    y.extend([0.0; 5]);
+    let dim = y.len();
+    let mut ws = ode.workspace(1);
+    let mut st = Stages::new(dim, 1);
+    let h = 2.0 * PI / n as f64;
+    let mut beta = Vec::with_capacity(n);
+    for i in 0..n {
+        beta.push(y[0]);
+        let g = Grid::uniform(i as f64 * h, (i + 1) as f64 * h, 1);
+        integrate_on_grid(&ode, Method::Rk4, &g, &mut y, 1, &mut ws, &mut st).unwrap();
+    }
+    assert!((y[0] - x0[0]).abs() < 1e-9, "not periodic over 2π");
+    beta
+}
+
+fn harmonic(v: &[f64], k: f64, sine: bool) -> f64 {
+    let n = v.len() as f64;
+    v.iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let psi = 2.0 * PI * i as f64 / n;
+            b * if sine {
+                (k * psi).sin()
+            } else {
+                (k * psi).cos()
+            }
+        })
+        .sum::<f64>()
+        * 2.0
+        / n
+}
+
+/// Oracles 4 and 5 on the trimmed classical forward-flight rotor: the mean thrust equals
+/// (a/2)σ[θ0/3 (1 + 3/2 μ²) + μ/2 θ1s − λ/2 − μ²/4 β2s] exactly (β2s from the orbit),
+/// and the orbit's β0, β1c, β1s approach the first-harmonic balance (10.2) as μ → 0: the
+/// spec quotes < 1e-4 rad at μ = 0.1 and about 4e-4 rad at μ = 0.3 (at its sample
+/// controls; at these trimmed controls β1c differs by 6.8e-4 at μ = 0.3, 1 % of β0 —
+/// the balance neglects the second harmonic, an O(μ²) effect).
+#[test]
+fn classical_thrust_formula_and_flapping_harmonics() {
+    harmonics_at(0.1, 1e-4);
+    harmonics_at(0.3, 1e-3);
+}
+
+fn harmonics_at(mu: f64, tol: f64) {
+    let text = case_file("flap-classical-mu03.toml")
+        .replace("advance_ratio = 0.3", &format!("advance_ratio = {mu}"));
+    let sys = rotor(&text);
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+    let c = sol.controls().to_vec();
+    let (th0, th1c, th1s, als) = (c[0], c[1], c[2], c[3]);
+    let (s, a, g, p) = (0.05, 6.28, 5.0 / 8.0, 1.15f64);
+    let lam = mu * als.tan() + 0.05;
+    let beta = blade1_flapping(&sys, sol.initial_state(), &c, 3600);
+    let b0 = beta.iter().sum::<f64>() / beta.len() as f64;
+    let (b1c, b1s, b2s) = (
+        harmonic(&beta, 1.0, false),
+        harmonic(&beta, 1.0, true),
+        harmonic(&beta, 2.0, true),
+    );
+    let ct = sol.trim_outputs[0];
+    let formula = s * a / 2.0
+        * (th0 / 3.0 * (1.0 + 1.5 * mu * mu) + mu / 2.0 * th1s - lam / 2.0 - mu * mu / 4.0 * b2s);
+    assert!(
+        ((ct - formula) / ct).abs() < 1e-7,
+        "C_T {ct:e} vs formula {formula:e}"
+    );
+    // (10.2) at these controls.
+    let e0 = g * (th0 * (1.0 + mu * mu) + 4.0 / 3.0 * mu * th1s - 4.0 / 3.0 * lam) / (p * p);
+    let a11 = p * p - 1.0;
+    let a12 = g * (1.0 + mu * mu / 2.0);
+    let a21 = -g * (1.0 - mu * mu / 2.0);
+    let a22 = p * p - 1.0;
+    let r1 = g * (1.0 + mu * mu / 2.0) * th1c - 4.0 / 3.0 * g * mu * e0;
+    let r2 = g * ((1.0 + 1.5 * mu * mu) * th1s + 8.0 / 3.0 * mu * th0 - 2.0 * mu * lam);
+    let det = a11 * a22 - a12 * a21;
+    let e1c = (r1 * a22 - a12 * r2) / det;
+    let e1s = (a11 * r2 - a21 * r1) / det;
+    for (got, est, name) in [(b0, e0, "β0"), (b1c, e1c, "β1c"), (b1s, e1s, "β1s")] {
+        assert!(
+            (got - est).abs() < tol,
+            "μ = {mu}, {name}: orbit {got:.6} vs harmonic balance {est:.6}"
+        );
+    }
+}

@@ -627,11 +627,7 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
 
 fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     iceoryx_log(false);
-    if a.blades == 0
-        || a.elements.iter().any(|&e| e == 0)
-        || a.elements.is_empty()
-        || a.harmonics.is_empty()
-    {
+    if a.blades == 0 || a.elements.contains(&0) || a.elements.is_empty() || a.harmonics.is_empty() {
         return Err(Failure::input(
             "orders: --blades and --elements must be positive, with at least one --harmonics",
         ));

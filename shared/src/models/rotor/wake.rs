@@ -344,3 +344,38 @@ mod tests {
         assert_eq!(p.cos_count, 110);
     }
 }
+
+#[cfg(test)]
+mod pitt_peters_form {
+    use super::*;
+
+    /// Spec §6.7 item 2: with λ0 = √3 α₁⁰, λc = √(15/2) α₂¹, λs = √(15/2) β₂¹ and the rows
+    /// scaled so the forcing reads [C_T, C_c | C_s], the Mh = 1 Peters-He equations take
+    /// the Pitt-Peters form: apparent mass diag(8/(3π), 16/(45π)) and
+    /// L_PH = T L R⁻¹ = [[9/16, −3π/8 X], [3π/8 X, 75/32 (1 − X²)]] | 75/32 (1 + X²).
+    #[test]
+    fn one_harmonic_transforms_to_the_pitt_peters_structure() {
+        let ph = PetersHe::new(1);
+        let x = 0.41;
+        let mut lc = Mat::zeros(2, 2);
+        let mut ls = Mat::zeros(1, 1);
+        ph.gains(x, &mut lc, &mut ls);
+        let t = [3f64.sqrt(), 7.5f64.sqrt()];
+        // τ₁⁰ᶜ = (√3/2) C_T and τ₂¹ᶜ = √(15/2) C_c: rows scaled by r = 4/√3, 2/√(15/2).
+        let r = [4.0 / 3f64.sqrt(), 2.0 / 7.5f64.sqrt()];
+        let expect = [
+            [9.0 / 16.0, -3.0 * PI / 8.0 * x],
+            [3.0 * PI / 8.0 * x, 75.0 / 32.0 * (1.0 - x * x)],
+        ];
+        for i in 0..2 {
+            for j in 0..2 {
+                let v = t[i] * lc[(i, j)] / r[j];
+                assert!((v - expect[i][j]).abs() < 1e-14, "L_PH[{i},{j}] = {v}");
+            }
+        }
+        assert!((t[1] * ls[(0, 0)] / r[1] - 75.0 / 32.0 * (1.0 + x * x)).abs() < 1e-14);
+        // Apparent mass r K / t.
+        assert!((r[0] * k_nm(0, 1) / t[0] - 8.0 / (3.0 * PI)).abs() < 1e-15);
+        assert!((r[1] * k_nm(1, 2) / t[1] - 16.0 / (45.0 * PI)).abs() < 1e-15);
+    }
+}
