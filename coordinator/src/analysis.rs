@@ -50,7 +50,10 @@ pub fn analyze<S: PeriodicSystem>(
         .map_err(AnalysisError::Eigen)?;
     let labels = modes
         .iter()
-        .map(|m| system.mode_label(&m.vector, m.phase_index))
+        .map(|m| {
+            let p = (setup.theory == Theory::Fast).then_some(m.phase_index);
+            system.mode_label(&m.vector, p, m.rotating_frequency)
+        })
         .collect();
     let jacobian_condition = condition_number(trim.jacobian.as_ref());
     let scaled_jacobian_condition = condition_number(trim.scaled_jacobian().as_ref());

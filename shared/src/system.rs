@@ -63,9 +63,15 @@ pub trait PeriodicSystem: Send + Sync {
             .collect()
     }
 
-    /// A physical name for a mode from its (unit) eigenvector and the frequency rule's
-    /// inter-blade phase index, where the system can tell.
-    fn mode_label(&self, _vector: &[faer::c64], _phase_index: i64) -> Option<String> {
+    /// A physical name for a mode from its (unit) eigenvector, the frequency rule's
+    /// inter-blade phase index (fast theory; None for the classical FTM) and Im ρ, where
+    /// the system can tell.
+    fn mode_label(
+        &self,
+        _vector: &[faer::c64],
+        _phase_index: Option<i64>,
+        _rotating_frequency: f64,
+    ) -> Option<String> {
         None
     }
 }
