@@ -7,8 +7,8 @@ use floquet_shared::integrate::{IntegrationConfig, Method};
 use floquet_shared::models::linear::{Harmonic, LinearSystem};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::shooting::{solve_trim, NewtonConfig, ShootingSetup, Theory, TrimSolution};
-use floquet_shared::stability::{eftm, floquet_modes, Mode};
-use floquet_shared::system::{linearize, PeriodicSystem};
+use floquet_shared::stability::Mode;
+use floquet_shared::system::PeriodicSystem;
 use std::f64::consts::PI;
 
 /// A small deterministic generator (SplitMix64) so tests need no crate and never flake.
@@ -176,15 +176,7 @@ pub fn trim<S: PeriodicSystem>(sys: &S, setup: &ShootingSetup) -> TrimSolution {
 
 /// The modes of a converged trim: EFTM for fast, FTM for classical.
 pub fn modes<S: PeriodicSystem>(sys: &S, sol: &TrimSolution) -> Vec<Mode> {
-    let (f, q) = match sol.theory {
-        Theory::Fast => (
-            eftm(sol.phi11().as_ref(), sys.symmetry()),
-            sys.symmetry().blades(),
-        ),
-        Theory::Classical => (sol.phi11(), 1),
-    };
-    let a0 = linearize(sys, 0.0, sol.initial_state(), sol.controls());
-    floquet_modes(f.as_ref(), q, a0.as_ref(), &sys.frequency_states()).unwrap()
+    floquet_shared::stability::trim_modes(sys, sol).unwrap().0
 }
 
 /// Largest distance from each of `a` to a distinct nearest member of `b`, relative to

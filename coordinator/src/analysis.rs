@@ -5,8 +5,8 @@ use floquet_shared::farm::Farm;
 use floquet_shared::shooting::{
     solve_trim, IterationRecord, ShootingError, ShootingSetup, Theory, TrimSolution,
 };
-use floquet_shared::stability::{condition_number, eftm, floquet_modes, Mode};
-use floquet_shared::system::{linearize, PeriodicSystem};
+use floquet_shared::stability::{condition_number, trim_modes, Mode};
+use floquet_shared::system::PeriodicSystem;
 use std::time::Instant;
 
 /// What an analysis produced.
@@ -38,16 +38,7 @@ pub fn analyze<S: PeriodicSystem>(
     let trim = solve_trim(system, farm, setup, system.initial_guess(), observer)
         .map_err(AnalysisError::Shooting)?;
     let ts = Instant::now();
-    let (f, order) = match setup.theory {
-        Theory::Fast => (
-            eftm(trim.phi11().as_ref(), system.symmetry()),
-            system.symmetry().blades(),
-        ),
-        Theory::Classical => (trim.phi11(), 1),
-    };
-    let a0 = linearize(system, 0.0, trim.initial_state(), trim.controls());
-    let modes = floquet_modes(f.as_ref(), order, a0.as_ref(), &system.frequency_states())
-        .map_err(AnalysisError::Eigen)?;
+    let (modes, order) = trim_modes(system, &trim).map_err(AnalysisError::Eigen)?;
     let labels = modes
         .iter()
         .map(|m| {

@@ -58,7 +58,7 @@ enum Command {
     BenchIpc(BenchIpcArgs),
     /// Run a worker process of a farm (what `analyze` spawns; start by hand to attach
     /// a coordinator with `--farm NAME`).
-    Worker(WorkerArgs),
+    Worker(floquet_worker::WorkerArgs),
 }
 
 #[derive(clap::Args)]
@@ -149,22 +149,6 @@ struct BenchIpcArgs {
     /// Write the results as JSON.
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
-}
-
-#[derive(clap::Args)]
-struct WorkerArgs {
-    /// The farm to serve (letters, digits, '-').
-    #[arg(long)]
-    farm: String,
-    /// Exit when standard input closes (used by a coordinator that spawns workers).
-    #[arg(long)]
-    watch_stdin: bool,
-    /// Seconds to wait for a coordinator's case.
-    #[arg(long, default_value_t = 3600.0)]
-    case_timeout: f64,
-    /// iceoryx2 log messages on stderr.
-    #[arg(long, short)]
-    verbose: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -819,14 +803,9 @@ fn run_bench_ipc(b: BenchIpcArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn run_worker(w: WorkerArgs) -> Result<(), Failure> {
-    iceoryx_log(w.verbose);
-    let opts = floquet_worker::WorkerOptions {
-        farm: w.farm,
-        watch_stdin: w.watch_stdin,
-        case_timeout: std::time::Duration::from_secs_f64(w.case_timeout.max(0.0)),
-    };
-    floquet_worker::run(&opts).map_err(|e| Failure::input(format!("worker: {e}")))
+fn run_worker(w: floquet_worker::WorkerArgs) -> Result<(), Failure> {
+    w.set_log_level();
+    floquet_worker::run(&w.options()).map_err(|e| Failure::input(format!("worker: {e}")))
 }
 
 /// Reads CASE as a file if one exists there, else as a built-in name; returns the case

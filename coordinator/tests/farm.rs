@@ -85,6 +85,16 @@ fn children_of(pid: u32) -> Vec<u32> {
     out
 }
 
+/// The coordinator in the background, its stderr captured.
+fn spawn(args: &[&str]) -> Child {
+    Command::new(bin())
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 fn signal(pid: u32, sig: &str) {
     let ok = Command::new("kill")
         .args([sig, &pid.to_string()])
@@ -202,22 +212,17 @@ fn a_killed_worker_loses_no_work() {
         "kill-base",
     );
     let j = tmp("kill.json");
-    let child = Command::new(bin())
-        .args([
-            "analyze",
-            c,
-            "--workers",
-            "2",
-            "--steps-per-rev",
-            "6000",
-            "--quiet",
-            "--json",
-            j.to_str().unwrap(),
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn(&[
+        "analyze",
+        c,
+        "--workers",
+        "2",
+        "--steps-per-rev",
+        "6000",
+        "--quiet",
+        "--json",
+        j.to_str().unwrap(),
+    ]);
     let workers = wait_children(&child, 2);
     assert_eq!(workers.len(), 2, "workers did not start");
     std::thread::sleep(Duration::from_millis(700));
@@ -253,24 +258,19 @@ fn a_hung_worker_times_out_and_its_work_moves() {
         "hang-base",
     );
     let j = tmp("hang.json");
-    let child = Command::new(bin())
-        .args([
-            "analyze",
-            c,
-            "--workers",
-            "2",
-            "--steps-per-rev",
-            "3000",
-            "--worker-timeout",
-            "1",
-            "--quiet",
-            "--json",
-            j.to_str().unwrap(),
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn(&[
+        "analyze",
+        c,
+        "--workers",
+        "2",
+        "--steps-per-rev",
+        "3000",
+        "--worker-timeout",
+        "1",
+        "--quiet",
+        "--json",
+        j.to_str().unwrap(),
+    ]);
     let workers = wait_children(&child, 2);
     assert_eq!(workers.len(), 2);
     std::thread::sleep(Duration::from_millis(300));
@@ -288,22 +288,17 @@ fn a_hung_worker_times_out_and_its_work_moves() {
 #[test]
 fn no_worker_left_stops_with_a_message() {
     let case = slow_case();
-    let child = Command::new(bin())
-        .args([
-            "analyze",
-            case.to_str().unwrap(),
-            "--workers",
-            "1",
-            "--steps-per-rev",
-            "3000",
-            "--worker-timeout",
-            "1",
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn(&[
+        "analyze",
+        case.to_str().unwrap(),
+        "--workers",
+        "1",
+        "--steps-per-rev",
+        "3000",
+        "--worker-timeout",
+        "1",
+        "--quiet",
+    ]);
     let workers = wait_children(&child, 1);
     std::thread::sleep(Duration::from_millis(300));
     signal(workers[0], "-STOP");
@@ -327,20 +322,15 @@ fn no_worker_left_stops_with_a_message() {
 #[test]
 fn ctrl_c_stops_workers_and_cleans_up() {
     let case = slow_case();
-    let child = Command::new(bin())
-        .args([
-            "analyze",
-            case.to_str().unwrap(),
-            "--workers",
-            "2",
-            "--steps-per-rev",
-            "6000",
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn(&[
+        "analyze",
+        case.to_str().unwrap(),
+        "--workers",
+        "2",
+        "--steps-per-rev",
+        "6000",
+        "--quiet",
+    ]);
     let workers = wait_children(&child, 2);
     std::thread::sleep(Duration::from_millis(500));
     signal(child.id(), "-INT");

@@ -29,6 +29,42 @@ pub struct WorkerOptions {
     pub case_timeout: Duration,
 }
 
+/// The worker's command line, shared by `floquet-worker` and `floquet worker`.
+#[derive(clap::Args, Clone, Debug)]
+pub struct WorkerArgs {
+    /// The farm to serve (letters, digits, '-').
+    #[arg(long)]
+    pub farm: String,
+    /// Exit when standard input closes (used by a coordinator that spawns workers).
+    #[arg(long)]
+    pub watch_stdin: bool,
+    /// Seconds to wait for a coordinator's case.
+    #[arg(long, default_value_t = 3600.0)]
+    pub case_timeout: f64,
+    /// iceoryx2 log messages on stderr.
+    #[arg(long, short)]
+    pub verbose: bool,
+}
+
+impl WorkerArgs {
+    pub fn options(&self) -> WorkerOptions {
+        WorkerOptions {
+            farm: self.farm.clone(),
+            watch_stdin: self.watch_stdin,
+            case_timeout: Duration::from_secs_f64(self.case_timeout.max(0.0)),
+        }
+    }
+
+    /// iceoryx2's own log level from the verbosity.
+    pub fn set_log_level(&self) {
+        iceoryx2::prelude::set_log_level(if self.verbose {
+            iceoryx2::prelude::LogLevel::Info
+        } else {
+            iceoryx2::prelude::LogLevel::Fatal
+        });
+    }
+}
+
 /// Why a worker stopped early.
 #[derive(Debug)]
 pub struct WorkerError(pub String);
