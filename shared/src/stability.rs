@@ -258,6 +258,26 @@ pub fn floquet_modes(
     Ok(modes)
 }
 
+/// The stability of a converged trim: the EFTM Pᵀ Φ11 for the fast theory (order Q), the
+/// FTM Φ11 for the classical one (order 1), its modes with frequencies resolved through
+/// A(0) on the orbit. Returns (modes, order).
+pub fn trim_modes<S: crate::system::PeriodicSystem>(
+    system: &S,
+    trim: &crate::shooting::TrimSolution,
+) -> Result<(Vec<Mode>, usize), String> {
+    use crate::shooting::Theory;
+    let (f, order) = match trim.theory {
+        Theory::Fast => (
+            eftm(trim.phi11().as_ref(), system.symmetry()),
+            system.symmetry().blades(),
+        ),
+        Theory::Classical => (trim.phi11(), 1),
+    };
+    let a0 = crate::system::linearize(system, 0.0, trim.initial_state(), trim.controls());
+    let modes = floquet_modes(f.as_ref(), order, a0.as_ref(), &system.frequency_states())?;
+    Ok((modes, order))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -346,24 +366,4 @@ mod tests {
         let expect = pm.transpose() * &phi;
         assert_eq!(eftm(phi.as_ref(), &p), expect);
     }
-}
-
-/// The stability of a converged trim: the EFTM Pᵀ Φ11 for the fast theory (order Q), the
-/// FTM Φ11 for the classical one (order 1), its modes with frequencies resolved through
-/// A(0) on the orbit. Returns (modes, order).
-pub fn trim_modes<S: crate::system::PeriodicSystem>(
-    system: &S,
-    trim: &crate::shooting::TrimSolution,
-) -> Result<(Vec<Mode>, usize), String> {
-    use crate::shooting::Theory;
-    let (f, order) = match trim.theory {
-        Theory::Fast => (
-            eftm(trim.phi11().as_ref(), system.symmetry()),
-            system.symmetry().blades(),
-        ),
-        Theory::Classical => (trim.phi11(), 1),
-    };
-    let a0 = crate::system::linearize(system, 0.0, trim.initial_state(), trim.controls());
-    let modes = floquet_modes(f.as_ref(), order, a0.as_ref(), &system.frequency_states())?;
-    Ok((modes, order))
 }
