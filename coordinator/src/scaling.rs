@@ -256,6 +256,7 @@ pub fn plot_scaling(
     )
     .map_err(|e| e.to_string())?;
     c.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
         .border_style(BLACK)
         .background_style(WHITE)
         .draw()
@@ -291,7 +292,7 @@ pub fn plot_scaling(
     Ok(())
 }
 
-/// SVG: run time against order M on log-log axes, sequential and parallel.
+/// SVG: run time against order M on log-log axes (log10 of both, labelled in M and s).
 pub fn plot_orders(
     path: &std::path::Path,
     seq: &[(f64, f64)],
@@ -299,52 +300,58 @@ pub fn plot_orders(
     title: &str,
 ) -> Result<(), String> {
     use plotters::prelude::*;
+    let e = |x: plotters::drawing::DrawingAreaErrorKind<std::io::Error>| x.to_string();
+    let lg = |v: &[(f64, f64)]| -> Vec<(f64, f64)> {
+        v.iter().map(|(m, t)| (m.log10(), t.log10())).collect()
+    };
+    let (ls, lp) = (lg(seq), lg(par));
+    let all: Vec<&(f64, f64)> = ls.iter().chain(&lp).collect();
+    let (x0, x1) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.0), a.1.max(p.0))
+    });
+    let (y0, y1) = all.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+        (a.0.min(p.1), a.1.max(p.1))
+    });
+    let (px, py) = (0.1 * (x1 - x0).max(0.05), 0.1 * (y1 - y0).max(0.05));
     let root = SVGBackend::new(path, (640, 460)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let all: Vec<&(f64, f64)> = seq.iter().chain(par).collect();
-    let (mmin, mmax) = all
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.0), a.1.max(p.0)));
-    let (tmin, tmax) = all
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    root.fill(&WHITE).map_err(e)?;
     let mut c = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 16))
         .margin(12)
         .x_label_area_size(36)
-        .y_label_area_size(56)
-        .build_cartesian_2d(
-            (mmin * 0.8..mmax * 1.25).log_scale(),
-            (tmin * 0.5..tmax * 2.0).log_scale(),
-        )
-        .map_err(|e| e.to_string())?;
+        .y_label_area_size(64)
+        .build_cartesian_2d(x0 - px..x1 + px, y0 - py..y1 + py)
+        .map_err(e)?;
     c.configure_mesh()
-        .x_desc("order M")
-        .y_desc("run time t (s)")
+        .x_desc("order M (log scale)")
+        .y_desc("run time t, s (log scale)")
+        .x_label_formatter(&|v| format!("{:.0}", 10f64.powf(*v)))
+        .y_label_formatter(&|v| format!("{:.3}", 10f64.powf(*v)))
         .draw()
-        .map_err(|e| e.to_string())?;
+        .map_err(e)?;
     for (data, color, name) in [
-        (seq, BLUE, "sequential (in-process)"),
-        (par, RED, "parallel (farm)"),
+        (&ls, BLUE, "sequential (in-process)"),
+        (&lp, RED, "parallel (farm)"),
     ] {
         if data.is_empty() {
             continue;
         }
         c.draw_series(LineSeries::new(data.to_vec(), color))
-            .map_err(|e| e.to_string())?
+            .map_err(e)?
             .label(name)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color));
         c.draw_series(
             data.iter()
                 .map(|&(x, y)| Circle::new((x, y), 4, color.filled())),
         )
-        .map_err(|e| e.to_string())?;
+        .map_err(e)?;
     }
     c.configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
         .border_style(BLACK)
         .background_style(WHITE)
         .draw()
-        .map_err(|e| e.to_string())?;
-    root.present().map_err(|e| e.to_string())?;
+        .map_err(e)?;
+    root.present().map_err(e)?;
     Ok(())
 }
