@@ -567,3 +567,42 @@ fn harmonics_at(mu: f64, tol: f64) {
         );
     }
 }
+
+/// Oracle 2: hover lag. Flap-lag, QS-linear, frozen λ = 0 and (nearly) zero thrust, so that
+/// β0 = 0 and flap and lag decouple: lag exponents −γc_d0/(8a) ± i√(ω_ζ² − (γc_d0/8a)²)
+/// (with the inter-blade shifts p) and the equilibrium ζ0 = γc_d0/(8aω_ζ²).
+#[test]
+fn hover_lag_oracle() {
+    let text = "kind = \"rotor\"\n[rotor]\nblades = 3\nelements = 6\nblade_model = \"flap-lag\"\naerodynamics = \"qs-linear\"\ninflow = \"frozen\"\nfrozen_inflow = 0.0\nkinematics = \"small-angle\"\n[flight]\nadvance_ratio = 0.0\nweight_coefficient = 1e-12\n";
+    let sys = rotor(text);
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+    let (g, a, cd0, wz) = (5.0f64, 6.28f64, 0.0079f64, 1.14f64);
+    let d = g * cd0 / (8.0 * a);
+    assert!((d - 7.862e-4).abs() < 1e-6, "the spec's baseline value");
+    let zeta0 = sol.initial_state()[2];
+    assert!(
+        (zeta0 - d / (wz * wz)).abs() < 1e-9,
+        "ζ0 = {zeta0:e} vs {:e}",
+        d / (wz * wz)
+    );
+    let wd = (wz * wz - d * d).sqrt();
+    let lag: Vec<_> = modes(&sys, &sol)
+        .into_iter()
+        .filter(|m| (m.damping + d).abs() < 1e-6)
+        .collect();
+    assert_eq!(lag.len(), 6, "three lag pairs expected");
+    for m in &lag {
+        assert!(
+            (m.damping + d).abs() < 1e-9,
+            "damping {} vs {}",
+            m.damping,
+            -d
+        );
+        let f = m.frequency.abs();
+        let off = [wd - 1.0, wd, wd + 1.0]
+            .iter()
+            .map(|e| (f - e).abs())
+            .fold(f64::INFINITY, f64::min);
+        assert!(off < 1e-8, "frequency {f}");
+    }
+}
