@@ -606,3 +606,97 @@ fn hover_lag_oracle() {
         assert!(off < 1e-8, "frequency {f}");
     }
 }
+
+/// Oracle 10: the mean aerodynamic hub forces equal the mean forces the blade roots
+/// transmit, inertia included. The root force of blade q is Σ_k w_k [f_k − (3a/γ) a_k]
+/// (uniform blade, e = 0: the element mass per span is 3a/γ in load units), with the
+/// element accelerations a_k from the kinematics and the model's own β″, ζ″; over the
+/// periodic orbit the inertial part averages out (spec §7.2 "exactness"). Checked on the
+/// trimmed M = 94 rotor for the vertical force and the in-plane H force, sampling the
+/// orbit over ΔT.
+#[test]
+fn mean_aerodynamic_loads_equal_mean_root_loads() {
+    use floquet_shared::columns::ShootingOde;
+    use floquet_shared::integrate::Grid;
+    let sys = rotor(&case_file("paper-q3-e5-h1.toml"));
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 720));
+    let (q, nb, n) = (3usize, sys.states_per_blade(), sys.states());
+    let (r, w) = sys.stations();
+    let (r, w) = (r.to_vec(), w.to_vec());
+    let c = sol.controls().to_vec();
+    let ode = ShootingOde {
+        system: &sys,
+        controls: &c,
+    };
+    let mut y = sol.initial_state().to_vec();
+    y.extend([0.0; 5]);
+    let mut ws = ode.workspace(1);
+    let mut st = Stages::new(n + 5, 1);
+    let steps = 240; // one ΔT at the case's step size
+    let dt = 2.0 * PI / 3.0 / steps as f64;
+    let (mut aero_t, mut aero_h, mut inert_z, mut inert_x) = (0.0, 0.0, 0.0, 0.0);
+    let mut peak: f64 = 0.0;
+    let mut rws = sys.workspace(1);
+    for i in 0..steps {
+        let t = i as f64 * dt;
+        let mut dx = vec![0.0; n];
+        let mut h = vec![0.0; 5];
+        sys.rhs_block(
+            t,
+            MatRef::from_column_major_slice(&y[..n], n, 1),
+            MatRef::from_column_major_slice(&c, 4, 1),
+            MatMut::from_column_major_slice_mut(&mut dx, n, 1),
+            MatMut::from_column_major_slice_mut(&mut h, 5, 1),
+            &mut rws,
+        );
+        aero_t += h[0];
+        aero_h += h[1];
+        let z_before = inert_z;
+        for b in 0..q {
+            let o = b * nb;
+            let (be, bd, bdd) = (y[o], y[o + 1], dx[o + 1]);
+            let (ze, zd, zdd) = (y[o + 2], y[o + 3], dx[o + 3]);
+            let u = t + 2.0 * PI * b as f64 / q as f64 - ze;
+            let (ud, udd) = (1.0 - zd, -zdd);
+            let (sb, cb, su, cu) = (be.sin(), be.cos(), u.sin(), u.cos());
+            for k in 0..r.len() {
+                let rho = r[k];
+                // Z = ρ sin β; X = ρ cos β cos(ψ_q − ζ).
+                inert_z += w[k] * rho * (cb * bdd - sb * bd * bd);
+                inert_x += w[k]
+                    * rho
+                    * (-cb * bd * bd * cu - sb * bdd * cu + 2.0 * sb * bd * su * ud
+                        - cb * cu * ud * ud
+                        - cb * su * udd);
+            }
+        }
+        peak = peak.max((inert_z - z_before).abs());
+        let g = Grid::uniform(t, t + dt, 1);
+        integrate_on_grid(&ode, Method::Rk4, &g, &mut y, 1, &mut ws, &mut st).unwrap();
+    }
+    let s = 0.05 / q as f64 * 3.0 * 6.28 / 5.0; // (σ/Q)(3a/γ)
+                                                // The test can fail: instant by instant the inertial vertical force is not small.
+    assert!(
+        s * peak > 1e-3 * 3.75e-3,
+        "inertial term {:e} too small to test",
+        s * peak
+    );
+    let nf = steps as f64;
+    let (ct, ch) = (aero_t / nf, aero_h / nf);
+    let (ct_root, ch_root) = (ct - s * inert_z / nf, ch - s * inert_x / nf);
+    // The sampled means match the integrator's interval means…
+    assert!(
+        (ct - sol.trim_outputs[0]).abs() < 1e-6 * ct,
+        "{ct:e} vs {:e}",
+        sol.trim_outputs[0]
+    );
+    // …and the root loads carry the same means.
+    assert!(
+        (ct_root - ct).abs() < 1e-7 * ct,
+        "C_T root {ct_root:e} vs aero {ct:e}"
+    );
+    assert!(
+        (ch_root - ch).abs() < 1e-7 * ct,
+        "C_H root {ch_root:e} vs aero {ch:e}"
+    );
+}
