@@ -629,7 +629,7 @@ impl PeriodicSystem for Rotor {
                         let tau = scale * ws.tau[(i, j)];
                         let vh = if st.m == 0 && st.n == 1 { vt } else { v };
                         let y = if i < nc { yc[(i, 0)] } else { ys[(i - nc, 0)] };
-                        dx[(wake0 + i, j)] = (0.5 * tau - vh * y) / wake::k_nm(st.m, st.n);
+                        dx[(wake0 + i, j)] = (0.5 * tau - vh * y) / ph.apparent_mass[i];
                     }
                 }
                 Inflow::Frozen => {}

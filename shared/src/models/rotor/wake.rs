@@ -93,9 +93,13 @@ pub struct PetersHe {
     pub harmonics: usize,
     pub states: Vec<WakeState>,
     pub cos_count: usize,
-    /// Γ for the cosine block (Nc × Nc) and the sine block (Ns × Ns), X-independent.
-    gamma_c: Mat<f64>,
-    gamma_s: Mat<f64>,
+    /// Apparent mass Kₙᵐ of every state, in state order.
+    pub apparent_mass: Vec<f64>,
+    /// L(X) entries, column-major per block: (power k1, power k2, Γ, ±Γ) so that
+    /// L = Γ X^k1 + (±Γ) X^k2 (6.4). Precomputed: the gains are rebuilt for every column
+    /// at every right-hand side.
+    terms_c: Vec<(u16, u16, f64, f64)>,
+    terms_s: Vec<(u16, u16, f64, f64)>,
 }
 
 impl PetersHe {
@@ -112,21 +116,41 @@ impl PetersHe {
                 n += 2;
             }
         }
-        let gc = Mat::from_fn(cos.len(), cos.len(), |a, b| {
-            gamma(cos[a].m, cos[a].n, cos[b].m, cos[b].n)
-        });
-        let gs = Mat::from_fn(sin.len(), sin.len(), |a, b| {
-            gamma(sin[a].m, sin[a].n, sin[b].m, sin[b].n)
-        });
+        // Column-major (b outer, a inner) to match faer's storage.
+        let mut terms_c = Vec::with_capacity(cos.len() * cos.len());
+        for cb in &cos {
+            for ra in &cos {
+                let (r, m) = (ra.m, cb.m);
+                let g = gamma(ra.m, ra.n, cb.m, cb.n);
+                let t = if r == 0 {
+                    (m as u16, 0, g, 0.0)
+                } else {
+                    let s = if r.min(m) % 2 == 0 { 1.0 } else { -1.0 };
+                    (m.abs_diff(r) as u16, (m + r) as u16, g, s * g)
+                };
+                terms_c.push(t);
+            }
+        }
+        let mut terms_s = Vec::with_capacity(sin.len() * sin.len());
+        for cb in &sin {
+            for ra in &sin {
+                let (r, m) = (ra.m, cb.m);
+                let g = gamma(ra.m, ra.n, cb.m, cb.n);
+                let s = if r.min(m) % 2 == 0 { 1.0 } else { -1.0 };
+                terms_s.push((m.abs_diff(r) as u16, (m + r) as u16, g, -s * g));
+            }
+        }
         let cos_count = cos.len();
         let mut states = cos;
         states.extend(sin);
+        let apparent_mass = states.iter().map(|st| k_nm(st.m, st.n)).collect();
         PetersHe {
             harmonics,
             states,
             cos_count,
-            gamma_c: gc,
-            gamma_s: gs,
+            apparent_mass,
+            terms_c,
+            terms_s,
         }
     }
 
@@ -140,36 +164,27 @@ impl PetersHe {
 
     /// Lᶜ(X) and Lˢ(X) of (6.4) into the given matrices.
     pub fn gains(&self, x: f64, lc: &mut Mat<f64>, ls: &mut Mat<f64>) {
-        let nc = self.cos_count;
-        let cos = &self.states[..nc];
-        let sin = &self.states[nc..];
         // X^k for k ≤ 2 Mh, once, instead of a power per entry.
-        let mut pws = vec![1.0; 2 * self.harmonics + 2];
-        for k in 1..pws.len() {
-            pws[k] = pws[k - 1] * x;
+        let mut pw = vec![1.0; 2 * self.harmonics + 2];
+        for k in 1..pw.len() {
+            pw[k] = pw[k - 1] * x;
         }
-        let pw = |k: usize| pws[k];
-        for (a, ra) in cos.iter().enumerate() {
-            for (b, cb) in cos.iter().enumerate() {
-                let (r, m) = (ra.m, cb.m);
-                let f = if r == 0 {
-                    pw(m)
-                } else {
-                    let l = r.min(m);
-                    let s = if l % 2 == 0 { 1.0 } else { -1.0 };
-                    pw(m.abs_diff(r)) + s * pw(m + r)
-                };
-                lc[(a, b)] = f * self.gamma_c[(a, b)];
+        let fill = |l: &mut Mat<f64>, terms: &[(u16, u16, f64, f64)]| {
+            let n = l.nrows();
+            for j in 0..n {
+                let col = l
+                    .as_mut()
+                    .col_mut(j)
+                    .try_as_col_major_mut()
+                    .expect("faer columns are contiguous")
+                    .as_slice_mut();
+                for (o, &(k1, k2, g1, g2)) in col.iter_mut().zip(&terms[j * n..(j + 1) * n]) {
+                    *o = g1 * pw[k1 as usize] + g2 * pw[k2 as usize];
+                }
             }
-        }
-        for (a, ra) in sin.iter().enumerate() {
-            for (b, cb) in sin.iter().enumerate() {
-                let (r, m) = (ra.m, cb.m);
-                let l = r.min(m);
-                let s = if l % 2 == 0 { 1.0 } else { -1.0 };
-                ls[(a, b)] = (pw(m.abs_diff(r)) - s * pw(m + r)) * self.gamma_s[(a, b)];
-            }
-        }
+        };
+        fill(lc, &self.terms_c);
+        fill(ls, &self.terms_s);
     }
 }
 
