@@ -484,7 +484,7 @@ impl ShmFarm {
                     rows: rows as u32,
                     grid_len: gl as u32,
                     method,
-                    _pad: 0,
+                    width: floquet_shared::columns::chunk_width(batch.count) as u32,
                 };
                 sample.send().map_err(|e| format!("task send: {e:?}"))?;
                 w.outstanding.push((chunk, Instant::now()));

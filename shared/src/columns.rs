@@ -3,9 +3,11 @@
 //! the trim integrands, giving y = [x(T); mean of h].
 //!
 //! Columns are integrated in chunks of exactly [`CHUNK_WIDTH`] (padded), and column `g`
-//! of a batch always sits at position `g % CHUNK_WIDTH` of chunk `g / CHUNK_WIDTH`. The
-//! dense products inside a right-hand side therefore see the same shapes whoever
-//! integrates the chunk, so results are bit-for-bit independent of the worker count.
+//! of a batch always sits at position `g % CHUNK_WIDTH` of chunk `g / CHUNK_WIDTH`; a
+//! batch of a single column (a line-search trial) is integrated unpadded, at width 1
+//! (8 times less work for the one step only one worker can do). The dense products
+//! inside a right-hand side therefore see the same shapes whoever integrates the chunk,
+//! so results are bit-for-bit independent of the worker count.
 
 use crate::integrate::{integrate_on_grid, Grid, Method, Stages};
 use crate::ode::BlockOde;
@@ -14,6 +16,17 @@ use faer::{MatMut, MatRef};
 
 /// Columns per right-hand-side block. Fixed: changing it changes the last bits.
 pub const CHUNK_WIDTH: usize = 8;
+
+/// The block width a batch of `count` columns is integrated at: a batch of one column
+/// (a line-search trial) unpadded, every other batch in padded chunks of CHUNK_WIDTH.
+/// A function of the batch alone, so results never depend on who integrates.
+pub fn chunk_width(count: usize) -> usize {
+    if count == 1 {
+        1
+    } else {
+        CHUNK_WIDTH
+    }
+}
 
 /// How every column of a batch is integrated: one method on one grid.
 #[derive(Clone, Debug, PartialEq)]
@@ -122,35 +135,57 @@ impl<S: PeriodicSystem> BlockOde for ShootingOde<'_, S> {
 
 /// Reusable buffers for integrating chunks of one system.
 pub struct ChunkWorkspace<S: PeriodicSystem> {
+    wide: Buffers<S>,
+    narrow: Option<Buffers<S>>,
+}
+
+struct Buffers<S: PeriodicSystem> {
     ws: S::Workspace,
     stages: Stages,
     y: Vec<f64>,
     controls: Vec<f64>,
 }
 
-impl<S: PeriodicSystem> ChunkWorkspace<S> {
-    pub fn new(system: &S) -> ChunkWorkspace<S> {
+impl<S: PeriodicSystem> Buffers<S> {
+    fn new(system: &S, width: usize) -> Buffers<S> {
         let dim = system.states() + system.trim_integrands();
-        ChunkWorkspace {
-            ws: system.workspace(CHUNK_WIDTH),
-            stages: Stages::new(dim, CHUNK_WIDTH),
-            y: vec![0.0; dim * CHUNK_WIDTH],
-            controls: vec![0.0; system.controls() * CHUNK_WIDTH],
+        Buffers {
+            ws: system.workspace(width),
+            stages: Stages::new(dim, width),
+            y: vec![0.0; dim * width],
+            controls: vec![0.0; system.controls() * width],
         }
     }
 }
 
-/// Integrates the `count ≤ CHUNK_WIDTH` columns `s` (column-major `(N + c) × count`)
-/// whose first column has batch index `first`, writing the `(N + K) × count` results to
-/// `out` (exactly that long). The chunk is padded with copies of its last column.
+impl<S: PeriodicSystem> ChunkWorkspace<S> {
+    pub fn new(system: &S) -> ChunkWorkspace<S> {
+        ChunkWorkspace {
+            wide: Buffers::new(system, CHUNK_WIDTH),
+            narrow: None,
+        }
+    }
+}
+
+/// Integrates the `count ≤ width` columns `s` (column-major `(N + c) × count`) whose
+/// first column has batch index `first` in a block of `width` (1 or CHUNK_WIDTH, see
+/// [`chunk_width`]), writing the `(N + K) × count` results to `out` (exactly that long).
+/// The block is padded with copies of its last column.
 pub fn integrate_chunk<S: PeriodicSystem>(
     system: &S,
     plan: &IntegrationPlan,
     s: &[f64],
     first: usize,
+    width: usize,
     cw: &mut ChunkWorkspace<S>,
     out: &mut [f64],
 ) -> Result<(), ColumnError> {
+    assert!(width == 1 || width == CHUNK_WIDTH, "block width {width}");
+    let cw = if width == 1 {
+        cw.narrow.get_or_insert_with(|| Buffers::new(system, 1))
+    } else {
+        &mut cw.wide
+    };
     let n = system.states();
     let nc = system.controls();
     let k = system.trim_integrands();
@@ -158,11 +193,8 @@ pub fn integrate_chunk<S: PeriodicSystem>(
     let dim = n + k;
     assert_eq!(s.len() % rows, 0, "chunk rows do not match the system");
     let count = s.len() / rows;
-    assert!(
-        (1..=CHUNK_WIDTH).contains(&count),
-        "chunk of {count} columns"
-    );
-    for j in 0..CHUNK_WIDTH {
+    assert!((1..=width).contains(&count), "chunk of {count} columns");
+    for j in 0..width {
         let src = &s[j.min(count - 1) * rows..][..rows];
         let y = &mut cw.y[j * dim..(j + 1) * dim];
         y[..n].copy_from_slice(&src[..n]);
@@ -178,7 +210,7 @@ pub fn integrate_chunk<S: PeriodicSystem>(
         plan.method,
         &plan.grid,
         &mut cw.y,
-        CHUNK_WIDTH,
+        width,
         &mut cw.ws,
         &mut cw.stages,
     )
@@ -213,7 +245,7 @@ pub fn integrate_batch<S: PeriodicSystem>(
         let r = batch.chunk_range(ch);
         let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
         let out = &mut data[r.start * dim..r.end * dim];
-        integrate_chunk(system, plan, s, r.start, cw, out)?;
+        integrate_chunk(system, plan, s, r.start, chunk_width(batch.count), cw, out)?;
     }
     Ok(ColumnResults {
         rows: dim,

@@ -65,7 +65,8 @@ pub struct TaskHeader {
     pub grid_len: u32,
     /// 0 = RK4, 1 = DP45.
     pub method: u32,
-    pub _pad: u32,
+    /// Block width to integrate at (`columns::chunk_width` of the batch).
+    pub width: u32,
 }
 
 pub const RESULT_READY: u32 = 0;

@@ -279,7 +279,9 @@ impl Session<'_> {
                     && gl >= 2
                     && (1..=floquet_shared::columns::CHUNK_WIDTH).contains(&cnt)
                     && payload.len() == gl + cnt * rows
-                    && h.method <= 1;
+                    && h.method <= 1
+                    && (h.width == 1 || h.width as usize == floquet_shared::columns::CHUNK_WIDTH)
+                    && cnt <= h.width as usize;
                 if !layout_ok {
                     let m = format!(
                         "worker {}: batch {} chunk {} has a layout that does not match the case \
@@ -327,6 +329,7 @@ impl Session<'_> {
                     &plan,
                     &payload[gl..],
                     h.first_column as usize,
+                    h.width as usize,
                     &mut cw,
                     out.payload_mut(),
                 );
