@@ -449,6 +449,14 @@ fn baseline_trim_is_near_the_uniform_inflow_closed_form() {
     }
 }
 
+/// Distance of a |frequency| from the nearest of ω_d + p, p = −1, 0, 1 (Q = 3 EFTM).
+fn off_phase_shifts(f: f64, wd: f64) -> f64 {
+    [wd - 1.0, wd, wd + 1.0]
+        .iter()
+        .map(|e| (f - e).abs())
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Oracle 1a: the same hover flapping with profile drag: γ → γ(1 + c_d0/a) in the damping.
 #[test]
 fn hover_flap_oracle_with_profile_drag() {
@@ -465,11 +473,7 @@ fn hover_flap_oracle_with_profile_drag() {
             -g
         );
         let f = m.frequency.abs();
-        let off = [wd - 1.0, wd, wd + 1.0]
-            .iter()
-            .map(|e| (f - e).abs())
-            .fold(f64::INFINITY, f64::min);
-        assert!(off < 1e-8, "frequency {f}");
+        assert!(off_phase_shifts(f, wd) < 1e-8, "frequency {f}");
     }
 }
 
@@ -599,11 +603,7 @@ fn hover_lag_oracle() {
             -d
         );
         let f = m.frequency.abs();
-        let off = [wd - 1.0, wd, wd + 1.0]
-            .iter()
-            .map(|e| (f - e).abs())
-            .fold(f64::INFINITY, f64::min);
-        assert!(off < 1e-8, "frequency {f}");
+        assert!(off_phase_shifts(f, wd) < 1e-8, "frequency {f}");
     }
 }
 
