@@ -240,13 +240,19 @@ impl ShmFarm {
                 break;
             }
             if own {
+                // Joined workers leave `pending_children`, dead ones are dropped here:
+                // once it is empty nobody else can still come.
                 farm.pending_children
                     .retain_mut(|c| !matches!(c.try_wait(), Ok(Some(_))));
-                if ready + farm.pending_children.len() < expected
-                    && farm.pending_children.is_empty()
-                    && ready == 0
-                {
-                    return Err("every worker process exited before it was ready".into());
+                if farm.pending_children.is_empty() {
+                    if ready == 0 {
+                        return Err("every worker process exited before it was ready".into());
+                    }
+                    eprintln!(
+                        "warning: {} of {expected} worker processes exited at start; going on with {ready}",
+                        expected - ready
+                    );
+                    break;
                 }
             }
             if t0.elapsed() > opts.startup_timeout {
