@@ -920,22 +920,12 @@ impl Run<'_> {
         let mut farm: Box<dyn Farm + '_> = match &self.farm {
             None => Box::new(SequentialFarm::new(sys)),
             Some(opts) => {
-                let ic = &self.setup.integration;
-                let max_grid = match ic.method {
-                    Method::Rk4 => ic.steps_per_rev + 1,
-                    Method::Dp45 => 4 * ic.steps_per_rev + 1,
-                };
-                let f = shm_farm::ShmFarm::start(
-                    opts,
-                    self.text,
-                    sys.states() + sys.controls(),
-                    sys.states() + sys.trim_integrands(),
-                    max_grid,
-                )
-                .map_err(|m| Failure {
-                    code: if m == shm_farm::INTERRUPTED { 130 } else { 1 },
-                    message: format!("worker farm: {m}"),
-                })?;
+                let f =
+                    shm_farm::ShmFarm::for_system(opts, self.text, sys, &self.setup.integration)
+                        .map_err(|m| Failure {
+                            code: if m == shm_farm::INTERRUPTED { 130 } else { 1 },
+                            message: format!("worker farm: {m}"),
+                        })?;
                 Box::new(f)
             }
         };

@@ -53,13 +53,7 @@ fn timed_generic<S: PeriodicSystem>(
 ) -> Result<Timed, String> {
     let mut farm: Box<dyn Farm + '_> = match farm_opts {
         None => Box::new(SequentialFarm::new(sys)),
-        Some(o) => Box::new(ShmFarm::start(
-            o,
-            text,
-            sys.states() + sys.controls(),
-            sys.states() + sys.trim_integrands(),
-            setup.integration.steps_per_rev * 4 + 1,
-        )?),
+        Some(o) => Box::new(ShmFarm::for_system(o, text, sys, &setup.integration)?),
     };
     let t0 = Instant::now();
     let an = analyze(sys, farm.as_mut(), setup, &mut |_| {}).map_err(|e| match e {

@@ -127,6 +127,27 @@ fn remove_stale_farms() {
 }
 
 impl ShmFarm {
+    /// Starts the farm for `sys`: batch rows N + c, result rows N + K, and the first task
+    /// slices sized for the integration's grid (DP45 grids may grow past it).
+    pub fn for_system<S: floquet_shared::system::PeriodicSystem>(
+        opts: &FarmOptions,
+        case_text: &str,
+        sys: &S,
+        integration: &floquet_shared::integrate::IntegrationConfig,
+    ) -> Result<ShmFarm, String> {
+        let max_grid = match integration.method {
+            Method::Rk4 => integration.steps_per_rev + 1,
+            Method::Dp45 => 4 * integration.steps_per_rev + 1,
+        };
+        ShmFarm::start(
+            opts,
+            case_text,
+            sys.states() + sys.controls(),
+            sys.states() + sys.trim_integrands(),
+            max_grid,
+        )
+    }
+
     /// Starts (or attaches to) the workers and hands them the case.
     pub fn start(
         opts: &FarmOptions,

@@ -449,16 +449,7 @@ pub fn check_integration(
     c: &IntegrationConfig,
     blades: usize,
 ) -> Result<(), (&'static str, String)> {
-    if c.steps_per_rev == 0 || !c.steps_per_rev.is_multiple_of(blades) {
-        return Err((
-            "steps_per_rev",
-            format!(
-                "expected a positive multiple of the {blades} blades (fast and classical \
-                 runs share one step size), found {}",
-                c.steps_per_rev
-            ),
-        ));
-    }
+    c.check_steps(blades).map_err(|m| ("steps_per_rev", m))?;
     if !(c.rtol > 0.0 && c.rtol < 1.0) {
         return Err(("rtol", format!("expected 0 < rtol < 1, found {}", c.rtol)));
     }

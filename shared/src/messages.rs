@@ -326,25 +326,3 @@ pub fn remove_farm_files(farm: &str) -> usize {
     }
     removed
 }
-
-/// Farm files of this prefix still present (for tests and diagnostics).
-pub fn farm_files(farm: &str) -> Vec<String> {
-    let prefix = prefix_for(farm);
-    let mut out = Vec::new();
-    let root = std::path::PathBuf::from(config(farm).global.root_path().to_string());
-    let mut stack = vec![std::path::PathBuf::from("/dev/shm"), root];
-    while let Some(d) = stack.pop() {
-        let Ok(rd) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if e.file_name().to_string_lossy().starts_with(&prefix) {
-                out.push(p.display().to_string());
-            }
-        }
-    }
-    out
-}

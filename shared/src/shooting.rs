@@ -219,12 +219,10 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
             Theory::Classical => (BladeShift::identity(n), 1),
         };
         let spr = setup.integration.steps_per_rev;
-        if spr == 0 || !spr.is_multiple_of(q) {
-            return Err(ShootingError::Setup(format!(
-                "steps per rev ({spr}) must be a positive multiple of the {q} blades so that \
-                 fast and classical runs share one step size"
-            )));
-        }
+        setup
+            .integration
+            .check_steps(q)
+            .map_err(|m| ShootingError::Setup(format!("steps per rev: {m}")))?;
         let t_end = 2.0 * PI / q as f64;
         let fixed = match setup.integration.method {
             Method::Rk4 => Some(Grid::uniform(0.0, t_end, spr / q)),

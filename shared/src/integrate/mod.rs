@@ -67,6 +67,21 @@ impl Default for IntegrationConfig {
     }
 }
 
+impl IntegrationConfig {
+    /// The fixed step density must be a positive multiple of the symmetry order `q`, so the
+    /// fast (ΔT) and classical (2π) runs take the same step.
+    pub fn check_steps(&self, q: usize) -> Result<(), String> {
+        let spr = self.steps_per_rev;
+        if spr == 0 || !spr.is_multiple_of(q) {
+            return Err(format!(
+                "expected a positive multiple of the {q} blades (fast and classical runs \
+                 share one step size), found {spr}"
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Step boundaries `t_0 < t_1 < … < t_n` shared by every column of a batch.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
