@@ -6,7 +6,7 @@
 use floquet_shared::case::{parse_case, CaseSystem};
 use floquet_shared::columns::CHUNK_WIDTH;
 use floquet_shared::faer::{c64, linalg::matmul::matmul, Accum, Mat, MatMut, MatRef, Par};
-use floquet_shared::integrate::{adaptive_grid, integrate_on_grid, Method, Stages};
+use floquet_shared::integrate::Method;
 use floquet_shared::models::linear::LinearSystem;
 use floquet_shared::ode::BlockOde;
 use floquet_shared::shooting::Theory;
@@ -56,9 +56,7 @@ fn reference_ftm(sys: &LinearSystem) -> Mat<f64> {
     for j in 0..n {
         let mut y = vec![0.0; n];
         y[j] = 1.0;
-        let grid = adaptive_grid(&ode, &y, 0.0, 2.0 * PI, 1e-13, 1e-15, 0.01, 1_000_000).unwrap();
-        let mut st = Stages::new(n, 1);
-        integrate_on_grid(&ode, Method::Dp45, &grid, &mut y, 1, &mut (), &mut st).unwrap();
+        reference_solve(&ode, &mut y, 2.0 * PI);
         for i in 0..n {
             phi[(i, j)] = y[i];
         }
@@ -110,10 +108,8 @@ fn forced_response_is_periodic() {
         sys: &sys,
         forced: true,
     };
-    let grid = adaptive_grid(&ode, &x0, 0.0, 2.0 * PI, 1e-13, 1e-15, 0.01, 1_000_000).unwrap();
     let mut y = x0.clone();
-    let mut st = Stages::new(2, 1);
-    integrate_on_grid(&ode, Method::Dp45, &grid, &mut y, 1, &mut (), &mut st).unwrap();
+    reference_solve(&ode, &mut y, 2.0 * PI);
     for i in 0..2 {
         assert!(
             (y[i] - x0[i]).abs() < 1e-9,

@@ -3,8 +3,11 @@
 
 use floquet_shared::faer::{c64, Mat};
 use floquet_shared::farm::SequentialFarm;
-use floquet_shared::integrate::{IntegrationConfig, Method};
+use floquet_shared::integrate::{
+    adaptive_grid, integrate_on_grid, IntegrationConfig, Method, Stages, Tolerances,
+};
 use floquet_shared::models::linear::{Harmonic, LinearSystem};
+use floquet_shared::ode::BlockOde;
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::shooting::{solve_trim, NewtonConfig, ShootingSetup, Theory, TrimSolution};
 use floquet_shared::stability::Mode;
@@ -211,4 +214,20 @@ pub fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
         .sqrt();
     let den: f64 = a.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-300);
     num / den
+}
+
+/// An independent reference solution: `y` integrated from 0 to `t1` by DP45 on a grid its
+/// own error control picks for this one column at rtol 1e-13 (no shooting, no probes).
+pub fn reference_solve<O: BlockOde<Workspace = ()>>(ode: &O, y: &mut [f64], t1: f64) {
+    let tol = Tolerances {
+        rtol: 1e-13,
+        atol: 1e-15,
+        h0: 0.01,
+        max_steps: 1_000_000,
+    };
+    let grid = adaptive_grid(ode, Method::Dp45, y, 1, 0.0, 0.0, t1, tol)
+        .unwrap()
+        .grid;
+    let mut st = Stages::new(y.len(), 1);
+    integrate_on_grid(ode, Method::Dp45, &grid, y, 1, &mut (), &mut st).unwrap();
 }

@@ -6,7 +6,7 @@
 
 use floquet_shared::case::{parse_case, CaseSystem};
 use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
-use floquet_shared::integrate::{adaptive_grid, integrate_on_grid, Method, Stages};
+use floquet_shared::integrate::{integrate_on_grid, Method, Stages};
 use floquet_shared::models::rotor::airfoil::Airfoil;
 use floquet_shared::models::rotor::{Rotor, LOAD_NAMES};
 use floquet_shared::ode::BlockOde;
@@ -179,9 +179,7 @@ fn forward_flight_classical_flapping_oracle() {
     for j in 0..2 {
         let mut y = vec![0.0; 2];
         y[j] = 1.0;
-        let grid = adaptive_grid(&ode, &y, 0.0, 2.0 * PI, 1e-13, 1e-15, 0.01, 1_000_000).unwrap();
-        let mut st = Stages::new(2, 1);
-        integrate_on_grid(&ode, Method::Dp45, &grid, &mut y, 1, &mut (), &mut st).unwrap();
+        reference_solve(&ode, &mut y, 2.0 * PI);
         ftm[(0, j)] = y[0];
         ftm[(1, j)] = y[1];
     }

@@ -165,6 +165,18 @@ enum MethodArg {
     Rk4,
     /// Adaptive Dormand-Prince 5(4).
     Dp45,
+    /// Adaptive Dormand-Prince 8(5,3) (Hairer's DOP853).
+    Dop853,
+}
+
+impl MethodArg {
+    fn method(self) -> Method {
+        match self {
+            MethodArg::Rk4 => Method::Rk4,
+            MethodArg::Dp45 => Method::Dp45,
+            MethodArg::Dop853 => Method::Dop853,
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -839,10 +851,7 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let wall = Instant::now();
     let (mut case, text) = load_case(a.case.as_deref())?;
     if let Some(m) = a.integrator {
-        case.integration.method = match m {
-            MethodArg::Rk4 => Method::Rk4,
-            MethodArg::Dp45 => Method::Dp45,
-        };
+        case.integration.method = m.method();
     }
     if let Some(s) = a.steps_per_rev {
         case.integration.steps_per_rev = s;

@@ -33,7 +33,17 @@ pub struct IntegrationReport {
     pub atol: f64,
     /// Shooting interval T (2π/Q fast, 2π classical).
     pub interval: f64,
+    /// Steps of the final grid across T (`steps` and `grid_steps` are the same number).
+    pub steps: usize,
     pub grid_steps: usize,
+    /// Grids used: 1 for fixed steps; adaptive methods re-choose the grid at the
+    /// converged trim until it settles.
+    pub grid_passes: usize,
+    /// Relative trim change max|Δs_i|/max(|s_i|, 1) caused by the last re-choice of the
+    /// adaptive grid (null when it was never re-chosen).
+    pub grid_change: Option<f64>,
+    /// Column right-hand-side evaluations of the whole solve, grid selection included.
+    pub rhs_evaluations: usize,
 }
 
 #[derive(Serialize)]
@@ -66,6 +76,10 @@ pub struct HistoryReport {
     pub damping: Option<f64>,
     pub step_norm: Option<f64>,
     pub trials: usize,
+    /// Grid pass of the iteration (adaptive methods re-choose the grid at each pass's
+    /// converged trim) and the steps of its grid.
+    pub grid_pass: usize,
+    pub grid_steps: usize,
 }
 
 #[derive(Serialize)]
@@ -128,6 +142,8 @@ fn history(h: &[IterationRecord]) -> Vec<HistoryReport> {
             damping: r.damping,
             step_norm: r.step_norm,
             trials: r.trials,
+            grid_pass: r.grid_pass,
+            grid_steps: r.grid_steps,
         })
         .collect()
 }
@@ -194,7 +210,11 @@ pub fn build(
             rtol: setup.integration.rtol,
             atol: setup.integration.atol,
             interval: trim.interval,
+            steps: trim.grid_steps,
             grid_steps: trim.grid_steps,
+            grid_passes: trim.grid_passes,
+            grid_change: trim.grid_change,
+            rhs_evaluations: trim.rhs_evaluations,
         },
         newton: NewtonReport {
             tolerance: setup.newton.tolerance,
@@ -257,11 +277,15 @@ pub fn header(case: &Case, setup: &ShootingSetup, workers: usize) -> String {
     } else {
         format!("{workers} worker processes")
     };
-    let integ = match ic.method {
-        floquet_shared::integrate::Method::Rk4 => format!("rk4, {} steps/rev", ic.steps_per_rev),
-        floquet_shared::integrate::Method::Dp45 => {
-            format!("dp45, rtol {:e}, atol {:e}", ic.rtol, ic.atol)
-        }
+    let integ = if ic.method.is_adaptive() {
+        format!(
+            "{}, rtol {:e}, atol {:e}",
+            ic.method.name(),
+            ic.rtol,
+            ic.atol
+        )
+    } else {
+        format!("{}, {} steps/rev", ic.method.name(), ic.steps_per_rev)
     };
     let _ = writeln!(
         s,
@@ -278,16 +302,19 @@ pub fn iteration_line(r: &IterationRecord) -> String {
         None => format!("{:>w$}", "-"),
     };
     format!(
-        "{:>5}  {:>12.4e}  {}  {}  {:>6}",
+        "{:>5}  {:>12.4e}  {}  {}  {:>6}  {:>4}  {:>7}",
         r.iteration,
         r.residual_norm,
         opt(r.damping, 10, 3),
         opt(r.step_norm, 12, 4),
-        r.trials
+        r.trials,
+        r.grid_pass,
+        r.grid_steps
     )
 }
 
-pub const ITERATION_HEADER: &str = " iter  residual ‖E‖   damping χ   step ‖χΔs‖  trials";
+pub const ITERATION_HEADER: &str =
+    " iter  residual ‖E‖   damping χ   step ‖χΔs‖  trials  grid    steps";
 
 /// The human-readable body after the run.
 pub fn human(report: &Report) -> String {
@@ -306,6 +333,8 @@ pub fn human(report: &Report) -> String {
             damping: h.damping,
             step_norm: h.step_norm,
             trials: h.trials,
+            grid_pass: h.grid_pass,
+            grid_steps: h.grid_steps,
         };
         let _ = writeln!(s, "{}", iteration_line(&rec));
     }

@@ -135,9 +135,10 @@ impl ShmFarm {
         sys: &S,
         integration: &floquet_shared::integrate::IntegrationConfig,
     ) -> Result<ShmFarm, String> {
-        let max_grid = match integration.method {
-            Method::Rk4 => integration.steps_per_rev + 1,
-            Method::Dp45 => 4 * integration.steps_per_rev + 1,
+        let max_grid = if integration.method.is_adaptive() {
+            4 * integration.steps_per_rev + 1
+        } else {
+            integration.steps_per_rev + 1
         };
         ShmFarm::start(
             opts,
@@ -478,10 +479,7 @@ impl ShmFarm {
         let times = plan.grid.times();
         let gl = times.len();
         let rows = batch.rows;
-        let method = match plan.method {
-            Method::Rk4 => 0,
-            Method::Dp45 => 1,
-        };
+        let method = plan.method.wire_code();
         let ports = self.ports.as_mut().expect("ports live until drop");
         // Round-robin, one chunk per worker per pass, so every worker starts at once.
         let mut notify = vec![false; ports.workers.len()];

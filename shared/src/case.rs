@@ -359,7 +359,7 @@ impl Ctx<'_> {
                 c.method = parse_method(&m).ok_or_else(|| {
                     self.err(
                         "integration.method",
-                        format!("expected \"rk4\" or \"dp45\", found \"{m}\""),
+                        format!("expected \"rk4\", \"dp45\" or \"dop853\", found \"{m}\""),
                     )
                 })?;
             }
@@ -435,13 +435,9 @@ impl Ctx<'_> {
     }
 }
 
-/// "rk4" / "dp45".
+/// "rk4" / "dp45" / "dop853".
 pub fn parse_method(s: &str) -> Option<Method> {
-    match s {
-        "rk4" => Some(Method::Rk4),
-        "dp45" => Some(Method::Dp45),
-        _ => None,
-    }
+    Method::from_name(s)
 }
 
 /// Integration settings that every theory can run with Q blades: `Err((key, message))`.

@@ -63,7 +63,7 @@ pub struct TaskHeader {
     pub rows: u32,
     /// Grid boundaries at the start of the payload.
     pub grid_len: u32,
-    /// 0 = RK4, 1 = DP45.
+    /// `Method::wire_code`: 0 = RK4, 1 = DP45, 2 = DOP853.
     pub method: u32,
     /// Block width to integrate at (`columns::chunk_width` of the batch).
     pub width: u32,

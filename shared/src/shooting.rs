@@ -9,7 +9,7 @@
 
 use crate::columns::{ColumnBatch, ColumnError, ColumnResults, IntegrationPlan, ShootingOde};
 use crate::farm::{Farm, FarmError};
-use crate::integrate::{adaptive_grid, AdaptiveError, Grid, IntegrationConfig, Method};
+use crate::integrate::{adaptive_grid, AdaptiveError, Grid, IntegrationConfig, Tolerances};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
 use faer::linalg::solvers::Solve;
@@ -103,6 +103,11 @@ pub struct IterationRecord {
     pub step_norm: Option<f64>,
     /// Residual evaluations of the line search (1 when the full step was accepted).
     pub trials: usize,
+    /// The grid pass (0-based) this iteration belongs to; adaptive methods re-choose the
+    /// grid at each pass's converged trim, fixed-step methods have one pass.
+    pub grid_pass: usize,
+    /// Steps of the grid the iteration was integrated on.
+    pub grid_steps: usize,
 }
 
 /// Timing split of a trim solution.
@@ -144,6 +149,13 @@ pub struct TrimSolution {
     pub interval: f64,
     /// Steps of the last grid.
     pub grid_steps: usize,
+    /// Grids used (1 for fixed-step methods).
+    pub grid_passes: usize,
+    /// Adaptive methods: the relative trim change max |Δs_i|/max(|s_i|, 1) caused by the
+    /// last re-choice of the grid (None when the grid was never re-chosen).
+    pub grid_change: Option<f64>,
+    /// Column right-hand-side evaluations, grid selection included.
+    pub rhs_evaluations: usize,
     pub timing: ShootingTiming,
 }
 
@@ -176,7 +188,7 @@ impl TrimSolution {
 pub enum ShootingError {
     /// The farm failed, or the unperturbed column went non-finite.
     Farm(FarmError),
-    /// DP45 could not choose a grid for the unperturbed column.
+    /// The adaptive method could not choose a grid.
     Grid(AdaptiveError),
     /// The setup cannot be run (e.g. steps per rev not a multiple of Q).
     Setup(String),
@@ -191,7 +203,7 @@ impl std::fmt::Display for ShootingError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ShootingError::Farm(e) => write!(f, "{e}"),
-            ShootingError::Grid(e) => write!(f, "adaptive step selection failed: {e:?}"),
+            ShootingError::Grid(e) => write!(f, "adaptive step selection failed: {e}"),
             ShootingError::Setup(m) => f.write_str(m),
             ShootingError::NotConverged { reason, .. } => {
                 write!(f, "Newton iteration did not converge: {reason}")
@@ -224,10 +236,8 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
             .check_steps(q)
             .map_err(|m| ShootingError::Setup(format!("steps per rev: {m}")))?;
         let t_end = 2.0 * PI / q as f64;
-        let fixed = match setup.integration.method {
-            Method::Rk4 => Some(Grid::uniform(0.0, t_end, spr / q)),
-            Method::Dp45 => None,
-        };
+        let fixed =
+            (!setup.integration.method.is_adaptive()).then(|| Grid::uniform(0.0, t_end, spr / q));
         Ok(Interval {
             system,
             shift,
@@ -237,25 +247,42 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
         })
     }
 
-    /// The grid on which the batch at `s` is integrated: uniform for RK4; for DP45 the
-    /// grid that error control picks for the unperturbed column s, so all perturbed
-    /// columns take the same steps.
-    fn grid(&self, s: &[f64]) -> Result<Grid, ShootingError> {
+    /// The grid on which batches near `s` are integrated, and the column right-hand sides
+    /// choosing it cost: uniform for RK4; for the adaptive methods the grid error control
+    /// picks for the block [s, s + δ w_1, …, s + δ w_p] (see [`probe_block`]), so it
+    /// resolves the base trajectory and its sensitivity alike. A function of s alone.
+    fn grid(&self, s: &[f64]) -> Result<(Grid, usize), ShootingError> {
         if let Some(g) = &self.fixed {
-            return Ok(g.clone());
+            return Ok((g.clone(), 0));
         }
         let n = self.system.states();
         let k = self.system.trim_integrands();
+        let (block, width) = probe_block(s, PROBES, PROBE_STEP);
+        let rows = s.len();
+        let nc = rows - n;
+        let mut controls = Vec::with_capacity(nc * width);
+        let mut y0 = Vec::with_capacity((n + k) * width);
+        for col in block.chunks(rows) {
+            y0.extend_from_slice(&col[..n]);
+            y0.extend(std::iter::repeat_n(0.0, k));
+            controls.extend_from_slice(&col[n..]);
+        }
         let ode = ShootingOde {
             system: self.system,
-            controls: &s[n..],
+            controls: &controls,
         };
-        let mut y0 = s[..n].to_vec();
-        y0.extend(std::iter::repeat_n(0.0, k));
         let ic = self.setup.integration;
-        let h0 = 2.0 * PI / ic.steps_per_rev as f64;
-        adaptive_grid(&ode, &y0, 0.0, self.t_end, ic.rtol, ic.atol, h0, 10_000_000)
-            .map_err(ShootingError::Grid)
+        let tol = Tolerances {
+            rtol: ic.rtol,
+            atol: ic.atol,
+            h0: 2.0 * PI / ic.steps_per_rev as f64,
+            max_steps: MAX_ADAPTIVE_STEPS,
+        };
+        let g = adaptive_grid(
+            &ode, ic.method, &y0, width, PROBE_STEP, 0.0, self.t_end, tol,
+        )
+        .map_err(ShootingError::Grid)?;
+        Ok((g.grid, g.rhs_evaluations))
     }
 
     /// E(s) from the result column `y = [x(T); means]`.
@@ -296,11 +323,13 @@ fn pow2_scale(m: f64) -> f64 {
     }
 }
 
-/// Counts wall time spent inside the farm.
+/// Counts wall time spent inside the farm, and the work it did.
 struct TimedFarm<'f> {
     farm: &'f mut dyn Farm,
     seconds: f64,
     integrations: usize,
+    /// Column right-hand sides (real columns, padding not counted).
+    rhs_evaluations: usize,
 }
 
 impl TimedFarm<'_> {
@@ -309,8 +338,45 @@ impl TimedFarm<'_> {
         let r = self.farm.integrate(plan, b);
         self.seconds += t.elapsed().as_secs_f64();
         self.integrations += b.count;
+        self.rhs_evaluations += b.count * plan.grid.steps() * plan.method.stages();
         r
     }
+}
+
+/// Most steps an adaptive grid may take across one shooting interval.
+pub const MAX_ADAPTIVE_STEPS: usize = 200_000;
+
+/// The block [s, s + δ w_1, …, s + δ w_p] of the adaptive step selection, column-major
+/// with s.len() rows, and its width. With M ≤ p the probes are the Jacobian's own
+/// directions w_j = max(|s_j|, 1) e_j; otherwise p fixed pseudo-random directions with
+/// entries ±[0.5, 1]·max(|s_i|, 1), which excite every state and control (a function of
+/// s and the constants only, so every run and every farm sees the same grid).
+pub fn probe_block(s: &[f64], probes: usize, delta: f64) -> (Vec<f64>, usize) {
+    let m = s.len();
+    let p = probes.min(m);
+    let mut block = s.to_vec();
+    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    for j in 0..p {
+        let start = block.len();
+        block.extend_from_slice(s);
+        let col = &mut block[start..];
+        if m <= probes {
+            col[j] += delta * s[j].abs().max(1.0);
+        } else {
+            for (i, v) in col.iter_mut().enumerate() {
+                // xorshift64*: a fixed sequence, no dependence on anything but its seed.
+                state ^= state >> 12;
+                state ^= state << 25;
+                state ^= state >> 27;
+                let r =
+                    (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+                let sign = if r < 0.5 { -1.0 } else { 1.0 };
+                let mag = 0.5 + (2.0 * r).fract() * 0.5;
+                *v += delta * sign * mag * s[i].abs().max(1.0);
+            }
+        }
+    }
+    (block, p + 1)
 }
 
 /// The Jacobian at the converged iterate.
@@ -320,13 +386,6 @@ struct Linearization {
 }
 
 impl<S: PeriodicSystem> Interval<'_, S> {
-    fn plan(&self, s: &[f64]) -> Result<IntegrationPlan, ShootingError> {
-        Ok(IntegrationPlan {
-            method: self.setup.integration.method,
-            grid: self.grid(s)?,
-        })
-    }
-
     /// Eqs. (29)-(31), (26): the M perturbed columns and s itself; returns E(s) and Φ
     /// by forward differences.
     fn forward(
@@ -424,12 +483,246 @@ impl<S: PeriodicSystem> Interval<'_, S> {
     }
 }
 
+/// Most grid passes of an adaptive solve (see [`solve_trim`]).
+pub const MAX_GRID_PASSES: usize = 5;
+
+/// Probe columns of the adaptive step selection (the base column makes the block
+/// CHUNK_WIDTH wide).
+const PROBES: usize = crate::columns::CHUNK_WIDTH - 1;
+
+/// Probe step δ: the probes are s + δ·w_j. Large enough that round-off in the scaled
+/// differences (≈ 1e-16/δ) stays far below the tightest useful rtol, small enough that
+/// their nonlinear part (O(δ)) cannot matter for step-size control.
+const PROBE_STEP: f64 = 1e-4;
+
+/// Where a Newton pass on one grid ended.
+struct Converged {
+    s: Vec<f64>,
+    rnorm: f64,
+    means: Vec<f64>,
+    /// The forward-difference Jacobian at s, when one was integrated there.
+    lin: Option<Linearization>,
+}
+
+/// The state of one trim solution: the interval, the farm, the history so far.
+struct Run<'a, 'f, S: PeriodicSystem> {
+    iv: Interval<'a, S>,
+    farm: TimedFarm<'f>,
+    history: Vec<IterationRecord>,
+    t_total: Instant,
+    /// Current grid pass and its step count (reported with every iteration).
+    pass: usize,
+    grid_steps: usize,
+    grid_rhs: usize,
+    grid_change: Option<f64>,
+}
+
+impl<S: PeriodicSystem> Run<'_, '_, S> {
+    fn record(
+        &mut self,
+        observer: &mut dyn FnMut(&IterationRecord),
+        rnorm: f64,
+        step: Option<(f64, f64)>,
+        trials: usize,
+    ) {
+        let rec = IterationRecord {
+            iteration: self.history.len(),
+            residual_norm: rnorm,
+            damping: step.map(|p| p.0),
+            step_norm: step.map(|p| p.1),
+            trials,
+            grid_pass: self.pass,
+            grid_steps: self.grid_steps,
+        };
+        observer(&rec);
+        self.history.push(rec);
+    }
+
+    fn finish(
+        &mut self,
+        s: Vec<f64>,
+        rnorm: f64,
+        means: Vec<f64>,
+        converged: bool,
+        lin: Linearization,
+    ) -> TrimSolution {
+        let (jacobian, row_scale, col_scale) = self.iv.jacobian(&lin.phi);
+        let wall = self.t_total.elapsed().as_secs_f64();
+        TrimSolution {
+            theory: self.iv.setup.theory,
+            converged,
+            states: self.iv.system.states(),
+            s,
+            residual_norm: rnorm,
+            trim_outputs: means,
+            history: std::mem::take(&mut self.history),
+            phi: lin.phi,
+            jacobian,
+            row_scale,
+            col_scale,
+            perturbations: lin.eps,
+            integrations: self.farm.integrations,
+            interval: self.iv.t_end,
+            grid_steps: self.grid_steps,
+            grid_passes: self.pass + 1,
+            grid_change: self.grid_change,
+            rhs_evaluations: self.farm.rhs_evaluations + self.grid_rhs,
+            timing: ShootingTiming {
+                integrate_s: self.farm.seconds,
+                serial_s: (wall - self.farm.seconds).max(0.0),
+            },
+        }
+    }
+
+    fn fail(
+        &mut self,
+        s: Vec<f64>,
+        rnorm: f64,
+        means: Vec<f64>,
+        lin: Linearization,
+        reason: String,
+    ) -> ShootingError {
+        let sol = self.finish(s, rnorm, means, false, lin);
+        ShootingError::NotConverged {
+            reason,
+            solution: Box::new(sol),
+        }
+    }
+
+    /// The plan for the next grid pass, chosen at `anchor`.
+    fn plan_at(&mut self, anchor: &[f64]) -> Result<IntegrationPlan, ShootingError> {
+        let (grid, evals) = self.iv.grid(anchor)?;
+        self.grid_rhs += evals;
+        self.grid_steps = grid.steps();
+        Ok(IntegrationPlan {
+            method: self.iv.setup.integration.method,
+            grid,
+        })
+    }
+
+    /// Damped Newton on one frozen grid, from `s` to ‖E‖ ≤ tolerance.
+    fn newton(
+        &mut self,
+        plan: &IntegrationPlan,
+        mut s: Vec<f64>,
+        observer: &mut dyn FnMut(&IterationRecord),
+    ) -> Result<Converged, ShootingError> {
+        let cfg = self.iv.setup.newton;
+        // E(s) when the line search already computed it on this grid.
+        let mut known: Option<(Vec<f64>, Vec<f64>)> = None;
+        loop {
+            if let Some((e, means)) = known.take().filter(|(e, _)| norm(e) <= cfg.tolerance) {
+                let rnorm = norm(&e);
+                self.record(observer, rnorm, None, 0);
+                return Ok(Converged {
+                    s,
+                    rnorm,
+                    means,
+                    lin: None,
+                });
+            }
+            let (e, lin, means) = self.iv.forward(&mut self.farm, &s, plan)?;
+            let rnorm = norm(&e);
+            if !rnorm.is_finite() {
+                self.record(observer, rnorm, None, 0);
+                return Err(self.fail(s, rnorm, means, lin, "the residual is not finite".into()));
+            }
+            if rnorm <= cfg.tolerance {
+                self.record(observer, rnorm, None, 0);
+                return Ok(Converged {
+                    s,
+                    rnorm,
+                    means,
+                    lin: Some(lin),
+                });
+            }
+            if self.history.len() + 1 >= cfg.max_iterations {
+                self.record(observer, rnorm, None, 0);
+                let reason = format!(
+                    "{} iterations without reaching ‖E‖ ≤ {:e} (last ‖E‖ = {rnorm:.3e})",
+                    cfg.max_iterations, cfg.tolerance
+                );
+                return Err(self.fail(s, rnorm, means, lin, reason));
+            }
+
+            // Newton direction Δ = J⁻¹ E via diag(r) J diag(c) z = diag(r) E, Δ = diag(c) z.
+            let m = s.len();
+            let (jac, row_scale, col_scale) = self.iv.jacobian(&lin.phi);
+            let scaled = Mat::from_fn(m, m, |i, j| row_scale[i] * jac[(i, j)] * col_scale[j]);
+            let rhs = Mat::from_fn(m, 1, |i, _| row_scale[i] * e[i]);
+            let z = scaled.partial_piv_lu().solve(&rhs);
+            let delta: Vec<f64> = (0..m).map(|i| col_scale[i] * z[(i, 0)]).collect();
+            if delta.iter().any(|d| !d.is_finite()) {
+                self.record(observer, rnorm, None, 0);
+                return Err(self.fail(
+                    s,
+                    rnorm,
+                    means,
+                    lin,
+                    "the Newton Jacobian is singular".into(),
+                ));
+            }
+
+            // Damped step, Eq. (28): halve χ until ‖E‖ decreases enough (Armijo, 1e-4).
+            // Trials are integrated on the same frozen grid, so E is smooth in s.
+            let mut chi = 1.0;
+            let mut trials = 0;
+            let accepted = loop {
+                let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
+                trials += 1;
+                let te = match trial_residual(&self.iv, &mut self.farm, plan, &trial) {
+                    Ok(v) => Some(v),
+                    Err(ShootingError::Farm(FarmError::NonFinite(_))) => None,
+                    Err(other) => return Err(other),
+                };
+                let tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
+                if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
+                    break Some((trial, te));
+                }
+                chi *= 0.5;
+                if chi < cfg.min_damping {
+                    break None;
+                }
+            };
+            self.record(observer, rnorm, Some((chi, chi * norm(&delta))), trials);
+            match accepted {
+                Some((t, te)) => {
+                    s = t;
+                    known = te;
+                }
+                None => {
+                    let reason = format!(
+                        "the line search found no decrease of ‖E‖ = {rnorm:.3e} down to damping {:e}",
+                        cfg.min_damping
+                    );
+                    return Err(self.fail(s, rnorm, means, lin, reason));
+                }
+            }
+        }
+    }
+}
+
+/// max_i |a_i − b_i| / max(|a_i|, 1): a change measured on the scale of the perturbations.
+fn relative_change(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs() / x.abs().max(1.0))
+        .fold(0.0, f64::max)
+}
+
 /// Finds the periodic trim from `start = (x(0), c)`. `observer` sees each iteration.
 ///
 /// Every Newton iteration integrates the paper's M + 1 columns. At convergence the
 /// Jacobian for stability is, by default, rebuilt by central differences (2M columns;
 /// `NewtonConfig::stability_jacobian`), because the forward difference's O(ε) error would
 /// limit the multipliers to about 1e-7.
+///
+/// With an adaptive method the grid is frozen within a Newton solve (so E(s) is smooth in s
+/// and Newton converges quadratically), chosen at the start point for the first pass; the
+/// grid is then re-chosen at the converged trim and Newton re-converged, until the point a
+/// grid was chosen at agrees with the trim it gives to within √rtol (relative, at most
+/// [`MAX_GRID_PASSES`] passes). Grid step sizes depend on the orbit through error
+/// estimates only, so a √rtol change of the orbit leaves the step control unchanged.
 pub fn solve_trim<S: PeriodicSystem>(
     system: &S,
     farm: &mut dyn Farm,
@@ -437,198 +730,76 @@ pub fn solve_trim<S: PeriodicSystem>(
     start: (Vec<f64>, Vec<f64>),
     observer: &mut dyn FnMut(&IterationRecord),
 ) -> Result<TrimSolution, ShootingError> {
-    let t_total = Instant::now();
     let n = system.states();
     let nc = system.controls();
     assert_eq!(start.0.len(), n, "initial state length");
     assert_eq!(start.1.len(), nc, "initial controls length");
-    let iv = Interval::new(system, *setup)?;
-    let cfg = setup.newton;
-    let mut farm = TimedFarm {
-        farm,
-        seconds: 0.0,
-        integrations: 0,
+    let mut run = Run {
+        iv: Interval::new(system, *setup)?,
+        farm: TimedFarm {
+            farm,
+            seconds: 0.0,
+            integrations: 0,
+            rhs_evaluations: 0,
+        },
+        history: Vec::new(),
+        t_total: Instant::now(),
+        pass: 0,
+        grid_steps: 0,
+        grid_rhs: 0,
+        grid_change: None,
     };
+    let ic = setup.integration;
+    let settle = ic.rtol.sqrt().clamp(1e-8, 1e-3);
     let mut s: Vec<f64> = start.0.into_iter().chain(start.1).collect();
-    let mut history: Vec<IterationRecord> = Vec::new();
-    // E(s) when the line search already computed it.
-    let mut known: Option<(Vec<f64>, Vec<f64>)> = None;
-
-    let finish = |s: Vec<f64>,
-                  rnorm: f64,
-                  means: Vec<f64>,
-                  history: Vec<IterationRecord>,
-                  farm: &TimedFarm,
-                  converged: bool,
-                  lin: Linearization,
-                  grid_steps: usize|
-     -> TrimSolution {
-        let (jacobian, row_scale, col_scale) = iv.jacobian(&lin.phi);
-        let wall = t_total.elapsed().as_secs_f64();
-        TrimSolution {
-            theory: setup.theory,
-            converged,
-            states: n,
-            s,
-            residual_norm: rnorm,
-            trim_outputs: means,
-            history,
-            phi: lin.phi,
-            jacobian,
-            row_scale,
-            col_scale,
-            perturbations: lin.eps,
-            integrations: farm.integrations,
-            interval: iv.t_end,
-            grid_steps,
-            timing: ShootingTiming {
-                integrate_s: farm.seconds,
-                serial_s: (wall - farm.seconds).max(0.0),
-            },
+    let mut anchor = s.clone();
+    let mut plan = run.plan_at(&anchor)?;
+    let conv = loop {
+        let conv = run.newton(&plan, s, observer)?;
+        if !ic.method.is_adaptive() {
+            break conv;
         }
+        let change = relative_change(&conv.s, &anchor);
+        if run.pass > 0 || change <= settle {
+            run.grid_change = Some(change);
+        }
+        if change <= settle {
+            break conv;
+        }
+        if run.pass + 1 >= MAX_GRID_PASSES {
+            let lin = match conv.lin {
+                Some(l) => l,
+                None => run.iv.forward(&mut run.farm, &conv.s, &plan)?.1,
+            };
+            let reason = format!(
+                "the adaptive grid did not settle in {MAX_GRID_PASSES} passes: re-choosing it \
+                 at the converged trim still moved the trim by {change:.3e} (relative; \
+                 settled means ≤ √rtol = {settle:.1e}); tighten --rtol"
+            );
+            return Err(run.fail(conv.s, conv.rnorm, conv.means, lin, reason));
+        }
+        run.pass += 1;
+        anchor = conv.s.clone();
+        s = conv.s;
+        plan = run.plan_at(&anchor)?;
     };
-    let record = |history: &mut Vec<IterationRecord>,
-                  observer: &mut dyn FnMut(&IterationRecord),
-                  rnorm: f64,
-                  step: Option<(f64, f64)>,
-                  trials: usize| {
-        let rec = IterationRecord {
-            iteration: history.len(),
-            residual_norm: rnorm,
-            damping: step.map(|p| p.0),
-            step_norm: step.map(|p| p.1),
-            trials,
-        };
-        observer(&rec);
-        history.push(rec);
+    let lin = match (setup.newton.stability_jacobian, conv.lin) {
+        (StabilityJacobian::Central, _) => run.iv.central(&mut run.farm, &conv.s, &plan)?,
+        (StabilityJacobian::Forward, Some(l)) => l,
+        (StabilityJacobian::Forward, None) => run.iv.forward(&mut run.farm, &conv.s, &plan)?.1,
     };
-
-    loop {
-        let plan = iv.plan(&s)?;
-        let grid_steps = plan.grid.steps();
-        // Converged at a point the line search already evaluated: only the stability
-        // Jacobian is left to build.
-        if let Some((e, means)) = known.as_ref().filter(|(e, _)| norm(e) <= cfg.tolerance) {
-            let rnorm = norm(e);
-            let means = means.clone();
-            let lin = match cfg.stability_jacobian {
-                StabilityJacobian::Central => iv.central(&mut farm, &s, &plan)?,
-                StabilityJacobian::Forward => iv.forward(&mut farm, &s, &plan)?.1,
-            };
-            record(&mut history, observer, rnorm, None, 0);
-            return Ok(finish(
-                s, rnorm, means, history, &farm, true, lin, grid_steps,
-            ));
-        }
-        let (e, lin, means) = iv.forward(&mut farm, &s, &plan)?;
-        let rnorm = norm(&e);
-        if !rnorm.is_finite() {
-            record(&mut history, observer, rnorm, None, 0);
-            let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
-            return Err(ShootingError::NotConverged {
-                reason: "the residual is not finite".into(),
-                solution: Box::new(sol),
-            });
-        }
-        if rnorm <= cfg.tolerance {
-            let lin = match cfg.stability_jacobian {
-                StabilityJacobian::Central => iv.central(&mut farm, &s, &plan)?,
-                StabilityJacobian::Forward => lin,
-            };
-            record(&mut history, observer, rnorm, None, 0);
-            return Ok(finish(
-                s, rnorm, means, history, &farm, true, lin, grid_steps,
-            ));
-        }
-        if history.len() + 1 >= cfg.max_iterations {
-            record(&mut history, observer, rnorm, None, 0);
-            let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
-            return Err(ShootingError::NotConverged {
-                reason: format!(
-                    "{} iterations without reaching ‖E‖ ≤ {:e} (last ‖E‖ = {rnorm:.3e})",
-                    cfg.max_iterations, cfg.tolerance
-                ),
-                solution: Box::new(sol),
-            });
-        }
-
-        // Newton direction Δ = J⁻¹ E via diag(r) J diag(c) z = diag(r) E, Δ = diag(c) z.
-        let m = s.len();
-        let (jac, row_scale, col_scale) = iv.jacobian(&lin.phi);
-        let scaled = Mat::from_fn(m, m, |i, j| row_scale[i] * jac[(i, j)] * col_scale[j]);
-        let rhs = Mat::from_fn(m, 1, |i, _| row_scale[i] * e[i]);
-        let z = scaled.partial_piv_lu().solve(&rhs);
-        let delta: Vec<f64> = (0..m).map(|i| col_scale[i] * z[(i, 0)]).collect();
-        if delta.iter().any(|d| !d.is_finite()) {
-            record(&mut history, observer, rnorm, None, 0);
-            let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
-            return Err(ShootingError::NotConverged {
-                reason: "the Newton Jacobian is singular".into(),
-                solution: Box::new(sol),
-            });
-        }
-
-        // Damped step, Eq. (28): halve χ until ‖E‖ decreases enough (Armijo, 1e-4).
-        let mut chi = 1.0;
-        let mut trials = 0;
-        let accepted = loop {
-            let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
-            trials += 1;
-            let te = match trial_residual(&iv, &mut farm, &trial) {
-                Ok(v) => Some(v),
-                Err(ShootingError::Farm(FarmError::NonFinite(_))) | Err(ShootingError::Grid(_)) => {
-                    None
-                }
-                Err(other) => return Err(other),
-            };
-            let tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
-            if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
-                break Some((trial, te));
-            }
-            chi *= 0.5;
-            if chi < cfg.min_damping {
-                break None;
-            }
-        };
-        record(
-            &mut history,
-            observer,
-            rnorm,
-            Some((chi, chi * norm(&delta))),
-            trials,
-        );
-        match accepted {
-            Some((t, te)) => {
-                s = t;
-                known = te;
-            }
-            None => {
-                let sol = finish(s, rnorm, means, history, &farm, false, lin, grid_steps);
-                return Err(ShootingError::NotConverged {
-                    reason: format!(
-                        "the line search found no decrease of ‖E‖ = {rnorm:.3e} down to damping {:e}",
-                        cfg.min_damping
-                    ),
-                    solution: Box::new(sol),
-                });
-            }
-        }
-    }
+    Ok(run.finish(conv.s, conv.rnorm, conv.means, true, lin))
 }
 
 /// E at a trial point (and the trim outputs there): the unperturbed column alone.
 fn trial_residual<S: PeriodicSystem>(
     iv: &Interval<'_, S>,
     farm: &mut TimedFarm,
+    plan: &IntegrationPlan,
     s: &[f64],
 ) -> Result<(Vec<f64>, Vec<f64>), ShootingError> {
-    let grid = iv.grid(s)?;
-    let plan = IntegrationPlan {
-        method: iv.setup.integration.method,
-        grid,
-    };
     let batch = ColumnBatch::new(s.len(), 1, s.to_vec());
-    let res = farm.run(&plan, &batch).map_err(ShootingError::Farm)?;
+    let res = farm.run(plan, &batch).map_err(ShootingError::Farm)?;
     let y = res.column(0);
     Ok((iv.residual(s, y), y[iv.system.states()..].to_vec()))
 }

@@ -279,7 +279,7 @@ impl Session<'_> {
                     && gl >= 2
                     && (1..=floquet_shared::columns::CHUNK_WIDTH).contains(&cnt)
                     && payload.len() == gl + cnt * rows
-                    && h.method <= 1
+                    && Method::from_wire_code(h.method).is_some()
                     && (h.width == 1 || h.width as usize == floquet_shared::columns::CHUNK_WIDTH)
                     && cnt <= h.width as usize;
                 if !layout_ok {
@@ -312,11 +312,7 @@ impl Session<'_> {
                     }
                 };
                 let plan = IntegrationPlan {
-                    method: if h.method == 0 {
-                        Method::Rk4
-                    } else {
-                        Method::Dp45
-                    },
+                    method: Method::from_wire_code(h.method).expect("checked with the layout"),
                     grid,
                 };
                 let mut out = self

@@ -1,19 +1,23 @@
-//! Time integrators over a block of columns: fixed-step RK4 and Dormand-Prince 5(4).
+//! Time integrators over a block of columns: fixed-step RK4, Dormand-Prince 5(4) and
+//! DOP853 (Dormand-Prince 8(5,3)).
 //!
 //! Every integration runs on an explicit [`Grid`] of step boundaries, and every column of a
 //! block takes exactly the same steps. That is what makes finite-difference Jacobian
 //! columns consistent with an adaptive method: the step sequence is chosen once, by
-//! [`adaptive_grid`] on the unperturbed column, and all perturbed columns are then
-//! integrated on that grid ("internal numerical differentiation"). A column's arithmetic
-//! never depends on the other columns in its block.
+//! [`adaptive_grid`] on the unperturbed column and a few probe columns, and all columns
+//! are then integrated on that grid ("internal numerical differentiation"). A column's
+//! arithmetic never depends on the other columns in its block.
 
+mod adaptive;
+mod dop853;
 mod dopri;
+mod pair;
 mod rk4;
 
 use crate::ode::BlockOde;
 use faer::{MatMut, MatRef};
 
-pub use dopri::{adaptive_grid, AdaptiveError};
+pub use adaptive::{adaptive_grid, AdaptiveError, AdaptiveGrid, Tolerances};
 
 /// Which one-step method advances the block across each grid interval.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,6 +27,9 @@ pub enum Method {
     /// Fifth-order Dormand-Prince solution; with adaptive grids chosen by its embedded
     /// fourth-order error estimate.
     Dp45,
+    /// Eighth-order Dormand-Prince solution (Hairer's DOP853); grids chosen by its
+    /// combined fifth- and third-order error estimates.
+    Dop853,
 }
 
 impl Method {
@@ -31,15 +38,52 @@ impl Method {
         match self {
             Method::Rk4 => "rk4",
             Method::Dp45 => "dp45",
+            Method::Dop853 => "dop853",
         }
     }
 
-    /// Right-hand-side evaluations per grid step.
+    /// Every method, in the order the documentation lists them.
+    pub const ALL: [Method; 3] = [Method::Rk4, Method::Dp45, Method::Dop853];
+
+    /// The method a name in a case file or on the command line means.
+    pub fn from_name(s: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// Right-hand-side evaluations per step on a given grid.
     pub fn stages(self) -> usize {
         match self {
             Method::Rk4 => 4,
             Method::Dp45 => 6,
+            Method::Dop853 => 12,
         }
+    }
+
+    /// The order of the solution the grid steps advance.
+    pub fn order(self) -> usize {
+        match self {
+            Method::Rk4 => 4,
+            Method::Dp45 => 5,
+            Method::Dop853 => 8,
+        }
+    }
+
+    /// Whether grids are chosen by error control (rtol, atol) rather than fixed.
+    pub fn is_adaptive(self) -> bool {
+        self != Method::Rk4
+    }
+
+    /// The method's number on the farm's wire (`TaskHeader::method`).
+    pub fn wire_code(self) -> u32 {
+        match self {
+            Method::Rk4 => 0,
+            Method::Dp45 => 1,
+            Method::Dop853 => 2,
+        }
+    }
+
+    pub fn from_wire_code(code: u32) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.wire_code() == code)
     }
 }
 
@@ -150,7 +194,8 @@ impl Stages {
         Stages {
             dim,
             width,
-            k: (0..7).map(|_| vec![0.0; dim * width]).collect(),
+            // DOP853: twelve stages plus f at the new point.
+            k: (0..13).map(|_| vec![0.0; dim * width]).collect(),
             tmp: vec![0.0; dim * width],
             ynew: vec![0.0; dim * width],
         }
@@ -179,10 +224,16 @@ pub fn integrate_on_grid<O: BlockOde>(
         let (t, h) = (w[0], w[1] - w[0]);
         match method {
             Method::Rk4 => rk4::step(ode, t, h, y, width, ws, stages),
-            Method::Dp45 => {
-                // On a given grid the 5th-order solution needs k1..k6 (b7 = 0).
+            Method::Dp45 | Method::Dop853 => {
+                // On a given grid the solution needs only the stages with weight (DP45:
+                // k1..k6, DOP853: k1..k12), not f at the new point.
+                let pair = if method == Method::Dp45 {
+                    &dopri::PAIR
+                } else {
+                    &dop853::PAIR
+                };
                 eval(ode, t, y, &mut stages.k[0], width, ws);
-                dopri::fifth_order(ode, t, h, y, width, ws, stages);
+                pair.step(ode, t, h, y, width, ws, stages);
                 y.copy_from_slice(&stages.ynew);
             }
         }

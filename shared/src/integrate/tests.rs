@@ -72,9 +72,15 @@ fn run<O: Analytic>(ode: &O, method: Method, y0: &[f64], t1: f64, n: usize) -> f
 }
 
 fn check_order<O: Analytic>(ode: &O, y0: &[f64]) {
-    for (method, order) in [(Method::Rk4, 4.0), (Method::Dp45, 5.0)] {
-        let e1 = run(ode, method, y0, 3.0, 40);
-        let e2 = run(ode, method, y0, 3.0, 80);
+    // DOP853 on coarser grids, so its errors stay far above round-off.
+    for (method, order, n) in [
+        (Method::Rk4, 4.0, 40),
+        (Method::Dp45, 5.0, 40),
+        (Method::Dop853, 8.0, 8),
+    ] {
+        assert_eq!(method.order() as f64, order);
+        let e1 = run(ode, method, y0, 3.0, n);
+        let e2 = run(ode, method, y0, 3.0, 2 * n);
         let observed = (e1 / e2).log2();
         assert!(
             (observed - order).abs() < 0.35,
@@ -95,23 +101,70 @@ fn adaptive_grid_meets_tolerance_and_refines() {
     let ode = Oscillator { w: 2.3 };
     let y0 = [1.0, 0.5];
     let t1 = 2.0 * std::f64::consts::PI;
-    let mut prev_steps = 0;
-    for rtol in [1e-6, 1e-9, 1e-12] {
-        let grid = adaptive_grid(&ode, &y0, 0.0, t1, rtol, rtol * 1e-2, 0.1, 100_000).unwrap();
-        assert_eq!(grid.start(), 0.0);
-        assert_eq!(grid.end(), t1);
+    for method in [Method::Dp45, Method::Dop853] {
+        let mut prev_steps = 0;
+        for rtol in [1e-6, 1e-9, 1e-12] {
+            let tol = Tolerances {
+                rtol,
+                atol: rtol * 1e-2,
+                h0: 0.1,
+                max_steps: 100_000,
+            };
+            let grid = adaptive_grid(&ode, method, &y0, 1, 0.0, 0.0, t1, tol)
+                .unwrap()
+                .grid;
+            assert_eq!(grid.start(), 0.0);
+            assert_eq!(grid.end(), t1);
+            assert!(
+                grid.steps() > prev_steps,
+                "{method:?}: tighter tolerance must take more steps"
+            );
+            prev_steps = grid.steps();
+            let mut y = y0.to_vec();
+            let mut st = Stages::new(2, 1);
+            integrate_on_grid(&ode, method, &grid, &mut y, 1, &mut (), &mut st).unwrap();
+            let ex = ode.exact(&y0, t1);
+            let err = (y[0] - ex[0]).abs().max((y[1] - ex[1]).abs());
+            // Global error of a tolerance-proportional method: within a modest multiple.
+            assert!(err < 50.0 * rtol, "{method:?} rtol {rtol:e}: error {err:e}");
+        }
+    }
+}
+
+/// The case that fooled the base-column-only step control: an unforced linear system
+/// with the base column at rest. Its error estimate is zero, so without probes the grid
+/// is a handful of steps; with a probe it resolves the linearized response.
+#[test]
+fn probes_make_the_grid_see_the_linearized_response() {
+    let ode = Oscillator { w: 2.3 };
+    let t1 = 2.0 * std::f64::consts::PI;
+    let rtol = 1e-10;
+    let tol = Tolerances {
+        rtol,
+        atol: 1e-12,
+        h0: 0.5,
+        max_steps: 100_000,
+    };
+    for method in [Method::Dp45, Method::Dop853] {
+        let blind = adaptive_grid(&ode, method, &[0.0, 0.0], 1, 0.0, 0.0, t1, tol).unwrap();
         assert!(
-            grid.steps() > prev_steps,
-            "tighter tolerance must take more steps"
+            blind.grid.steps() < 20,
+            "{method:?}: {}",
+            blind.grid.steps()
         );
-        prev_steps = grid.steps();
-        let mut y = y0.to_vec();
+        let delta = 1e-4;
+        let w = [0.7, -0.4];
+        let block = [0.0, 0.0, delta * w[0], delta * w[1]];
+        let seen = adaptive_grid(&ode, method, &block, 2, delta, 0.0, t1, tol).unwrap();
+        // The linearized response (here the solution itself) on that grid is accurate.
+        let mut y = w.to_vec();
         let mut st = Stages::new(2, 1);
-        integrate_on_grid(&ode, Method::Dp45, &grid, &mut y, 1, &mut (), &mut st).unwrap();
-        let ex = ode.exact(&y0, t1);
+        integrate_on_grid(&ode, method, &seen.grid, &mut y, 1, &mut (), &mut st).unwrap();
+        let ex = ode.exact(&w, t1);
         let err = (y[0] - ex[0]).abs().max((y[1] - ex[1]).abs());
-        // Global error of a tolerance-proportional method: within a modest multiple.
-        assert!(err < 50.0 * rtol, "rtol {rtol:e}: error {err:e}");
+        assert!(err < 50.0 * rtol, "{method:?}: error {err:e}");
+        assert!(seen.grid.steps() > 3 * blind.grid.steps());
+        assert!(seen.rhs_evaluations > seen.grid.steps() * method.stages());
     }
 }
 
@@ -120,7 +173,7 @@ fn columns_of_a_block_are_independent() {
     let ode = Oscillator { w: 1.1 };
     let cols = [[1.0, 0.0], [0.2, -3.0], [-5.0, 0.7]];
     let grid = Grid::uniform(0.0, 1.3, 37);
-    for method in [Method::Rk4, Method::Dp45] {
+    for method in Method::ALL {
         let mut block: Vec<f64> = cols.iter().flatten().copied().collect();
         let mut st = Stages::new(2, 3);
         integrate_on_grid(&ode, method, &grid, &mut block, 3, &mut (), &mut st).unwrap();
