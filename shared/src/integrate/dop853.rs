@@ -3,6 +3,9 @@
 //! fifth-order and a third-order error estimate combined so the step control is robust
 //! when the fifth-order estimate is accidentally small.
 
+// The coefficients as published (30 digits); the compiler rounds them to the nearest f64.
+#![allow(clippy::excessive_precision)]
+
 use super::pair::Pair;
 
 const C: [f64; 12] = [
