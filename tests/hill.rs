@@ -22,48 +22,6 @@ fn linear_case(text: &str) -> LinearSystem {
     }
 }
 
-/// x' = A(t) x (+ G(t) when `forced`), through the integrator only.
-struct Direct<'a> {
-    sys: &'a LinearSystem,
-    forced: bool,
-}
-
-impl BlockOde for Direct<'_> {
-    type Workspace = ();
-    fn dim(&self) -> usize {
-        self.sys.states()
-    }
-    fn workspace(&self, _w: usize) {}
-    fn rhs(&self, t: f64, y: MatRef<'_, f64>, mut dy: MatMut<'_, f64>, _ws: &mut ()) {
-        let a = self.sys.a_at(t);
-        matmul(dy.as_mut(), Accum::Replace, a.as_ref(), y, 1.0, Par::Seq);
-        if self.forced {
-            let g = self.sys.g_at(t);
-            for j in 0..y.ncols() {
-                for i in 0..g.len() {
-                    dy[(i, j)] += g[i];
-                }
-            }
-        }
-    }
-}
-
-/// φ(2π) by DP45 with its own adaptive grid per column at rtol 1e-13.
-fn reference_ftm(sys: &LinearSystem) -> Mat<f64> {
-    let n = sys.states();
-    let ode = Direct { sys, forced: false };
-    let mut phi = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        let mut y = vec![0.0; n];
-        y[j] = 1.0;
-        reference_solve(&ode, &mut y, 2.0 * PI);
-        for i in 0..n {
-            phi[(i, j)] = y[i];
-        }
-    }
-    phi
-}
-
 fn det2(m: &Mat<f64>) -> f64 {
     m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)]
 }

@@ -2,6 +2,7 @@
 //! one-call trim, and eigenvalue-set matching.
 
 use floquet_shared::faer::{c64, Mat};
+use floquet_shared::faer::{linalg::matmul::matmul, Accum, MatMut, MatRef, Par};
 use floquet_shared::farm::SequentialFarm;
 use floquet_shared::integrate::{
     adaptive_grid, integrate_on_grid, IntegrationConfig, Method, Stages, Tolerances,
@@ -230,4 +231,46 @@ pub fn reference_solve<O: BlockOde<Workspace = ()>>(ode: &O, y: &mut [f64], t1: 
         .grid;
     let mut st = Stages::new(y.len(), 1);
     integrate_on_grid(ode, Method::Dp45, &grid, y, 1, &mut (), &mut st).unwrap();
+}
+
+/// x' = A(t) x (+ G(t) when `forced`), through the integrator only.
+pub struct Direct<'a> {
+    pub sys: &'a LinearSystem,
+    pub forced: bool,
+}
+
+impl BlockOde for Direct<'_> {
+    type Workspace = ();
+    fn dim(&self) -> usize {
+        self.sys.states()
+    }
+    fn workspace(&self, _w: usize) {}
+    fn rhs(&self, t: f64, y: MatRef<'_, f64>, mut dy: MatMut<'_, f64>, _ws: &mut ()) {
+        let a = self.sys.a_at(t);
+        matmul(dy.as_mut(), Accum::Replace, a.as_ref(), y, 1.0, Par::Seq);
+        if self.forced {
+            let g = self.sys.g_at(t);
+            for j in 0..y.ncols() {
+                for i in 0..g.len() {
+                    dy[(i, j)] += g[i];
+                }
+            }
+        }
+    }
+}
+
+/// φ(2π) by DP45 with its own adaptive grid per column at rtol 1e-13.
+pub fn reference_ftm(sys: &LinearSystem) -> Mat<f64> {
+    let n = sys.states();
+    let ode = Direct { sys, forced: false };
+    let mut phi = Mat::<f64>::zeros(n, n);
+    for j in 0..n {
+        let mut y = vec![0.0; n];
+        y[j] = 1.0;
+        reference_solve(&ode, &mut y, 2.0 * PI);
+        for i in 0..n {
+            phi[(i, j)] = y[i];
+        }
+    }
+    phi
 }

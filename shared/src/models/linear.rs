@@ -67,6 +67,17 @@ impl LinearSystem {
         &self.name
     }
 
+    /// The same A(ψ) without forcing: x' = A(ψ) x, whose periodic "trim" is x = 0 (the
+    /// usual form of a linearized system exported from another code).
+    pub fn unforced(&self) -> LinearSystem {
+        LinearSystem {
+            name: format!("{} (unforced)", self.name),
+            g0: vec![0.0; self.g0.len()],
+            forcing: Vec::new(),
+            ..self.clone()
+        }
+    }
+
     /// A(t) into `out`.
     pub fn a_into(&self, t: f64, mut out: MatMut<'_, f64>) {
         out.copy_from(&self.a0);
