@@ -173,34 +173,40 @@ fn results_do_not_depend_on_the_worker_count() {
     assert_eq!(r2, r0, "rotor with 2 workers differs from in-process");
     assert_eq!(r3, r0, "rotor with 3 workers differs from in-process");
     assert_eq!(r0["trim"]["converged"], true);
-    // And for the adaptive integrator and the classical theory.
-    let (_, a) = run_json(
-        &[
-            "analyze",
-            "duffing-ring",
-            "--workers",
-            "0",
-            "--integrator",
-            "dp45",
-            "--theory",
-            "classical",
-        ],
-        "dp0",
-    );
-    let (_, b) = run_json(
-        &[
-            "analyze",
-            "duffing-ring",
-            "--workers",
-            "2",
-            "--integrator",
-            "dp45",
-            "--theory",
-            "classical",
-        ],
-        "dp2",
-    );
-    assert_eq!(a, b);
+}
+
+/// Adaptive grids are chosen by the coordinator from the batch's inputs alone, so both
+/// adaptive methods give the same bits for 0, 1, 2 and 3 workers: a linear case, the
+/// Duffing ring in the classical theory, and the M = 94 rotor.
+#[test]
+fn adaptive_results_do_not_depend_on_the_worker_count() {
+    let rotor = case_path("paper-q3-e5-h1.toml");
+    let runs: [(&str, &[&str], &[&str]); 3] = [
+        ("hill", &["hill-ring-q3"], &["0", "1", "2", "3"]),
+        ("duffing", &["duffing-ring", "--theory", "classical"], &["0", "2", "3"]),
+        ("rotor", &[rotor.as_str(), "--rtol", "1e-7"], &["0", "2", "3"]),
+    ];
+    for method in ["dp45", "dop853"] {
+        for (tag, case, workers) in runs {
+            let args = |w: &str| -> Vec<String> {
+                let mut v: Vec<String> = vec!["analyze".into()];
+                v.extend(case.iter().map(|s| s.to_string()));
+                v.extend(["--integrator", method, "--workers", w].map(String::from));
+                v
+            };
+            let run = |w: &str| {
+                let a = args(w);
+                let a: Vec<&str> = a.iter().map(|s| s.as_str()).collect();
+                run_json(&a, &format!("{tag}-{method}-{w}")).1
+            };
+            let base = run(workers[0]);
+            assert_eq!(base["trim"]["converged"], true, "{tag} {method}");
+            assert_eq!(base["integration"]["method"], method);
+            for w in &workers[1..] {
+                assert_eq!(run(w), base, "{tag} {method} with {w} workers differs");
+            }
+        }
+    }
 }
 
 #[test]
