@@ -3,6 +3,7 @@
 //! Exit codes: 0 success; 2 bad input or usage; 3 Newton did not converge; 4 numerical
 //! failure (non-finite integration, eigenvalue iteration failure); 1 I/O failure.
 
+mod accuracy;
 mod analysis;
 mod bench;
 mod builtin;
@@ -53,6 +54,10 @@ enum Command {
     Compare(CompareArgs),
     /// Run time against model order M for rotor models of growing size.
     Orders(OrdersArgs),
+    /// Integration accuracy: the case at two or more step densities (RK4) or tolerances
+    /// (DP45, DOP853), the estimated error of every trim control and every mode's damping
+    /// and frequency, and the setting a target accuracy needs.
+    Accuracy(AccuracyArgs),
     /// Benchmark the farm's transport: round trips of one batch (M + 1 columns of M)
     /// against an in-process copy of the same bytes.
     BenchIpc(BenchIpcArgs),
@@ -122,6 +127,38 @@ struct OrdersArgs {
     /// SVG plot of t against M on log-log axes.
     #[arg(long, value_name = "FILE.svg")]
     plot: Option<PathBuf>,
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(clap::Args)]
+struct AccuracyArgs {
+    /// A case file (TOML) or a built-in case name.
+    case: Option<String>,
+    /// Worker processes (default: the available cores; 0 = in-process).
+    #[arg(long)]
+    workers: Option<usize>,
+    #[arg(long, value_enum, default_value = "fast")]
+    theory: TheoryArg,
+    /// Integrator (overrides the case's [integration] method).
+    #[arg(long, value_enum)]
+    integrator: Option<MethodArg>,
+    /// The coarsest level's step density (RK4; doubled per level).
+    #[arg(long)]
+    steps_per_rev: Option<usize>,
+    /// The coarsest level's rtol (adaptive methods; divided by 10 per level).
+    #[arg(long)]
+    rtol: Option<f64>,
+    #[arg(long)]
+    atol: Option<f64>,
+    /// Number of levels (at least 2; 3 gives an observed convergence rate).
+    #[arg(long, default_value_t = 3)]
+    levels: usize,
+    /// Accuracy wanted on every control, damping and frequency: prints the setting.
+    #[arg(long)]
+    target: Option<f64>,
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
     #[arg(long, short)]
     quiet: bool,
 }
@@ -258,6 +295,7 @@ fn main() -> ExitCode {
         Command::Scale(a) => run_scale(a),
         Command::Compare(a) => run_compare(a),
         Command::Orders(a) => run_orders(a),
+        Command::Accuracy(a) => run_accuracy(a),
         Command::BenchIpc(b) => run_bench_ipc(b),
     };
     match result {
@@ -378,6 +416,86 @@ fn load_with_steps(case: Option<&str>, steps: Option<usize>) -> Result<(Case, St
     check_integration(&case.integration, case.blades())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
     Ok((case, text))
+}
+
+fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
+    iceoryx_log(false);
+    let (mut case, text) = load_case(a.case.as_deref())?;
+    if let Some(m) = a.integrator {
+        case.integration.method = m.method();
+    }
+    if let Some(s) = a.steps_per_rev {
+        case.integration.steps_per_rev = s;
+    }
+    if let Some(r) = a.rtol {
+        case.integration.rtol = r;
+    }
+    if let Some(r) = a.atol {
+        case.integration.atol = r;
+    }
+    check_integration(&case.integration, case.blades())
+        .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
+    if !(2..=8).contains(&a.levels) {
+        return Err(Failure::input(format!(
+            "--levels {}: expected 2 to 8 levels",
+            a.levels
+        )));
+    }
+    if let Some(t) = a.target {
+        if !(t > 0.0 && t.is_finite()) {
+            return Err(Failure::input(format!(
+                "--target {t}: expected a positive accuracy"
+            )));
+        }
+    }
+    let finest = accuracy::level_config(&case.integration, a.levels - 1);
+    check_integration(&finest, case.blades()).map_err(|(k, m)| {
+        Failure::input(format!(
+            "--levels {}: the finest level's {k} is out of range: {m}",
+            a.levels
+        ))
+    })?;
+    let workers = a.workers.unwrap_or_else(report::cores);
+    let setup = ShootingSetup {
+        theory: match a.theory {
+            TheoryArg::Fast => Theory::Fast,
+            TheoryArg::Classical => Theory::Classical,
+        },
+        integration: case.integration,
+        newton: case.newton,
+    };
+    let pb = scaling::progress(a.levels as u64, a.quiet);
+    let rep = with_system!(case, sys => {
+        let mut farm: Box<dyn Farm + '_> = if workers == 0 {
+            Box::new(SequentialFarm::new(sys))
+        } else {
+            let opts = farm_opts(workers);
+            Box::new(
+                shm_farm::ShmFarm::for_system(&opts, &text, sys, &finest)
+                    .map_err(|m| Failure { code: if m == shm_farm::INTERRUPTED { 130 } else { 1 }, message: format!("worker farm: {m}") })?,
+            )
+        };
+        accuracy::run(sys, farm.as_mut(), &setup, a.levels, a.target, &mut |l| {
+            pb.set_message(l.to_string());
+            pb.inc(1);
+        })
+        .map_err(run_failure)?
+    });
+    pb.finish_and_clear();
+    println!(
+        "integration accuracy — {}; {} theory, {}",
+        facts_line(&case_facts(&case)),
+        rep.theory,
+        rep.method
+    );
+    print!(
+        "{}",
+        accuracy::human(&rep, case.kind.to_string() == "rotor")
+    );
+    if let Some(path) = &a.json {
+        write_json(path, &rep)?;
+    }
+    Ok(())
 }
 
 fn run_scale(a: ScaleArgs) -> Result<(), Failure> {

@@ -224,3 +224,73 @@ fn non_finite_integration_names_column_and_step() {
     );
     let _ = std::fs::remove_file(c);
 }
+
+/// `floquet accuracy` on the damped Mathieu equation, whose complex pair has the damping
+/// −0.01 per rev exactly (Liouville): RK4 at 48, 96, 192 steps per rev converges at least
+/// at fourth order (observed reduction per halving below 1/8; the damping shows 1/53),
+/// and the error estimate of the finest level covers its true error.
+#[test]
+fn accuracy_report_estimates_cover_the_true_error() {
+    let j = std::env::temp_dir().join(format!("floquet-acc-{}.json", std::process::id()));
+    let js = j.to_str().unwrap();
+    let o = floquet(&[
+        "accuracy",
+        "mathieu",
+        "--workers",
+        "0",
+        "--steps-per-rev",
+        "48",
+        "--levels",
+        "3",
+        "--target",
+        "1e-9",
+        "--json",
+        js,
+        "--quiet",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        out.contains("48 steps/rev") && out.contains("192 steps/rev"),
+        "{out}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let _ = std::fs::remove_file(&j);
+    let levels = v["levels"].as_array().unwrap();
+    assert_eq!(levels.len(), 3);
+    let steps: Vec<u64> = levels
+        .iter()
+        .map(|l| l["steps_per_rev"].as_u64().unwrap())
+        .collect();
+    assert_eq!(steps, [48, 96, 192]);
+    for m in v["modes"].as_array().unwrap() {
+        let d = &m["damping"];
+        let truth = (d["value"].as_f64().unwrap() + 0.01).abs();
+        let est = d["error"].as_f64().unwrap();
+        assert!(
+            truth <= est,
+            "damping error {truth:e} above its estimate {est:e}"
+        );
+        for q in [d, &m["frequency"]] {
+            let rho = q["reduction"].as_f64().unwrap();
+            assert!(rho < 1.0 / 8.0, "reduction {rho} per halving");
+            assert_eq!(q["converging"], true);
+        }
+    }
+    // The advice: a finer RK4 density than the coarsest level, by a measured or
+    // extrapolated level.
+    let t = &v["target"];
+    assert!(t["steps_per_rev"].as_u64().unwrap() > 48, "{t}");
+}
+
+#[test]
+fn accuracy_rejects_bad_levels_and_targets() {
+    for (args, needle) in [
+        (&["accuracy", "mathieu", "--levels", "1"][..], "--levels 1"),
+        (&["accuracy", "mathieu", "--target", "0"][..], "--target 0"),
+    ] {
+        let o = floquet(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        assert!(text(&o).1.contains(needle), "{args:?}: {}", text(&o).1);
+    }
+}

@@ -183,8 +183,16 @@ fn adaptive_results_do_not_depend_on_the_worker_count() {
     let rotor = case_path("paper-q3-e5-h1.toml");
     let runs: [(&str, &[&str], &[&str]); 3] = [
         ("hill", &["hill-ring-q3"], &["0", "1", "2", "3"]),
-        ("duffing", &["duffing-ring", "--theory", "classical"], &["0", "2", "3"]),
-        ("rotor", &[rotor.as_str(), "--rtol", "1e-7"], &["0", "2", "3"]),
+        (
+            "duffing",
+            &["duffing-ring", "--theory", "classical"],
+            &["0", "2", "3"],
+        ),
+        (
+            "rotor",
+            &[rotor.as_str(), "--rtol", "1e-7"],
+            &["0", "2", "3"],
+        ),
     ];
     for method in ["dp45", "dop853"] {
         for (tag, case, workers) in runs {
