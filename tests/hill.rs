@@ -5,10 +5,9 @@
 
 use floquet_shared::case::{parse_case, CaseSystem};
 use floquet_shared::columns::CHUNK_WIDTH;
-use floquet_shared::faer::{c64, linalg::matmul::matmul, Accum, Mat, MatMut, MatRef, Par};
+use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
 use floquet_shared::integrate::Method;
 use floquet_shared::models::linear::LinearSystem;
-use floquet_shared::ode::BlockOde;
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;
 use floquet_shared::system::PeriodicSystem;

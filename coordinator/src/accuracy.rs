@@ -308,7 +308,7 @@ fn advise(
         .filter(|(e, r)| *e > target && r.is_none_or(|r| r < 0.9))
         .filter_map(|(_, r)| *r)
         .fold(0.0, f64::max);
-    if !(rho > 0.0 && rho < 0.9) || !finest_err.is_finite() {
+    if !(rho > 0.0 && rho < 0.9 && finest_err.is_finite()) {
         return TargetAdvice {
             target,
             steps_per_rev: None,

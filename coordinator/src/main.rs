@@ -488,10 +488,7 @@ fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
         rep.theory,
         rep.method
     );
-    print!(
-        "{}",
-        accuracy::human(&rep, case.kind.to_string() == "rotor")
-    );
+    print!("{}", accuracy::human(&rep, case.kind == "rotor"));
     if let Some(path) = &a.json {
         write_json(path, &rep)?;
     }
