@@ -357,21 +357,26 @@ fn case_facts(case: &Case) -> serde_json::Value {
         "wake_harmonics": mh,
         "method": case.integration.method.name(),
         "steps_per_rev": case.integration.steps_per_rev,
+        "rtol": case.integration.rtol,
         "cores": report::cores(),
     })
 }
 
 fn facts_line(f: &serde_json::Value) -> String {
     let opt = |k: &str| f[k].as_u64().map_or("-".to_string(), |v| v.to_string());
+    let method = f["method"].as_str().unwrap_or("?");
+    let steps = if method == "rk4" {
+        format!("{} steps/rev", f["steps_per_rev"])
+    } else {
+        format!("rtol {:e}", f["rtol"].as_f64().unwrap_or(f64::NAN))
+    };
     format!(
-        "{}: M = {}, Q = {}, E = {}, Mh = {}, {} with {} steps/rev; this machine has {} cores",
+        "{}: M = {}, Q = {}, E = {}, Mh = {}, {method} with {steps}; this machine has {} cores",
         f["case"].as_str().unwrap_or("?"),
         f["order"],
         f["blades"],
         opt("elements"),
         opt("wake_harmonics"),
-        f["method"].as_str().unwrap_or("?"),
-        f["steps_per_rev"],
         f["cores"]
     )
 }
@@ -755,7 +760,7 @@ fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     let mut rows = Vec::new();
     for (e, h) in combos {
         let text = format!(
-            "kind = \"rotor\"\nname = \"orders-q{q}-e{e}-h{h}\"\n[rotor]\nblades = {q}\nelements = {e}\nwake_harmonics = {h}\n[integration]\nsteps_per_rev = {s}\n",
+            "kind = \"rotor\"\nname = \"orders-q{q}-e{e}-h{h}\"\n[rotor]\nblades = {q}\nelements = {e}\nwake_harmonics = {h}\n[integration]\nmethod = \"rk4\"\nsteps_per_rev = {s}\n",
             q = a.blades,
             s = a.steps_per_rev
         );

@@ -296,6 +296,31 @@ pub fn header(case: &Case, setup: &ShootingSetup, workers: usize) -> String {
     s
 }
 
+/// What the output can say about the integration error: fixed steps carry no estimate of
+/// their own (say so, and where to get one); adaptive grids report how far the last
+/// re-choice of the grid moved the trim.
+fn integration_note(i: &IntegrationReport) -> String {
+    let cost = format!("{} right-hand-side evaluations", i.rhs_evaluations);
+    if i.method == "rk4" {
+        format!(
+            "integration: rk4, {} fixed steps per interval, {cost}; its error is not \
+             estimated here (`floquet accuracy CASE` estimates it)",
+            i.steps
+        )
+    } else {
+        let moved = match i.grid_change {
+            Some(c) if i.grid_passes > 1 => {
+                format!("; re-choosing the grid at the trim moved it by {c:.1e} (relative)")
+            }
+            _ => String::new(),
+        };
+        format!(
+            "integration: {} at rtol {:e}, {} grid pass(es), final grid {} steps, {cost}{moved}",
+            i.method, i.rtol, i.grid_passes, i.steps
+        )
+    }
+}
+
 pub fn iteration_line(r: &IterationRecord) -> String {
     let opt = |v: Option<f64>, w: usize, p: usize| match v {
         Some(x) => format!("{x:>w$.p$e}"),
@@ -347,6 +372,7 @@ pub fn human(report: &Report) -> String {
     } else {
         let _ = writeln!(s, "NOT converged: ‖E‖ = {:.3e}", t.residual_norm);
     }
+    let _ = writeln!(s, "{}", integration_note(&report.integration));
     if !t.controls.is_empty() {
         let _ = writeln!(s, "\nTrim controls");
         let angles = report.kind == "rotor";

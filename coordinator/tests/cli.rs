@@ -101,7 +101,55 @@ fn json_has_the_documented_fields() {
         assert!(v["timing"][key].as_f64().unwrap() >= 0.0, "{key}");
     }
     assert!(v["timing"]["integrations"].as_u64().unwrap() > 0);
+    // The integration block: the case's RK4 at 360 steps/rev is 120 steps over 2π/3, one
+    // grid, and every column integration costs 120 steps of 4 right-hand sides.
+    let i = &v["integration"];
+    assert_eq!(i["method"], "rk4");
+    assert_eq!(i["steps"], 120);
+    assert_eq!(i["grid_passes"], 1);
+    assert!(i["rtol"].is_f64() && i["atol"].is_f64());
+    let integrations = v["timing"]["integrations"].as_u64().unwrap();
+    assert_eq!(
+        i["rhs_evaluations"].as_u64().unwrap(),
+        integrations * 120 * 4
+    );
+    for h in t["history"].as_array().unwrap() {
+        assert_eq!(h["grid_pass"], 0);
+        assert_eq!(h["grid_steps"], 120);
+    }
     let _ = std::fs::remove_file(j);
+}
+
+/// An adaptive run reports its grid passes in the history and the integration block.
+#[test]
+fn adaptive_json_reports_grid_passes() {
+    let j = std::env::temp_dir().join(format!("floquet-cli-{}-ad.json", std::process::id()));
+    let o = floquet(&[
+        "analyze",
+        "hill-ring-q3",
+        "--workers",
+        "0",
+        "--json",
+        j.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    // A linear case without a method runs DOP853, and says what it did.
+    assert!(out.contains("integration: dop853 at rtol 1e-10"), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let _ = std::fs::remove_file(&j);
+    let i = &v["integration"];
+    assert_eq!(i["method"], "dop853");
+    let passes = i["grid_passes"].as_u64().unwrap();
+    assert!(
+        passes >= 2,
+        "the forced response moves the trim: {passes} passes"
+    );
+    let h = v["trim"]["history"].as_array().unwrap();
+    assert_eq!(h.last().unwrap()["grid_pass"].as_u64().unwrap(), passes - 1);
+    assert_eq!(h.last().unwrap()["grid_steps"], i["steps"]);
+    assert!(i["grid_change"].as_f64().unwrap() <= 1e-5);
 }
 
 #[test]
@@ -236,6 +284,8 @@ fn accuracy_report_estimates_cover_the_true_error() {
     let o = floquet(&[
         "accuracy",
         "mathieu",
+        "--integrator",
+        "rk4",
         "--workers",
         "0",
         "--steps-per-rev",

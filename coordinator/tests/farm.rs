@@ -115,7 +115,8 @@ fn wait_children(c: &Child, n: usize) -> Vec<u32> {
     }
 }
 
-/// A linear case big enough to run a few seconds at the given step density.
+/// A linear case big enough to run a few seconds at the given step density (RK4, so
+/// `--steps-per-rev` fixes its work).
 fn slow_case() -> PathBuf {
     let n = 40;
     let mut rows = Vec::new();
@@ -136,7 +137,7 @@ fn slow_case() -> PathBuf {
         .map(|i| format!("{:?}", 0.01 * (i % 3) as f64))
         .collect();
     let text = format!(
-        "kind = \"linear\"\nname = \"slow\"\nstates = {n}\n[matrix]\na0 = [{}]\n[[matrix.harmonic]]\nk = 1\ncos = [{}]\n[forcing]\ng0 = [{}]\n",
+        "kind = \"linear\"\nname = \"slow\"\nstates = {n}\n[matrix]\na0 = [{}]\n[[matrix.harmonic]]\nk = 1\ncos = [{}]\n[forcing]\ng0 = [{}]\n[integration]\nmethod = \"rk4\"\n",
         rows.join(", "),
         rows.join(", "),
         g.join(", ")

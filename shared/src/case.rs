@@ -348,12 +348,17 @@ impl Ctx<'_> {
         }
     }
 
+    /// `[integration]`; without `method`, the kind's default ([`default_method`]).
     fn integration(
         &self,
         t: Option<IntegrationToml>,
         blades: usize,
+        kind: &str,
     ) -> Result<IntegrationConfig, CaseError> {
-        let mut c = IntegrationConfig::default();
+        let mut c = IntegrationConfig {
+            method: default_method(kind),
+            ..IntegrationConfig::default()
+        };
         if let Some(t) = t {
             if let Some(m) = t.method {
                 c.method = parse_method(&m).ok_or_else(|| {
@@ -432,6 +437,17 @@ impl Ctx<'_> {
             }
         }
         Ok(c)
+    }
+}
+
+/// The integrator a case of this kind gets when `[integration] method` is absent, chosen
+/// from the measured cost of 1e-8 accuracy in the multipliers (README, "Integrators"):
+/// DOP853 for the smooth kinds (2-5x fewer right-hand sides than RK4 and DP45), DP45 for
+/// the rotor, whose stall kinks favour the lower order (RK4 does not reach 1e-8 there).
+pub fn default_method(kind: &str) -> Method {
+    match kind {
+        "rotor" => Method::Dp45,
+        _ => Method::Dop853,
     }
 }
 
@@ -571,7 +587,7 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     Ok(Case {
         name,
         kind: "linear",
-        integration: cx.integration(t.integration, q)?,
+        integration: cx.integration(t.integration, q, "linear")?,
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Linear(sys),
     })
@@ -825,7 +841,7 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     Ok(Case {
         name: t.name.unwrap_or_else(|| "rotor".into()),
         kind: "rotor",
-        integration: cx.integration(t.integration, q)?,
+        integration: cx.integration(t.integration, q, "rotor")?,
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Rotor(Rotor::new(p)),
     })
@@ -885,7 +901,7 @@ fn parse_duffing(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     Ok(Case {
         name: t.name.unwrap_or_else(|| "duffing".into()),
         kind: "duffing",
-        integration: cx.integration(t.integration, q)?,
+        integration: cx.integration(t.integration, q, "duffing")?,
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Duffing(DuffingRing::new(p)),
     })

@@ -37,8 +37,15 @@ impl std::fmt::Display for AdaptiveError {
         match self {
             AdaptiveError::NonFinite(e) => write!(
                 f,
-                "the solution became non-finite in row {} at psi = {:.6}",
-                e.row, e.t
+                "the solution became non-finite in row {} at step {} (psi = {:.6}) of {}",
+                e.row,
+                e.step,
+                e.t,
+                if e.column == 0 {
+                    "the unperturbed column".to_string()
+                } else {
+                    format!("probe column {} of the step selection", e.column)
+                }
             ),
             AdaptiveError::StepTooSmall { t, h } => write!(
                 f,
@@ -110,6 +117,9 @@ pub fn adaptive_grid<O: BlockOde>(
     let mut evals = width;
     eval(ode, t, &y, &mut s.k[0], width, &mut ws);
     let mut rejected_last = false;
+    // Where a stage first overflowed: if the step then shrinks to nothing, the solution
+    // is leaving the floating-point range, and that is what gets reported.
+    let mut overflow: Option<NonFinite> = None;
     let mut e_a = vec![0.0; dim * width];
     let mut e_b = vec![0.0; dim * width];
     while t < t1 {
@@ -125,7 +135,10 @@ pub fn adaptive_grid<O: BlockOde>(
             h = t1 - t;
         }
         if h <= 8.0 * f64::EPSILON * t.abs().max(1.0) {
-            return Err(AdaptiveError::StepTooSmall { t, h });
+            return Err(match overflow {
+                Some(nf) => AdaptiveError::NonFinite(nf),
+                None => AdaptiveError::StepTooSmall { t, h },
+            });
         }
         pair.step(ode, t, h, &y, width, &mut ws, &mut s);
         evals += (pair.stages - 1) * width;
@@ -165,6 +178,21 @@ pub fn adaptive_grid<O: BlockOde>(
                     step: times.len(),
                     t: tn,
                 }));
+            }
+            if overflow.is_none() {
+                // A stage or an error combination of stages overflowed (values near
+                // f64::MAX): no step, however small, gets past that.
+                let stages = s.k.iter().take(pair.stages).flat_map(|k| k.iter());
+                let mut all = stages.chain(e_a.iter()).chain(e_b.iter());
+                if let Some(i) = all.position(|v| !v.is_finite()) {
+                    let i = i % (dim * width);
+                    overflow = Some(NonFinite {
+                        column: i / dim,
+                        row: i % dim,
+                        step: times.len(),
+                        t: tn,
+                    });
+                }
             }
             h *= shrink;
             rejected += 1;
