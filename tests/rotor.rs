@@ -698,3 +698,63 @@ fn mean_aerodynamic_loads_equal_mean_root_loads() {
         "C_H root {ch_root:e} vs aero {ch:e}"
     );
 }
+
+/// The M = 94 rotor's EFTM (fast) and FTM (classical) have exactly repeated dynamic-stall
+/// multipliers (an element's lift and drag states obey the same equations below stall):
+/// every eigenpair, right and left, meets the backward-stable residual bound, and the
+/// repeated ones are reported as clusters; fast and classical agree on the clusters'
+/// full-period multipliers.
+#[test]
+fn m94_eigenpairs_are_checked_and_clusters_reported() {
+    let sys = rotor(&case_file("paper-q3-e5-h1.toml"));
+    let mut clustered = Vec::new();
+    for theory in [Theory::Fast, Theory::Classical] {
+        let sol = trim(&sys, &setup(theory, Method::Rk4, 360));
+        let ms = modes(&sys, &sol);
+        for m in &ms {
+            assert!(
+                m.residual <= m.residual_bound,
+                "{theory:?}: z̄ = {} residual {:e} above {:e}",
+                m.eigenvalue,
+                m.residual,
+                m.residual_bound
+            );
+        }
+        let f = match theory {
+            Theory::Fast => floquet_shared::stability::eftm(sol.phi11().as_ref(), sys.symmetry()),
+            Theory::Classical => sol.phi11(),
+        };
+        let ep = eigenpairs(f.as_ref()).unwrap();
+        let bound = floquet_shared::stability::residual_bound(f.as_ref());
+        let at = f.transpose().to_owned();
+        for k in 0..ep.values.len() {
+            let y: Vec<c64> = (0..f.nrows()).map(|i| ep.left[(i, k)]).collect();
+            let r = floquet_shared::stability::eigenpair_residual(at.as_ref(), ep.values[k], &y);
+            assert!(
+                r * ep.values[k].norm() <= bound,
+                "{theory:?} left pair {k}: {r:e}"
+            );
+        }
+        let c: Vec<c64> = ms
+            .iter()
+            .filter(|m| m.cluster.is_some())
+            .map(|m| m.multiplier)
+            .collect();
+        assert!(
+            !c.is_empty(),
+            "{theory:?}: the repeated stall multipliers form clusters"
+        );
+        clustered.push(c);
+    }
+    // Each fast cluster multiplier z = z̄³ is one of the classical ones.
+    for z in &clustered[0] {
+        let near = clustered[1]
+            .iter()
+            .map(|w| (w - z).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            near < 1e-9,
+            "{z}: nearest classical cluster multiplier {near:e}"
+        );
+    }
+}

@@ -104,17 +104,22 @@ pub fn bench_ipc(orders: &[usize], workers: usize, repeats: usize) -> Result<Ipc
     })
 }
 
-pub fn print(r: &IpcReport) {
-    println!(
+pub fn render(r: &IpcReport) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
         "farm round trip of one batch (M + 1 columns of M values, echoed by {} workers; {} repeats; {} cores)",
         r.workers, r.repeats, r.cores
     );
-    println!(
+    let _ = writeln!(
+        s,
         "{:>6} {:>10} {:>12} {:>20} {:>12} {:>8}",
         "M", "MB", "farm ms", "[min, max]", "copy ms", "ratio"
     );
     for p in &r.points {
-        println!(
+        let _ = writeln!(
+            s,
             "{:>6} {:>10.3} {:>12.3} {:>20} {:>12.4} {:>8.1}",
             p.order,
             p.bytes as f64 / 1e6,
@@ -124,4 +129,5 @@ pub fn print(r: &IpcReport) {
             p.ratio
         );
     }
+    s
 }

@@ -3,10 +3,25 @@
 //! Exit codes: 0 success; 2 bad input or usage; 3 Newton did not converge; 4 numerical
 //! failure (non-finite integration, eigenvalue iteration failure); 1 I/O failure.
 
+/// `writeln!` to stdout; a closed or full stdout is an I/O failure (exit 1), never a panic.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        writeln!(std::io::stdout(), $($arg)*).map_err(stdout_failed)?
+    };
+}
+
+/// `write!` to stdout, as [`outln`].
+macro_rules! out {
+    ($($arg:tt)*) => {
+        write!(std::io::stdout(), $($arg)*).map_err(stdout_failed)?
+    };
+}
+
 mod accuracy;
 mod analysis;
 mod bench;
 mod builtin;
+mod output;
 mod report;
 mod scaling;
 mod shm_farm;
@@ -267,6 +282,13 @@ struct Failure {
     message: String,
 }
 
+fn stdout_failed(e: std::io::Error) -> Failure {
+    Failure {
+        code: 1,
+        message: format!("cannot write to standard output: {e}"),
+    }
+}
+
 impl Failure {
     fn input(message: impl Into<String>) -> Failure {
         Failure {
@@ -286,10 +308,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Analyze(a) => run_analyze(a),
-        Command::Cases => {
-            list_cases();
-            Ok(())
-        }
+        Command::Cases => list_cases(),
         Command::Worker(w) => run_worker(w),
         Command::Info(i) => run_info(i),
         Command::Scale(a) => run_scale(a),
@@ -298,6 +317,8 @@ fn main() -> ExitCode {
         Command::Accuracy(a) => run_accuracy(a),
         Command::BenchIpc(b) => run_bench_ipc(b),
     };
+    // Buffered output reaches the stream here; a full or closed stdout fails like any write.
+    let result = result.and_then(|()| std::io::stdout().flush().map_err(stdout_failed));
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
@@ -307,14 +328,18 @@ fn main() -> ExitCode {
     }
 }
 
-fn list_cases() {
-    println!(
+fn list_cases() -> Result<(), Failure> {
+    outln!(
         "{:<18} {:>3} {:>6} {:>3} {:>6}  description",
-        "name", "Q", "N", "c", "M"
+        "name",
+        "Q",
+        "N",
+        "c",
+        "M"
     );
     for b in builtin::BUILTINS {
         match parse_case(b.text, b.name) {
-            Ok(c) => println!(
+            Ok(c) => outln!(
                 "{:<18} {:>3} {:>6} {:>3} {:>6}  {}",
                 b.name,
                 c.blades(),
@@ -323,9 +348,10 @@ fn list_cases() {
                 c.states() + c.controls(),
                 b.summary
             ),
-            Err(e) => println!("{:<18} (invalid: {e})", b.name),
+            Err(e) => outln!("{:<18} (invalid: {e})", b.name),
         }
     }
+    Ok(())
 }
 
 fn iceoryx_log(verbose: bool) {
@@ -400,10 +426,20 @@ fn farm_opts(workers: usize) -> shm_farm::FarmOptions {
 
 fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<(), Failure> {
     let text = serde_json::to_string_pretty(v).expect("serializes");
-    std::fs::write(path, text + "\n").map_err(|e| Failure {
-        code: 1,
-        message: format!("{}: cannot write: {e}", path.display()),
-    })
+    output::write(path, (text + "\n").as_bytes()).map_err(run_failure)
+}
+
+/// Every output flag checked before any work: writable, not a directory or device, not
+/// the case file (`case` when it names a file).
+fn check_outputs(case: Option<&str>, outs: &[(&str, Option<&PathBuf>)]) -> Result<(), Failure> {
+    let input = case.map(Path::new).filter(|p| p.is_file());
+    let inputs: Vec<&Path> = input.into_iter().collect();
+    for (flag, p) in outs {
+        if let Some(p) = p {
+            output::check(flag, p, &inputs).map_err(Failure::input)?;
+        }
+    }
+    Ok(())
 }
 
 fn run_failure(m: String) -> Failure {
@@ -425,6 +461,7 @@ fn load_with_steps(case: Option<&str>, steps: Option<usize>) -> Result<(Case, St
 
 fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
     iceoryx_log(false);
+    check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
     let (mut case, text) = load_case(a.case.as_deref())?;
     if let Some(m) = a.integrator {
         case.integration.method = m.method();
@@ -487,13 +524,13 @@ fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
         .map_err(run_failure)?
     });
     pb.finish_and_clear();
-    println!(
+    outln!(
         "integration accuracy — {}; {} theory, {}",
         facts_line(&case_facts(&case)),
         rep.theory,
         rep.method
     );
-    print!("{}", accuracy::human(&rep, case.kind == "rotor"));
+    out!("{}", accuracy::human(&rep, case.kind == "rotor"));
     if let Some(path) = &a.json {
         write_json(path, &rep)?;
     }
@@ -502,6 +539,14 @@ fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
 
 fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
     iceoryx_log(false);
+    check_outputs(
+        a.case.as_deref(),
+        &[
+            ("--json", a.json.as_ref()),
+            ("--csv", a.csv.as_ref()),
+            ("--plot", a.plot.as_ref()),
+        ],
+    )?;
     if a.workers.is_empty()
         || a.workers
             .iter()
@@ -575,21 +620,29 @@ fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
         .collect();
     let fit = scaling::fit(&points);
     let t_seq = med(&seq, |t| t.wall_s);
-    println!(
+    outln!(
         "processor scaling, {} theory — {}",
         theory.name(),
         facts_line(&facts)
     );
-    println!(
+    outln!(
         "in-process sequential: {t_seq:.3} s (median of {}; worker runs exclude the farm's start-up)",
         a.repeats
     );
-    println!(
+    outln!(
         "{:>4} {:>10} {:>22} {:>8} {:>8} {:>8} {:>10} {:>10} {:>9}",
-        "p", "t_p s", "[min, max]", "S_p", "E_p", "f", "integr. s", "serial s", "IPC s"
+        "p",
+        "t_p s",
+        "[min, max]",
+        "S_p",
+        "E_p",
+        "f",
+        "integr. s",
+        "serial s",
+        "IPC s"
     );
     for p in &points {
-        println!(
+        outln!(
             "{:>4} {:>10.4} {:>22} {:>8.3} {:>8.3} {:>8} {:>10.4} {:>10.4} {:>9.4}{}",
             p.workers,
             p.t_p,
@@ -607,11 +660,11 @@ fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
             }
         );
     }
-    println!(
+    outln!(
         "fit t_p = t1s + t1p/p (Eq. 39): t1s = {:.4} s, t1p = {:.4} s, f = {:.4} (Eq. 40), slope of 1/E_p = {:.4} (Eq. 45), rms residual {:.2e} s",
         fit.t1s, fit.t1p, fit.serial_fraction, fit.inv_efficiency_slope, fit.residual_rms
     );
-    println!(
+    outln!(
         "measured serial share at p = 1: {:.4}",
         fit.measured_serial_fraction
     );
@@ -643,16 +696,19 @@ fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
                 p.oversubscribed
             );
         }
-        std::fs::write(path, t).map_err(|e| run_failure(format!("{}: {e}", path.display())))?;
+        output::write(path, t.as_bytes()).map_err(run_failure)?;
     }
     if let Some(path) = &a.plot {
-        scaling::plot_scaling(path, &points, &fit, &case.name).map_err(run_failure)?;
+        let svg = scaling::plot_scaling(&points, &fit, &case.name)
+            .map_err(|m| run_failure(format!("{}: {m}", path.display())))?;
+        output::write(path, svg.as_bytes()).map_err(run_failure)?;
     }
     Ok(())
 }
 
 fn run_compare(a: CompareArgs) -> Result<(), Failure> {
     iceoryx_log(false);
+    check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
     let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
     let workers = a.workers.unwrap_or_else(report::cores).max(1);
     let facts = case_facts(&case);
@@ -672,11 +728,11 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
         rows.push((name, theory, w, t));
     }
     pb.finish_and_clear();
-    println!(
+    outln!(
         "four analyses (the paper's Table 1) — {}",
         facts_line(&facts)
     );
-    println!(
+    outln!(
         "{:<22} {:>7} {:>9} {:>5} {:>8} {:>12} {:>11} {:>10} {:>11} {:>10}",
         "analysis",
         "workers",
@@ -691,7 +747,7 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
     );
     let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$e}"));
     for (name, _, w, t) in &rows {
-        println!(
+        outln!(
             "{:<22} {:>7} {:>9.4} {:>5} {:>8} {:>12.5e} {:>11.5} {:>10.2e} {:>11} {:>10}",
             name,
             w,
@@ -712,7 +768,7 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
         "classical_over_fast_parallel": w(2) / w(3),
         "sequential_over_parallel_fast": w(1) / w(3),
     });
-    println!(
+    outln!(
         "classical/fast: {:.2} sequential, {:.2} parallel (Q = {}); sequential/parallel (fast): {:.2}",
         w(0) / w(1),
         w(2) / w(3),
@@ -743,6 +799,10 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
 
 fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     iceoryx_log(false);
+    check_outputs(
+        None,
+        &[("--json", a.json.as_ref()), ("--plot", a.plot.as_ref())],
+    )?;
     if a.blades == 0 || a.elements.contains(&0) || a.elements.is_empty() || a.harmonics.is_empty() {
         return Err(Failure::input(
             "orders: --blades and --elements must be positive, with at least one --harmonics",
@@ -782,19 +842,23 @@ fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     }
     pb.finish_and_clear();
     rows.sort_by_key(|r| r.0);
-    println!(
+    outln!(
         "run time against order (Q = {}, fast theory, rk4 {} steps/rev, {} workers; {} cores)",
         a.blades,
         a.steps_per_rev,
         workers,
         report::cores()
     );
-    println!(
+    outln!(
         "{:>6} {:>4} {:>4} {:>14} {:>14}",
-        "M", "E", "Mh", "sequential s", "parallel s"
+        "M",
+        "E",
+        "Mh",
+        "sequential s",
+        "parallel s"
     );
     for (m, e, h, s, p) in &rows {
-        println!(
+        outln!(
             "{:>6} {:>4} {:>4} {:>14} {:>14.4}",
             m,
             e,
@@ -817,7 +881,7 @@ fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
         .collect();
     let par_pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.0 as f64, r.4.wall_s)).collect();
     let (es, ep) = (exponent(&seq_pts), exponent(&par_pts));
-    println!(
+    outln!(
         "fitted growth t ∝ M^b: sequential b = {}, parallel b = {} (the paper: ≈ 2.4 for its sequential code)",
         es.map_or("-".into(), |b| format!("{b:.2}")),
         ep.map_or("-".into(), |b| format!("{b:.2}"))
@@ -839,13 +903,13 @@ fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
         )?;
     }
     if let Some(path) = &a.plot {
-        scaling::plot_orders(
-            path,
+        let svg = scaling::plot_orders(
             &seq_pts,
             &par_pts,
             &format!("run time against order (Q = {})", a.blades),
         )
-        .map_err(run_failure)?;
+        .map_err(|m| run_failure(format!("{}: {m}", path.display())))?;
+        output::write(path, svg.as_bytes()).map_err(run_failure)?;
     }
     Ok(())
 }
@@ -874,25 +938,25 @@ fn run_info(i: InfoArgs) -> Result<(), Failure> {
         },
     });
     if i.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&info).expect("serializes")
         );
     } else {
-        println!("case          {} ({})", case.name, case.kind);
-        println!(
+        outln!("case          {} ({})", case.name, case.kind);
+        outln!(
             "order         M = N + c = {} + {} = {}",
             case.states(),
             case.controls(),
             case.states() + case.controls()
         );
-        println!(
+        outln!(
             "layout        {} blades × {} states, then {} shared (wake) states",
             sym.blades(),
             nb,
             sym.shared_states()
         );
-        println!("blade 1       {}", names[..nb].join(", "));
+        outln!("blade 1       {}", names[..nb].join(", "));
         if sym.shared_states() > 0 {
             let shared = &names[sym.blades() * nb..];
             let shown: Vec<&str> = shared.iter().take(12).map(|s| s.as_str()).collect();
@@ -901,10 +965,10 @@ fn run_info(i: InfoArgs) -> Result<(), Failure> {
             } else {
                 String::new()
             };
-            println!("shared        {}{more}", shown.join(", "));
+            outln!("shared        {}{more}", shown.join(", "));
         }
         if !controls.is_empty() {
-            println!("controls      {}", controls.join(", "));
+            outln!("controls      {}", controls.join(", "));
         }
     }
     Ok(())
@@ -912,6 +976,7 @@ fn run_info(i: InfoArgs) -> Result<(), Failure> {
 
 fn run_bench_ipc(b: BenchIpcArgs) -> Result<(), Failure> {
     iceoryx_log(false);
+    check_outputs(None, &[("--json", b.json.as_ref())])?;
     if b.workers == 0 || b.workers > floquet_shared::messages::MAX_WORKERS || b.repeats == 0 {
         return Err(Failure::input(
             "bench-ipc: --workers must be 1..=64 and --repeats at least 1",
@@ -924,20 +989,17 @@ fn run_bench_ipc(b: BenchIpcArgs) -> Result<(), Failure> {
         code: 1,
         message: format!("bench-ipc: {m}"),
     })?;
-    bench::print(&r);
+    out!("{}", bench::render(&r));
     if let Some(p) = b.json {
-        let text = serde_json::to_string_pretty(&r).expect("report serializes");
-        std::fs::write(&p, text + "\n").map_err(|e| Failure {
-            code: 1,
-            message: format!("{}: cannot write JSON: {e}", p.display()),
-        })?;
+        write_json(&p, &r)?;
     }
     Ok(())
 }
 
 fn run_worker(w: floquet_worker::WorkerArgs) -> Result<(), Failure> {
     w.set_log_level();
-    floquet_worker::run(&w.options()).map_err(|e| Failure::input(format!("worker: {e}")))
+    let opts = w.options().map_err(Failure::input)?;
+    floquet_worker::run(&opts).map_err(|e| Failure::input(format!("worker: {e}")))
 }
 
 /// Reads CASE as a file if one exists there, else as a built-in name; returns the case
@@ -969,6 +1031,7 @@ fn load_case(arg: Option<&str>) -> Result<(Case, String), Failure> {
 
 fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let wall = Instant::now();
+    check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
     let (mut case, text) = load_case(a.case.as_deref())?;
     if let Some(m) = a.integrator {
         case.integration.method = m.method();
@@ -992,24 +1055,18 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
             floquet_shared::messages::MAX_WORKERS
         )));
     }
-    for (flag, v) in [
-        ("--worker-timeout", a.worker_timeout),
-        ("--startup-timeout", a.startup_timeout),
-    ] {
-        if !(v > 0.0 && v.is_finite()) {
-            return Err(Failure::input(format!(
-                "{flag} {v}: expected a positive number of seconds"
-            )));
-        }
-    }
+    let chunk_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
+        .map_err(Failure::input)?;
+    let startup_timeout = floquet_worker::timeout("--startup-timeout", a.startup_timeout, false)
+        .map_err(Failure::input)?;
     let farm = if workers == 0 && a.farm.is_none() {
         None
     } else {
         Some(shm_farm::FarmOptions {
             workers,
             attach: a.farm.clone(),
-            chunk_timeout: std::time::Duration::from_secs_f64(a.worker_timeout),
-            startup_timeout: std::time::Duration::from_secs_f64(a.startup_timeout),
+            chunk_timeout,
+            startup_timeout,
         })
     };
     let setup = ShootingSetup {
@@ -1059,7 +1116,7 @@ impl Run<'_> {
             }
         };
         let workers = farm.workers();
-        print!("{}", report::header(self.case, self.setup, workers));
+        out!("{}", report::header(self.case, self.setup, workers));
         let _ = std::io::stdout().flush();
         run_system(
             sys,
@@ -1149,13 +1206,9 @@ fn run_system<S: PeriodicSystem>(
             })
         }
     };
-    print!("{}", report::human(&rep));
+    out!("{}", report::human(&rep));
     if let Some(path) = json {
-        let text = serde_json::to_string_pretty(&rep).expect("report serializes");
-        std::fs::write(path, text + "\n").map_err(|e| Failure {
-            code: 1,
-            message: format!("{}: cannot write JSON: {e}", path.display()),
-        })?;
+        write_json(path, &rep)?;
     }
     match failure {
         Some(f) => Err(f),

@@ -99,11 +99,21 @@ pub struct ModeReport {
     pub harmonic: i64,
     pub condition: f64,
     pub residual: f64,
+    /// The residual a backward-stable eigenpair may have (64 n ε ‖F‖/|z̄|).
+    pub residual_bound: f64,
     pub dominant_state: String,
     /// Im ρ of the frequency rule (rotating-frame frequency estimate).
     pub rotating_frequency: f64,
     pub phase_index: i64,
     pub label: Option<String>,
+    /// The cluster of near-equal EFTM eigenvalues the mode belongs to, if any.
+    pub cluster: Option<ClusterReport>,
+}
+
+#[derive(Serialize)]
+pub struct ClusterReport {
+    pub size: usize,
+    pub spread: f64,
 }
 
 #[derive(Serialize)]
@@ -187,10 +197,15 @@ pub fn build(
                 harmonic: m.harmonic,
                 condition: m.condition,
                 residual: m.residual,
+                residual_bound: m.residual_bound,
                 dominant_state: names.states[m.dominant_state].clone(),
                 rotating_frequency: m.rotating_frequency,
                 phase_index: m.phase_index,
                 label: a.labels.get(i).cloned().flatten(),
+                cluster: m.cluster.as_ref().map(|c| ClusterReport {
+                    size: c.size,
+                    spread: c.spread,
+                }),
             })
             .collect(),
     });
@@ -391,9 +406,14 @@ pub fn human(report: &Report) -> String {
         }
     }
     if let Some(st) = &report.stability {
+        let matrix = if report.theory == "classical" {
+            "FTM eigenvalue z"
+        } else {
+            "EFTM eigenvalue z̄"
+        };
         let _ = writeln!(
             s,
-            "\nModes, least damped first (EFTM eigenvalue z̄; damping and frequency per rev, Eq. 15 with Q = {})",
+            "\nModes, least damped first ({matrix}; damping and frequency per rev, Eq. 15 with Q = {})",
             st.symmetry_order
         );
         let _ = writeln!(
@@ -408,7 +428,7 @@ pub fn human(report: &Report) -> String {
         for (i, m) in shown.iter().take(MAX_ROWS).enumerate() {
             let _ = writeln!(
                 s,
-                "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+10.5}  {:>4}  {:>10.4}  {:>9.2e}  {}",
+                "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+10.5}  {:>4}  {:>10.4}  {:>9.2e}{}{:<3} {}",
                 i + 1,
                 m.eigenvalue[0],
                 m.eigenvalue[1],
@@ -417,7 +437,31 @@ pub fn human(report: &Report) -> String {
                 m.harmonic,
                 m.condition,
                 m.residual,
+                if m.residual > m.residual_bound { '!' } else { ' ' },
+                m.cluster
+                    .as_ref()
+                    .map_or(String::new(), |c| format!("c{}", c.size)),
                 m.label.clone().unwrap_or_else(|| m.dominant_state.clone())
+            );
+        }
+        let clustered = st.modes.iter().filter(|m| m.cluster.is_some()).count();
+        if clustered > 0 {
+            let _ = writeln!(
+                s,
+                "   c<k>: {clustered} modes in clusters of k near-equal eigenvalues (within √ε‖F‖); \
+                 their vectors are a checked basis of the cluster's invariant subspace"
+            );
+        }
+        let unreliable = st
+            .modes
+            .iter()
+            .filter(|m| m.residual > m.residual_bound)
+            .count();
+        if unreliable > 0 {
+            let _ = writeln!(
+                s,
+                "   !: {unreliable} eigenpairs above the backward-stable residual bound 64nε‖F‖/|z̄|: \
+                 their vectors (j, frequency, label, condition, dominant state) are unreliable"
             );
         }
         if shown.len() > MAX_ROWS {

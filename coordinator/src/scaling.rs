@@ -195,14 +195,20 @@ pub fn progress(len: u64, quiet: bool) -> indicatif::ProgressBar {
 }
 
 /// SVG: speedup and efficiency against p with the ideal line, and 1/E_p against p.
-pub fn plot_scaling(
-    path: &std::path::Path,
+pub fn plot_scaling(points: &[ScalePoint], f: &ScaleFit, title: &str) -> Result<String, String> {
+    let mut svg = String::new();
+    draw_scaling(&mut svg, points, f, title)?;
+    Ok(svg)
+}
+
+fn draw_scaling(
+    svg: &mut String,
     points: &[ScalePoint],
     f: &ScaleFit,
     title: &str,
 ) -> Result<(), String> {
     use plotters::prelude::*;
-    let root = SVGBackend::new(path, (1000, 420)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (1000, 420)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (left, right) = root.split_horizontally(500);
     let pmax = points.iter().map(|p| p.workers).max().unwrap_or(1) as f64;
@@ -287,8 +293,14 @@ pub fn plot_scaling(
 }
 
 /// SVG: run time against order M on log-log axes (log10 of both, labelled in M and s).
-pub fn plot_orders(
-    path: &std::path::Path,
+pub fn plot_orders(seq: &[(f64, f64)], par: &[(f64, f64)], title: &str) -> Result<String, String> {
+    let mut svg = String::new();
+    draw_orders(&mut svg, seq, par, title)?;
+    Ok(svg)
+}
+
+fn draw_orders(
+    svg: &mut String,
     seq: &[(f64, f64)],
     par: &[(f64, f64)],
     title: &str,
@@ -307,7 +319,7 @@ pub fn plot_orders(
         (a.0.min(p.1), a.1.max(p.1))
     });
     let (px, py) = (0.1 * (x1 - x0).max(0.05), 0.1 * (y1 - y0).max(0.05));
-    let root = SVGBackend::new(path, (640, 460)).into_drawing_area();
+    let root = SVGBackend::with_string(svg, (640, 460)).into_drawing_area();
     root.fill(&WHITE).map_err(e)?;
     let mut c = ChartBuilder::on(&root)
         .caption(title, ("sans-serif", 16))

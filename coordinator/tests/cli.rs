@@ -344,3 +344,105 @@ fn accuracy_rejects_bad_levels_and_targets() {
         assert!(text(&o).1.contains(needle), "{args:?}: {}", text(&o).1);
     }
 }
+
+/// Every subcommand with stdout on /dev/full ends with exit 1 and a message, not a panic
+/// (exit 101), and leaves no shared memory behind.
+#[test]
+fn a_full_stdout_is_an_io_error_not_a_panic() {
+    let Ok(full) = std::fs::OpenOptions::new().write(true).open("/dev/full") else {
+        return; // not a Linux machine
+    };
+    let cases = [
+        vec!["cases"],
+        vec!["info", "mathieu"],
+        vec!["analyze", "mathieu", "--workers", "0"],
+        vec!["analyze", "mathieu", "--workers", "2"],
+        vec!["accuracy", "mathieu", "--workers", "0", "--quiet"],
+        vec!["compare", "mathieu", "--workers", "1", "--quiet"],
+        vec![
+            "scale",
+            "mathieu",
+            "--workers",
+            "1",
+            "--repeats",
+            "1",
+            "--quiet",
+        ],
+    ];
+    for args in cases {
+        let o = Command::new(env!("CARGO_BIN_EXE_floquet"))
+            .args(&args)
+            .stdout(full.try_clone().unwrap())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("cannot write to standard output"),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+/// Output paths are checked before any work (exit 2 at once, the flag named), the case file
+/// is never overwritten, and timeouts out of range are refused instead of panicking.
+#[test]
+fn outputs_and_timeouts_are_checked_before_the_run() {
+    let case = temp(
+        "keep.toml",
+        &std::fs::read_to_string(case_path("mathieu.toml")).unwrap(),
+    );
+    let cs = case.to_str().unwrap();
+    let before = std::fs::read(&case).unwrap();
+    let dir = std::env::temp_dir();
+    let dirs = dir.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["analyze", cs, "--json", cs], "is the input case file"),
+        (vec!["analyze", cs, "--json", dirs], "is a directory"),
+        (
+            vec!["analyze", cs, "--json", "/proc/x.json"],
+            "--json /proc/x.json",
+        ),
+        (
+            vec!["analyze", cs, "--json", "/dev/full"],
+            "not a regular file",
+        ),
+        (
+            vec!["scale", cs, "--plot", "/proc/x.svg"],
+            "--plot /proc/x.svg",
+        ),
+        (vec!["scale", cs, "--csv", dirs], "--csv"),
+        (vec!["compare", cs, "--json", "/proc/x.json"], "--json"),
+        (vec!["accuracy", cs, "--json", cs], "is the input case file"),
+        (vec!["orders", "--json", "/proc/x.json"], "--json"),
+        (
+            vec!["analyze", cs, "--worker-timeout", "1e300"],
+            "--worker-timeout 1e300",
+        ),
+        (
+            vec!["analyze", cs, "--startup-timeout", "0"],
+            "--startup-timeout 0",
+        ),
+        (
+            vec!["worker", "--farm", "x", "--case-timeout", "inf"],
+            "--case-timeout inf",
+        ),
+    ] {
+        let t = std::time::Instant::now();
+        let o = floquet(&args);
+        let err = text(&o).1;
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(
+            t.elapsed().as_secs_f64() < 5.0,
+            "{args:?} ran before failing"
+        );
+    }
+    assert_eq!(
+        std::fs::read(&case).unwrap(),
+        before,
+        "the case file was touched"
+    );
+    let _ = std::fs::remove_file(case);
+}

@@ -12,6 +12,7 @@
 
 pub mod case;
 pub mod columns;
+pub mod eigen;
 pub mod farm;
 pub mod integrate;
 pub mod messages;

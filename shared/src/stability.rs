@@ -12,9 +12,7 @@
 //!   ‖x‖‖y‖/|yᵀx| with Fᵀy = λy; Eq. (35) residual ‖Fx − λx‖/‖λx‖.
 
 use crate::permutation::BladeShift;
-use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::evd;
-use faer::{c64, diag::Diag, Mat, MatRef, Par};
+use faer::{c64, Mat, MatRef};
 use std::f64::consts::PI;
 
 /// F = Pᵀ Φ11: row r of Φ11 becomes row `source(r)`… inverted: (Pᵀ x)[source(r)] = x[r].
@@ -47,75 +45,7 @@ pub fn condition_number(a: MatRef<'_, f64>) -> f64 {
     }
 }
 
-/// Eigenvalues with right (A x = λ x) and left (Aᵀ y = λ y, no conjugate) vectors.
-pub struct Eigenpairs {
-    pub values: Vec<c64>,
-    pub right: Mat<c64>,
-    pub left: Mat<c64>,
-}
-
-/// Eigen-decomposition of a real nonsymmetric matrix (the DGEEV equivalent) by faer.
-pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, String> {
-    let n = a.nrows();
-    assert_eq!(n, a.ncols(), "square matrix");
-    if a.as_ref().has_nan() || !a.as_ref().is_all_finite() {
-        return Err("the matrix has non-finite entries".into());
-    }
-    let mut re = Diag::<f64>::zeros(n);
-    let mut im = Diag::<f64>::zeros(n);
-    let mut ul = Mat::<f64>::zeros(n, n);
-    let mut ur = Mat::<f64>::zeros(n, n);
-    let yes = evd::ComputeEigenvectors::Yes;
-    let mut buf = MemBuffer::new(evd::evd_scratch::<f64>(
-        n,
-        yes,
-        yes,
-        Par::Seq,
-        Default::default(),
-    ));
-    evd::evd_real(
-        a,
-        re.as_mut(),
-        im.as_mut(),
-        Some(ul.as_mut()),
-        Some(ur.as_mut()),
-        Par::Seq,
-        MemStack::new(&mut buf),
-        Default::default(),
-    )
-    .map_err(|e| format!("eigenvalue iteration failed: {e:?}"))?;
-    let mut values = vec![c64::new(0.0, 0.0); n];
-    let mut right = Mat::<c64>::zeros(n, n);
-    let mut left = Mat::<c64>::zeros(n, n);
-    let mut j = 0;
-    while j < n {
-        if im[j] == 0.0 || j + 1 == n {
-            values[j] = c64::new(re[j], 0.0);
-            for i in 0..n {
-                right[(i, j)] = c64::new(ur[(i, j)], 0.0);
-                left[(i, j)] = c64::new(ul[(i, j)], 0.0);
-            }
-            j += 1;
-        } else {
-            // Packed pair: λ = re ± i im, right x = u_j ± i u_{j+1}, and (faer follows the
-            // LAPACK convention uᴴA = λuᴴ) left y = conj(u) = l_j ∓ i l_{j+1}.
-            values[j] = c64::new(re[j], im[j]);
-            values[j + 1] = c64::new(re[j], -im[j]);
-            for i in 0..n {
-                right[(i, j)] = c64::new(ur[(i, j)], ur[(i, j + 1)]);
-                right[(i, j + 1)] = c64::new(ur[(i, j)], -ur[(i, j + 1)]);
-                left[(i, j)] = c64::new(ul[(i, j)], -ul[(i, j + 1)]);
-                left[(i, j + 1)] = c64::new(ul[(i, j)], ul[(i, j + 1)]);
-            }
-            j += 2;
-        }
-    }
-    Ok(Eigenpairs {
-        values,
-        right,
-        left,
-    })
-}
+pub use crate::eigen::{eigenpairs, residual_bound, Cluster, Eigenpairs};
 
 fn cnorm(v: impl Iterator<Item = c64>) -> f64 {
     v.map(|z| z.norm_sqr()).sum::<f64>().sqrt()
@@ -165,10 +95,17 @@ pub struct Mode {
     pub condition: f64,
     /// Eq. (35).
     pub residual: f64,
+    /// The largest Eq. (35) residual a backward-stable eigenpair may have here,
+    /// 64 n ε ‖F‖ / |z̄|: a residual above it marks the vector as unreliable.
+    pub residual_bound: f64,
     /// State index of the dominant component used to resolve j.
     pub dominant_state: usize,
     /// The right eigenvector (unit 2-norm).
     pub vector: Vec<c64>,
+    /// The cluster of near-equal eigenvalues z̄ this one belongs to (None if isolated):
+    /// within a cluster the eigenvectors are a basis of the invariant subspace, and the
+    /// condition number describes that basis, not an individually determined vector.
+    pub cluster: Option<Cluster>,
 }
 
 /// Modes of the EFTM `f` of a system with symmetry order `q` (1 for the classical FTM).
@@ -184,6 +121,7 @@ pub fn floquet_modes(
 ) -> Result<Vec<Mode>, String> {
     let n = f.nrows();
     let ep = eigenpairs(f)?;
+    let bound = residual_bound(f);
     let qf = q as f64;
     let mut modes = Vec::with_capacity(n);
     for k in 0..n {
@@ -246,8 +184,10 @@ pub fn floquet_modes(
             phase_index,
             condition,
             residual,
+            residual_bound: bound / z.norm().max(f64::MIN_POSITIVE),
             dominant_state: d,
             vector: x,
+            cluster: ep.clusters[k].clone(),
         });
     }
     modes.sort_by(|a, b| {

@@ -46,13 +46,48 @@ pub struct WorkerArgs {
     pub verbose: bool,
 }
 
+/// A number as a user wrote it, short: 1e300 rather than three hundred digits.
+pub fn compact(v: f64) -> String {
+    if v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The longest timeout any flag accepts: 30 days.
+pub const MAX_TIMEOUT_S: f64 = 30.0 * 24.0 * 3600.0;
+
+/// A timeout flag's seconds as a duration: `flag` names it in the message. Zero is allowed
+/// only where `allow_zero` (give up at once).
+pub fn timeout(flag: &str, seconds: f64, allow_zero: bool) -> Result<Duration, String> {
+    let low_ok = if allow_zero {
+        seconds >= 0.0
+    } else {
+        seconds > 0.0
+    };
+    if !(low_ok && seconds <= MAX_TIMEOUT_S) {
+        let low = if allow_zero {
+            "at least 0"
+        } else {
+            "more than 0"
+        };
+        return Err(format!(
+            "{flag} {}: expected {low} and at most {MAX_TIMEOUT_S} seconds (30 days)",
+            compact(seconds)
+        ));
+    }
+    Ok(Duration::from_secs_f64(seconds))
+}
+
 impl WorkerArgs {
-    pub fn options(&self) -> WorkerOptions {
-        WorkerOptions {
+    /// The options, or a message naming the flag that is out of range.
+    pub fn options(&self) -> Result<WorkerOptions, String> {
+        Ok(WorkerOptions {
             farm: self.farm.clone(),
             watch_stdin: self.watch_stdin,
-            case_timeout: Duration::from_secs_f64(self.case_timeout.max(0.0)),
-        }
+            case_timeout: timeout("--case-timeout", self.case_timeout, true)?,
+        })
     }
 
     /// iceoryx2's own log level from the verbosity.

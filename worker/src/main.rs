@@ -19,7 +19,14 @@ struct Cli {
 fn main() -> ExitCode {
     let a = Cli::parse().args;
     a.set_log_level();
-    match floquet_worker::run(&a.options()) {
+    let opts = match a.options() {
+        Ok(o) => o,
+        Err(m) => {
+            eprintln!("floquet-worker: {m}");
+            return ExitCode::from(2);
+        }
+    };
+    match floquet_worker::run(&opts) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("floquet-worker: {e}");

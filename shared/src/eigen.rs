@@ -1,0 +1,493 @@
+//! Eigenpairs of a real nonsymmetric matrix that leave this module checked.
+//!
+//! faer's eigenvector back-substitution returns vectors with residuals of order one for
+//! exactly or nearly repeated eigenvalues (measured on the M = 94 rotor's EFTM: the
+//! dynamic-stall lift and drag states of an element obey identical second-order equations
+//! below stall, so their multipliers are exactly double). A backward-stable eigenpair has
+//! ‖A x − λ x‖ ≤ c n ε ‖A‖ ‖x‖ whatever the conditioning, so every pair is checked against
+//! that bound (right and left alike) and, where it fails, recomputed:
+//!
+//! - an isolated eigenvalue by inverse iteration with the shifted matrix A − σI;
+//! - a cluster (eigenvalues within √ε ‖A‖ of each other, where individual eigenvectors are
+//!   not determined to more than half the digits) by block inverse iteration for its
+//!   invariant subspace, then Rayleigh-Ritz inside it; the left vectors of a cluster come
+//!   from the left invariant subspace, biorthogonalized against the right ones (Yᵀ X = I),
+//!   so each left/right pair belongs together.
+//!
+//! Clusters are reported with their size and spread whether or not they needed repair.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::evd;
+use faer::linalg::solvers::{DenseSolveCore, Solve};
+use faer::{c64, diag::Diag, Mat, MatRef, Par};
+
+/// Eigenvalues with right (A x = λ x) and left (Aᵀ y = λ y, no conjugate) vectors.
+pub struct Eigenpairs {
+    pub values: Vec<c64>,
+    pub right: Mat<c64>,
+    pub left: Mat<c64>,
+    /// For each eigenvalue, the cluster of near-equal eigenvalues it belongs to (None
+    /// when it is isolated).
+    pub clusters: Vec<Option<Cluster>>,
+    /// Pairs whose vectors were recomputed because faer's failed the residual bound.
+    pub repaired: usize,
+}
+
+/// A group of eigenvalues within √ε ‖A‖ of each other (transitively).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cluster {
+    /// How many eigenvalues it holds (the multiplicity, for an exactly repeated one).
+    pub size: usize,
+    /// The largest distance between two of them.
+    pub spread: f64,
+}
+
+/// The residual bound a backward-stable eigenpair meets: ‖A x − λ x‖/‖x‖ ≤ this.
+pub fn residual_bound(a: MatRef<'_, f64>) -> f64 {
+    64.0 * a.nrows().max(1) as f64 * f64::EPSILON * a.norm_l2().max(f64::MIN_POSITIVE)
+}
+
+/// ‖A x − λ x‖ / ‖x‖ for a complex vector and a real matrix (`transpose`: Aᵀ).
+fn abs_residual(a: MatRef<'_, f64>, transpose: bool, lambda: c64, x: &[c64]) -> f64 {
+    let n = a.nrows();
+    let mut r = 0.0;
+    for i in 0..n {
+        let mut s = c64::new(0.0, 0.0);
+        for (j, xj) in x.iter().enumerate() {
+            let aij = if transpose { a[(j, i)] } else { a[(i, j)] };
+            s += xj * aij;
+        }
+        r += (s - lambda * x[i]).norm_sqr();
+    }
+    r.sqrt()
+        / x.iter()
+            .map(|v| v.norm_sqr())
+            .sum::<f64>()
+            .sqrt()
+            .max(f64::MIN_POSITIVE)
+}
+
+fn column(m: &Mat<c64>, k: usize) -> Vec<c64> {
+    (0..m.nrows()).map(|i| m[(i, k)]).collect()
+}
+
+/// Eigen-decomposition of a real nonsymmetric matrix (the DGEEV equivalent) by faer, with
+/// every pair checked and, where needed, repaired (module docs).
+pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, String> {
+    let n = a.nrows();
+    assert_eq!(n, a.ncols(), "square matrix");
+    if a.has_nan() || !a.is_all_finite() {
+        return Err("the matrix has non-finite entries".into());
+    }
+    let (values, right, left) = faer_eigenpairs(a)?;
+    let mut ep = Eigenpairs {
+        values,
+        right,
+        left,
+        clusters: vec![None; n],
+        repaired: 0,
+    };
+    let bound = residual_bound(a);
+    let groups = clusters(&ep.values, f64::EPSILON.sqrt() * a.norm_l2());
+    for g in &groups {
+        if g.len() > 1 {
+            let mut spread: f64 = 0.0;
+            for &i in g {
+                for &j in g {
+                    spread = spread.max((ep.values[i] - ep.values[j]).norm());
+                }
+            }
+            for &i in g {
+                ep.clusters[i] = Some(Cluster {
+                    size: g.len(),
+                    spread,
+                });
+            }
+        }
+        let good = g.iter().all(|&k| {
+            abs_residual(a, false, ep.values[k], &column(&ep.right, k)) <= bound
+                && abs_residual(a, true, ep.values[k], &column(&ep.left, k)) <= bound
+        });
+        if !good {
+            repair(a, &mut ep, g, bound)?;
+            ep.repaired += g.len();
+        } else if g.len() > 1 {
+            biorthogonalize(a, &mut ep, g, bound);
+        }
+    }
+    Ok(ep)
+}
+
+/// Within a cluster whose vectors are individually fine, pair each left vector with its
+/// right one: Y ← Y (Xᵀ Y)⁻¹, so Yᵀ X = I (for an exactly repeated eigenvalue any left
+/// basis is valid, and an unpaired one makes the condition numbers meaningless). Kept only
+/// if the new left vectors still meet the residual bound.
+fn biorthogonalize(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: f64) {
+    let n = a.nrows();
+    let k = g.len();
+    let x = Mat::<c64>::from_fn(n, k, |i, j| ep.right[(i, g[j])]);
+    let y = Mat::<c64>::from_fn(n, k, |i, j| ep.left[(i, g[j])]);
+    let xty = x.transpose() * &y;
+    let yb = &y * xty.partial_piv_lu().inverse();
+    if !yb.is_all_finite() {
+        return;
+    }
+    let ok = (0..k).all(|j| abs_residual(a, true, ep.values[g[j]], &column(&yb, j)) <= bound);
+    if ok {
+        for (j, &member) in g.iter().enumerate() {
+            for i in 0..n {
+                ep.left[(i, member)] = yb[(i, j)];
+            }
+        }
+    }
+}
+
+/// Eigenvalues, right vectors, left vectors.
+type Raw = (Vec<c64>, Mat<c64>, Mat<c64>);
+
+/// faer's decomposition, unpacked to complex values and vectors.
+fn faer_eigenpairs(a: MatRef<'_, f64>) -> Result<Raw, String> {
+    let n = a.nrows();
+    let mut re = Diag::<f64>::zeros(n);
+    let mut im = Diag::<f64>::zeros(n);
+    let mut ul = Mat::<f64>::zeros(n, n);
+    let mut ur = Mat::<f64>::zeros(n, n);
+    let yes = evd::ComputeEigenvectors::Yes;
+    let mut buf = MemBuffer::new(evd::evd_scratch::<f64>(
+        n,
+        yes,
+        yes,
+        Par::Seq,
+        Default::default(),
+    ));
+    evd::evd_real(
+        a,
+        re.as_mut(),
+        im.as_mut(),
+        Some(ul.as_mut()),
+        Some(ur.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut buf),
+        Default::default(),
+    )
+    .map_err(|e| format!("eigenvalue iteration failed: {e:?}"))?;
+    let mut values = vec![c64::new(0.0, 0.0); n];
+    let mut right = Mat::<c64>::zeros(n, n);
+    let mut left = Mat::<c64>::zeros(n, n);
+    let mut j = 0;
+    while j < n {
+        if im[j] == 0.0 || j + 1 == n {
+            values[j] = c64::new(re[j], 0.0);
+            for i in 0..n {
+                right[(i, j)] = c64::new(ur[(i, j)], 0.0);
+                left[(i, j)] = c64::new(ul[(i, j)], 0.0);
+            }
+            j += 1;
+        } else {
+            // Packed pair: λ = re ± i im, right x = u_j ± i u_{j+1}, and (faer follows the
+            // LAPACK convention uᴴA = λuᴴ) left y = conj(u) = l_j ∓ i l_{j+1}.
+            values[j] = c64::new(re[j], im[j]);
+            values[j + 1] = c64::new(re[j], -im[j]);
+            for i in 0..n {
+                right[(i, j)] = c64::new(ur[(i, j)], ur[(i, j + 1)]);
+                right[(i, j + 1)] = c64::new(ur[(i, j)], -ur[(i, j + 1)]);
+                left[(i, j)] = c64::new(ul[(i, j)], -ul[(i, j + 1)]);
+                left[(i, j + 1)] = c64::new(ul[(i, j)], ul[(i, j + 1)]);
+            }
+            j += 2;
+        }
+    }
+    Ok((values, right, left))
+}
+
+/// Groups of indices whose eigenvalues are within `tol` of each other (transitively),
+/// each group in increasing index order, groups ordered by their first index.
+fn clusters(values: &[c64], tol: f64) -> Vec<Vec<usize>> {
+    let n = values.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    for i in 0..n {
+        for j in i + 1..n {
+            if (values[i] - values[j]).norm() <= tol {
+                let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+                if ri != rj {
+                    parent[ri.max(rj)] = ri.min(rj);
+                }
+            }
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut index_of = vec![usize::MAX; n];
+    for i in 0..n {
+        let r = root(&mut parent, i);
+        if index_of[r] == usize::MAX {
+            index_of[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[index_of[r]].push(i);
+    }
+    groups
+}
+
+/// Orthonormal basis of the columns of `x` (thin QR).
+fn orthonormal(x: &Mat<c64>) -> Mat<c64> {
+    x.qr().compute_thin_Q()
+}
+
+/// Block inverse iteration on A (or Aᵀ) shifted near `centre`, from the columns of `start`:
+/// an orthonormal basis of the invariant subspace of the eigenvalues nearest the shift.
+fn subspace(
+    a: MatRef<'_, f64>,
+    transpose: bool,
+    centre: c64,
+    start: &Mat<c64>,
+) -> Result<Mat<c64>, String> {
+    let n = a.nrows();
+    let scale = a.norm_l2().max(f64::MIN_POSITIVE);
+    // Off the eigenvalue by a few hundred ulps of ‖A‖, so the factorization exists; the
+    // near-singularity is what makes inverse iteration converge in a step or two.
+    let sigma = centre + c64::new(1e-13, 7e-14) * scale;
+    let shifted = Mat::<c64>::from_fn(n, n, |i, j| {
+        let v = if transpose { a[(j, i)] } else { a[(i, j)] };
+        let d = if i == j { sigma } else { c64::new(0.0, 0.0) };
+        c64::new(v, 0.0) - d
+    });
+    let lu = shifted.partial_piv_lu();
+    // Start: the vectors faer gave (they lie mostly in the right subspace) plus a fixed
+    // spread over all components, so a degenerate start still has full rank.
+    let mut x = Mat::<c64>::from_fn(n, start.ncols(), |i, j| {
+        let t = (i * 7 + j * 13 + 1) as f64;
+        start[(i, j)] + c64::new((0.37 * t).sin(), (0.61 * t).cos()) * 1e-3
+    });
+    x = orthonormal(&x);
+    for _ in 0..3 {
+        let y = lu.solve(&x);
+        if !y.is_all_finite() {
+            return Err("inverse iteration overflowed".into());
+        }
+        x = orthonormal(&y);
+    }
+    Ok(x)
+}
+
+/// Recomputes the right and left vectors (and, for a cluster, the Ritz values) of group `g`.
+fn repair(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: f64) -> Result<(), String> {
+    let n = a.nrows();
+    let k = g.len();
+    let centre = g.iter().map(|&i| ep.values[i]).sum::<c64>() / k as f64;
+    let start_r = Mat::<c64>::from_fn(n, k, |i, j| ep.right[(i, g[j])]);
+    let start_l = Mat::<c64>::from_fn(n, k, |i, j| ep.left[(i, g[j])]);
+    let q = subspace(a, false, centre, &start_r)?;
+    let p = subspace(a, true, centre, &start_l)?;
+    // Rayleigh-Ritz in the right subspace: H = Qᴴ A Q.
+    let aq = Mat::<c64>::from_fn(n, k, |i, j| {
+        (0..n).map(|l| q[(l, j)] * a[(i, l)]).sum::<c64>()
+    });
+    let h = q.adjoint() * &aq;
+    let (theta, x) = if k == 1 {
+        (vec![h[(0, 0)]], q.clone())
+    } else {
+        let ritz = h
+            .eigen()
+            .map_err(|e| format!("cluster eigenproblem failed: {e:?}"))?;
+        let w = ritz.U().to_owned();
+        let theta: Vec<c64> = (0..k).map(|i| ritz.S()[i]).collect();
+        let x = &q * &w;
+        // The small problem can be as degenerate as the big one: if a Ritz vector fails,
+        // keep the orthonormal basis itself, each column with its Rayleigh quotient.
+        let ok = (0..k).all(|j| abs_residual(a, false, theta[j], &column(&x, j)) <= bound);
+        if ok {
+            (theta, x)
+        } else {
+            ((0..k).map(|j| h[(j, j)]).collect(), q.clone())
+        }
+    };
+    // Left vectors biorthogonal to the right ones: Y = P (Xᵀ P)⁻¹, so Yᵀ X = I.
+    let xtp = x.transpose() * &p;
+    let y = if k == 1 {
+        p.clone()
+    } else {
+        &p * xtp.partial_piv_lu().inverse()
+    };
+    // Assign Ritz values to the group's members by nearness to the original values.
+    let mut free: Vec<usize> = (0..k).collect();
+    for &member in g {
+        let pos = (0..free.len())
+            .min_by(|&u, &v| {
+                (theta[free[u]] - ep.values[member])
+                    .norm()
+                    .total_cmp(&(theta[free[v]] - ep.values[member]).norm())
+            })
+            .expect("as many Ritz values as members");
+        let j = free.remove(pos);
+        if k > 1 {
+            ep.values[member] = theta[j];
+        }
+        for i in 0..n {
+            ep.right[(i, member)] = x[(i, j)];
+            ep.left[(i, member)] = y[(i, j)];
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A = S D S⁻¹ with a fixed, well-conditioned S and a block-diagonal D.
+    fn similar(d: &Mat<f64>) -> Mat<f64> {
+        let n = d.nrows();
+        let s = Mat::from_fn(n, n, |i, j| {
+            let t = (i * 31 + j * 17 + 5) as f64;
+            0.3 * (1.7 * t).sin() + if i == j { 1.5 } else { 0.0 }
+        });
+        let si = s.partial_piv_lu().inverse();
+        &s * d * &si
+    }
+
+    /// D with exact doubles (real and complex, semisimple), a Jordan block, clusters at
+    /// 1e-3 and 1e-10 spacing, and a tiny double pair like the rotor's stall states.
+    fn hostile() -> (Mat<f64>, Vec<c64>) {
+        let mut blocks: Vec<(Vec<Vec<f64>>, Vec<c64>)> = Vec::new();
+        let r = |x: f64| c64::new(x, 0.0);
+        let rot = |a: f64, b: f64| {
+            (
+                vec![vec![a, b], vec![-b, a]],
+                vec![c64::new(a, b), c64::new(a, -b)],
+            )
+        };
+        blocks.push((vec![vec![0.3]], vec![r(0.3)]));
+        blocks.push((vec![vec![0.3]], vec![r(0.3)]));
+        blocks.push(rot(0.2, 0.6));
+        blocks.push(rot(0.2, 0.6));
+        blocks.push((vec![vec![0.5, 1.0], vec![0.0, 0.5]], vec![r(0.5), r(0.5)]));
+        for k in 0..3 {
+            let v = 0.7 + 1e-3 * k as f64;
+            blocks.push((vec![vec![v]], vec![r(v)]));
+        }
+        blocks.push((vec![vec![0.9]], vec![r(0.9)]));
+        blocks.push((vec![vec![0.9 + 1e-10]], vec![r(0.9 + 1e-10)]));
+        blocks.push(rot(7e-5, 4e-5));
+        blocks.push(rot(7e-5, 4e-5));
+        blocks.push((vec![vec![-1.1]], vec![r(-1.1)]));
+        let n: usize = blocks.iter().map(|b| b.0.len()).sum();
+        let mut d = Mat::<f64>::zeros(n, n);
+        let mut values = Vec::new();
+        let mut o = 0;
+        for (b, v) in blocks {
+            for (i, row) in b.iter().enumerate() {
+                for (j, x) in row.iter().enumerate() {
+                    d[(o + i, o + j)] = *x;
+                }
+            }
+            o += b.len();
+            values.extend(v);
+        }
+        (d, values)
+    }
+
+    #[test]
+    fn every_eigenpair_meets_the_backward_stable_bound() {
+        let (d, exact) = hostile();
+        let a = similar(&d);
+        let n = a.nrows();
+        let ep = eigenpairs(a.as_ref()).unwrap();
+        let bound = residual_bound(a.as_ref());
+        for k in 0..n {
+            let (x, y) = (column(&ep.right, k), column(&ep.left, k));
+            let rr = abs_residual(a.as_ref(), false, ep.values[k], &x);
+            let rl = abs_residual(a.as_ref(), true, ep.values[k], &y);
+            assert!(
+                rr <= bound,
+                "right pair {k} ({}): {rr:e} > {bound:e}",
+                ep.values[k]
+            );
+            assert!(
+                rl <= bound,
+                "left pair {k} ({}): {rl:e} > {bound:e}",
+                ep.values[k]
+            );
+        }
+        // The eigenvalues themselves: simple ones to 1e-12, the Jordan pair to √ε.
+        for z in &exact {
+            let near = ep
+                .values
+                .iter()
+                .map(|v| (v - z).norm())
+                .fold(f64::INFINITY, f64::min);
+            let tol = if (z.re - 0.5).abs() < 1e-12 {
+                1e-7
+            } else {
+                1e-12
+            };
+            assert!(near < tol, "{z}: nearest computed {near:e}");
+        }
+        // Clusters: the exact doubles, the Jordan pair and the 1e-10 pair are reported
+        // with size 2; the 1e-3 group is not a cluster.
+        let size_at = |z: c64| {
+            let k = (0..n)
+                .min_by(|&i, &j| {
+                    (ep.values[i] - z)
+                        .norm()
+                        .total_cmp(&(ep.values[j] - z).norm())
+                })
+                .unwrap();
+            ep.clusters[k].as_ref().map(|c| c.size)
+        };
+        for z in [
+            c64::new(0.3, 0.0),
+            c64::new(0.2, 0.6),
+            c64::new(0.5, 0.0),
+            c64::new(0.9, 0.0),
+            c64::new(7e-5, 4e-5),
+        ] {
+            assert_eq!(size_at(z), Some(2), "{z}");
+        }
+        assert_eq!(size_at(c64::new(0.701, 0.0)), None);
+        assert_eq!(size_at(c64::new(-1.1, 0.0)), None);
+        // Within a semisimple cluster the left and right vectors are biorthogonal.
+        for z in [c64::new(0.3, 0.0), c64::new(0.2, 0.6), c64::new(7e-5, 4e-5)] {
+            let members: Vec<usize> = (0..n)
+                .filter(|&k| (ep.values[k] - z).norm() < 1e-8)
+                .collect();
+            assert_eq!(members.len(), 2, "{z}");
+            let (i, j) = (members[0], members[1]);
+            let dot = |u: &[c64], v: &[c64]| u.iter().zip(v).map(|(p, q)| p * q).sum::<c64>();
+            let (xi, xj) = (column(&ep.right, i), column(&ep.right, j));
+            let (yi, yj) = (column(&ep.left, i), column(&ep.left, j));
+            let nrm = |u: &[c64]| u.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt();
+            for (y, x) in [(&yi, &xj), (&yj, &xi)] {
+                let c = dot(y, x).norm() / (nrm(y) * nrm(x));
+                assert!(c < 1e-8, "{z}: off-diagonal yᵀx = {c:e}");
+            }
+        }
+    }
+
+    /// The repair path itself: faer's vectors for the exactly repeated eigenvalues fail the
+    /// bound (which is why this module exists), and the repaired ones pass (above).
+    #[test]
+    fn the_repair_path_runs_on_repeated_eigenvalues() {
+        let (d, _) = hostile();
+        let a = similar(&d);
+        let (values, right, _) = faer_eigenpairs(a.as_ref()).unwrap();
+        let bound = residual_bound(a.as_ref());
+        let worst = (0..a.nrows())
+            .map(|k| abs_residual(a.as_ref(), false, values[k], &column(&right, k)))
+            .fold(0.0, f64::max);
+        let ep = eigenpairs(a.as_ref()).unwrap();
+        if worst > bound {
+            assert!(ep.repaired > 0);
+        }
+        eprintln!(
+            "faer's worst residual {worst:e} (bound {bound:e}); {} pairs repaired",
+            ep.repaired
+        );
+    }
+}
