@@ -442,6 +442,27 @@ fn check_outputs(case: Option<&str>, outs: &[(&str, Option<&PathBuf>)]) -> Resul
     Ok(())
 }
 
+/// `--rtol`/`--atol` mean nothing to a fixed-step method: refuse them rather than ignore.
+fn refuse_ignored_tolerances(
+    case: &Case,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> Result<(), Failure> {
+    if case.integration.method.is_adaptive() {
+        return Ok(());
+    }
+    for (flag, v) in [("--rtol", rtol), ("--atol", atol)] {
+        if v.is_some() {
+            return Err(Failure::input(format!(
+                "{flag}: the case integrates with {} (fixed steps), which has no tolerance; \
+                 add --integrator dp45 or dop853, or set --steps-per-rev",
+                case.integration.method.name()
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn run_failure(m: String) -> Failure {
     Failure {
         code: 1,
@@ -477,6 +498,7 @@ fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
     }
     check_integration(&case.integration, case.blades())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
+    refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
     if !(2..=8).contains(&a.levels) {
         return Err(Failure::input(format!(
             "--levels {}: expected 2 to 8 levels",
@@ -710,7 +732,13 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
     iceoryx_log(false);
     check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
     let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
-    let workers = a.workers.unwrap_or_else(report::cores).max(1);
+    if a.workers == Some(0) {
+        return Err(Failure::input(
+            "--workers 0: compare's parallel analyses need at least 1 worker (its sequential \
+             ones already run in-process)",
+        ));
+    }
+    let workers = a.workers.unwrap_or_else(report::cores);
     let facts = case_facts(&case);
     let pb = scaling::progress(4, a.quiet);
     let mut rows = Vec::new();
@@ -1047,6 +1075,13 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     }
     check_integration(&case.integration, case.blades())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
+    refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
+    if a.farm.is_some() && a.workers.is_some() {
+        return Err(Failure::input(
+            "--workers with --farm: an attached farm has the workers that were started by hand; \
+             give one of the two",
+        ));
+    }
     iceoryx_log(a.verbose);
     let workers = a.workers.unwrap_or_else(report::cores);
     if workers > floquet_shared::messages::MAX_WORKERS {

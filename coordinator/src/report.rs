@@ -389,7 +389,14 @@ pub fn human(report: &Report) -> String {
     }
     let _ = writeln!(s, "{}", integration_note(&report.integration));
     if !t.controls.is_empty() {
-        let _ = writeln!(s, "\nTrim controls");
+        if t.converged {
+            let _ = writeln!(s, "\nTrim controls");
+        } else {
+            let _ = writeln!(
+                s,
+                "\nNOT CONVERGED - controls of the last iterate (not a trim; do not use them as one)"
+            );
+        }
         let angles = report.kind == "rotor";
         for (name, v) in t.control_names.iter().zip(&t.controls) {
             if angles {

@@ -249,6 +249,12 @@ fn non_convergence_exits_3_with_history() {
     assert_eq!(o.status.code(), Some(3), "{out}\n{err}");
     assert!(err.contains("did not converge"), "{err}");
     assert!(out.contains("NOT converged"), "{out}");
+    // The controls printed are labelled as the last iterate, not a trim.
+    assert!(
+        out.contains("NOT CONVERGED - controls of the last iterate"),
+        "{out}"
+    );
+    assert!(!out.contains("\nTrim controls"), "{out}");
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
     assert_eq!(v["trim"]["converged"], false);
     assert_eq!(v["trim"]["history"].as_array().unwrap().len(), 2);
@@ -445,4 +451,39 @@ fn outputs_and_timeouts_are_checked_before_the_run() {
         "the case file was touched"
     );
     let _ = std::fs::remove_file(case);
+}
+
+/// Flags that would be silently ignored are refused, names that would garble a terminal
+/// are refused, and a failed Newton says its controls are not a trim.
+#[test]
+fn ignored_flags_and_unprintable_names_are_refused() {
+    for (args, needle) in [
+        (vec!["analyze", "duffing-ring", "--rtol", "1e-8"], "--rtol"),
+        (
+            vec![
+                "analyze",
+                "mathieu",
+                "--integrator",
+                "rk4",
+                "--atol",
+                "1e-9",
+            ],
+            "--atol",
+        ),
+        (
+            vec!["analyze", "mathieu", "--farm", "f1", "--workers", "2"],
+            "--workers with --farm",
+        ),
+        (vec!["compare", "mathieu", "--workers", "0"], "--workers 0"),
+    ] {
+        let o = floquet(&args);
+        assert_input_error(&o, &[needle]);
+    }
+    let c = temp(
+        "esc.toml",
+        "kind = \"linear\"\nname = \"a\\u001b[31mred\"\nstates = 1\n[matrix]\na0 = [[-1.0]]\n",
+    );
+    let o = floquet(&["analyze", c.to_str().unwrap()]);
+    assert_input_error(&o, &["`name`", "control characters"]);
+    let _ = std::fs::remove_file(c);
 }

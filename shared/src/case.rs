@@ -348,6 +348,21 @@ impl Ctx<'_> {
         }
     }
 
+    /// The case's `name` (printed in every report): printable text, at most 120 characters.
+    fn name(&self, name: Option<String>, default: &str) -> Result<String, CaseError> {
+        let Some(n) = name else {
+            return Ok(default.into());
+        };
+        if n.chars().any(char::is_control) || n.chars().count() > 120 || n.trim().is_empty() {
+            return Err(self.err(
+                "name",
+                "expected printable text of 1 to 120 characters (no control characters such as \
+                 newlines or terminal escapes)",
+            ));
+        }
+        Ok(n)
+    }
+
     /// `[integration]`; without `method`, the kind's default ([`default_method`]).
     fn integration(
         &self,
@@ -568,7 +583,7 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
             forcing.push((k, cos, sin));
         }
     }
-    let name = t.name.clone().unwrap_or_else(|| "linear".into());
+    let name = cx.name(t.name.clone(), "linear")?;
     let q = shift.blades();
     let sys = LinearSystem::new(name.clone(), a0, harmonics, g0, forcing, shift);
     if q > 1 {
@@ -839,7 +854,7 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     }
     let q = p.blades;
     Ok(Case {
-        name: t.name.unwrap_or_else(|| "rotor".into()),
+        name: cx.name(t.name, "rotor")?,
         kind: "rotor",
         integration: cx.integration(t.integration, q, "rotor")?,
         newton: cx.newton(t.newton)?,
@@ -899,7 +914,7 @@ fn parse_duffing(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     }
     let q = p.blades;
     Ok(Case {
-        name: t.name.unwrap_or_else(|| "duffing".into()),
+        name: cx.name(t.name, "duffing")?,
         kind: "duffing",
         integration: cx.integration(t.integration, q, "duffing")?,
         newton: cx.newton(t.newton)?,
