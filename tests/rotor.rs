@@ -206,7 +206,7 @@ fn hover_text(inflow: &str, extra: &str) -> String {
 
 fn hover_text_e(inflow: &str, extra: &str, elements: usize) -> String {
     format!(
-        "kind = \"rotor\"\n[rotor]\nblades = 3\nelements = {elements}\nblade_model = \"flap\"\naerodynamics = \"qs-linear\"\ninflow = \"{inflow}\"\n{extra}\n[flight]\nadvance_ratio = 0.0\n"
+        "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 3\nelements = {elements}\nblade_model = \"flap\"\naerodynamics = \"qs-linear\"\ninflow = \"{inflow}\"\n{extra}\n[flight]\nadvance_ratio = 0.0\n"
     )
 }
 
@@ -575,7 +575,7 @@ fn harmonics_at(mu: f64, tol: f64) {
 /// (with the inter-blade shifts p) and the equilibrium ζ0 = γc_d0/(8aω_ζ²).
 #[test]
 fn hover_lag_oracle() {
-    let text = "kind = \"rotor\"\n[rotor]\nblades = 3\nelements = 6\nblade_model = \"flap-lag\"\naerodynamics = \"qs-linear\"\ninflow = \"frozen\"\nfrozen_inflow = 0.0\nkinematics = \"small-angle\"\n[flight]\nadvance_ratio = 0.0\nweight_coefficient = 1e-12\n";
+    let text = "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 3\nelements = 6\nblade_model = \"flap-lag\"\naerodynamics = \"qs-linear\"\ninflow = \"frozen\"\nfrozen_inflow = 0.0\nkinematics = \"small-angle\"\n[flight]\nadvance_ratio = 0.0\nweight_coefficient = 1e-12\n";
     let sys = rotor(text);
     let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
     let (g, a, cd0, wz) = (5.0f64, 6.28f64, 0.0079f64, 1.14f64);
@@ -757,4 +757,40 @@ fn m94_eigenpairs_are_checked_and_clusters_reported() {
             "{z}: nearest classical cluster multiplier {near:e}"
         );
     }
+}
+
+/// The largest accepted wake (`MAX_WAKE_HARMONICS`) gives a finite right-hand side at the
+/// starting point, and one more harmonic is refused with the key named.
+#[test]
+fn the_wake_harmonics_limit_is_finite_and_enforced() {
+    use floquet_shared::case::MAX_WAKE_HARMONICS;
+    let text = |mh: usize| {
+        format!(
+            "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 2\nelements = 2\nwake_harmonics = {mh}\n"
+        )
+    };
+    let sys = rotor(&text(MAX_WAKE_HARMONICS));
+    let (x0, c0) = sys.initial_guess();
+    let n = sys.states();
+    let mut ws = sys.workspace(1);
+    let mut dx = vec![0.0; n];
+    let k = sys.trim_integrands();
+    let mut h = vec![0.0; k];
+    sys.rhs_block(
+        0.3,
+        MatRef::from_column_major_slice(&x0, n, 1),
+        MatRef::from_column_major_slice(&c0, c0.len(), 1),
+        MatMut::from_column_major_slice_mut(&mut dx, n, 1),
+        MatMut::from_column_major_slice_mut(&mut h, k, 1),
+        &mut ws,
+    );
+    assert!(
+        dx.iter().chain(&h).all(|v| v.is_finite()),
+        "non-finite rhs at Mh = {MAX_WAKE_HARMONICS}"
+    );
+    let e = parse_case(&text(MAX_WAKE_HARMONICS + 1), "t")
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("rotor.wake_harmonics"), "{e}");
 }

@@ -83,6 +83,10 @@ enum Command {
 
 #[derive(clap::Args)]
 struct ScaleArgs {
+    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
+    /// available memory).
+    #[arg(long)]
+    allow_large: bool,
     /// A case file (TOML) or a built-in case name.
     case: Option<String>,
     /// Worker counts to measure.
@@ -108,6 +112,10 @@ struct ScaleArgs {
 
 #[derive(clap::Args)]
 struct CompareArgs {
+    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
+    /// available memory).
+    #[arg(long)]
+    allow_large: bool,
     /// A case file (TOML) or a built-in case name.
     case: Option<String>,
     /// Workers of the parallel analyses (default: the available cores).
@@ -148,6 +156,10 @@ struct OrdersArgs {
 
 #[derive(clap::Args)]
 struct AccuracyArgs {
+    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
+    /// available memory).
+    #[arg(long)]
+    allow_large: bool,
     /// A case file (TOML) or a built-in case name.
     case: Option<String>,
     /// Worker processes (default: the available cores; 0 = in-process).
@@ -233,6 +245,10 @@ impl MethodArg {
 
 #[derive(clap::Args)]
 struct AnalyzeArgs {
+    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
+    /// available memory).
+    #[arg(long)]
+    allow_large: bool,
     /// A case file (TOML) or a built-in case name (see `floquet cases`);
     /// default: the built-in `duffing-ring`.
     case: Option<String>,
@@ -463,6 +479,38 @@ fn refuse_ignored_tolerances(
     Ok(())
 }
 
+/// Refuses a case whose estimated memory exceeds 8 GiB or 60 % of the available memory,
+/// before anything is allocated, unless `--allow-large`.
+fn check_size(case: &Case, allow_large: bool) -> Result<(), Failure> {
+    let need = case.memory_estimate();
+    let available = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    });
+    let limit = available.map_or(floquet_shared::case::MEMORY_LIMIT, |a| {
+        floquet_shared::case::MEMORY_LIMIT.min(a / 10 * 6)
+    });
+    if need > limit && !allow_large {
+        let gb = |b: u64| b as f64 / (1u64 << 30) as f64;
+        let keys = if case.kind == "rotor" {
+            "rotor.blades, rotor.elements or rotor.wake_harmonics"
+        } else {
+            "the number of states"
+        };
+        return Err(Failure::input(format!(
+            "{}: M = {} needs about {:.1} GiB, above the limit of {:.1} GiB (8 GiB or 60 % of \
+             the available memory); reduce {keys}, or pass --allow-large",
+            case.name,
+            case.states() + case.controls(),
+            gb(need),
+            gb(limit)
+        )));
+    }
+    Ok(())
+}
+
 fn run_failure(m: String) -> Failure {
     Failure {
         code: 1,
@@ -499,6 +547,7 @@ fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
     check_integration(&case.integration, case.blades())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
     refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
+    check_size(&case, a.allow_large)?;
     if !(2..=8).contains(&a.levels) {
         return Err(Failure::input(format!(
             "--levels {}: expected 2 to 8 levels",
@@ -582,6 +631,7 @@ fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
         return Err(Failure::input("--repeats: expected at least 1"));
     }
     let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
+    check_size(&case, a.allow_large)?;
     let theory = match a.theory {
         TheoryArg::Fast => Theory::Fast,
         TheoryArg::Classical => Theory::Classical,
@@ -732,6 +782,7 @@ fn run_compare(a: CompareArgs) -> Result<(), Failure> {
     iceoryx_log(false);
     check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
     let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
+    check_size(&case, a.allow_large)?;
     if a.workers == Some(0) {
         return Err(Failure::input(
             "--workers 0: compare's parallel analyses need at least 1 worker (its sequential \
@@ -848,7 +899,7 @@ fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     let mut rows = Vec::new();
     for (e, h) in combos {
         let text = format!(
-            "kind = \"rotor\"\nname = \"orders-q{q}-e{e}-h{h}\"\n[rotor]\nblades = {q}\nelements = {e}\nwake_harmonics = {h}\n[integration]\nmethod = \"rk4\"\nsteps_per_rev = {s}\n",
+            "kind = \"rotor\"\nname = \"orders-q{q}-e{e}-h{h}\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = {q}\nelements = {e}\nwake_harmonics = {h}\n[integration]\nmethod = \"rk4\"\nsteps_per_rev = {s}\n",
             q = a.blades,
             s = a.steps_per_rev
         );
@@ -1076,6 +1127,7 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     check_integration(&case.integration, case.blades())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
     refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
+    check_size(&case, a.allow_large)?;
     if a.farm.is_some() && a.workers.is_some() {
         return Err(Failure::input(
             "--workers with --farm: an attached farm has the workers that were started by hand; \

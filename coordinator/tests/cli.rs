@@ -487,3 +487,35 @@ fn ignored_flags_and_unprintable_names_are_refused() {
     assert_input_error(&o, &["`name`", "control characters"]);
     let _ = std::fs::remove_file(c);
 }
+
+/// Guards before work: a case beyond the memory limit is refused at once with the estimate
+/// and the keys to change; a rotor without its sections is refused unless it asks for the
+/// baseline; out-of-range values name their range compactly.
+#[test]
+fn guards_refuse_before_any_work() {
+    let big = temp(
+        "big.toml",
+        "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 60\nelements = 200\n",
+    );
+    let t = std::time::Instant::now();
+    let o = floquet(&["analyze", big.to_str().unwrap()]);
+    assert_input_error(&o, &["GiB", "rotor.elements", "--allow-large"]);
+    assert!(t.elapsed().as_secs_f64() < 5.0);
+    let bare = temp("bare.toml", "kind = \"rotor\"\n");
+    assert_input_error(
+        &floquet(&["analyze", bare.to_str().unwrap()]),
+        &["key `rotor`", "paper-baseline"],
+    );
+    for (body, needles) in [
+        ("[rotor]\nblades = 1000\n[flight]\n[blade]\n", &["rotor.blades", "1 to 64"][..]),
+        ("[rotor]\n[flight]\n[blade]\ntwist = 1e300\n", &["blade.twist", "1e300"][..]),
+        ("[rotor]\nwake_harmonics = 60\n[flight]\n[blade]\n", &["rotor.wake_harmonics", "0 to 40"][..]),
+        ("defaults = \"nope\"\n[rotor]\n", &["`defaults`", "paper-baseline"][..]),
+    ] {
+        let c = temp("bounds.toml", &format!("kind = \"rotor\"\n{body}"));
+        assert_input_error(&floquet(&["analyze", c.to_str().unwrap()]), needles);
+        let _ = std::fs::remove_file(c);
+    }
+    let _ = std::fs::remove_file(big);
+    let _ = std::fs::remove_file(bare);
+}

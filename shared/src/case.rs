@@ -83,7 +83,36 @@ impl Case {
     pub fn controls(&self) -> usize {
         with_system!(self, s => s.controls())
     }
+
+    /// The coordinator's memory for this case, estimated from its order before anything
+    /// is allocated: the forward and central batches with their results (3 M² + 3 M(N+K)
+    /// values), the Newton and stability matrices (about 6 M²), and the eigenvectors and
+    /// their workspace (about 8 N² values, complex ones counted twice). In bytes.
+    pub fn memory_estimate(&self) -> u64 {
+        let n = self.states() as u64;
+        let m = n + self.controls() as u64;
+        let k = with_system!(self, s => s.trim_integrands()) as u64;
+        8 * (3 * m * m + 3 * m * (n + k) + 6 * m * m + 8 * n * n)
+    }
 }
+
+/// The largest estimated memory a run may take without `--allow-large`: 8 GiB.
+pub const MEMORY_LIMIT: u64 = 8 << 30;
+
+/// A number as a user wrote it, short: 1e300 rather than three hundred digits.
+pub fn compact(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// The largest magnitude of a matrix coefficient of a linear case.
+pub const MAX_COEFFICIENT: f64 = 1e12;
+
+/// The largest magnitude of a scalar key that has no range of its own.
+pub const MAX_SCALAR: f64 = 1e6;
 
 // ---- file schema (private) -------------------------------------------------------------
 
@@ -191,6 +220,9 @@ struct RotorCaseToml {
     #[allow(dead_code)]
     kind: String,
     name: Option<String>,
+    /// "paper-baseline": missing [rotor], [flight] or [blade] sections take the paper's
+    /// baseline values (without it a missing section is an error).
+    defaults: Option<String>,
     rotor: Option<RotorToml>,
     flight: Option<FlightToml>,
     blade: Option<BladeToml>,
@@ -271,10 +303,17 @@ impl Ctx<'_> {
     }
 
     fn finite(&self, key: &str, v: f64) -> Result<f64, CaseError> {
-        if v.is_finite() {
+        if v.is_finite() && v.abs() <= MAX_SCALAR {
             Ok(v)
         } else {
-            Err(self.err(key, format!("expected a finite number, found {v}")))
+            Err(self.err(
+                key,
+                format!(
+                    "expected a finite number of magnitude at most {}, found {}",
+                    compact(MAX_SCALAR),
+                    compact(v)
+                ),
+            ))
         }
     }
 
@@ -283,7 +322,10 @@ impl Ctx<'_> {
         if v > 0.0 {
             Ok(v)
         } else {
-            Err(self.err(key, format!("expected a positive number, found {v}")))
+            Err(self.err(
+                key,
+                format!("expected a positive number, found {}", compact(v)),
+            ))
         }
     }
 
@@ -292,7 +334,34 @@ impl Ctx<'_> {
         if v >= 0.0 {
             Ok(v)
         } else {
-            Err(self.err(key, format!("expected a number ≥ 0, found {v}")))
+            Err(self.err(key, format!("expected a number ≥ 0, found {}", compact(v))))
+        }
+    }
+
+    /// `lo ≤ v ≤ hi` (`lo_open`: `lo < v`), the range stated in the message with its meaning.
+    fn within(
+        &self,
+        key: &str,
+        v: f64,
+        lo: f64,
+        lo_open: bool,
+        hi: f64,
+        what: &str,
+    ) -> Result<f64, CaseError> {
+        let above = if lo_open { v > lo } else { v >= lo };
+        if v.is_finite() && above && v <= hi {
+            Ok(v)
+        } else {
+            let op = if lo_open { "<" } else { "≤" };
+            Err(self.err(
+                key,
+                format!(
+                    "expected {} {op} {what} ≤ {}, found {}",
+                    compact(lo),
+                    compact(hi),
+                    compact(v)
+                ),
+            ))
         }
     }
 
@@ -311,10 +380,14 @@ impl Ctx<'_> {
                 ));
             }
             for (j, v) in r.iter().enumerate() {
-                if !v.is_finite() {
+                if !(v.is_finite() && v.abs() <= MAX_COEFFICIENT) {
                     return Err(self.err(
                         format!("{key}[{i}][{j}]"),
-                        format!("expected a finite number, found {v}"),
+                        format!(
+                            "expected a finite number of magnitude at most {}, found {}",
+                            compact(MAX_COEFFICIENT),
+                            compact(*v)
+                        ),
                     ));
                 }
             }
@@ -486,6 +559,11 @@ pub fn check_integration(
     Ok(())
 }
 
+/// The most Peters-He harmonics a rotor case may ask for: the shape functions' normalizing
+/// factorials stay finite well beyond, and at Mh = 40 one column's right-hand side already
+/// factorizes two gain matrices of order ~440 (tens of milliseconds).
+pub const MAX_WAKE_HARMONICS: usize = 40;
+
 /// The tolerance on the relative symmetry defect of a linear case.
 pub const SYMMETRY_TOLERANCE: f64 = 1e-11;
 
@@ -651,6 +729,34 @@ fn whole(
 
 fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     let t: RotorCaseToml = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+    let baseline = match t.defaults.as_deref() {
+        None => false,
+        Some("paper-baseline") => true,
+        Some(other) => {
+            return Err(cx.err(
+                "defaults",
+                format!("expected \"paper-baseline\", found \"{other}\""),
+            ))
+        }
+    };
+    if !baseline {
+        for (section, present) in [
+            ("rotor", t.rotor.is_some()),
+            ("flight", t.flight.is_some()),
+            ("blade", t.blade.is_some()),
+        ] {
+            if !present {
+                return Err(cx.err(
+                    section,
+                    format!(
+                        "section [{section}] is missing; give it, or write defaults = \
+                         \"paper-baseline\" at the top to take the paper's baseline for every \
+                         missing section (M = 430, minutes of run time)"
+                    ),
+                ));
+            }
+        }
+    }
     let mut p = RotorParams::default();
     let r = t.rotor.unwrap_or(RotorToml {
         blades: None,
@@ -665,8 +771,8 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         kinematics: None,
         hinge_offset: None,
     });
-    p.blades = whole(cx, "rotor.blades", r.blades, 1, 1000, p.blades)?;
-    p.elements = whole(cx, "rotor.elements", r.elements, 1, 1000, p.elements)?;
+    p.blades = whole(cx, "rotor.blades", r.blades, 1, 64, p.blades)?;
+    p.elements = whole(cx, "rotor.elements", r.elements, 1, 200, p.elements)?;
     p.stations = choice(
         cx,
         "rotor.stations",
@@ -720,7 +826,7 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         "rotor.wake_harmonics",
         r.wake_harmonics,
         0,
-        60,
+        MAX_WAKE_HARMONICS as i64,
         p.wake_harmonics,
     )?;
     if r.mean_inflow.is_some() && p.inflow != Inflow::PetersHe {
@@ -740,7 +846,7 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         if p.inflow != Inflow::Frozen {
             return Err(cx.err("rotor.frozen_inflow", "only goes with inflow = \"frozen\""));
         }
-        p.frozen_inflow = Some(cx.finite("rotor.frozen_inflow", v)?);
+        p.frozen_inflow = Some(cx.within("rotor.frozen_inflow", v, -1.0, false, 1.0, "λ_i")?);
     }
     let classical = p.aerodynamics == Aerodynamics::Classical;
     p.kinematics = choice(
@@ -785,21 +891,23 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
             p.advance_ratio = v;
         }
         if let Some(v) = f.weight_coefficient {
-            p.weight_coefficient = cx.positive("flight.weight_coefficient", v)?;
+            p.weight_coefficient =
+                cx.within("flight.weight_coefficient", v, 0.0, true, 0.1, "C_w")?;
         }
         if let Some(v) = f.flat_plate_area {
-            p.flat_plate_area = cx.nonneg("flight.flat_plate_area", v)?;
+            p.flat_plate_area =
+                cx.within("flight.flat_plate_area", v, 0.0, false, 1.0, "f/(πR²)")?;
         }
     }
     if let Some(b) = t.blade {
         if let Some(v) = b.lock_number {
-            p.lock_number = cx.positive("blade.lock_number", v)?;
+            p.lock_number = cx.within("blade.lock_number", v, 0.0, true, 100.0, "γ")?;
         }
         if let Some(v) = b.flap_frequency {
-            p.flap_frequency = cx.positive("blade.flap_frequency", v)?;
+            p.flap_frequency = cx.within("blade.flap_frequency", v, 0.0, true, 20.0, "P_β")?;
         }
         if let Some(v) = b.lag_frequency {
-            p.lag_frequency = cx.positive("blade.lag_frequency", v)?;
+            p.lag_frequency = cx.within("blade.lag_frequency", v, 0.0, true, 20.0, "ω_ζ")?;
         }
         if let Some(v) = b.solidity {
             cx.positive("blade.solidity", v)?;
@@ -809,13 +917,13 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
             p.solidity = v;
         }
         if let Some(v) = b.lift_slope {
-            p.lift_slope = cx.positive("blade.lift_slope", v)?;
+            p.lift_slope = cx.within("blade.lift_slope", v, 0.0, true, 10.0, "a (per rad)")?;
         }
         if let Some(v) = b.profile_drag {
-            p.profile_drag = cx.nonneg("blade.profile_drag", v)?;
+            p.profile_drag = cx.within("blade.profile_drag", v, 0.0, false, 1.0, "c_d0")?;
         }
         if let Some(v) = b.twist {
-            p.twist = cx.finite("blade.twist", v)?;
+            p.twist = cx.within("blade.twist", v, -1.0, false, 1.0, "twist (rad)")?;
         }
     }
     // Root springs must not be negative (spec 3.1): P_β² ≥ 1 + ε_S, ω_ζ² ≥ ε_S.

@@ -46,14 +46,7 @@ pub struct WorkerArgs {
     pub verbose: bool,
 }
 
-/// A number as a user wrote it, short: 1e300 rather than three hundred digits.
-pub fn compact(v: f64) -> String {
-    if v != 0.0 && !(1e-4..1e7).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
+pub use floquet_shared::case::compact;
 
 /// The longest timeout any flag accepts: 30 days.
 pub const MAX_TIMEOUT_S: f64 = 30.0 * 24.0 * 3600.0;
