@@ -507,10 +507,22 @@ fn guards_refuse_before_any_work() {
         &["key `rotor`", "paper-baseline"],
     );
     for (body, needles) in [
-        ("[rotor]\nblades = 1000\n[flight]\n[blade]\n", &["rotor.blades", "1 to 64"][..]),
-        ("[rotor]\n[flight]\n[blade]\ntwist = 1e300\n", &["blade.twist", "1e300"][..]),
-        ("[rotor]\nwake_harmonics = 60\n[flight]\n[blade]\n", &["rotor.wake_harmonics", "0 to 40"][..]),
-        ("defaults = \"nope\"\n[rotor]\n", &["`defaults`", "paper-baseline"][..]),
+        (
+            "[rotor]\nblades = 1000\n[flight]\n[blade]\n",
+            &["rotor.blades", "1 to 64"][..],
+        ),
+        (
+            "[rotor]\n[flight]\n[blade]\ntwist = 1e300\n",
+            &["blade.twist", "1e300"][..],
+        ),
+        (
+            "[rotor]\nwake_harmonics = 60\n[flight]\n[blade]\n",
+            &["rotor.wake_harmonics", "0 to 40"][..],
+        ),
+        (
+            "defaults = \"nope\"\n[rotor]\n",
+            &["`defaults`", "paper-baseline"][..],
+        ),
     ] {
         let c = temp("bounds.toml", &format!("kind = \"rotor\"\n{body}"));
         assert_input_error(&floquet(&["analyze", c.to_str().unwrap()]), needles);
