@@ -708,9 +708,11 @@ fn mean_aerodynamic_loads_equal_mean_root_loads() {
 fn m94_eigenpairs_are_checked_and_clusters_reported() {
     let sys = rotor(&case_file("paper-q3-e5-h1.toml"));
     let mut clustered = Vec::new();
+    let mut all = Vec::new();
     for theory in [Theory::Fast, Theory::Classical] {
         let sol = trim(&sys, &setup(theory, Method::Rk4, 360));
         let ms = modes(&sys, &sol);
+        all.push(ms.clone());
         for m in &ms {
             assert!(
                 m.residual <= m.residual_bound,

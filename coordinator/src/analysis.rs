@@ -3,7 +3,7 @@
 
 use floquet_shared::farm::Farm;
 use floquet_shared::shooting::{
-    solve_trim, IterationRecord, ShootingError, ShootingSetup, Theory, TrimSolution,
+    solve_trim, IterationRecord, ShootingError, ShootingSetup, TrimSolution,
 };
 use floquet_shared::stability::{condition_number, trim_modes, Mode};
 use floquet_shared::system::PeriodicSystem;
@@ -41,10 +41,7 @@ pub fn analyze<S: PeriodicSystem>(
     let (modes, order) = trim_modes(system, &trim).map_err(AnalysisError::Eigen)?;
     let labels = modes
         .iter()
-        .map(|m| {
-            let p = (setup.theory == Theory::Fast).then_some(m.phase_index);
-            system.mode_label(&m.vector, p, m.rotating_frequency)
-        })
+        .map(|m| system.mode_label(&m.vector, Some(m.phase_index), m.rotating_frequency))
         .collect();
     let jacobian_condition = condition_number(trim.jacobian.as_ref());
     let scaled_jacobian_condition = condition_number(trim.scaled_jacobian().as_ref());

@@ -108,6 +108,18 @@ pub struct ModeReport {
     pub label: Option<String>,
     /// The cluster of near-equal EFTM eigenvalues the mode belongs to, if any.
     pub cluster: Option<ClusterReport>,
+    /// The frequency per rev in the blade (rotating) and multiblade (nonrotating) frames;
+    /// `frequency` is the theory's own (nonrotating for fast, rotating for classical).
+    pub frame_frequency: FrameReport,
+}
+
+#[derive(Serialize)]
+pub struct FrameReport {
+    pub rotating: f64,
+    pub nonrotating: f64,
+    /// True when the blades are not turned copies of each other in the mode's eigenvector
+    /// (wake and stall modes, real multipliers): p and the frame split are then nominal.
+    pub nominal: bool,
 }
 
 #[derive(Serialize)]
@@ -202,6 +214,11 @@ pub fn build(
                 rotating_frequency: m.rotating_frequency,
                 phase_index: m.phase_index,
                 label: a.labels.get(i).cloned().flatten(),
+                frame_frequency: FrameReport {
+                    rotating: m.frame_frequency.rotating,
+                    nonrotating: m.frame_frequency.nonrotating,
+                    nominal: m.frame_frequency.nominal,
+                },
                 cluster: m.cluster.as_ref().map(|c| ClusterReport {
                     size: c.size,
                     spread: c.spread,
@@ -420,13 +437,20 @@ pub fn human(report: &Report) -> String {
         };
         let _ = writeln!(
             s,
-            "\nModes, least damped first ({matrix}; damping and frequency per rev, Eq. 15 with Q = {})",
+            "\nModes, least damped first ({matrix}; damping and frequency per rev, Eq. 15 with Q = {}; \
+             frequencies in the rotating blade frame and the nonrotating multiblade frame, \
+             which differ by the inter-blade phase index p)",
             st.symmetry_order
         );
+        let (re, im) = if report.theory == "classical" {
+            ("Re z", "Im z")
+        } else {
+            ("Re z̄", "Im z̄")
+        };
         let _ = writeln!(
             s,
-            "{:>4}  {:>13} {:>13}  {:>12}  {:>10}  {:>4}  {:>10}  {:>9}  mode",
-            "#", "Re z̄", "Im z̄", "damping", "frequency", "j", "condition", "residual"
+            "{:>4}  {:>13} {:>13}  {:>12}  {:>10}  {:>10}  {:>3}  {:>4}  {:>10}  {:>9}  mode",
+            "#", re, im, "damping", "f rotating", "f nonrot.", "p", "j", "condition", "residual"
         );
         // Both members of a conjugate pair are in the JSON; the table shows the member
         // with the positive frequency (and real eigenvalues), at most MAX_ROWS of them.
@@ -435,12 +459,18 @@ pub fn human(report: &Report) -> String {
         for (i, m) in shown.iter().take(MAX_ROWS).enumerate() {
             let _ = writeln!(
                 s,
-                "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+10.5}  {:>4}  {:>10.4}  {:>9.2e}{}{:<3} {}",
+                "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+10.5}  {:>+10.5}  {:>3}  {:>4}  {:>10.4}  {:>9.2e}{}{:<3} {}",
                 i + 1,
                 m.eigenvalue[0],
                 m.eigenvalue[1],
                 m.damping,
-                m.frequency,
+                m.frame_frequency.rotating,
+                m.frame_frequency.nonrotating,
+                format!(
+                    "{:+}{}",
+                    m.phase_index,
+                    if m.frame_frequency.nominal { "~" } else { "" }
+                ),
                 m.harmonic,
                 m.condition,
                 m.residual,
@@ -449,6 +479,13 @@ pub fn human(report: &Report) -> String {
                     .as_ref()
                     .map_or(String::new(), |c| format!("c{}", c.size)),
                 m.label.clone().unwrap_or_else(|| m.dominant_state.clone())
+            );
+        }
+        if st.modes.iter().any(|m| m.frame_frequency.nominal) {
+            let _ = writeln!(
+                s,
+                "   p~: the blades are not turned copies of each other in this mode (wake, stall, \
+                 real multipliers): its p and frame split are nominal"
             );
         }
         let clustered = st.modes.iter().filter(|m| m.cluster.is_some()).count();

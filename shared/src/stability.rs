@@ -88,9 +88,13 @@ pub struct Mode {
     pub harmonic: i64,
     /// Im ρ, the derivative-to-state ratio's estimate of the rotating-frame frequency.
     pub rotating_frequency: f64,
-    /// p = round(frequency − Im ρ) ∈ (−Q/2, Q/2]: the inter-blade phase index (0
-    /// collective, +1 progressive, −1 regressive) for the fast theory.
+    /// The inter-blade phase index p ∈ (−Q/2, Q/2] (0 collective, +1 progressive, −1
+    /// regressive), read off the eigenvector in both theories: blade 2 lags blade 1 by
+    /// 2πp/Q on the member with Im ρ > 0. 0 without blade symmetry.
     pub phase_index: i64,
+    /// The frequency in both frames (per rev), whichever frame the theory's own
+    /// `frequency` is in: nonrotating = rotating + p on the member with positive frequency.
+    pub frame_frequency: FrameFrequency,
     /// Eq. (34).
     pub condition: f64,
     /// Eq. (35).
@@ -108,16 +112,61 @@ pub struct Mode {
     pub cluster: Option<Cluster>,
 }
 
+/// A mode's frequency in the blade (rotating) and the multiblade (nonrotating) frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameFrequency {
+    pub rotating: f64,
+    pub nonrotating: f64,
+    /// The eigenvector's blades are not turned copies of each other at the dominant state
+    /// (wake and stall modes, real multipliers of odd-Q rotors): p and the frame split are
+    /// then nominal.
+    pub nominal: bool,
+}
+
+/// p from the eigenvector's blade-to-blade phase at its dominant state `d` (within blade
+/// 1 and blade 2), on the member with Im ρ ≥ 0 (`rot` is Im ρ), and whether that reading is
+/// only nominal: blade 2's component must be blade 1's turned by a multiple of 2π/Q (size
+/// within a factor 2, phase within a quarter of the spacing), as in a symmetric blade mode.
+/// Moved here from the rotor's labels, where it was checked against the fast theory's p on
+/// the M = 94 and Q = 4 rotors.
+fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64, bool) {
+    let q = blades.blades() as i64;
+    let nb = blades.states_per_blade();
+    if q < 2 || nb == 0 || d >= q as usize * nb {
+        return (0, q >= 2);
+    }
+    let loc = d % nb;
+    if x[loc].norm() == 0.0 {
+        return (0, true);
+    }
+    let r = x[nb + loc] / x[loc];
+    let turns = r.arg() * q as f64 / (2.0 * PI);
+    let k = turns.round();
+    // Forward flight makes the blades' amplitudes at ψ = 0 differ (flap modes of the M = 94
+    // rotor: up to a factor 1.4), so the test asks for a turned copy only roughly.
+    let nominal = !(0.5..=2.0).contains(&r.norm()) || (turns - k).abs() > 0.25;
+    let k = k as i64;
+    let k = if rot >= 0.0 || !rot.is_finite() {
+        -k
+    } else {
+        k
+    };
+    let k = k.rem_euclid(q);
+    (if 2 * k > q { k - q } else { k }, nominal)
+}
+
 /// Modes of the EFTM `f` of a system with symmetry order `q` (1 for the classical FTM).
 ///
-/// `a0` is A(0) = ∂F/∂x on the periodic orbit at ψ = 0, and `candidates` the states
-/// allowed as dominant components when resolving the frequency's integer multiple.
-/// Sorted least damped first.
+/// `a0` is A(0) = ∂F/∂x on the periodic orbit at ψ = 0, `candidates` the states allowed as
+/// dominant components when resolving the frequency's integer multiple, and `blades` the
+/// system's blade layout (its own symmetry, whatever the theory), from which the
+/// inter-blade phase index p is read off the eigenvector. Sorted least damped first.
 pub fn floquet_modes(
     f: MatRef<'_, f64>,
     q: usize,
     a0: MatRef<'_, f64>,
     candidates: &[usize],
+    blades: &BladeShift,
 ) -> Result<Vec<Mode>, String> {
     let n = f.nrows();
     let ep = eigenpairs(f)?;
@@ -162,17 +211,21 @@ pub fn floquet_modes(
             multiplier *= z;
         }
         let frequency = principal + harmonic as f64 * qf;
-        // p of the conjugate member with Im ρ > 0, so both members share it.
-        let phase_index = if rot.is_finite() {
-            let p = (frequency - rot).round() as i64;
-            if rot < 0.0 {
-                -p
-            } else {
-                p
-            }
+        let (phase_index, nominal) = blade_phase_index(&x, d, blades, rot);
+        // The theory's frequency is in the nonrotating (multiblade) frame for the fast
+        // EFTM and in the rotating (blade) frame for the classical FTM; the other frame
+        // differs by p, on the member with positive frequency (the conjugate mirrors it).
+        let sign = if frequency < 0.0 { -1.0 } else { 1.0 };
+        let p = sign * phase_index as f64;
+        let (rotating, nonrotating) = if q > 1 {
+            (frequency - p, frequency)
         } else {
-            0
+            (frequency, frequency + p)
         };
+        // The fast theory can check p: the rotating frequency it implies must be the one the
+        // derivative rule estimates (Im ρ), within half a harmonic.
+        let nominal =
+            nominal || (q > 1 && rot.is_finite() && (rotating - sign * rot.abs()).abs() > 0.5);
         modes.push(Mode {
             eigenvalue: z,
             multiplier,
@@ -182,6 +235,11 @@ pub fn floquet_modes(
             harmonic,
             rotating_frequency: rot,
             phase_index,
+            frame_frequency: FrameFrequency {
+                rotating,
+                nonrotating,
+                nominal,
+            },
             condition,
             residual,
             residual_bound: bound / z.norm().max(f64::MIN_POSITIVE),
@@ -214,7 +272,13 @@ pub fn trim_modes<S: crate::system::PeriodicSystem>(
         Theory::Classical => (trim.phi11(), 1),
     };
     let a0 = crate::system::linearize(system, 0.0, trim.initial_state(), trim.controls());
-    let modes = floquet_modes(f.as_ref(), order, a0.as_ref(), &system.frequency_states())?;
+    let modes = floquet_modes(
+        f.as_ref(),
+        order,
+        a0.as_ref(),
+        &system.frequency_states(),
+        system.symmetry(),
+    )?;
     Ok((modes, order))
 }
 
@@ -277,8 +341,14 @@ mod tests {
         // [[a, b], [0, d]]: κ(a) = sqrt(1 + (b/(a-d))²) (Wilkinson).
         let (a, b, d) = (0.9, 3.0, 0.4);
         let m = faer::mat![[a, b], [0.0, d]];
-        let modes =
-            floquet_modes(m.as_ref(), 1, Mat::<f64>::zeros(2, 2).as_ref(), &[0, 1]).unwrap();
+        let modes = floquet_modes(
+            m.as_ref(),
+            1,
+            Mat::<f64>::zeros(2, 2).as_ref(),
+            &[0, 1],
+            &BladeShift::identity(2),
+        )
+        .unwrap();
         let expect = (1.0 + (b / (a - d)).powi(2)).sqrt();
         for md in &modes {
             assert!(
@@ -290,8 +360,14 @@ mod tests {
         }
         // A normal (symmetric) matrix: condition 1.
         let s = faer::mat![[2.0, 1.0], [1.0, 3.0]];
-        let modes =
-            floquet_modes(s.as_ref(), 1, Mat::<f64>::zeros(2, 2).as_ref(), &[0, 1]).unwrap();
+        let modes = floquet_modes(
+            s.as_ref(),
+            1,
+            Mat::<f64>::zeros(2, 2).as_ref(),
+            &[0, 1],
+            &BladeShift::identity(2),
+        )
+        .unwrap();
         for md in &modes {
             assert!((md.condition - 1.0).abs() < 1e-13);
         }

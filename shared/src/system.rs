@@ -63,9 +63,9 @@ pub trait PeriodicSystem: Send + Sync {
             .collect()
     }
 
-    /// A physical name for a mode from its (unit) eigenvector, the frequency rule's
-    /// inter-blade phase index (fast theory; None for the classical FTM) and Im ρ, where
-    /// the system can tell.
+    /// A physical name for a mode from its (unit) eigenvector, its inter-blade phase index
+    /// (read off the eigenvector in both theories; None where unknown) and Im ρ, where the
+    /// system can tell.
     fn mode_label(
         &self,
         _vector: &[faer::c64],

@@ -741,7 +741,7 @@ impl PeriodicSystem for Rotor {
         &self,
         v: &[faer::c64],
         p: Option<i64>,
-        rotating_frequency: f64,
+        _rotating_frequency: f64,
     ) -> Option<String> {
         let disp = self.frequency_states();
         let (mut best, mut best_i) = (0.0, 0);
@@ -774,26 +774,9 @@ impl PeriodicSystem for Rotor {
         }
         let dof = if best_i % self.nb == 0 { "flap" } else { "lag" };
         let q = self.p.blades as i64;
-        // Classical theory: the frequency rule cannot tell p (it resolves the fixed-frame
-        // frequency to the rotating one), but the eigenvector's blade-to-blade phase can:
-        // blade 2 lags blade 1 by 2πp/Q on the member with Im ρ > 0 (checked against the
-        // fast theory's p on the M = 94 and Q = 4 rotors).
-        let p = match p {
-            Some(p) => p,
-            None if q > 1 => {
-                let loc = best_i % self.nb;
-                let r = v[self.nb + loc] / v[loc];
-                let k = (r.arg() * q as f64 / (2.0 * PI)).round() as i64;
-                let k = if rotating_frequency >= 0.0 { -k } else { k };
-                let k = k.rem_euclid(q);
-                if 2 * k > q {
-                    k - q
-                } else {
-                    k
-                }
-            }
-            None => 0,
-        };
+        // p comes from the eigenvector's blade-to-blade phase (stability::floquet_modes),
+        // the same in both theories.
+        let p = p.unwrap_or(0);
         let kind = match p {
             0 => "collective".to_string(),
             1 => "progressive".to_string(),
