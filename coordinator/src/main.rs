@@ -511,6 +511,49 @@ fn check_size(case: &Case, allow_large: bool) -> Result<(), Failure> {
     Ok(())
 }
 
+/// RK4's step against the case's fastest time scale, estimated by the spectral radius of
+/// A(0) = ∂F/∂x at the starting point: above RK4's stability bound (h|λ| > 2.78, the
+/// real-axis limit) the run is refused; above 1 it would run, inaccurately, so a warning
+/// goes to stderr. Adaptive methods choose their own steps.
+fn check_fixed_step(case: &Case) -> Result<(), Failure> {
+    if case.integration.method.is_adaptive() {
+        return Ok(());
+    }
+    let (radius, n) = with_system!(case, sys => {
+        let (x0, c0) = sys.initial_guess();
+        let a = floquet_shared::system::linearize(sys, 0.0, &x0, &c0);
+        let r = a
+            .eigenvalues()
+            .map(|v| v.iter().map(|z| z.norm()).fold(0.0, f64::max))
+            .unwrap_or(0.0);
+        (r, sys.states())
+    });
+    if !(radius.is_finite() && radius > 0.0) || n == 0 {
+        return Ok(());
+    }
+    let spr = case.integration.steps_per_rev;
+    let h = 2.0 * std::f64::consts::PI / spr as f64;
+    let hl = h * radius;
+    // The smallest multiple of Q with h|λ| ≤ 1.
+    let q = case.blades();
+    let need = ((2.0 * std::f64::consts::PI * radius).ceil() as usize).div_ceil(q) * q;
+    if hl > 2.78 {
+        return Err(Failure::input(format!(
+            "--steps-per-rev {spr}: RK4 is unstable for this case: its fastest time scale at \
+             the start has |λ| = {radius:.3e} per rad, so h|λ| = {hl:.2} exceeds RK4's bound \
+             2.78; use at least {need} steps per rev (h|λ| ≤ 1) or --integrator dp45"
+        )));
+    }
+    if hl > 1.0 {
+        eprintln!(
+            "warning: RK4 at {spr} steps/rev takes h|λ| = {hl:.2} on the fastest time scale \
+             (|λ| = {radius:.3e} per rad): expect poor accuracy; {need} steps/rev give h|λ| ≤ 1 \
+             (`floquet accuracy` measures it)"
+        );
+    }
+    Ok(())
+}
+
 fn run_failure(m: String) -> Failure {
     Failure {
         code: 1,
@@ -548,6 +591,7 @@ fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
     refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
     check_size(&case, a.allow_large)?;
+    check_fixed_step(&case)?;
     if !(2..=8).contains(&a.levels) {
         return Err(Failure::input(format!(
             "--levels {}: expected 2 to 8 levels",
@@ -1128,12 +1172,20 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
     refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
     check_size(&case, a.allow_large)?;
+    if let Some(f) = &a.farm {
+        if !floquet_shared::messages::valid_farm_name(f) {
+            return Err(Failure::input(format!(
+                "--farm {f}: expected letters, digits and '-' (at most 64)"
+            )));
+        }
+    }
     if a.farm.is_some() && a.workers.is_some() {
         return Err(Failure::input(
             "--workers with --farm: an attached farm has the workers that were started by hand; \
              give one of the two",
         ));
     }
+    check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
     let workers = a.workers.unwrap_or_else(report::cores);
     if workers > floquet_shared::messages::MAX_WORKERS {

@@ -531,3 +531,44 @@ fn guards_refuse_before_any_work() {
     let _ = std::fs::remove_file(big);
     let _ = std::fs::remove_file(bare);
 }
+
+/// RK4 against the case's fastest time scale: beyond its stability bound the run is
+/// refused with the step count it needs; a coarse but stable step runs with a warning.
+#[test]
+fn rk4_steps_are_checked_against_the_fastest_time_scale() {
+    let c = temp(
+        "fast.toml",
+        "kind = \"linear\"\nstates = 1\n[matrix]\na0 = [[-500.0]]\n[integration]\nmethod = \"rk4\"\n",
+    );
+    let o = floquet(&["analyze", c.to_str().unwrap(), "--workers", "0"]);
+    assert_input_error(&o, &["RK4 is unstable", "3142 steps per rev", "dp45"]);
+    let o = floquet(&[
+        "analyze",
+        "mathieu",
+        "--integrator",
+        "rk4",
+        "--steps-per-rev",
+        "3",
+        "--workers",
+        "0",
+        "--quiet",
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(err.contains("warning: RK4 at 3 steps/rev"), "{err}");
+    // The same case at its default (adaptive) integrator needs no warning.
+    let o = floquet(&[
+        "analyze",
+        c.to_str().unwrap(),
+        "--integrator",
+        "dp45",
+        "--workers",
+        "0",
+    ]);
+    let (out, err) = text(&o);
+    assert!(
+        o.status.success() && !err.contains("warning"),
+        "{out}\n{err}"
+    );
+    let _ = std::fs::remove_file(c);
+}

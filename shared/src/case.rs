@@ -298,7 +298,11 @@ impl Ctx<'_> {
                 .replace("expected i64", "expected a whole number")
                 .replace("expected f64", "expected a number")
                 .replace("expected a sequence", "expected an array")
-                .replace("expected a string", "expected a quoted string"),
+                .replace("expected a string", "expected a quoted string")
+                .replace(
+                    "as i128, expected any valid TOML value",
+                    "too large for a whole number (at most 9223372036854775807)",
+                ),
         }
     }
 
@@ -572,13 +576,18 @@ pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
     let cx = Ctx { origin };
     let table: toml::Table = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
     let kind = match table.get("kind") {
-        None => return Err(cx.err("kind", "missing; expected \"linear\" or \"duffing\"")),
+        None => {
+            return Err(cx.err(
+                "kind",
+                "missing; expected \"linear\", \"duffing\" or \"rotor\"",
+            ))
+        }
         Some(toml::Value::String(s)) => s.clone(),
         Some(v) => {
             return Err(cx.err(
                 "kind",
                 format!(
-                    "expected a string (\"linear\" or \"duffing\"), found {}",
+                    "expected a string (\"linear\", \"duffing\" or \"rotor\"), found {}",
                     v.type_str()
                 ),
             ))
@@ -630,6 +639,18 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     for (i, h) in t.matrix.harmonic.iter().enumerate() {
         let key = format!("matrix.harmonic[{i}]");
         let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
+        if harmonics.iter().any(|o: &Harmonic| o.k == k) {
+            return Err(cx.err(
+                format!("{key}.k"),
+                format!("harmonic k = {k} is given twice; expected each k once (add the terms)"),
+            ));
+        }
+        if h.cos.is_none() && h.sin.is_none() {
+            return Err(cx.err(
+                key,
+                "has neither `cos` nor `sin`; expected at least one (a missing one is zero)",
+            ));
+        }
         let zero = || Mat::<f64>::zeros(n, n);
         let cos = match &h.cos {
             Some(m) => cx.matrix(&format!("{key}.cos"), m, n)?,
@@ -650,6 +671,20 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         for (i, h) in f.harmonic.iter().enumerate() {
             let key = format!("forcing.harmonic[{i}]");
             let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
+            if forcing.iter().any(|o: &(u32, Vec<f64>, Vec<f64>)| o.0 == k) {
+                return Err(cx.err(
+                    format!("{key}.k"),
+                    format!(
+                        "harmonic k = {k} is given twice; expected each k once (add the terms)"
+                    ),
+                ));
+            }
+            if h.cos.is_none() && h.sin.is_none() {
+                return Err(cx.err(
+                    key,
+                    "has neither `cos` nor `sin`; expected at least one (a missing one is zero)",
+                ));
+            }
             let cos = match &h.cos {
                 Some(v) => cx.vector(&format!("{key}.cos"), v, n)?,
                 None => vec![0.0; n],
@@ -1173,5 +1208,34 @@ a0 = [[-1.0, 0.0], [0.0, -1.5]]
         assert!(s.contains("`symmetry`") && s.contains("3.333e-1"), "{s}");
         // The same with equal blades holds.
         assert!(parse_case(&text.replace("-1.5", "-1.0"), "ok.toml").is_ok());
+    }
+
+    #[test]
+    fn ambiguous_harmonics_and_huge_numbers_are_refused() {
+        let h = "[[matrix.harmonic]]\nk = 2\ncos = [[0.0, 0.0], [0.4, 0.0]]\n";
+        let s = err(&format!("{GOOD}{h}{h}"));
+        assert!(
+            s.contains("`matrix.harmonic[1].k`") && s.contains("twice"),
+            "{s}"
+        );
+        let s = err(&format!("{GOOD}[[matrix.harmonic]]\nk = 1\n"));
+        assert!(
+            s.contains("`matrix.harmonic[0]`") && s.contains("neither"),
+            "{s}"
+        );
+        let f = "[[forcing.harmonic]]\nk = 1\ncos = [0.0, 1.0]\n";
+        let s = err(&format!("{GOOD}{f}{f}"));
+        assert!(s.contains("`forcing.harmonic[1].k`"), "{s}");
+        let s = err("kind = \"duffing\"\n[duffing]\nblades = 99999999999999999999999\n");
+        assert!(
+            s.contains("too large for a whole number") && !s.contains("i128"),
+            "{s}"
+        );
+        let s = err("states = 1\n");
+        assert!(s.contains("\"rotor\""), "{s}");
+        let s = err(&format!(
+            "{GOOD}[[matrix.harmonic]]\nk = 1\ncos = [[1e300, 0.0], [0.0, 0.0]]\n"
+        ));
+        assert!(s.contains("1e300") && s.contains("1e12"), "{s}");
     }
 }
