@@ -1122,7 +1122,17 @@ fn run_bench_ipc(b: BenchIpcArgs) -> Result<(), Failure> {
 fn run_worker(w: floquet_worker::WorkerArgs) -> Result<(), Failure> {
     w.set_log_level();
     let opts = w.options().map_err(Failure::input)?;
-    floquet_worker::run(&opts).map_err(|e| Failure::input(format!("worker: {e}")))
+    match floquet_worker::run(&opts) {
+        Ok(floquet_worker::Ending::Finished) => Ok(()),
+        Ok(floquet_worker::Ending::Interrupted) => Err(Failure {
+            code: 130,
+            message: "worker: interrupted".into(),
+        }),
+        Err(e) => Err(Failure {
+            code: 1,
+            message: format!("worker: {e}"),
+        }),
+    }
 }
 
 /// Reads CASE as a file if one exists there, else as a built-in name; returns the case

@@ -180,7 +180,10 @@ impl ShmFarm {
             .publisher_builder()
             .initial_max_slice_len(case_text.len().max(1))
             .create()
-            .map_err(|e| format!("case publisher: {e:?}"))?;
+            .map_err(|e| match msg::other_coordinator(&name) {
+                Some(p) => format!("farm {name} is in use by the coordinator with pid {p}"),
+                None => format!("case publisher: {e:?}"),
+            })?;
         let results_svc = msg::results_service(&node)?;
         let results = results_svc
             .subscriber_builder()

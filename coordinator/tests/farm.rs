@@ -46,7 +46,11 @@ fn run_json(args: &[&str], tag: &str) -> (Output, serde_json::Value) {
 
 /// Files of farm prefixes `fq_r<pid>-…` still on disk.
 fn farm_files_of(pid: u32) -> Vec<String> {
-    let prefix = format!("fq_r{pid}-");
+    files_with_prefix(&format!("fq_r{pid}-"))
+}
+
+/// Files whose name starts with `prefix` under /dev/shm and iceoryx2's root.
+fn files_with_prefix(prefix: &str) -> Vec<String> {
     let mut out = Vec::new();
     let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
     while let Some(d) = stack.pop() {
@@ -56,7 +60,7 @@ fn farm_files_of(pid: u32) -> Vec<String> {
         for e in rd.flatten() {
             if e.path().is_dir() {
                 stack.push(e.path());
-            } else if e.file_name().to_string_lossy().starts_with(&prefix) {
+            } else if e.file_name().to_string_lossy().starts_with(prefix) {
                 out.push(e.path().display().to_string());
             }
         }
@@ -461,4 +465,56 @@ fn attaching_to_an_empty_farm_fails_clearly() {
         "{err}"
     );
     let _ = case_path("mathieu.toml");
+}
+
+/// A hand-started worker cleans up in every ending: no case within --case-timeout (exit
+/// 1), SIGINT (exit 130), SIGTERM (exit 130); none of its farm's files remain. A bad farm
+/// name is a usage error (exit 2) for the worker and the coordinator alike.
+#[test]
+fn hand_started_workers_clean_up_in_every_ending() {
+    let farm = format!("endings{}", std::process::id());
+    let prefix = format!("fq_{farm}_");
+    let o = Command::new(bin())
+        .args(["worker", "--farm", &farm, "--case-timeout", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--case-timeout"));
+    assert!(
+        files_with_prefix(&prefix).is_empty(),
+        "{:?}",
+        files_with_prefix(&prefix)
+    );
+    for sig in ["-INT", "-TERM"] {
+        let mut w = Command::new(bin())
+            .args(["worker", "--farm", &farm, "--case-timeout", "60"])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let t = Instant::now();
+        while files_with_prefix(&prefix).is_empty() && t.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(200));
+        signal(w.id(), sig);
+        let status = w.wait().unwrap();
+        assert_eq!(status.code(), Some(130), "{sig}");
+        assert!(
+            files_with_prefix(&prefix).is_empty(),
+            "{sig}: {:?}",
+            files_with_prefix(&prefix)
+        );
+    }
+    for args in [
+        &["worker", "--farm", "bad name"][..],
+        &["analyze", "mathieu", "--farm", "bad name"][..],
+    ] {
+        let o = Command::new(bin()).args(args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+    }
 }

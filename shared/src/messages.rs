@@ -269,6 +269,27 @@ pub fn alive_nodes(farm: &str) -> usize {
     n
 }
 
+/// The process id of a live coordinator of the farm other than this process, if any.
+pub fn other_coordinator(farm: &str) -> Option<u64> {
+    use iceoryx2::node::NodeView;
+    let me = std::process::id() as u64;
+    let mut found = None;
+    let _ = Node::<Ipc>::list(&config(farm), |state| {
+        if let NodeState::Alive(v) = &state {
+            let is_coordinator = v
+                .details()
+                .as_ref()
+                .is_some_and(|d| d.name().as_str() == "floquet-coordinator");
+            let pid = v.id().pid::<Ipc>().map(|p| p.value() as u64).ok();
+            if is_coordinator && pid.is_some_and(|p| p != me) {
+                found = pid;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    found
+}
+
 /// Worker nodes of the farm whose process still runs (hand-started workers waiting).
 pub fn alive_worker_nodes(farm: &str) -> usize {
     use iceoryx2::node::NodeView;

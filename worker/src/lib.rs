@@ -76,6 +76,12 @@ pub fn timeout(flag: &str, seconds: f64, allow_zero: bool) -> Result<Duration, S
 impl WorkerArgs {
     /// The options, or a message naming the flag that is out of range.
     pub fn options(&self) -> Result<WorkerOptions, String> {
+        if !msg::valid_farm_name(&self.farm) {
+            return Err(format!(
+                "--farm {}: expected letters, digits and '-' (at most 64)",
+                self.farm
+            ));
+        }
         Ok(WorkerOptions {
             farm: self.farm.clone(),
             watch_stdin: self.watch_stdin,
@@ -107,8 +113,27 @@ fn pid_alive(pid: u64) -> bool {
     std::path::Path::new(&format!("/proc/{pid}")).exists()
 }
 
-/// Serves one coordinator session on farm `opts.farm`.
-pub fn run(opts: &WorkerOptions) -> Result<(), WorkerError> {
+/// How a worker's session ended without an error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ending {
+    /// The coordinator finished (or went away, or closed the worker's stdin).
+    Finished,
+    /// SIGINT or SIGTERM (iceoryx2's signal handling): exit 130.
+    Interrupted,
+}
+
+/// Serves one coordinator session on farm `opts.farm`; afterwards, if no other process of
+/// the farm is alive, removes the farm's files (iceoryx2 leaves its shared management
+/// segment behind when the last node of a prefix goes), whatever the ending.
+pub fn run(opts: &WorkerOptions) -> Result<Ending, WorkerError> {
+    let r = serve_farm(opts);
+    if msg::valid_farm_name(&opts.farm) && msg::alive_nodes(&opts.farm) == 0 {
+        msg::remove_farm_files(&opts.farm);
+    }
+    r
+}
+
+fn serve_farm(opts: &WorkerOptions) -> Result<Ending, WorkerError> {
     if !msg::valid_farm_name(&opts.farm) {
         return Err(WorkerError(format!(
             "--farm {}: expected letters, digits and '-' (at most 64)",
@@ -145,7 +170,7 @@ pub fn run(opts: &WorkerOptions) -> Result<(), WorkerError> {
     let started = Instant::now();
     let (header, text) = loop {
         if stop.load(Ordering::SeqCst) {
-            return Ok(());
+            return Ok(Ending::Finished);
         }
         match case_sub.receive() {
             Ok(Some(s)) => break (*s.user_header(), s.payload().to_vec()),
@@ -154,12 +179,13 @@ pub fn run(opts: &WorkerOptions) -> Result<(), WorkerError> {
         }
         if started.elapsed() > opts.case_timeout {
             return Err(WorkerError(format!(
-                "no case arrived on farm {} within {:?}",
-                opts.farm, opts.case_timeout
+                "no case arrived on farm {} within {} s (--case-timeout)",
+                opts.farm,
+                opts.case_timeout.as_secs_f64()
             )));
         }
         if node.wait(Duration::from_millis(20)).is_err() {
-            return Ok(()); // termination requested
+            return Ok(Ending::Interrupted);
         }
     };
     let publisher = results_svc
@@ -218,7 +244,7 @@ struct Session<'a> {
 }
 
 impl Session<'_> {
-    fn serve<S: PeriodicSystem>(&self, sys: &S) -> Result<(), WorkerError> {
+    fn serve<S: PeriodicSystem>(&self, sys: &S) -> Result<Ending, WorkerError> {
         let e = |m: String| WorkerError(m);
         let task_svc = msg::task_service(self.node, self.pid).map_err(e)?;
         let tasks = task_svc
@@ -250,7 +276,7 @@ impl Session<'_> {
 
         loop {
             if self.stop.load(Ordering::SeqCst) || !pid_alive(self.header.coordinator_pid) {
-                return Ok(());
+                return Ok(Ending::Finished);
             }
             match waitset.wait_and_process_once_with_timeout(
                 |_| {
@@ -260,7 +286,7 @@ impl Session<'_> {
                 Duration::from_millis(200),
             ) {
                 Ok(WaitSetRunResult::TerminationRequest) | Ok(WaitSetRunResult::Interrupt) => {
-                    return Ok(())
+                    return Ok(Ending::Interrupted)
                 }
                 Ok(_) => {}
                 Err(x) => return Err(WorkerError(format!("wait: {x:?}"))),
@@ -276,7 +302,7 @@ impl Session<'_> {
                     continue;
                 }
                 if h.kind == msg::TASK_SHUTDOWN {
-                    return Ok(());
+                    return Ok(Ending::Finished);
                 }
                 let payload = sample.payload();
                 let (gl, cnt) = (h.grid_len as usize, h.count as usize);

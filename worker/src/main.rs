@@ -27,10 +27,11 @@ fn main() -> ExitCode {
         }
     };
     match floquet_worker::run(&opts) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(floquet_worker::Ending::Finished) => ExitCode::SUCCESS,
+        Ok(floquet_worker::Ending::Interrupted) => ExitCode::from(130),
         Err(e) => {
             eprintln!("floquet-worker: {e}");
-            ExitCode::from(2)
+            ExitCode::from(1)
         }
     }
 }
