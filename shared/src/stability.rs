@@ -118,8 +118,8 @@ pub struct FrameFrequency {
     pub rotating: f64,
     pub nonrotating: f64,
     /// The eigenvector's blades are not turned copies of each other at the dominant state
-    /// (wake and stall modes, real multipliers of odd-Q rotors): p and the frame split are
-    /// then nominal.
+    /// (stall modes, real multipliers of odd-Q rotors), or its shared states reach half the
+    /// dominant one (wake modes): p and the frame split are then nominal.
     pub nominal: bool,
 }
 
@@ -212,6 +212,14 @@ pub fn floquet_modes(
         }
         let frequency = principal + harmonic as f64 * qf;
         let (phase_index, nominal) = blade_phase_index(&x, d, blades, rot);
+        // Shared (nonrotating) states as large as half the largest frequency state (the
+        // wake of a rotor): the blades only follow, and p says little about the mode.
+        let in_blades = blades.blades() * blades.states_per_blade();
+        let shared_max = x[in_blades.min(n)..]
+            .iter()
+            .map(|v| v.norm())
+            .fold(0.0, f64::max);
+        let nominal = nominal || (blades.blades() > 1 && shared_max >= 0.5 * x[d].norm());
         // The theory's frequency is in the nonrotating (multiblade) frame for the fast
         // EFTM and in the rotating (blade) frame for the classical FTM; the other frame
         // differs by p, on the member with positive frequency (the conjugate mirrors it).
