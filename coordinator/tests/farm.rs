@@ -196,7 +196,7 @@ fn adaptive_results_do_not_depend_on_the_worker_count() {
         (
             "rotor",
             &[rotor.as_str(), "--rtol", "1e-7"],
-            &["0", "2", "3"],
+            &["0", "1", "2", "3"],
         ),
     ];
     for method in ["dp45", "dop853"] {
