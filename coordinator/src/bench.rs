@@ -2,7 +2,7 @@
 //! A batch of M + 1 columns of M values goes to the workers and comes back unchanged
 //! (`TASK_ECHO`: no integration), against a plain in-process copy of the same bytes.
 
-use crate::shm_farm::{FarmOptions, ShmFarm};
+use floquet_farm::{FarmOptions, ShmFarm};
 use floquet_shared::columns::ColumnBatch;
 use serde::Serialize;
 use std::time::{Duration, Instant};

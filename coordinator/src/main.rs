@@ -24,7 +24,6 @@ mod builtin;
 mod output;
 mod report;
 mod scaling;
-mod shm_farm;
 
 use analysis::{analyze, AnalysisError};
 use clap::{Parser, Subcommand, ValueEnum};
@@ -431,8 +430,8 @@ fn bench_setup(case: &Case, theory: Theory) -> ShootingSetup {
     }
 }
 
-fn farm_opts(workers: usize) -> shm_farm::FarmOptions {
-    shm_farm::FarmOptions {
+fn farm_opts(workers: usize) -> floquet_farm::FarmOptions {
+    floquet_farm::FarmOptions {
         workers,
         attach: None,
         chunk_timeout: std::time::Duration::from_secs(3600),
@@ -628,8 +627,8 @@ fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
         } else {
             let opts = farm_opts(workers);
             Box::new(
-                shm_farm::ShmFarm::for_system(&opts, &text, sys, &finest)
-                    .map_err(|m| Failure { code: if m == shm_farm::INTERRUPTED { 130 } else { 1 }, message: format!("worker farm: {m}") })?,
+                floquet_farm::ShmFarm::for_system(&opts, &text, sys, &finest)
+                    .map_err(|m| Failure { code: if m == floquet_farm::INTERRUPTED { 130 } else { 1 }, message: format!("worker farm: {m}") })?,
             )
         };
         accuracy::run(sys, farm.as_mut(), &setup, a.levels, a.target, &mut |l| {
@@ -665,7 +664,7 @@ fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
     if a.workers.is_empty()
         || a.workers
             .iter()
-            .any(|&w| w == 0 || w > floquet_shared::messages::MAX_WORKERS)
+            .any(|&w| w == 0 || w > floquet_farm::messages::MAX_WORKERS)
     {
         return Err(Failure::input(
             "--workers: expected a list of worker counts from 1 to 64",
@@ -1100,7 +1099,7 @@ fn run_info(i: InfoArgs) -> Result<(), Failure> {
 fn run_bench_ipc(b: BenchIpcArgs) -> Result<(), Failure> {
     iceoryx_log(false);
     check_outputs(None, &[("--json", b.json.as_ref())])?;
-    if b.workers == 0 || b.workers > floquet_shared::messages::MAX_WORKERS || b.repeats == 0 {
+    if b.workers == 0 || b.workers > floquet_farm::messages::MAX_WORKERS || b.repeats == 0 {
         return Err(Failure::input(
             "bench-ipc: --workers must be 1..=64 and --repeats at least 1",
         ));
@@ -1183,7 +1182,7 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
     check_size(&case, a.allow_large)?;
     if let Some(f) = &a.farm {
-        if !floquet_shared::messages::valid_farm_name(f) {
+        if !floquet_farm::messages::valid_farm_name(f) {
             return Err(Failure::input(format!(
                 "--farm {f}: expected letters, digits and '-' (at most 64)"
             )));
@@ -1198,10 +1197,10 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
     let workers = a.workers.unwrap_or_else(report::cores);
-    if workers > floquet_shared::messages::MAX_WORKERS {
+    if workers > floquet_farm::messages::MAX_WORKERS {
         return Err(Failure::input(format!(
             "--workers {workers}: at most {} workers",
-            floquet_shared::messages::MAX_WORKERS
+            floquet_farm::messages::MAX_WORKERS
         )));
     }
     let chunk_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
@@ -1211,7 +1210,7 @@ fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let farm = if workers == 0 && a.farm.is_none() {
         None
     } else {
-        Some(shm_farm::FarmOptions {
+        Some(floquet_farm::FarmOptions {
             workers,
             attach: a.farm.clone(),
             chunk_timeout,
@@ -1244,7 +1243,7 @@ struct Run<'a> {
     case: &'a Case,
     text: &'a str,
     setup: &'a ShootingSetup,
-    farm: Option<shm_farm::FarmOptions>,
+    farm: Option<floquet_farm::FarmOptions>,
     progress: bool,
     json: Option<&'a Path>,
     wall: Instant,
@@ -1255,12 +1254,20 @@ impl Run<'_> {
         let mut farm: Box<dyn Farm + '_> = match &self.farm {
             None => Box::new(SequentialFarm::new(sys)),
             Some(opts) => {
-                let f =
-                    shm_farm::ShmFarm::for_system(opts, self.text, sys, &self.setup.integration)
-                        .map_err(|m| Failure {
-                            code: if m == shm_farm::INTERRUPTED { 130 } else { 1 },
-                            message: format!("worker farm: {m}"),
-                        })?;
+                let f = floquet_farm::ShmFarm::for_system(
+                    opts,
+                    self.text,
+                    sys,
+                    &self.setup.integration,
+                )
+                .map_err(|m| Failure {
+                    code: if m == floquet_farm::INTERRUPTED {
+                        130
+                    } else {
+                        1
+                    },
+                    message: format!("worker farm: {m}"),
+                })?;
                 Box::new(f)
             }
         };
@@ -1342,7 +1349,7 @@ fn run_system<S: PeriodicSystem>(
             use floquet_shared::farm::FarmError;
             let code = match &e {
                 ShootingError::Setup(_) => 2,
-                ShootingError::Farm(FarmError::Failed(m)) if m == shm_farm::INTERRUPTED => 130,
+                ShootingError::Farm(FarmError::Failed(m)) if m == floquet_farm::INTERRUPTED => 130,
                 ShootingError::Farm(FarmError::Failed(_)) => 1,
                 _ => 4,
             };

@@ -3,7 +3,7 @@
 //! the same trim + stability as `analyze`; nothing is a timed test.
 
 use crate::analysis::analyze;
-use crate::shm_farm::{FarmOptions, ShmFarm};
+use floquet_farm::{FarmOptions, ShmFarm};
 use floquet_shared::case::Case;
 use floquet_shared::farm::{Farm, FarmStats, SequentialFarm};
 use floquet_shared::shooting::ShootingSetup;

@@ -266,15 +266,40 @@ fn subspace(
         start[(i, j)] + c64::new((0.37 * t).sin(), (0.61 * t).cos()) * 1e-3
     });
     x = orthonormal(&x);
-    for _ in 0..3 {
+    // Until the basis spans an invariant subspace to the residual bound: ‖A Q − Q H‖ with
+    // H = Qᴴ A Q. A cluster whose members spread over a fraction of the distance to the
+    // next eigenvalue converges by that fraction per step, so a few steps may not do.
+    let bound = residual_bound(a) * (start.ncols() as f64).sqrt();
+    let op = |q: &Mat<c64>| {
+        Mat::<c64>::from_fn(n, q.ncols(), |i, j| {
+            (0..n)
+                .map(|l| {
+                    let v = if transpose { a[(l, i)] } else { a[(i, l)] };
+                    q[(l, j)] * v
+                })
+                .sum::<c64>()
+        })
+    };
+    for step in 0..MAX_INVERSE_STEPS {
         let y = lu.solve(&x);
         if !y.is_all_finite() {
             return Err("inverse iteration overflowed".into());
         }
         x = orthonormal(&y);
+        if step >= 1 {
+            let ax = op(&x);
+            let h = x.adjoint() * &ax;
+            let r = &ax - &x * &h;
+            if r.norm_l2() <= bound {
+                break;
+            }
+        }
     }
     Ok(x)
 }
+
+/// Most steps of (block) inverse iteration per repair.
+const MAX_INVERSE_STEPS: usize = 40;
 
 /// Recomputes the right and left vectors (and, for a cluster, the Ritz values) of group `g`.
 fn repair(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: f64) -> Result<(), String> {
@@ -299,13 +324,20 @@ fn repair(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: f64) -> R
         let w = ritz.U().to_owned();
         let theta: Vec<c64> = (0..k).map(|i| ritz.S()[i]).collect();
         let x = &q * &w;
-        // The small problem can be as degenerate as the big one: if a Ritz vector fails,
-        // keep the orthonormal basis itself, each column with its Rayleigh quotient.
-        let ok = (0..k).all(|j| abs_residual(a, false, theta[j], &column(&x, j)) <= bound);
-        if ok {
+        // The small problem can be as degenerate as the big one: if the Ritz vectors do
+        // worse than the orthonormal basis itself (each column with its Rayleigh
+        // quotient), keep the basis; whatever is kept is checked again by the caller's
+        // residual report.
+        let worst = |t: &[c64], v: &Mat<c64>| {
+            (0..k)
+                .map(|j| abs_residual(a, false, t[j], &column(v, j)))
+                .fold(0.0, f64::max)
+        };
+        let quotients: Vec<c64> = (0..k).map(|j| h[(j, j)]).collect();
+        if x.is_all_finite() && worst(&theta, &x) <= worst(&quotients, &q).max(bound) {
             (theta, x)
         } else {
-            ((0..k).map(|j| h[(j, j)]).collect(), q.clone())
+            (quotients, q.clone())
         }
     };
     // Left vectors biorthogonal to the right ones: Y = P (Xᵀ P)⁻¹, so Yᵀ X = I.

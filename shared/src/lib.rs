@@ -6,16 +6,15 @@
 //! the paper) → [`stability`] (EFTM eigenanalysis, Eqs. 15 and 32-35).
 //!
 //! The numerics do no I/O and never name a transport: the coordinator reads files and
-//! prints reports, and a farm implementation decides where columns are integrated. The
-//! one module that names the transport is [`messages`], the process boundary of the
-//! shared-memory farm (its services, headers, and the cleanup of its files).
+//! prints reports, and a farm implementation decides where columns are integrated. This
+//! crate does not depend on iceoryx2: the shared-memory farm and its process boundary
+//! live in the `floquet-farm` crate.
 
 pub mod case;
 pub mod columns;
 pub mod eigen;
 pub mod farm;
 pub mod integrate;
-pub mod messages;
 pub mod models;
 pub mod ode;
 pub mod permutation;

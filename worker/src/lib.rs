@@ -5,10 +5,11 @@
 //! of the coordinator's columns) only while integrating it, and writes its results
 //! straight into a loaned result sample.
 
+use floquet_farm::messages::{self as msg, ResultHeader};
+use floquet_farm::pid_alive;
 use floquet_shared::case::parse_case;
 use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_shared::messages::{self as msg, ResultHeader};
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::with_system;
 use iceoryx2::prelude::*;
@@ -107,10 +108,6 @@ impl std::fmt::Display for WorkerError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.0)
     }
-}
-
-fn pid_alive(pid: u64) -> bool {
-    std::path::Path::new(&format!("/proc/{pid}")).exists()
 }
 
 /// How a worker's session ended without an error.

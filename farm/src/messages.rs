@@ -13,7 +13,7 @@
 //!
 //! Only numbers move after start-up; the case travels once, with a hash the workers check.
 
-use crate::columns::CHUNK_WIDTH;
+use floquet_shared::columns::CHUNK_WIDTH;
 use iceoryx2::config::Config;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;

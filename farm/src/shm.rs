@@ -8,12 +8,13 @@
 //! On drop the farm shuts its workers down, reaps them, and removes every file of its
 //! iceoryx2 prefix.
 
+use crate::messages::{self as msg, CaseHeader, TaskHeader};
+use crate::pid_alive;
 use floquet_shared::columns::{
     ColumnBatch, ColumnError, ColumnResults, IntegrationPlan, CHUNK_WIDTH,
 };
 use floquet_shared::farm::{Farm, FarmError, FarmStats};
 use floquet_shared::integrate::Method;
-use floquet_shared::messages::{self as msg, CaseHeader, TaskHeader};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::update_connections::UpdateConnections;
@@ -84,10 +85,6 @@ type ResultSink<'a> = dyn FnMut(usize, &[f64]) -> Result<(), FarmError> + 'a;
 
 /// The message of a farm stopped by Ctrl-C or SIGTERM.
 pub const INTERRUPTED: &str = "interrupted";
-
-fn pid_alive(pid: u64) -> bool {
-    std::path::Path::new(&format!("/proc/{pid}")).exists()
-}
 
 /// Removes what coordinators killed earlier left behind: farms named `r<pid>-…` whose
 /// pid no longer runs (iceoryx2's dead-node cleanup covers named farms).
