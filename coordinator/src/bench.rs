@@ -1,6 +1,6 @@
 //! `floquet bench-ipc`: what one Newton iteration's batch costs in the farm's transport.
 //! A batch of M + 1 columns of M values goes to the workers and comes back unchanged
-//! (`TASK_ECHO`: no integration), against a plain in-process copy of the same bytes.
+//! (`TaskKind::Echo`: no integration), against a plain in-process copy of the same bytes.
 
 use floquet_farm::{FarmOptions, ShmFarm};
 use floquet_shared::columns::ColumnBatch;

@@ -43,17 +43,68 @@ pub struct CaseHeader {
     pub max_task_len: u64,
 }
 
-pub const TASK_CHUNK: u32 = 0;
-pub const TASK_SHUTDOWN: u32 = 1;
-/// Benchmark task: the worker returns the columns unchanged (transport + touching the
-/// data, no integration).
-pub const TASK_ECHO: u32 = 2;
+/// What a task sample asks of a worker (`TaskHeader::kind` on the wire).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TaskKind {
+    /// Integrate the chunk's columns.
+    Chunk = 0,
+    /// The session is over: exit.
+    Shutdown = 1,
+    /// Benchmark task: return the columns unchanged (transport + touching the data, no
+    /// integration).
+    Echo = 2,
+}
+
+/// What a result sample carries (`ResultHeader::kind` on the wire).
+#[repr(u32)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ResultKind {
+    /// The worker joined the farm.
+    Ready = 0,
+    /// A chunk's results.
+    Ok = 1,
+    /// A column went non-finite (column, row, step, t in the header).
+    NonFinite = 2,
+    /// The worker failed; the payload is the message.
+    Error = 3,
+}
+
+/// The wire value is not one of the enum's: the message is from another build or garbled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct UnknownKind(pub u32);
+
+impl TryFrom<u32> for TaskKind {
+    type Error = UnknownKind;
+    fn try_from(v: u32) -> Result<Self, UnknownKind> {
+        [TaskKind::Chunk, TaskKind::Shutdown, TaskKind::Echo]
+            .into_iter()
+            .find(|k| *k as u32 == v)
+            .ok_or(UnknownKind(v))
+    }
+}
+
+impl TryFrom<u32> for ResultKind {
+    type Error = UnknownKind;
+    fn try_from(v: u32) -> Result<Self, UnknownKind> {
+        [
+            ResultKind::Ready,
+            ResultKind::Ok,
+            ResultKind::NonFinite,
+            ResultKind::Error,
+        ]
+        .into_iter()
+        .find(|k| *k as u32 == v)
+        .ok_or(UnknownKind(v))
+    }
+}
 
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
 pub struct TaskHeader {
     pub session: u64,
     pub batch: u64,
+    /// `TaskKind as u32`.
     pub kind: u32,
     pub chunk: u32,
     /// Batch index of the chunk's first column.
@@ -68,11 +119,6 @@ pub struct TaskHeader {
     /// Block width to integrate at (`columns::chunk_width` of the batch).
     pub width: u32,
 }
-
-pub const RESULT_READY: u32 = 0;
-pub const RESULT_OK: u32 = 1;
-pub const RESULT_NONFINITE: u32 = 2;
-pub const RESULT_ERROR: u32 = 3;
 
 #[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
 #[repr(C)]
@@ -346,4 +392,27 @@ pub fn remove_farm_files(farm: &str) -> usize {
         let _ = std::fs::remove_dir(d); // fails unless empty: other runs' nodes stay
     }
     removed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every message kind survives the wire (as u32 and back); other values are refused.
+    #[test]
+    fn message_kinds_round_trip_and_unknown_ones_are_refused() {
+        for k in [TaskKind::Chunk, TaskKind::Shutdown, TaskKind::Echo] {
+            assert_eq!(TaskKind::try_from(k as u32), Ok(k));
+        }
+        for k in [
+            ResultKind::Ready,
+            ResultKind::Ok,
+            ResultKind::NonFinite,
+            ResultKind::Error,
+        ] {
+            assert_eq!(ResultKind::try_from(k as u32), Ok(k));
+        }
+        assert_eq!(TaskKind::try_from(3), Err(UnknownKind(3)));
+        assert_eq!(ResultKind::try_from(u32::MAX), Err(UnknownKind(u32::MAX)));
+    }
 }

@@ -393,10 +393,12 @@ impl ShmFarm {
             if h.session != self.session {
                 continue;
             }
-            match h.kind {
-                msg::RESULT_READY => joined.push(h.worker),
-                msg::RESULT_ERROR => failure = Some(failed(msg::decode_message(s.payload()))),
-                msg::RESULT_NONFINITE if batch == Some(h.batch) => {
+            match msg::ResultKind::try_from(h.kind) {
+                Ok(msg::ResultKind::Ready) => joined.push(h.worker),
+                Ok(msg::ResultKind::Error) => {
+                    failure = Some(failed(msg::decode_message(s.payload())))
+                }
+                Ok(msg::ResultKind::NonFinite) if batch == Some(h.batch) => {
                     failure = Some(FarmError::NonFinite(ColumnError {
                         column: h.column as usize,
                         row: h.row as usize,
@@ -404,7 +406,7 @@ impl ShmFarm {
                         t: h.t,
                     }));
                 }
-                msg::RESULT_OK => {
+                Ok(msg::ResultKind::Ok) => {
                     if let Some(b) = batch {
                         if b == h.batch && h.rows as usize == result_rows {
                             let slot = ports.workers.iter().position(|w| w.pid == h.worker);
@@ -473,7 +475,7 @@ impl ShmFarm {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
         pending: &mut VecDeque<usize>,
-        kind: u32,
+        kind: msg::TaskKind,
     ) -> Result<(), String> {
         let tp = Instant::now();
         let times = plan.grid.times();
@@ -502,7 +504,7 @@ impl ShmFarm {
                 *sample.user_header_mut() = TaskHeader {
                     session: self.session,
                     batch: self.batch,
-                    kind,
+                    kind: kind as u32,
                     chunk: chunk as u32,
                     first_column: r.start as u32,
                     count: r.len() as u32,
@@ -528,13 +530,13 @@ impl ShmFarm {
 }
 
 impl ShmFarm {
-    /// One batch through the workers: integrated (`TASK_CHUNK`) or echoed back
-    /// (`TASK_ECHO`, the transport benchmark).
+    /// One batch through the workers: integrated (`TaskKind::Chunk`) or echoed back
+    /// (`TaskKind::Echo`, the transport benchmark).
     fn run_batch(
         &mut self,
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
-        kind: u32,
+        kind: msg::TaskKind,
     ) -> Result<ColumnResults, FarmError> {
         if batch.rows != self.rows {
             return Err(FarmError::Failed(format!(
@@ -544,7 +546,7 @@ impl ShmFarm {
         }
         self.batch += 1;
         let id = self.batch;
-        let dim = if kind == msg::TASK_ECHO {
+        let dim = if kind == msg::TaskKind::Echo {
             self.rows
         } else {
             self.result_rows
@@ -590,13 +592,13 @@ impl ShmFarm {
         })
     }
 
-    /// Round trip of a batch without integration (see `TASK_ECHO`).
+    /// Round trip of a batch without integration (see `TaskKind::Echo`).
     pub fn echo(&mut self, batch: &ColumnBatch) -> Result<ColumnResults, FarmError> {
         let plan = IntegrationPlan {
             method: Method::Rk4,
             grid: floquet_shared::integrate::Grid::uniform(0.0, 1.0, 1),
         };
-        self.run_batch(&plan, batch, msg::TASK_ECHO)
+        self.run_batch(&plan, batch, msg::TaskKind::Echo)
     }
 }
 
@@ -606,7 +608,7 @@ impl Farm for ShmFarm {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
     ) -> Result<ColumnResults, FarmError> {
-        self.run_batch(plan, batch, msg::TASK_CHUNK)
+        self.run_batch(plan, batch, msg::TaskKind::Chunk)
     }
 
     fn workers(&self) -> usize {
@@ -628,7 +630,7 @@ impl Drop for ShmFarm {
                 let mut s = s;
                 *s.user_header_mut() = TaskHeader {
                     session: self.session,
-                    kind: msg::TASK_SHUTDOWN,
+                    kind: msg::TaskKind::Shutdown as u32,
                     ..Default::default()
                 };
                 let _ = s.send();

@@ -198,7 +198,7 @@ fn serve_farm(opts: &WorkerOptions) -> Result<Ending, WorkerError> {
             *s.user_header_mut() = ResultHeader {
                 session: header.session,
                 worker: pid,
-                kind: msg::RESULT_ERROR,
+                kind: msg::ResultKind::Error as u32,
                 rows: v.len() as u32,
                 ..Default::default()
             };
@@ -269,7 +269,7 @@ impl Session<'_> {
         }
         let mut cw = ChunkWorkspace::new(sys);
         let mut grid_cache: Option<(Vec<f64>, Grid)> = None;
-        self.send(msg::RESULT_READY, 0, 0, 0, 0, &[]);
+        self.send(msg::ResultKind::Ready, 0, 0, 0, 0, &[]);
 
         loop {
             if self.stop.load(Ordering::SeqCst) || !pid_alive(self.header.coordinator_pid) {
@@ -298,12 +298,24 @@ impl Session<'_> {
                 if h.session != self.header.session {
                     continue;
                 }
-                if h.kind == msg::TASK_SHUTDOWN {
+                let kind = match msg::TaskKind::try_from(h.kind) {
+                    Ok(k) => k,
+                    Err(msg::UnknownKind(k)) => {
+                        let m = format!(
+                            "worker {}: batch {} has the unknown task kind {k} (a coordinator \
+                             of another build?)",
+                            self.pid, h.batch
+                        );
+                        self.send_error(&m);
+                        return Err(WorkerError(m));
+                    }
+                };
+                if kind == msg::TaskKind::Shutdown {
                     return Ok(Ending::Finished);
                 }
                 let payload = sample.payload();
                 let (gl, cnt) = (h.grid_len as usize, h.count as usize);
-                if h.kind == msg::TASK_ECHO {
+                if kind == msg::TaskKind::Echo {
                     let cols = &payload[(h.grid_len as usize).min(payload.len())..];
                     let mut out = self
                         .publisher
@@ -315,7 +327,7 @@ impl Session<'_> {
                         session: self.header.session,
                         worker: self.pid,
                         batch: h.batch,
-                        kind: msg::RESULT_OK,
+                        kind: msg::ResultKind::Ok as u32,
                         chunk: h.chunk,
                         count: h.count,
                         rows: h.rows,
@@ -387,14 +399,14 @@ impl Session<'_> {
                     worker: self.pid,
                     batch: h.batch,
                     busy_ns: busy,
-                    kind: msg::RESULT_OK,
+                    kind: msg::ResultKind::Ok as u32,
                     chunk: h.chunk,
                     count: cnt as u32,
                     rows: dim as u32,
                     ..Default::default()
                 };
                 if let Err(ce) = r {
-                    rh.kind = msg::RESULT_NONFINITE;
+                    rh.kind = msg::ResultKind::NonFinite as u32;
                     rh.column = ce.column as u32;
                     rh.row = ce.row as u32;
                     rh.step = ce.step as u32;
@@ -408,14 +420,22 @@ impl Session<'_> {
         }
     }
 
-    fn send(&self, kind: u32, batch: u64, chunk: u32, count: u32, rows: u32, data: &[f64]) {
+    fn send(
+        &self,
+        kind: msg::ResultKind,
+        batch: u64,
+        chunk: u32,
+        count: u32,
+        rows: u32,
+        data: &[f64],
+    ) {
         if let Ok(s) = self.publisher.loan_slice_uninit(data.len()) {
             let mut s = s.write_from_slice(data);
             *s.user_header_mut() = ResultHeader {
                 session: self.header.session,
                 worker: self.pid,
                 batch,
-                kind,
+                kind: kind as u32,
                 chunk,
                 count,
                 rows,
@@ -429,6 +449,6 @@ impl Session<'_> {
     fn send_error(&self, m: &str) {
         let mut v = Vec::new();
         msg::encode_message(m, &mut v);
-        self.send(msg::RESULT_ERROR, 0, 0, 0, v.len() as u32, &v);
+        self.send(msg::ResultKind::Error, 0, 0, 0, v.len() as u32, &v);
     }
 }
