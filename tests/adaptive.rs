@@ -46,13 +46,16 @@ fn flapping(gamma: f64, p: f64, mu: f64) -> LinearSystem {
 }
 
 /// The systems of the issue: damped Mathieu without its forcing, the flapping blade, and
-/// random Q = 3 rings (with and without shared states), all unforced.
+/// random Q = 3 rings (with and without shared states), all unforced; the last ring has
+/// N = 11 > 7, so its grid comes from the pseudo-random probe directions rather than the
+/// Jacobian's own.
 fn unforced_systems() -> Vec<LinearSystem> {
     vec![
         linear_case(include_str!("../cases/mathieu.toml")).unforced(),
         flapping(5.0, 1.15, 0.3),
         random_symmetric_linear(11, 3, 2, 1, 3).unforced(),
         random_symmetric_linear(12, 3, 2, 0, 2).unforced(),
+        random_symmetric_linear(13, 3, 3, 2, 2).unforced(),
     ]
 }
 
