@@ -561,34 +561,47 @@ fn run_failure(m: String) -> Failure {
 }
 
 fn load_with_steps(case: Option<&str>, steps: Option<usize>) -> Result<(Case, String), Failure> {
+    load_with_integration(case, None, steps, None, None)
+}
+
+/// The case with the command line's integration overrides applied and checked; tolerances
+/// given to a fixed-step method are refused rather than ignored.
+fn load_with_integration(
+    case: Option<&str>,
+    integrator: Option<MethodArg>,
+    steps: Option<usize>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> Result<(Case, String), Failure> {
     let (mut case, text) = load_case(case)?;
+    if let Some(m) = integrator {
+        case.integration.method = m.method();
+    }
     if let Some(s) = steps {
         case.integration.steps_per_rev = s;
     }
+    if let Some(r) = rtol {
+        case.integration.rtol = r;
+    }
+    if let Some(r) = atol {
+        case.integration.atol = r;
+    }
     check_integration(&case.integration, case.blades())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
+    refuse_ignored_tolerances(&case, rtol, atol)?;
     Ok((case, text))
 }
 
 fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
     iceoryx_log(false);
     check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
-    let (mut case, text) = load_case(a.case.as_deref())?;
-    if let Some(m) = a.integrator {
-        case.integration.method = m.method();
-    }
-    if let Some(s) = a.steps_per_rev {
-        case.integration.steps_per_rev = s;
-    }
-    if let Some(r) = a.rtol {
-        case.integration.rtol = r;
-    }
-    if let Some(r) = a.atol {
-        case.integration.atol = r;
-    }
-    check_integration(&case.integration, case.blades())
-        .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
-    refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
+    let (case, text) = load_with_integration(
+        a.case.as_deref(),
+        a.integrator,
+        a.steps_per_rev,
+        a.rtol,
+        a.atol,
+    )?;
     check_size(&case, a.allow_large)?;
     check_fixed_step(&case)?;
     if !(2..=8).contains(&a.levels) {
@@ -1164,22 +1177,13 @@ fn load_case(arg: Option<&str>) -> Result<(Case, String), Failure> {
 fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let wall = Instant::now();
     check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
-    let (mut case, text) = load_case(a.case.as_deref())?;
-    if let Some(m) = a.integrator {
-        case.integration.method = m.method();
-    }
-    if let Some(s) = a.steps_per_rev {
-        case.integration.steps_per_rev = s;
-    }
-    if let Some(r) = a.rtol {
-        case.integration.rtol = r;
-    }
-    if let Some(r) = a.atol {
-        case.integration.atol = r;
-    }
-    check_integration(&case.integration, case.blades())
-        .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
-    refuse_ignored_tolerances(&case, a.rtol, a.atol)?;
+    let (case, text) = load_with_integration(
+        a.case.as_deref(),
+        a.integrator,
+        a.steps_per_rev,
+        a.rtol,
+        a.atol,
+    )?;
     check_size(&case, a.allow_large)?;
     if let Some(f) = &a.farm {
         if !floquet_farm::messages::valid_farm_name(f) {

@@ -48,7 +48,7 @@ pub fn residual_bound(a: MatRef<'_, f64>) -> f64 {
 }
 
 /// ‖A x − λ x‖ / ‖x‖ for a complex vector and a real matrix (`transpose`: Aᵀ).
-fn abs_residual(a: MatRef<'_, f64>, transpose: bool, lambda: c64, x: &[c64]) -> f64 {
+pub(crate) fn abs_residual(a: MatRef<'_, f64>, transpose: bool, lambda: c64, x: &[c64]) -> f64 {
     let n = a.nrows();
     let mut r = 0.0;
     for i in 0..n {

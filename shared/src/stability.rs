@@ -59,16 +59,7 @@ pub fn eigenvalue_condition(x: &[c64], y: &[c64]) -> f64 {
 
 /// Eq. (35): ‖A x − λ x‖ / ‖λ x‖.
 pub fn eigenpair_residual(a: MatRef<'_, f64>, lambda: c64, x: &[c64]) -> f64 {
-    let n = a.nrows();
-    let mut r = 0.0;
-    for i in 0..n {
-        let mut s = c64::new(0.0, 0.0);
-        for (j, xj) in x.iter().enumerate() {
-            s += xj * a[(i, j)];
-        }
-        r += (s - lambda * x[i]).norm_sqr();
-    }
-    r.sqrt() / (lambda.norm() * cnorm(x.iter().copied()))
+    crate::eigen::abs_residual(a, false, lambda, x) / lambda.norm()
 }
 
 /// One Floquet mode from the EFTM.

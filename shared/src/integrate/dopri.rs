@@ -38,14 +38,8 @@ pub(super) const PAIR: Pair = Pair {
     stages: 6,
     c: &C,
     a: &A,
-    b: &[
-        35.0 / 384.0,
-        0.0,
-        500.0 / 1113.0,
-        125.0 / 192.0,
-        -2187.0 / 6784.0,
-        11.0 / 84.0,
-    ],
+    // The fifth-order weights are the last row of A (first same as last).
+    b: A[6],
 };
 
 /// Fifth- minus fourth-order weights over all seven stages (the seventh is f at the new
