@@ -174,8 +174,14 @@ pub fn setup(theory: Theory, method: Method, steps_per_rev: usize) -> ShootingSe
 /// Trim from the system's own initial guess on the in-process farm.
 pub fn trim<S: PeriodicSystem>(sys: &S, setup: &ShootingSetup) -> TrimSolution {
     let mut farm = SequentialFarm::new(sys);
-    solve_trim(sys, &mut farm, setup, sys.initial_guess(), &mut |_| {})
-        .unwrap_or_else(|e| panic!("trim failed: {e}"))
+    solve_trim(
+        sys,
+        &mut farm,
+        setup,
+        sys.initial_guess(),
+        &mut floquet_shared::shooting::NoObserver,
+    )
+    .unwrap_or_else(|e| panic!("trim failed: {e}"))
 }
 
 /// The modes of a converged trim: EFTM for fast, FTM for classical.

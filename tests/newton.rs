@@ -6,9 +6,13 @@ use floquet_shared::faer::{linalg::solvers::Solve, Mat};
 use floquet_shared::farm::{Farm, SequentialFarm};
 use floquet_shared::integrate::{Grid, Method};
 use floquet_shared::models::duffing::{DuffingParams, DuffingRing};
-use floquet_shared::shooting::{solve_trim, IterationRecord, ShootingError, Theory, TrimSolution};
+use floquet_shared::shooting::{
+    solve_trim, IterationRecord, NoObserver, SetupError, ShootingError, StopReason, Theory,
+    TrimSolution,
+};
 use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;
+use std::ops::ControlFlow;
 
 /// ‖E(s)‖ evaluated independently of the Newton loop: integrate s alone and form
 /// x(ΔT) − P x(0) and δ by hand.
@@ -47,7 +51,7 @@ fn run(sys: &DuffingRing, max_iterations: usize) -> Result<TrimSolution, Shootin
     let mut st = setup(Theory::Fast, Method::Rk4, 360);
     st.newton.max_iterations = max_iterations;
     let mut farm = SequentialFarm::new(sys);
-    solve_trim(sys, &mut farm, &st, poor_start(sys), &mut |_| {})
+    solve_trim(sys, &mut farm, &st, poor_start(sys), &mut NoObserver)
 }
 
 #[test]
@@ -153,13 +157,24 @@ fn iteration_limit_reports_history() {
     let mut st = setup(Theory::Fast, Method::Rk4, 360);
     st.newton.max_iterations = 2;
     let mut farm = SequentialFarm::new(&sys);
-    let err = solve_trim(&sys, &mut farm, &st, poor_start(&sys), &mut |r| {
-        seen.push(r.clone())
-    })
+    let err = solve_trim(
+        &sys,
+        &mut farm,
+        &st,
+        poor_start(&sys),
+        &mut |r: &IterationRecord| {
+            seen.push(r.clone());
+            ControlFlow::Continue(())
+        },
+    )
     .unwrap_err();
     match err {
         ShootingError::NotConverged { reason, solution } => {
-            assert!(reason.contains("2 iterations"), "{reason}");
+            assert!(
+                matches!(reason, StopReason::MaxIterations { iterations: 2, .. }),
+                "{reason}"
+            );
+            assert!(reason.to_string().contains("2 iterations"), "{reason}");
             assert!(!solution.converged);
             assert_eq!(solution.history.len(), 2);
             assert_eq!(seen, solution.history);
@@ -177,8 +192,65 @@ fn steps_per_rev_must_be_a_multiple_of_the_blades() {
         &mut farm,
         &setup(Theory::Fast, Method::Rk4, 100),
         sys.initial_guess(),
-        &mut |_| {},
+        &mut NoObserver,
     )
     .unwrap_err();
-    assert!(matches!(err, ShootingError::Setup(ref m) if m.contains("multiple of the 3 blades")));
+    assert_eq!(
+        err.to_string(),
+        "steps per rev: expected a positive multiple of the 3 blades (fast and classical runs \
+         share one step size), found 100"
+    );
+    assert!(matches!(
+        err,
+        ShootingError::Setup(SetupError::StepsPerRev {
+            steps_per_rev: 100,
+            blades: 3
+        })
+    ));
+}
+
+/// An observer that breaks after the first step ends the run there, with the iterate it
+/// reached and the history up to it (the same iterate a 2-iteration limit reaches).
+#[test]
+fn an_observer_can_stop_the_run() {
+    let sys = DuffingRing::new(DuffingParams::default());
+    let st = setup(Theory::Fast, Method::Rk4, 360);
+    let mut farm = SequentialFarm::new(&sys);
+    let mut calls = 0;
+    let err = solve_trim(
+        &sys,
+        &mut farm,
+        &st,
+        poor_start(&sys),
+        &mut |_: &IterationRecord| {
+            calls += 1;
+            ControlFlow::Break(())
+        },
+    )
+    .unwrap_err();
+    let ShootingError::NotConverged { reason, solution } = err else {
+        panic!("expected NotConverged, got {err}");
+    };
+    assert_eq!(reason, StopReason::Stopped { iteration: 0 });
+    assert_eq!(calls, 1);
+    assert_eq!(solution.history.len(), 1);
+    assert!(!solution.converged);
+    // The stop happened before the accepted step was taken: s is still the start.
+    let (x0, c0) = poor_start(&sys);
+    assert_eq!(solution.initial_state(), &x0[..]);
+    assert_eq!(solution.controls(), &c0[..]);
+}
+
+#[test]
+fn a_start_of_the_wrong_length_is_a_setup_error() {
+    let sys = DuffingRing::new(DuffingParams::default());
+    let st = setup(Theory::Fast, Method::Rk4, 360);
+    let mut farm = SequentialFarm::new(&sys);
+    let (mut x0, c0) = sys.initial_guess();
+    x0.pop();
+    let err = solve_trim(&sys, &mut farm, &st, (x0, c0), &mut NoObserver).unwrap_err();
+    assert!(matches!(
+        err,
+        ShootingError::Setup(SetupError::StartLength { what: "states", .. })
+    ));
 }

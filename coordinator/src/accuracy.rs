@@ -16,10 +16,12 @@
 //! estimate is below it, or else by extrapolating the slowest observed ρ beyond the
 //! finest level (reported as such).
 
-use crate::analysis::analyze;
+use crate::exit::Failure;
+use floquet_shared::analysis::{analyze, AnalysisOptions};
 use floquet_shared::faer::c64;
 use floquet_shared::farm::Farm;
 use floquet_shared::integrate::IntegrationConfig;
+use floquet_shared::shooting::NoObserver;
 use floquet_shared::shooting::ShootingSetup;
 use floquet_shared::system::PeriodicSystem;
 use serde::Serialize;
@@ -114,7 +116,7 @@ pub fn run<S: PeriodicSystem>(
     levels: usize,
     target: Option<f64>,
     progress: &mut dyn FnMut(&str),
-) -> Result<AccuracyReport, String> {
+) -> Result<AccuracyReport, Failure> {
     let mut runs = Vec::new();
     let mut finest_modes = Vec::new();
     let mut order = 1;
@@ -127,10 +129,12 @@ pub fn run<S: PeriodicSystem>(
             ..*setup
         };
         let t0 = Instant::now();
-        let an = analyze(sys, farm, &st, &mut |_| {}).map_err(|e| match e {
-            crate::analysis::AnalysisError::Shooting(s) => format!("{label}: {s}"),
-            crate::analysis::AnalysisError::Eigen(m) => format!("{label}: {m}"),
-        })?;
+        let options = AnalysisOptions {
+            setup: st,
+            start: None,
+        };
+        let an = analyze(sys, farm, &options, &mut NoObserver)
+            .map_err(|e| Failure::from(e).context(&label))?;
         order = an.order;
         runs.push(LevelResult {
             label,

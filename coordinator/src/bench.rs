@@ -52,8 +52,9 @@ pub fn bench_ipc(orders: &[usize], workers: usize, repeats: usize) -> Result<Ipc
             attach: None,
             chunk_timeout: Duration::from_secs(60),
             startup_timeout: Duration::from_secs(30),
+            worker_exe: None,
         };
-        let mut farm = ShmFarm::start(&opts, &text, m, m, 2)?;
+        let mut farm = ShmFarm::start(&opts, &text, m, m, 2).map_err(|e| e.to_string())?;
         let data: Vec<f64> = (0..m * (m + 1)).map(|i| (i as f64 * 0.618).sin()).collect();
         let batch = ColumnBatch::new(m, m + 1, data);
         // Warm-up: first touch of the shared-memory pages.

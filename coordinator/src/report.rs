@@ -1,7 +1,7 @@
 //! Reports: the `--json` document (a process boundary, so its types derive Serialize and
 //! live here, away from the model types) and the human-readable summary.
 
-use crate::analysis::Analysis;
+use floquet_shared::analysis::Analysis;
 use floquet_shared::case::Case;
 use floquet_shared::shooting::{IterationRecord, ShootingSetup, TrimSolution};
 use serde::Serialize;
@@ -226,7 +226,7 @@ pub fn build(
             })
             .collect(),
     });
-    let stability_s = analysis.map_or(0.0, |a| a.stability_s);
+    let stability_s = analysis.map_or(0.0, |a| a.timing.stability_s);
     Report {
         case: case.name.clone(),
         kind: case.kind.to_string(),

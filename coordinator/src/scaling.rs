@@ -2,10 +2,12 @@
 //! Table 1, and run time against model order. Every number here is measured by running
 //! the same trim + stability as `analyze`; nothing is a timed test.
 
-use crate::analysis::analyze;
+use crate::exit::Failure;
 use floquet_farm::{FarmOptions, ShmFarm};
+use floquet_shared::analysis::{analyze, AnalysisOptions};
 use floquet_shared::case::Case;
 use floquet_shared::farm::{Farm, FarmStats, SequentialFarm};
+use floquet_shared::shooting::NoObserver;
 use floquet_shared::shooting::ShootingSetup;
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::with_system;
@@ -41,7 +43,7 @@ pub fn timed_run(
     text: &str,
     setup: &ShootingSetup,
     farm: Option<&FarmOptions>,
-) -> Result<Timed, String> {
+) -> Result<Timed, Failure> {
     with_system!(case, sys => timed_generic(sys, text, setup, farm))
 }
 
@@ -50,16 +52,17 @@ fn timed_generic<S: PeriodicSystem>(
     text: &str,
     setup: &ShootingSetup,
     farm_opts: Option<&FarmOptions>,
-) -> Result<Timed, String> {
+) -> Result<Timed, Failure> {
     let mut farm: Box<dyn Farm + '_> = match farm_opts {
         None => Box::new(SequentialFarm::new(sys)),
         Some(o) => Box::new(ShmFarm::for_system(o, text, sys, &setup.integration)?),
     };
     let t0 = Instant::now();
-    let an = analyze(sys, farm.as_mut(), setup, &mut |_| {}).map_err(|e| match e {
-        crate::analysis::AnalysisError::Shooting(s) => s.to_string(),
-        crate::analysis::AnalysisError::Eigen(m) => m,
-    })?;
+    let options = AnalysisOptions {
+        setup: *setup,
+        start: None,
+    };
+    let an = analyze(sys, farm.as_mut(), &options, &mut NoObserver)?;
     let wall_s = t0.elapsed().as_secs_f64();
     let stats: FarmStats = farm.stats();
     let least = an.modes.first();

@@ -10,7 +10,7 @@
 pub mod messages;
 pub mod shm;
 
-pub use shm::{FarmOptions, ShmFarm, INTERRUPTED};
+pub use shm::{FarmOptions, ShmFarm};
 
 /// Whether process `pid` still runs (Linux: its /proc entry exists).
 pub fn pid_alive(pid: u64) -> bool {

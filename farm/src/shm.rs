@@ -38,6 +38,9 @@ pub struct FarmOptions {
     pub chunk_timeout: Duration,
     /// How long to wait for workers to report ready.
     pub startup_timeout: Duration,
+    /// The executable started as `EXE worker --farm NAME …` (None: this executable, which
+    /// must then be the `floquet` binary).
+    pub worker_exe: Option<std::path::PathBuf>,
 }
 
 struct WorkerSlot {
@@ -80,11 +83,8 @@ pub struct ShmFarm {
     stats: FarmStats,
 }
 
-/// Receives (chunk, results) straight from shared memory.
-type ResultSink<'a> = dyn FnMut(usize, &[f64]) -> Result<(), FarmError> + 'a;
-
-/// The message of a farm stopped by Ctrl-C or SIGTERM.
-pub const INTERRUPTED: &str = "interrupted";
+/// A chunk's result (or its non-finite column) straight from shared memory.
+type ResultSink<'a> = dyn FnMut(usize, Result<&[f64], ColumnError>) -> Result<(), FarmError> + 'a;
 
 /// Removes what coordinators killed earlier left behind: farms named `r<pid>-…` whose
 /// pid no longer runs (iceoryx2's dead-node cleanup covers named farms).
@@ -131,7 +131,7 @@ impl ShmFarm {
         case_text: &str,
         sys: &S,
         integration: &floquet_shared::integrate::IntegrationConfig,
-    ) -> Result<ShmFarm, String> {
+    ) -> Result<ShmFarm, FarmError> {
         let max_grid = if integration.method.is_adaptive() {
             4 * integration.steps_per_rev + 1
         } else {
@@ -153,7 +153,8 @@ impl ShmFarm {
         rows: usize,
         result_rows: usize,
         max_grid_len: usize,
-    ) -> Result<ShmFarm, String> {
+    ) -> Result<ShmFarm, FarmError> {
+        let t = FarmError::Transport;
         remove_stale_farms();
         let pid = std::process::id() as u64;
         let nanos = std::time::SystemTime::now()
@@ -162,32 +163,34 @@ impl ShmFarm {
         let (name, own) = match &opts.attach {
             Some(n) => {
                 if !msg::valid_farm_name(n) {
-                    return Err(format!(
+                    return Err(FarmError::Mismatch(format!(
                         "--farm {n}: expected letters, digits and '-' (at most 64)"
-                    ));
+                    )));
                 }
                 (n.clone(), false)
             }
             None => (format!("r{pid}-{:x}", nanos & 0xffff_ffff_ffff), true),
         };
         let session = nanos ^ (pid << 40) | 1;
-        let node = msg::node(&name, "floquet-coordinator")?;
-        let case_svc = msg::case_service(&node)?;
+        let node = msg::node(&name, "floquet-coordinator").map_err(t)?;
+        let case_svc = msg::case_service(&node).map_err(t)?;
         let case_pub = case_svc
             .publisher_builder()
             .initial_max_slice_len(case_text.len().max(1))
             .create()
             .map_err(|e| match msg::other_coordinator(&name) {
-                Some(p) => format!("farm {name} is in use by the coordinator with pid {p}"),
-                None => format!("case publisher: {e:?}"),
+                Some(p) => FarmError::Startup(format!(
+                    "farm {name} is in use by the coordinator with pid {p}"
+                )),
+                None => t(format!("case publisher: {e:?}")),
             })?;
-        let results_svc = msg::results_service(&node)?;
+        let results_svc = msg::results_service(&node).map_err(t)?;
         let results = results_svc
             .subscriber_builder()
             .create()
-            .map_err(|e| format!("results subscriber: {e:?}"))?;
-        let wake_svc = msg::wake_service(&node, None)?;
-        let listener = msg::listener(&wake_svc)?;
+            .map_err(|e| t(format!("results subscriber: {e:?}")))?;
+        let wake_svc = msg::wake_service(&node, None).map_err(t)?;
+        let listener = msg::listener(&wake_svc).map_err(t)?;
         let max_task_len = max_grid_len + CHUNK_WIDTH * rows;
         let header = CaseHeader {
             session,
@@ -199,10 +202,10 @@ impl ShmFarm {
         };
         let sample = case_pub
             .loan_slice_uninit(case_text.len())
-            .map_err(|e| format!("case loan: {e:?}"))?;
+            .map_err(|e| t(format!("case loan: {e:?}")))?;
         let mut sample = sample.write_from_slice(case_text.as_bytes());
         *sample.user_header_mut() = header;
-        sample.send().map_err(|e| format!("case send: {e:?}"))?;
+        sample.send().map_err(|e| t(format!("case send: {e:?}")))?;
 
         let mut farm = ShmFarm {
             name: name.clone(),
@@ -227,8 +230,11 @@ impl ShmFarm {
             stats: FarmStats::default(),
         };
         let expected = if own {
-            let exe =
-                std::env::current_exe().map_err(|e| format!("cannot find this executable: {e}"))?;
+            let exe = match &opts.worker_exe {
+                Some(p) => p.clone(),
+                None => std::env::current_exe()
+                    .map_err(|e| FarmError::Startup(format!("cannot find this executable: {e}")))?,
+            };
             for _ in 0..opts.workers {
                 let child = Command::new(&exe)
                     .args([
@@ -244,7 +250,9 @@ impl ShmFarm {
                     .stderr(Stdio::inherit())
                     .process_group(0) // Ctrl-C reaches the coordinator, which stops them
                     .spawn()
-                    .map_err(|e| format!("cannot start a worker process: {e}"))?;
+                    .map_err(|e| {
+                        FarmError::Startup(format!("cannot start a worker process: {e}"))
+                    })?;
                 farm.pending_children.push(child);
             }
             opts.workers
@@ -255,8 +263,7 @@ impl ShmFarm {
         // Wait for READY.
         let t0 = Instant::now();
         loop {
-            farm.poll(Duration::from_millis(20), None, 0, &mut |_, _| Ok(()))
-                .map_err(|e| e.to_string())?;
+            farm.poll(Duration::from_millis(20), None, 0, &mut |_, _| Ok(()))?;
             let ready = farm.alive_workers();
             if ready >= expected {
                 break;
@@ -268,7 +275,9 @@ impl ShmFarm {
                     .retain_mut(|c| !matches!(c.try_wait(), Ok(Some(_))));
                 if farm.pending_children.is_empty() {
                     if ready == 0 {
-                        return Err("every worker process exited before it was ready".into());
+                        return Err(FarmError::Startup(
+                            "every worker process exited before it was ready".into(),
+                        ));
                     }
                     eprintln!(
                         "warning: {} of {expected} worker processes exited at start; going on with {ready}",
@@ -281,7 +290,7 @@ impl ShmFarm {
                 if ready > 0 {
                     break; // go on with the workers that came up
                 }
-                return Err(match &opts.attach {
+                return Err(FarmError::Startup(match &opts.attach {
                     Some(n) => format!(
                         "no worker of farm `{n}` reported ready within {:.0} s: start them with \
                          `floquet worker --farm {n}` (or floquet-worker --farm {n})",
@@ -291,7 +300,7 @@ impl ShmFarm {
                         "no worker reported ready within {:.0} s",
                         opts.startup_timeout.as_secs_f64()
                     ),
-                });
+                }));
             }
         }
         farm.stats = FarmStats {
@@ -309,20 +318,21 @@ impl ShmFarm {
     }
 
     /// Adds a worker that reported ready.
-    fn join(&mut self, pid: u64) -> Result<(), String> {
+    fn join(&mut self, pid: u64) -> Result<(), FarmError> {
+        let t = FarmError::Transport;
         let ports = self.ports.as_mut().expect("ports live until drop");
         if ports.workers.iter().any(|w| w.pid == pid) {
             return Ok(());
         }
-        let task_svc = msg::task_service(&ports.node, pid)?;
+        let task_svc = msg::task_service(&ports.node, pid).map_err(t)?;
         let tasks = task_svc
             .publisher_builder()
             .initial_max_slice_len(self.max_task_len)
             .allocation_strategy(AllocationStrategy::PowerOfTwo)
             .create()
-            .map_err(|e| format!("task publisher: {e:?}"))?;
-        let wake_svc = msg::wake_service(&ports.node, Some(pid))?;
-        let notifier = msg::notifier(&wake_svc)?;
+            .map_err(|e| t(format!("task publisher: {e:?}")))?;
+        let wake_svc = msg::wake_service(&ports.node, Some(pid)).map_err(t)?;
+        let notifier = msg::notifier(&wake_svc).map_err(t)?;
         let child = self
             .pending_children
             .iter()
@@ -353,7 +363,7 @@ impl ShmFarm {
         result_rows: usize,
         sink: &mut ResultSink<'_>,
     ) -> Result<(), FarmError> {
-        let failed = FarmError::Failed;
+        let failed = FarmError::Transport;
         let ports = self.ports.as_ref().expect("ports live until drop");
         // Hands the case (history) to workers that subscribed since the last call.
         let _ = ports.case_pub.update_connections();
@@ -375,7 +385,7 @@ impl ShmFarm {
         self.stats.wait_s += tw.elapsed().as_secs_f64();
         match r {
             Ok(WaitSetRunResult::Interrupt) | Ok(WaitSetRunResult::TerminationRequest) => {
-                return Err(failed(INTERRUPTED.into()))
+                return Err(FarmError::Interrupted)
             }
             Ok(_) => {}
             Err(e) => return Err(failed(format!("wait: {e:?}"))),
@@ -396,22 +406,27 @@ impl ShmFarm {
             match msg::ResultKind::try_from(h.kind) {
                 Ok(msg::ResultKind::Ready) => joined.push(h.worker),
                 Ok(msg::ResultKind::Error) => {
-                    failure = Some(failed(msg::decode_message(s.payload())))
+                    failure = Some(FarmError::Worker(msg::decode_message(s.payload())))
                 }
                 Ok(msg::ResultKind::NonFinite) if batch == Some(h.batch) => {
-                    failure = Some(FarmError::NonFinite(ColumnError {
-                        column: h.column as usize,
-                        row: h.row as usize,
-                        step: h.step as usize,
-                        t: h.t,
-                    }));
+                    let slot = ports.workers.iter().position(|w| w.pid == h.worker);
+                    sink(
+                        h.chunk as usize,
+                        Err(ColumnError {
+                            column: h.column as usize,
+                            row: h.row as usize,
+                            step: h.step as usize,
+                            t: h.t,
+                        }),
+                    )?;
+                    got.push((h.chunk as usize, slot, h.busy_ns));
                 }
                 Ok(msg::ResultKind::Ok) => {
                     if let Some(b) = batch {
                         if b == h.batch && h.rows as usize == result_rows {
                             let slot = ports.workers.iter().position(|w| w.pid == h.worker);
                             // Straight from shared memory into the batch result.
-                            sink(h.chunk as usize, s.payload())?;
+                            sink(h.chunk as usize, Ok(s.payload()))?;
                             got.push((h.chunk as usize, slot, h.busy_ns));
                         }
                     }
@@ -421,7 +436,7 @@ impl ShmFarm {
         }
         self.stats.gather_s += tg.elapsed().as_secs_f64();
         for pid in joined {
-            self.join(pid).map_err(failed)?;
+            self.join(pid)?;
         }
         if let Some(f) = failure {
             return Err(f);
@@ -476,7 +491,8 @@ impl ShmFarm {
         batch: &ColumnBatch,
         pending: &mut VecDeque<usize>,
         kind: msg::TaskKind,
-    ) -> Result<(), String> {
+    ) -> Result<(), FarmError> {
+        let t = FarmError::Transport;
         let tp = Instant::now();
         let times = plan.grid.times();
         let gl = times.len();
@@ -498,7 +514,7 @@ impl ShmFarm {
                 let sample = w
                     .tasks
                     .loan_slice_uninit(gl + cols.len())
-                    .map_err(|e| format!("task loan: {e:?}"))?;
+                    .map_err(|e| t(format!("task loan: {e:?}")))?;
                 let mut sample =
                     sample.write_from_fn(|i| if i < gl { times[i] } else { cols[i - gl] });
                 *sample.user_header_mut() = TaskHeader {
@@ -513,7 +529,7 @@ impl ShmFarm {
                     method,
                     width: floquet_shared::columns::chunk_width(batch.count) as u32,
                 };
-                sample.send().map_err(|e| format!("task send: {e:?}"))?;
+                sample.send().map_err(|e| t(format!("task send: {e:?}")))?;
                 w.outstanding.push((chunk, Instant::now()));
                 self.stats.chunks_sent += 1;
                 notify[k] = true;
@@ -539,7 +555,7 @@ impl ShmFarm {
         kind: msg::TaskKind,
     ) -> Result<ColumnResults, FarmError> {
         if batch.rows != self.rows {
-            return Err(FarmError::Failed(format!(
+            return Err(FarmError::Mismatch(format!(
                 "batch of {} rows for a farm of {}",
                 batch.rows, self.rows
             )));
@@ -556,23 +572,42 @@ impl ShmFarm {
         let mut completed = vec![false; nchunks];
         let mut left = nchunks;
         let mut data = vec![0.0; dim * batch.count];
-        while left > 0 {
+        // Non-finite chunks: the batch ends once every chunk below the lowest of them is
+        // in, and reports that one, as every farm does.
+        let mut failures: Vec<(usize, ColumnError)> = Vec::new();
+        let settled = |completed: &[bool], failures: &[(usize, ColumnError)]| {
+            failures
+                .iter()
+                .map(|f| f.0)
+                .min()
+                .is_some_and(|low| completed[..low].iter().all(|&c| c))
+        };
+        while left > 0 && !settled(&completed, &failures) {
             self.check_workers(&mut pending, &completed);
             if self.alive_workers() == 0 {
-                return Err(FarmError::Failed(format!(
-                    "no worker is left (of farm {}) with {left} of {nchunks} chunks unfinished",
-                    self.name
-                )));
+                return Err(FarmError::NoWorkers {
+                    farm: self.name.clone(),
+                    unfinished: left,
+                    chunks: nchunks,
+                });
             }
-            self.dispatch(plan, batch, &mut pending, kind)
-                .map_err(FarmError::Failed)?;
-            let mut sink = |chunk: usize, values: &[f64]| {
+            self.dispatch(plan, batch, &mut pending, kind)?;
+            let mut sink = |chunk: usize, values: Result<&[f64], ColumnError>| {
                 if chunk >= nchunks || completed[chunk] {
                     return Ok(()); // a duplicate after a re-send: identical, ignore
                 }
+                let values = match values {
+                    Ok(v) => v,
+                    Err(e) => {
+                        failures.push((chunk, e));
+                        completed[chunk] = true;
+                        left -= 1;
+                        return Ok(());
+                    }
+                };
                 let r = batch.chunk_range(chunk);
                 if values.len() != r.len() * dim {
-                    return Err(FarmError::Failed(format!(
+                    return Err(FarmError::Mismatch(format!(
                         "chunk {chunk}: {} result values for {} columns of {dim}",
                         values.len(),
                         r.len()
@@ -584,6 +619,9 @@ impl ShmFarm {
                 Ok(())
             };
             self.poll(Duration::from_millis(50), Some(id), dim, &mut sink)?;
+        }
+        if let Some((_, e)) = failures.into_iter().min_by_key(|f| f.0) {
+            return Err(FarmError::NonFinite(e));
         }
         Ok(ColumnResults {
             rows: dim,

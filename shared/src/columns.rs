@@ -106,6 +106,8 @@ impl std::fmt::Display for ColumnError {
     }
 }
 
+impl std::error::Error for ColumnError {}
+
 /// The shooting ODE for one chunk: `[x; q]' = [F(t, x, c); h(t, x, c)]`, the controls held
 /// constant per column. The quadrature rows `q` feed nothing back.
 pub struct ShootingOde<'a, S: PeriodicSystem> {

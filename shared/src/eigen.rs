@@ -67,17 +67,44 @@ pub(crate) fn abs_residual(a: MatRef<'_, f64>, transpose: bool, lambda: c64, x: 
             .max(f64::MIN_POSITIVE)
 }
 
+/// Why the eigenpairs of a matrix could not be computed.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum EigenError {
+    /// NaN or Inf in the matrix.
+    NonFiniteMatrix,
+    /// The QR iteration did not converge (faer's report).
+    NoConvergence(String),
+    /// Inverse iteration on a defective cluster overflowed.
+    InverseIterationOverflow,
+    /// The small eigenproblem of a cluster's Rayleigh-Ritz step failed (faer's report).
+    ClusterFailed(String),
+}
+
+impl std::fmt::Display for EigenError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EigenError::NonFiniteMatrix => f.write_str("the matrix has non-finite entries"),
+            EigenError::NoConvergence(m) => write!(f, "eigenvalue iteration failed: {m}"),
+            EigenError::InverseIterationOverflow => f.write_str("inverse iteration overflowed"),
+            EigenError::ClusterFailed(m) => write!(f, "cluster eigenproblem failed: {m}"),
+        }
+    }
+}
+
+impl std::error::Error for EigenError {}
+
 fn column(m: &Mat<c64>, k: usize) -> Vec<c64> {
     (0..m.nrows()).map(|i| m[(i, k)]).collect()
 }
 
 /// Eigen-decomposition of a real nonsymmetric matrix (the DGEEV equivalent) by faer, with
 /// every pair checked and, where needed, repaired (module docs).
-pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, String> {
+pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, EigenError> {
     let n = a.nrows();
     assert_eq!(n, a.ncols(), "square matrix");
     if a.has_nan() || !a.is_all_finite() {
-        return Err("the matrix has non-finite entries".into());
+        return Err(EigenError::NonFiniteMatrix);
     }
     let (values, right, left) = faer_eigenpairs(a)?;
     let mut ep = Eigenpairs {
@@ -146,7 +173,7 @@ fn biorthogonalize(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: 
 type Raw = (Vec<c64>, Mat<c64>, Mat<c64>);
 
 /// faer's decomposition, unpacked to complex values and vectors.
-fn faer_eigenpairs(a: MatRef<'_, f64>) -> Result<Raw, String> {
+fn faer_eigenpairs(a: MatRef<'_, f64>) -> Result<Raw, EigenError> {
     let n = a.nrows();
     let mut re = Diag::<f64>::zeros(n);
     let mut im = Diag::<f64>::zeros(n);
@@ -170,7 +197,7 @@ fn faer_eigenpairs(a: MatRef<'_, f64>) -> Result<Raw, String> {
         MemStack::new(&mut buf),
         Default::default(),
     )
-    .map_err(|e| format!("eigenvalue iteration failed: {e:?}"))?;
+    .map_err(|e| EigenError::NoConvergence(format!("{e:?}")))?;
     let mut values = vec![c64::new(0.0, 0.0); n];
     let mut right = Mat::<c64>::zeros(n, n);
     let mut left = Mat::<c64>::zeros(n, n);
@@ -247,7 +274,7 @@ fn subspace(
     transpose: bool,
     centre: c64,
     start: &Mat<c64>,
-) -> Result<Mat<c64>, String> {
+) -> Result<Mat<c64>, EigenError> {
     let n = a.nrows();
     let scale = a.norm_l2().max(f64::MIN_POSITIVE);
     // Off the eigenvalue by a few hundred ulps of ‖A‖, so the factorization exists; the
@@ -283,7 +310,7 @@ fn subspace(
     for step in 0..MAX_INVERSE_STEPS {
         let y = lu.solve(&x);
         if !y.is_all_finite() {
-            return Err("inverse iteration overflowed".into());
+            return Err(EigenError::InverseIterationOverflow);
         }
         x = orthonormal(&y);
         if step >= 1 {
@@ -302,7 +329,12 @@ fn subspace(
 const MAX_INVERSE_STEPS: usize = 40;
 
 /// Recomputes the right and left vectors (and, for a cluster, the Ritz values) of group `g`.
-fn repair(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: f64) -> Result<(), String> {
+fn repair(
+    a: MatRef<'_, f64>,
+    ep: &mut Eigenpairs,
+    g: &[usize],
+    bound: f64,
+) -> Result<(), EigenError> {
     let n = a.nrows();
     let k = g.len();
     let centre = g.iter().map(|&i| ep.values[i]).sum::<c64>() / k as f64;
@@ -320,7 +352,7 @@ fn repair(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: f64) -> R
     } else {
         let ritz = h
             .eigen()
-            .map_err(|e| format!("cluster eigenproblem failed: {e:?}"))?;
+            .map_err(|e| EigenError::ClusterFailed(format!("{e:?}")))?;
         let w = ritz.U().to_owned();
         let theta: Vec<c64> = (0..k).map(|i| ritz.S()[i]).collect();
         let x = &q * &w;

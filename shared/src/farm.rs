@@ -1,31 +1,73 @@
 //! Where the columns of a batch are integrated. The Newton loop only ever sees [`Farm`];
-//! this module provides the in-process sequential implementation, and multi-process
-//! farms plug in behind the same trait.
+//! this module provides the in-process implementations, [`SequentialFarm`] (the calling
+//! thread) and [`ThreadFarm`] (scoped threads), and multi-process farms plug in behind
+//! the same trait (the `floquet-farm` crate). Every farm integrates the same fixed-width
+//! chunks (`columns::chunk_width`), so all of them return bit-identical results, and a
+//! batch with non-finite columns reports the lowest-numbered failing chunk's error.
 
 use crate::columns::{
-    integrate_batch, ChunkWorkspace, ColumnBatch, ColumnError, ColumnResults, IntegrationPlan,
+    chunk_width, integrate_batch, integrate_chunk, ChunkWorkspace, ColumnBatch, ColumnError,
+    ColumnResults, IntegrationPlan,
 };
 use crate::system::PeriodicSystem;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// Why a farm could not return a batch's results.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum FarmError {
-    /// A column's integration went NaN/Inf.
+    /// A column's integration went NaN/Inf: the first failing column of the
+    /// lowest-numbered failing chunk, whatever farm computed it.
     NonFinite(ColumnError),
-    /// The farm itself failed (a worker died with no replacement, a timeout, ...).
-    Failed(String),
+    /// The run was interrupted (Ctrl-C, SIGTERM).
+    Interrupted,
+    /// Every worker was lost with chunks of the batch still unfinished.
+    NoWorkers {
+        /// The farm's name (its shared-memory prefix), where it has one.
+        farm: String,
+        unfinished: usize,
+        chunks: usize,
+    },
+    /// No worker came up in time.
+    Startup(String),
+    /// A worker reported an error it could not recover from (its own message).
+    Worker(String),
+    /// The transport failed: the operation and the transport's own error.
+    Transport(String),
+    /// The batch does not fit the farm (rows, result lengths).
+    Mismatch(String),
 }
 
 impl std::fmt::Display for FarmError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             FarmError::NonFinite(e) => e.fmt(f),
-            FarmError::Failed(m) => f.write_str(m),
+            FarmError::Interrupted => f.write_str("interrupted"),
+            FarmError::NoWorkers {
+                farm,
+                unfinished,
+                chunks,
+            } => write!(
+                f,
+                "no worker is left (of farm {farm}) with {unfinished} of {chunks} chunks unfinished"
+            ),
+            FarmError::Startup(m)
+            | FarmError::Worker(m)
+            | FarmError::Transport(m)
+            | FarmError::Mismatch(m) => f.write_str(m),
         }
     }
 }
 
-impl std::error::Error for FarmError {}
+impl std::error::Error for FarmError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            FarmError::NonFinite(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// Integrates batches of columns; results come back in column order and must not depend
 /// on how the farm splits the work.
@@ -85,7 +127,111 @@ impl<S: PeriodicSystem> Farm for SequentialFarm<'_, S> {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
     ) -> Result<ColumnResults, FarmError> {
+        check_rows(self.system, batch)?;
         integrate_batch(self.system, plan, batch, &mut self.cw).map_err(FarmError::NonFinite)
+    }
+
+    fn workers(&self) -> usize {
+        0
+    }
+}
+
+fn check_rows<S: PeriodicSystem>(system: &S, batch: &ColumnBatch) -> Result<(), FarmError> {
+    let rows = system.states() + system.controls();
+    if batch.rows != rows {
+        return Err(FarmError::Mismatch(format!(
+            "batch of {} rows for a system of {rows} (states + controls)",
+            batch.rows
+        )));
+    }
+    Ok(())
+}
+
+/// Integrates the chunks of a batch on `threads` scoped threads in this process, for
+/// library users who want parallelism without worker processes. Chunks are handed out in
+/// index order from a shared counter; each is integrated exactly as [`SequentialFarm`]
+/// integrates it, so results are bit-identical for any thread count.
+pub struct ThreadFarm<'a, S: PeriodicSystem> {
+    system: &'a S,
+    workspaces: Vec<ChunkWorkspace<S>>,
+}
+
+impl<'a, S: PeriodicSystem> ThreadFarm<'a, S> {
+    /// A farm of `threads` threads (at least 1).
+    pub fn new(system: &'a S, threads: usize) -> ThreadFarm<'a, S> {
+        ThreadFarm {
+            system,
+            workspaces: (0..threads.max(1))
+                .map(|_| ChunkWorkspace::new(system))
+                .collect(),
+        }
+    }
+
+    pub fn threads(&self) -> usize {
+        self.workspaces.len()
+    }
+}
+
+impl<S: PeriodicSystem> Farm for ThreadFarm<'_, S> {
+    fn integrate(
+        &mut self,
+        plan: &IntegrationPlan,
+        batch: &ColumnBatch,
+    ) -> Result<ColumnResults, FarmError> {
+        check_rows(self.system, batch)?;
+        let system = self.system;
+        let dim = system.states() + system.trim_integrands();
+        let nchunks = batch.chunks();
+        let width = chunk_width(batch.count);
+        let mut data = vec![0.0; dim * batch.count];
+        // Output slices of each chunk, taken by whichever thread claims the chunk.
+        let mut outs: Vec<Option<&mut [f64]>> = Vec::with_capacity(nchunks);
+        let mut rest = data.as_mut_slice();
+        for ch in 0..nchunks {
+            let len = batch.chunk_range(ch).len() * dim;
+            let (head, tail) = rest.split_at_mut(len);
+            outs.push(Some(head));
+            rest = tail;
+        }
+        let outs = Mutex::new(outs);
+        let next = AtomicUsize::new(0);
+        // Lowest failing chunk so far: chunks above it are not started any more. Chunks
+        // below it were all claimed before it (the counter only grows), so they finish and
+        // the reported error is the lowest failing chunk's, as in the sequential farm.
+        let failed_at = AtomicUsize::new(usize::MAX);
+        let failures = Mutex::new(Vec::<(usize, ColumnError)>::new());
+        std::thread::scope(|scope| {
+            for cw in self.workspaces.iter_mut() {
+                let (outs, next, failed_at, failures) = (&outs, &next, &failed_at, &failures);
+                scope.spawn(move || loop {
+                    let ch = next.fetch_add(1, Ordering::SeqCst);
+                    if ch >= nchunks || ch > failed_at.load(Ordering::SeqCst) {
+                        return;
+                    }
+                    let out = outs.lock().expect("no thread panics holding it")[ch]
+                        .take()
+                        .expect("each chunk is claimed once");
+                    let r = batch.chunk_range(ch);
+                    let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
+                    if let Err(e) = integrate_chunk(system, plan, s, r.start, width, cw, out) {
+                        failed_at.fetch_min(ch, Ordering::SeqCst);
+                        failures
+                            .lock()
+                            .expect("no thread panics holding it")
+                            .push((ch, e));
+                    }
+                });
+            }
+        });
+        let failures = failures.into_inner().expect("threads joined");
+        if let Some((_, e)) = failures.into_iter().min_by_key(|(ch, _)| *ch) {
+            return Err(FarmError::NonFinite(e));
+        }
+        Ok(ColumnResults {
+            rows: dim,
+            count: batch.count,
+            data,
+        })
     }
 
     fn workers(&self) -> usize {

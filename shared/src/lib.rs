@@ -3,13 +3,15 @@
 //! Data flows one way: [`case`] (TOML text) → [`models`] (a [`system::PeriodicSystem`]) →
 //! [`columns`] (perturbed initial conditions integrated in fixed-width chunks) →
 //! [`farm`] (who integrates them) → [`shooting`] (Jacobian, damped Newton, Eqs. 23-30 of
-//! the paper) → [`stability`] (EFTM eigenanalysis, Eqs. 15 and 32-35).
+//! the paper) → [`stability`] (EFTM eigenanalysis, Eqs. 15 and 32-35). [`analysis::analyze`]
+//! runs the whole chain for any [`system::PeriodicSystem`] and any [`farm::Farm`].
 //!
 //! The numerics do no I/O and never name a transport: the coordinator reads files and
 //! prints reports, and a farm implementation decides where columns are integrated. This
 //! crate does not depend on iceoryx2: the shared-memory farm and its process boundary
 //! live in the `floquet-farm` crate.
 
+pub mod analysis;
 pub mod case;
 pub mod columns;
 pub mod eigen;
@@ -21,5 +23,6 @@ pub mod permutation;
 pub mod shooting;
 pub mod stability;
 pub mod system;
+pub mod testing;
 
 pub use faer;

@@ -15,7 +15,32 @@ use crate::system::PeriodicSystem;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use std::f64::consts::PI;
+use std::ops::ControlFlow;
 use std::time::Instant;
+
+/// Watches a trim solution: sees every Newton iteration as it is recorded, and may end the
+/// run after a step (`ControlFlow::Break`), which then stops with
+/// [`StopReason::Stopped`] and the iterate reached. A Break at a record that reports
+/// convergence ends nothing: the pass is done. Closures
+/// `FnMut(&IterationRecord) -> ControlFlow<()>` are observers.
+pub trait Observer {
+    fn iteration(&mut self, record: &IterationRecord) -> ControlFlow<()>;
+}
+
+impl<F: FnMut(&IterationRecord) -> ControlFlow<()>> Observer for F {
+    fn iteration(&mut self, record: &IterationRecord) -> ControlFlow<()> {
+        self(record)
+    }
+}
+
+/// An observer that watches nothing and never stops the run.
+pub struct NoObserver;
+
+impl Observer for NoObserver {
+    fn iteration(&mut self, _: &IterationRecord) -> ControlFlow<()> {
+        ControlFlow::Continue(())
+    }
+}
 
 /// Classical (integrate through 2π, P = I) or fast (through ΔT = 2π/Q, P of Eq. 22).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,6 +113,17 @@ pub struct ShootingSetup {
     pub theory: Theory,
     pub integration: IntegrationConfig,
     pub newton: NewtonConfig,
+}
+
+impl Default for ShootingSetup {
+    /// Fast theory, RK4 at 360 steps per rev, the default Newton settings.
+    fn default() -> Self {
+        ShootingSetup {
+            theory: Theory::Fast,
+            integration: IntegrationConfig::default(),
+            newton: NewtonConfig::default(),
+        }
+    }
 }
 
 /// One Newton iteration, as observers see it.
@@ -185,26 +221,128 @@ impl TrimSolution {
 
 /// Why the shooting method stopped without a trim.
 #[derive(Debug)]
+#[non_exhaustive]
 pub enum ShootingError {
     /// The farm failed, or the unperturbed column went non-finite.
     Farm(FarmError),
     /// The adaptive method could not choose a grid.
     Grid(AdaptiveError),
     /// The setup cannot be run (e.g. steps per rev not a multiple of Q).
-    Setup(String),
-    /// Newton did not converge; the history shows how it went.
+    Setup(SetupError),
+    /// Newton did not reach the tolerance; the solution holds the last iterate, its
+    /// Jacobian and the history.
     NotConverged {
-        reason: String,
+        reason: StopReason,
         solution: Box<TrimSolution>,
     },
 }
+
+/// Why Newton stopped short of the tolerance.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum StopReason {
+    /// `max_iterations` Jacobians without reaching ‖E‖ ≤ tolerance.
+    MaxIterations {
+        iterations: usize,
+        tolerance: f64,
+        residual: f64,
+    },
+    /// Halving χ down to `min_damping` found no sufficient decrease of ‖E‖.
+    LineSearchFailed { residual: f64, min_damping: f64 },
+    /// The Newton direction is not finite: the Jacobian is singular.
+    SingularJacobian,
+    /// E(s) itself is not finite.
+    NonFiniteResidual,
+    /// Adaptive methods: re-choosing the grid at the converged trim still moved it by more
+    /// than `settle` after `passes` grids.
+    GridNotSettled {
+        passes: usize,
+        change: f64,
+        settle: f64,
+    },
+    /// An observer asked to stop after this iteration.
+    Stopped { iteration: usize },
+}
+
+impl std::fmt::Display for StopReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StopReason::MaxIterations {
+                iterations,
+                tolerance,
+                residual,
+            } => write!(
+                f,
+                "{iterations} iterations without reaching ‖E‖ ≤ {tolerance:e} (last ‖E‖ = {residual:.3e})"
+            ),
+            StopReason::LineSearchFailed {
+                residual,
+                min_damping,
+            } => write!(
+                f,
+                "the line search found no decrease of ‖E‖ = {residual:.3e} down to damping {min_damping:e}"
+            ),
+            StopReason::SingularJacobian => f.write_str("the Newton Jacobian is singular"),
+            StopReason::NonFiniteResidual => f.write_str("the residual is not finite"),
+            StopReason::GridNotSettled {
+                passes,
+                change,
+                settle,
+            } => write!(
+                f,
+                "the adaptive grid did not settle in {passes} passes: re-choosing it at the \
+                 converged trim still moved the trim by {change:.3e} (relative; settled means \
+                 ≤ √rtol = {settle:.1e}); tighten --rtol"
+            ),
+            StopReason::Stopped { iteration } => {
+                write!(f, "stopped by the observer after iteration {iteration}")
+            }
+        }
+    }
+}
+
+/// A setup the shooting method cannot run.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum SetupError {
+    /// Fixed-step methods: steps per rev must be a positive multiple of Q.
+    StepsPerRev { steps_per_rev: usize, blades: usize },
+    /// The start point has the wrong length.
+    StartLength {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+}
+
+impl std::fmt::Display for SetupError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SetupError::StepsPerRev {
+                steps_per_rev,
+                blades,
+            } => write!(
+                f,
+                "steps per rev: expected a positive multiple of the {blades} blades (fast and \
+                 classical runs share one step size), found {steps_per_rev}"
+            ),
+            SetupError::StartLength {
+                what,
+                expected,
+                found,
+            } => write!(f, "start point: {found} {what} for a system of {expected}"),
+        }
+    }
+}
+
+impl std::error::Error for SetupError {}
 
 impl std::fmt::Display for ShootingError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             ShootingError::Farm(e) => write!(f, "{e}"),
             ShootingError::Grid(e) => write!(f, "adaptive step selection failed: {e}"),
-            ShootingError::Setup(m) => f.write_str(m),
+            ShootingError::Setup(e) => write!(f, "{e}"),
             ShootingError::NotConverged { reason, .. } => {
                 write!(f, "Newton iteration did not converge: {reason}")
             }
@@ -212,7 +350,16 @@ impl std::fmt::Display for ShootingError {
     }
 }
 
-impl std::error::Error for ShootingError {}
+impl std::error::Error for ShootingError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ShootingError::Farm(e) => Some(e),
+            ShootingError::Grid(e) => Some(e),
+            ShootingError::Setup(e) => Some(e),
+            ShootingError::NotConverged { .. } => None,
+        }
+    }
+}
 
 /// The shooting interval T, its permutation, and how grids are made.
 struct Interval<'a, S: PeriodicSystem> {
@@ -231,10 +378,12 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
             Theory::Classical => (BladeShift::identity(n), 1),
         };
         let spr = setup.integration.steps_per_rev;
-        setup
-            .integration
-            .check_steps(q)
-            .map_err(|m| ShootingError::Setup(format!("steps per rev: {m}")))?;
+        if spr == 0 || !spr.is_multiple_of(q) {
+            return Err(ShootingError::Setup(SetupError::StepsPerRev {
+                steps_per_rev: spr,
+                blades: q,
+            }));
+        }
         let t_end = 2.0 * PI / q as f64;
         let fixed =
             (!setup.integration.method.is_adaptive()).then(|| Grid::uniform(0.0, t_end, spr / q));
@@ -518,13 +667,15 @@ struct Run<'a, 'f, S: PeriodicSystem> {
 }
 
 impl<S: PeriodicSystem> Run<'_, '_, S> {
+    /// Adds an iteration to the history and shows it to the observer, whose answer says
+    /// whether the run may go on.
     fn record(
         &mut self,
-        observer: &mut dyn FnMut(&IterationRecord),
+        observer: &mut dyn Observer,
         rnorm: f64,
         step: Option<(f64, f64)>,
         trials: usize,
-    ) {
+    ) -> ControlFlow<()> {
         let rec = IterationRecord {
             iteration: self.history.len(),
             residual_norm: rnorm,
@@ -534,8 +685,9 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             grid_pass: self.pass,
             grid_steps: self.grid_steps,
         };
-        observer(&rec);
+        let flow = observer.iteration(&rec);
         self.history.push(rec);
+        flow
     }
 
     fn finish(
@@ -580,7 +732,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
         rnorm: f64,
         means: Vec<f64>,
         lin: Linearization,
-        reason: String,
+        reason: StopReason,
     ) -> ShootingError {
         let sol = self.finish(s, rnorm, means, false, lin);
         ShootingError::NotConverged {
@@ -605,7 +757,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
         &mut self,
         plan: &IntegrationPlan,
         mut s: Vec<f64>,
-        observer: &mut dyn FnMut(&IterationRecord),
+        observer: &mut dyn Observer,
     ) -> Result<Converged, ShootingError> {
         let cfg = self.iv.setup.newton;
         // E(s) when the line search already computed it on this grid.
@@ -613,7 +765,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
         loop {
             if let Some((e, means)) = known.take().filter(|(e, _)| norm(e) <= cfg.tolerance) {
                 let rnorm = norm(&e);
-                self.record(observer, rnorm, None, 0);
+                let _ = self.record(observer, rnorm, None, 0);
                 return Ok(Converged {
                     s,
                     rnorm,
@@ -624,11 +776,11 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             let (e, lin, means) = self.iv.forward(&mut self.farm, &s, plan)?;
             let rnorm = norm(&e);
             if !rnorm.is_finite() {
-                self.record(observer, rnorm, None, 0);
-                return Err(self.fail(s, rnorm, means, lin, "the residual is not finite".into()));
+                let _ = self.record(observer, rnorm, None, 0);
+                return Err(self.fail(s, rnorm, means, lin, StopReason::NonFiniteResidual));
             }
             if rnorm <= cfg.tolerance {
-                self.record(observer, rnorm, None, 0);
+                let _ = self.record(observer, rnorm, None, 0);
                 return Ok(Converged {
                     s,
                     rnorm,
@@ -637,11 +789,12 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                 });
             }
             if self.history.len() + 1 >= cfg.max_iterations {
-                self.record(observer, rnorm, None, 0);
-                let reason = format!(
-                    "{} iterations without reaching ‖E‖ ≤ {:e} (last ‖E‖ = {rnorm:.3e})",
-                    cfg.max_iterations, cfg.tolerance
-                );
+                let _ = self.record(observer, rnorm, None, 0);
+                let reason = StopReason::MaxIterations {
+                    iterations: cfg.max_iterations,
+                    tolerance: cfg.tolerance,
+                    residual: rnorm,
+                };
                 return Err(self.fail(s, rnorm, means, lin, reason));
             }
 
@@ -653,14 +806,8 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             let z = scaled.partial_piv_lu().solve(&rhs);
             let delta: Vec<f64> = (0..m).map(|i| col_scale[i] * z[(i, 0)]).collect();
             if delta.iter().any(|d| !d.is_finite()) {
-                self.record(observer, rnorm, None, 0);
-                return Err(self.fail(
-                    s,
-                    rnorm,
-                    means,
-                    lin,
-                    "the Newton Jacobian is singular".into(),
-                ));
+                let _ = self.record(observer, rnorm, None, 0);
+                return Err(self.fail(s, rnorm, means, lin, StopReason::SingularJacobian));
             }
 
             // Damped step, Eq. (28): halve χ until ‖E‖ decreases enough (Armijo, 1e-4).
@@ -684,17 +831,27 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                     break None;
                 }
             };
-            self.record(observer, rnorm, Some((chi, chi * norm(&delta))), trials);
+            let flow = self.record(observer, rnorm, Some((chi, chi * norm(&delta))), trials);
             match accepted {
                 Some((t, te)) => {
+                    if flow.is_break() {
+                        let iteration = self.history.len() - 1;
+                        return Err(self.fail(
+                            s,
+                            rnorm,
+                            means,
+                            lin,
+                            StopReason::Stopped { iteration },
+                        ));
+                    }
                     s = t;
                     known = te;
                 }
                 None => {
-                    let reason = format!(
-                        "the line search found no decrease of ‖E‖ = {rnorm:.3e} down to damping {:e}",
-                        cfg.min_damping
-                    );
+                    let reason = StopReason::LineSearchFailed {
+                        residual: rnorm,
+                        min_damping: cfg.min_damping,
+                    };
                     return Err(self.fail(s, rnorm, means, lin, reason));
                 }
             }
@@ -728,12 +885,22 @@ pub fn solve_trim<S: PeriodicSystem>(
     farm: &mut dyn Farm,
     setup: &ShootingSetup,
     start: (Vec<f64>, Vec<f64>),
-    observer: &mut dyn FnMut(&IterationRecord),
+    observer: &mut dyn Observer,
 ) -> Result<TrimSolution, ShootingError> {
     let n = system.states();
     let nc = system.controls();
-    assert_eq!(start.0.len(), n, "initial state length");
-    assert_eq!(start.1.len(), nc, "initial controls length");
+    for (what, expected, found) in [
+        ("states", n, start.0.len()),
+        ("controls", nc, start.1.len()),
+    ] {
+        if expected != found {
+            return Err(ShootingError::Setup(SetupError::StartLength {
+                what,
+                expected,
+                found,
+            }));
+        }
+    }
     let mut run = Run {
         iv: Interval::new(system, *setup)?,
         farm: TimedFarm {
@@ -771,11 +938,11 @@ pub fn solve_trim<S: PeriodicSystem>(
                 Some(l) => l,
                 None => run.iv.forward(&mut run.farm, &conv.s, &plan)?.1,
             };
-            let reason = format!(
-                "the adaptive grid did not settle in {MAX_GRID_PASSES} passes: re-choosing it \
-                 at the converged trim still moved the trim by {change:.3e} (relative; \
-                 settled means ≤ √rtol = {settle:.1e}); tighten --rtol"
-            );
+            let reason = StopReason::GridNotSettled {
+                passes: MAX_GRID_PASSES,
+                change,
+                settle,
+            };
             return Err(run.fail(conv.s, conv.rnorm, conv.means, lin, reason));
         }
         run.pass += 1;

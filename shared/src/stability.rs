@@ -158,9 +158,9 @@ pub fn floquet_modes(
     a0: MatRef<'_, f64>,
     candidates: &[usize],
     blades: &BladeShift,
-) -> Result<Vec<Mode>, String> {
+) -> Result<Vec<Mode>, StabilityError> {
     let n = f.nrows();
-    let ep = eigenpairs(f)?;
+    let ep = eigenpairs(f).map_err(StabilityError::Eigen)?;
     let bound = residual_bound(f);
     let qf = q as f64;
     let mut modes = Vec::with_capacity(n);
@@ -255,14 +255,47 @@ pub fn floquet_modes(
     Ok(modes)
 }
 
+/// Why the modes of a trim could not be computed.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum StabilityError {
+    /// The eigenpairs of the (E)FTM failed.
+    Eigen(crate::eigen::EigenError),
+    /// The trim handed in did not converge: its Φ11 is not the transition matrix.
+    NotConverged,
+}
+
+impl std::fmt::Display for StabilityError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StabilityError::Eigen(e) => write!(f, "EFTM eigenanalysis failed: {e}"),
+            StabilityError::NotConverged => {
+                f.write_str("the trim did not converge, so it has no transition matrix")
+            }
+        }
+    }
+}
+
+impl std::error::Error for StabilityError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            StabilityError::Eigen(e) => Some(e),
+            StabilityError::NotConverged => None,
+        }
+    }
+}
+
 /// The stability of a converged trim: the EFTM Pᵀ Φ11 for the fast theory (order Q), the
 /// FTM Φ11 for the classical one (order 1), its modes with frequencies resolved through
 /// A(0) on the orbit. Returns (modes, order).
 pub fn trim_modes<S: crate::system::PeriodicSystem>(
     system: &S,
     trim: &crate::shooting::TrimSolution,
-) -> Result<(Vec<Mode>, usize), String> {
+) -> Result<(Vec<Mode>, usize), StabilityError> {
     use crate::shooting::Theory;
+    if !trim.converged {
+        return Err(StabilityError::NotConverged);
+    }
     let (f, order) = match trim.theory {
         Theory::Fast => (
             eftm(trim.phi11().as_ref(), system.symmetry()),

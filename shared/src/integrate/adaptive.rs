@@ -62,6 +62,8 @@ impl std::fmt::Display for AdaptiveError {
     }
 }
 
+impl std::error::Error for AdaptiveError {}
+
 /// Error-control settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerances {

@@ -1,0 +1,260 @@
+//! `floquet analyze`: trim and stability of one case, reported for people and as JSON.
+
+use super::*;
+use floquet_shared::analysis::{analyze, Analysis, AnalysisError, AnalysisOptions};
+use floquet_shared::farm::FarmError;
+use floquet_shared::shooting::{IterationRecord, ShootingError, TrimSolution};
+use std::io::IsTerminal;
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+#[derive(clap::Args)]
+pub struct AnalyzeArgs {
+    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
+    /// available memory).
+    #[arg(long)]
+    pub allow_large: bool,
+    /// A case file (TOML) or a built-in case name (see `floquet cases`);
+    /// default: the built-in `duffing-ring`.
+    pub case: Option<String>,
+    /// Floquet theory.
+    #[arg(long, value_enum, default_value = "fast")]
+    pub theory: TheoryArg,
+    /// Worker processes integrating the columns (default: the available cores);
+    /// 0 = in-process sequential.
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Attach to hand-started workers of this farm (`floquet worker --farm NAME`)
+    /// instead of spawning them.
+    #[arg(long, value_name = "NAME")]
+    pub farm: Option<String>,
+    /// Seconds a worker may hold a chunk before it is treated as dead.
+    #[arg(long, default_value_t = 60.0)]
+    pub worker_timeout: f64,
+    /// Seconds to wait for workers to report ready.
+    #[arg(long, default_value_t = 30.0)]
+    pub startup_timeout: f64,
+    /// iceoryx2 log messages on stderr.
+    #[arg(long, short)]
+    pub verbose: bool,
+    /// Integrator (overrides the case's [integration] method).
+    #[arg(long, value_enum)]
+    pub integrator: Option<MethodArg>,
+    /// Fixed-step density per 2π (a multiple of the blade count).
+    #[arg(long)]
+    pub steps_per_rev: Option<usize>,
+    /// Relative tolerance of the adaptive integrator.
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of the adaptive integrator.
+    #[arg(long)]
+    pub atol: Option<f64>,
+    /// Write the results as JSON to this file.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// No progress lines on stderr.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
+    let wall = Instant::now();
+    check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
+    let (case, text) = load_with_integration(
+        a.case.as_deref(),
+        a.integrator,
+        a.steps_per_rev,
+        a.rtol,
+        a.atol,
+    )?;
+    check_size(&case, a.allow_large)?;
+    if let Some(f) = &a.farm {
+        if !floquet_farm::messages::valid_farm_name(f) {
+            return Err(Failure::input(format!(
+                "--farm {f}: expected letters, digits and '-' (at most 64)"
+            )));
+        }
+    }
+    if a.farm.is_some() && a.workers.is_some() {
+        return Err(Failure::input(
+            "--workers with --farm: an attached farm has the workers that were started by hand; \
+             give one of the two",
+        ));
+    }
+    check_fixed_step(&case)?;
+    iceoryx_log(a.verbose);
+    let workers = a.workers.unwrap_or_else(report::cores);
+    if workers > floquet_farm::messages::MAX_WORKERS {
+        return Err(Failure::input(format!(
+            "--workers {workers}: at most {} workers",
+            floquet_farm::messages::MAX_WORKERS
+        )));
+    }
+    let chunk_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
+        .map_err(Failure::input)?;
+    let startup_timeout = floquet_worker::timeout("--startup-timeout", a.startup_timeout, false)
+        .map_err(Failure::input)?;
+    let farm = if workers == 0 && a.farm.is_none() {
+        None
+    } else {
+        Some(floquet_farm::FarmOptions {
+            workers,
+            attach: a.farm.clone(),
+            chunk_timeout,
+            startup_timeout,
+            worker_exe: None,
+        })
+    };
+    let setup = ShootingSetup {
+        theory: a.theory.theory(),
+        integration: case.integration,
+        newton: case.newton,
+    };
+    let progress = !a.quiet && std::io::stderr().is_terminal();
+    let run = Run {
+        case: &case,
+        text: &text,
+        setup: &setup,
+        farm,
+        progress,
+        json: a.json.as_deref(),
+        wall,
+    };
+    with_system!(case, sys => run.go(sys))
+}
+
+/// One `analyze` run, generic over the case's system.
+struct Run<'a> {
+    case: &'a Case,
+    text: &'a str,
+    setup: &'a ShootingSetup,
+    farm: Option<floquet_farm::FarmOptions>,
+    progress: bool,
+    json: Option<&'a Path>,
+    wall: Instant,
+}
+
+impl Run<'_> {
+    fn go<S: PeriodicSystem>(&self, sys: &S) -> Result<(), Failure> {
+        let mut farm: Box<dyn Farm + '_> = match &self.farm {
+            None => Box::new(SequentialFarm::new(sys)),
+            Some(opts) => Box::new(floquet_farm::ShmFarm::for_system(
+                opts,
+                self.text,
+                sys,
+                &self.setup.integration,
+            )?),
+        };
+        out!("{}", report::header(self.case, self.setup, farm.workers()));
+        let _ = std::io::stdout().flush();
+        self.analyze(sys, farm.as_mut())
+    }
+
+    fn analyze<S: PeriodicSystem>(&self, sys: &S, farm: &mut dyn Farm) -> Result<(), Failure> {
+        let workers = farm.workers();
+        let names = report::Names {
+            states: sys.state_names(),
+            controls: sys.control_names(),
+            outputs: sys.trim_integrand_names(),
+        };
+        let progress = self.progress;
+        if progress {
+            eprintln!("{}", report::ITERATION_HEADER);
+        }
+        let mut observer = |r: &IterationRecord| {
+            if progress {
+                eprintln!("{}", report::iteration_line(r));
+            }
+            ControlFlow::Continue(())
+        };
+        let options = AnalysisOptions {
+            setup: *self.setup,
+            start: None,
+        };
+        let outcome = analyze(sys, farm, &options, &mut observer);
+        let stats = farm.stats();
+        let build = |trim: &TrimSolution, an: Option<&Analysis>| {
+            report::build(
+                self.case,
+                self.setup,
+                workers,
+                &names,
+                trim,
+                an,
+                &stats,
+                self.wall.elapsed().as_secs_f64(),
+            )
+        };
+        let (rep, failure) = match outcome {
+            Ok(an) => (build(&an.trim, Some(&an)), None),
+            Err(AnalysisError::Shooting(e @ ShootingError::NotConverged { .. })) => {
+                let code = crate::exit::shooting_code(&e);
+                let ShootingError::NotConverged { reason, solution } = e else {
+                    unreachable!("matched above")
+                };
+                (
+                    build(&solution, None),
+                    Some(Failure {
+                        code,
+                        message: format!("Newton iteration did not converge: {reason}"),
+                    }),
+                )
+            }
+            Err(e) => {
+                let message = match &e {
+                    AnalysisError::Shooting(ShootingError::Farm(FarmError::NonFinite(c))) => {
+                        describe_column_error(c, &names, sys.states(), sys.controls())
+                    }
+                    other => other.to_string(),
+                };
+                return Err(Failure {
+                    code: crate::exit::analysis_code(&e),
+                    message,
+                });
+            }
+        };
+        out!("{}", report::human(&rep));
+        if let Some(path) = self.json {
+            write_json(path, &rep)?;
+        }
+        match failure {
+            Some(f) => Err(f),
+            None => Ok(()),
+        }
+    }
+}
+
+pub fn describe_column_error(
+    c: &floquet_shared::columns::ColumnError,
+    names: &report::Names,
+    n: usize,
+    nc: usize,
+) -> String {
+    let m = n + nc;
+    let which = if c.column == m || c.column == 0 && m == 0 {
+        "the unperturbed column s".to_string()
+    } else if c.column < n {
+        format!(
+            "column {} (perturbing initial state {})",
+            c.column, names.states[c.column]
+        )
+    } else if c.column < m {
+        format!(
+            "column {} (perturbing control {})",
+            c.column,
+            names.controls[c.column - n]
+        )
+    } else {
+        format!("column {}", c.column)
+    };
+    let row = if c.row < n {
+        names.states[c.row].clone()
+    } else {
+        format!("trim integrand {}", c.row - n)
+    };
+    format!(
+        "the integration of {which} became non-finite in {row} at step {} (psi = {:.6}); \
+         try a smaller step (--steps-per-rev) or a better initial guess",
+        c.step, c.t
+    )
+}

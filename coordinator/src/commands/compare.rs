@@ -1,0 +1,120 @@
+//! `floquet compare`: the paper's four analyses (its Table 1).
+
+use super::*;
+
+#[derive(clap::Args)]
+pub struct CompareArgs {
+    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
+    /// available memory).
+    #[arg(long)]
+    pub allow_large: bool,
+    /// A case file (TOML) or a built-in case name.
+    pub case: Option<String>,
+    /// Workers of the parallel analyses (default: the available cores).
+    #[arg(long)]
+    pub workers: Option<usize>,
+    #[arg(long)]
+    pub steps_per_rev: Option<usize>,
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+pub fn run_compare(a: CompareArgs) -> Result<(), Failure> {
+    iceoryx_log(false);
+    check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
+    let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
+    check_size(&case, a.allow_large)?;
+    if a.workers == Some(0) {
+        return Err(Failure::input(
+            "--workers 0: compare's parallel analyses need at least 1 worker (its sequential \
+             ones already run in-process)",
+        ));
+    }
+    let workers = a.workers.unwrap_or_else(report::cores);
+    let facts = case_facts(&case);
+    let pb = scaling::progress(4, a.quiet);
+    let mut rows = Vec::new();
+    for (name, theory, w) in [
+        ("sequential classical", Theory::Classical, 0),
+        ("sequential fast", Theory::Fast, 0),
+        ("parallel classical", Theory::Classical, workers),
+        ("parallel fast", Theory::Fast, workers),
+    ] {
+        pb.set_message(name);
+        let setup = bench_setup(&case, theory);
+        let farm = (w > 0).then(|| farm_opts(w));
+        let t = scaling::timed_run(&case, &text, &setup, farm.as_ref())?;
+        pb.inc(1);
+        rows.push((name, theory, w, t));
+    }
+    pb.finish_and_clear();
+    outln!(
+        "four analyses (the paper's Table 1) — {}",
+        facts_line(&facts)
+    );
+    outln!(
+        "{:<22} {:>7} {:>9} {:>5} {:>8} {:>12} {:>11} {:>10} {:>11} {:>10}",
+        "analysis",
+        "workers",
+        "wall s",
+        "its",
+        "integr.",
+        "cond(Φ)",
+        "mode cond",
+        "residual",
+        "lag-r cond",
+        "residual"
+    );
+    let opt = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$e}"));
+    for (name, _, w, t) in &rows {
+        outln!(
+            "{:<22} {:>7} {:>9.4} {:>5} {:>8} {:>12.5e} {:>11.5} {:>10.2e} {:>11} {:>10}",
+            name,
+            w,
+            t.wall_s,
+            t.iterations,
+            t.integrations,
+            t.jacobian_condition,
+            t.mode_condition,
+            t.mode_residual,
+            t.lag_regressive_condition
+                .map_or("-".into(), |c| format!("{c:.5}")),
+            opt(t.lag_regressive_residual, 2)
+        );
+    }
+    let w = |i: usize| rows[i].3.wall_s;
+    let ratios = serde_json::json!({
+        "classical_over_fast_sequential": w(0) / w(1),
+        "classical_over_fast_parallel": w(2) / w(3),
+        "sequential_over_parallel_fast": w(1) / w(3),
+    });
+    outln!(
+        "classical/fast: {:.2} sequential, {:.2} parallel (Q = {}); sequential/parallel (fast): {:.2}",
+        w(0) / w(1),
+        w(2) / w(3),
+        case.blades(),
+        w(1) / w(3)
+    );
+    if let Some(path) = &a.json {
+        let analyses: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(name, th, w, t)| {
+                serde_json::json!({
+                    "name": name, "theory": th.name(), "workers": w, "wall_s": t.wall_s,
+                    "iterations": t.iterations, "integrations": t.integrations,
+                    "jacobian_condition": t.jacobian_condition, "mode_condition": t.mode_condition,
+                    "mode_residual": t.mode_residual,
+                    "lag_regressive_condition": t.lag_regressive_condition,
+                    "lag_regressive_residual": t.lag_regressive_residual,
+                })
+            })
+            .collect();
+        write_json(
+            path,
+            &serde_json::json!({"facts": facts, "analyses": analyses, "ratios": ratios}),
+        )?;
+    }
+    Ok(())
+}

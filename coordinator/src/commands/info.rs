@@ -1,0 +1,98 @@
+//! `floquet info` (a case's layout) and `floquet cases` (the built-in cases).
+
+use super::*;
+
+#[derive(clap::Args)]
+pub struct InfoArgs {
+    /// A case file (TOML) or a built-in case name.
+    pub case: Option<String>,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
+    let (case, _) = load_case(i.case.as_deref())?;
+    let (names, outputs, controls) = with_system!(case, sys => (sys.state_names(), sys.trim_integrand_names(), sys.control_names()));
+    let sym = case.symmetry();
+    let nb = sym.states_per_blade();
+    let info = serde_json::json!({
+        "case": case.name,
+        "kind": case.kind,
+        "states": case.states(),
+        "controls": case.controls(),
+        "order": case.states() + case.controls(),
+        "blades": sym.blades(),
+        "blade_states": nb,
+        "wake_states": sym.shared_states(),
+        "first_blade_state_names": names[..nb].to_vec(),
+        "shared_state_names": names[sym.blades() * nb..].to_vec(),
+        "control_names": controls,
+        "trim_outputs": outputs,
+        "integration": {
+            "method": case.integration.method.name(),
+            "steps_per_rev": case.integration.steps_per_rev,
+        },
+    });
+    if i.json {
+        outln!(
+            "{}",
+            serde_json::to_string_pretty(&info).expect("serializes")
+        );
+    } else {
+        outln!("case          {} ({})", case.name, case.kind);
+        outln!(
+            "order         M = N + c = {} + {} = {}",
+            case.states(),
+            case.controls(),
+            case.states() + case.controls()
+        );
+        outln!(
+            "layout        {} blades × {} states, then {} shared (wake) states",
+            sym.blades(),
+            nb,
+            sym.shared_states()
+        );
+        outln!("blade 1       {}", names[..nb].join(", "));
+        if sym.shared_states() > 0 {
+            let shared = &names[sym.blades() * nb..];
+            let shown: Vec<&str> = shared.iter().take(12).map(|s| s.as_str()).collect();
+            let more = if shared.len() > 12 {
+                format!(", … ({} in all)", shared.len())
+            } else {
+                String::new()
+            };
+            outln!("shared        {}{more}", shown.join(", "));
+        }
+        if !controls.is_empty() {
+            outln!("controls      {}", controls.join(", "));
+        }
+    }
+    Ok(())
+}
+
+pub fn list_cases() -> Result<(), Failure> {
+    outln!(
+        "{:<18} {:>3} {:>6} {:>3} {:>6}  description",
+        "name",
+        "Q",
+        "N",
+        "c",
+        "M"
+    );
+    for b in builtin::BUILTINS {
+        match parse_case(b.text, b.name) {
+            Ok(c) => outln!(
+                "{:<18} {:>3} {:>6} {:>3} {:>6}  {}",
+                b.name,
+                c.blades(),
+                c.states(),
+                c.controls(),
+                c.states() + c.controls(),
+                b.summary
+            ),
+            Err(e) => outln!("{:<18} (invalid: {e})", b.name),
+        }
+    }
+    Ok(())
+}

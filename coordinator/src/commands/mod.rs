@@ -1,0 +1,308 @@
+//! The `floquet` subcommands, one module each, over the helpers every command shares:
+//! loading a case (file or built-in name), the command line's integration overrides, the
+//! checks made before anything runs, and the farm each command starts.
+
+pub mod accuracy;
+pub mod analyze;
+pub mod bench_ipc;
+pub mod compare;
+pub mod info;
+pub mod orders;
+pub mod scale;
+pub mod worker;
+
+pub(crate) use crate::exit::Failure;
+pub(crate) use crate::{builtin, output, report, scaling};
+pub(crate) use clap::ValueEnum;
+pub(crate) use floquet_shared::case::{check_integration, parse_case, Case};
+pub(crate) use floquet_shared::farm::{Farm, SequentialFarm};
+pub(crate) use floquet_shared::integrate::Method;
+pub(crate) use floquet_shared::shooting::{ShootingSetup, Theory};
+pub(crate) use floquet_shared::system::PeriodicSystem;
+pub(crate) use floquet_shared::with_system;
+pub(crate) use std::io::Write;
+pub(crate) use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum TheoryArg {
+    /// Integrate through ΔT = 2π/Q and apply the blade permutation.
+    Fast,
+    /// Integrate through the full period 2π.
+    Classical,
+}
+
+impl TheoryArg {
+    pub fn theory(self) -> Theory {
+        match self {
+            TheoryArg::Fast => Theory::Fast,
+            TheoryArg::Classical => Theory::Classical,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum MethodArg {
+    /// Fixed-step fourth-order Runge-Kutta.
+    Rk4,
+    /// Adaptive Dormand-Prince 5(4).
+    Dp45,
+    /// Adaptive Dormand-Prince 8(5,3) (Hairer's DOP853).
+    Dop853,
+}
+
+impl MethodArg {
+    pub fn method(self) -> Method {
+        match self {
+            MethodArg::Rk4 => Method::Rk4,
+            MethodArg::Dp45 => Method::Dp45,
+            MethodArg::Dop853 => Method::Dop853,
+        }
+    }
+}
+
+pub fn iceoryx_log(verbose: bool) {
+    use iceoryx2::prelude::{set_log_level, LogLevel};
+    set_log_level(if verbose {
+        LogLevel::Info
+    } else {
+        LogLevel::Fatal
+    });
+}
+
+/// What every benchmark output names: the machine and the case's size.
+pub fn case_facts(case: &Case) -> serde_json::Value {
+    let (e, mh) = match &case.system {
+        floquet_shared::case::CaseSystem::Rotor(r) => {
+            let p = r.params();
+            let mh = (p.inflow == floquet_shared::models::rotor::Inflow::PetersHe)
+                .then_some(p.wake_harmonics);
+            (Some(p.elements), mh)
+        }
+        _ => (None, None),
+    };
+    serde_json::json!({
+        "case": case.name,
+        "order": case.states() + case.controls(),
+        "blades": case.blades(),
+        "states": case.states(),
+        "elements": e,
+        "wake_harmonics": mh,
+        "method": case.integration.method.name(),
+        "steps_per_rev": case.integration.steps_per_rev,
+        "rtol": case.integration.rtol,
+        "cores": report::cores(),
+    })
+}
+
+pub fn facts_line(f: &serde_json::Value) -> String {
+    let opt = |k: &str| f[k].as_u64().map_or("-".to_string(), |v| v.to_string());
+    let method = f["method"].as_str().unwrap_or("?");
+    let steps = if method == "rk4" {
+        format!("{} steps/rev", f["steps_per_rev"])
+    } else {
+        format!("rtol {:e}", f["rtol"].as_f64().unwrap_or(f64::NAN))
+    };
+    format!(
+        "{}: M = {}, Q = {}, E = {}, Mh = {}, {method} with {steps}; this machine has {} cores",
+        f["case"].as_str().unwrap_or("?"),
+        f["order"],
+        f["blades"],
+        opt("elements"),
+        opt("wake_harmonics"),
+        f["cores"]
+    )
+}
+
+pub fn bench_setup(case: &Case, theory: Theory) -> ShootingSetup {
+    ShootingSetup {
+        theory,
+        integration: case.integration,
+        newton: case.newton,
+    }
+}
+
+pub fn farm_opts(workers: usize) -> floquet_farm::FarmOptions {
+    floquet_farm::FarmOptions {
+        workers,
+        attach: None,
+        chunk_timeout: std::time::Duration::from_secs(3600),
+        startup_timeout: std::time::Duration::from_secs(60),
+        worker_exe: None,
+    }
+}
+
+pub fn write_json(path: &Path, v: &impl serde::Serialize) -> Result<(), Failure> {
+    let text = serde_json::to_string_pretty(v).expect("serializes");
+    output::write(path, (text + "\n").as_bytes()).map_err(Failure::io)
+}
+
+/// Every output flag checked before any work: writable, not a directory or device, not
+/// the case file (`case` when it names a file).
+pub fn check_outputs(case: Option<&str>, outs: &[(&str, Option<&PathBuf>)]) -> Result<(), Failure> {
+    let input = case.map(Path::new).filter(|p| p.is_file());
+    let inputs: Vec<&Path> = input.into_iter().collect();
+    for (flag, p) in outs {
+        if let Some(p) = p {
+            output::check(flag, p, &inputs).map_err(Failure::input)?;
+        }
+    }
+    Ok(())
+}
+
+/// `--rtol`/`--atol` mean nothing to a fixed-step method: refuse them rather than ignore.
+pub fn refuse_ignored_tolerances(
+    case: &Case,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> Result<(), Failure> {
+    if case.integration.method.is_adaptive() {
+        return Ok(());
+    }
+    for (flag, v) in [("--rtol", rtol), ("--atol", atol)] {
+        if v.is_some() {
+            return Err(Failure::input(format!(
+                "{flag}: the case integrates with {} (fixed steps), which has no tolerance; \
+                 add --integrator dp45 or dop853, or set --steps-per-rev",
+                case.integration.method.name()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a case whose estimated memory exceeds 8 GiB or 60 % of the available memory,
+/// before anything is allocated, unless `--allow-large`.
+pub fn check_size(case: &Case, allow_large: bool) -> Result<(), Failure> {
+    let need = case.memory_estimate();
+    let available = std::fs::read_to_string("/proc/meminfo").ok().and_then(|t| {
+        t.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    });
+    let limit = available.map_or(floquet_shared::case::MEMORY_LIMIT, |a| {
+        floquet_shared::case::MEMORY_LIMIT.min(a / 10 * 6)
+    });
+    if need > limit && !allow_large {
+        let gb = |b: u64| b as f64 / (1u64 << 30) as f64;
+        let keys = if case.kind == "rotor" {
+            "rotor.blades, rotor.elements or rotor.wake_harmonics"
+        } else {
+            "the number of states"
+        };
+        return Err(Failure::input(format!(
+            "{}: M = {} needs about {:.1} GiB, above the limit of {:.1} GiB (8 GiB or 60 % of \
+             the available memory); reduce {keys}, or pass --allow-large",
+            case.name,
+            case.states() + case.controls(),
+            gb(need),
+            gb(limit)
+        )));
+    }
+    Ok(())
+}
+
+/// RK4's step against the case's fastest time scale, estimated by the spectral radius of
+/// A(0) = ∂F/∂x at the starting point: above RK4's stability bound (h|λ| > 2.78, the
+/// real-axis limit) the run is refused; above 1 it would run, inaccurately, so a warning
+/// goes to stderr. Adaptive methods choose their own steps.
+pub fn check_fixed_step(case: &Case) -> Result<(), Failure> {
+    if case.integration.method.is_adaptive() {
+        return Ok(());
+    }
+    let (radius, n) = with_system!(case, sys => {
+        let (x0, c0) = sys.initial_guess();
+        let a = floquet_shared::system::linearize(sys, 0.0, &x0, &c0);
+        let r = a
+            .eigenvalues()
+            .map(|v| v.iter().map(|z| z.norm()).fold(0.0, f64::max))
+            .unwrap_or(0.0);
+        (r, sys.states())
+    });
+    if !(radius.is_finite() && radius > 0.0) || n == 0 {
+        return Ok(());
+    }
+    let spr = case.integration.steps_per_rev;
+    let h = 2.0 * std::f64::consts::PI / spr as f64;
+    let hl = h * radius;
+    // The smallest multiple of Q with h|λ| ≤ 1.
+    let q = case.blades();
+    let need = ((2.0 * std::f64::consts::PI * radius).ceil() as usize).div_ceil(q) * q;
+    if hl > 2.78 {
+        return Err(Failure::input(format!(
+            "--steps-per-rev {spr}: RK4 is unstable for this case: its fastest time scale at \
+             the start has |λ| = {radius:.3e} per rad, so h|λ| = {hl:.2} exceeds RK4's bound \
+             2.78; use at least {need} steps per rev (h|λ| ≤ 1) or --integrator dp45"
+        )));
+    }
+    if hl > 1.0 {
+        eprintln!(
+            "warning: RK4 at {spr} steps/rev takes h|λ| = {hl:.2} on the fastest time scale \
+             (|λ| = {radius:.3e} per rad): expect poor accuracy; {need} steps/rev give h|λ| ≤ 1 \
+             (`floquet accuracy` measures it)"
+        );
+    }
+    Ok(())
+}
+
+pub fn load_with_steps(
+    case: Option<&str>,
+    steps: Option<usize>,
+) -> Result<(Case, String), Failure> {
+    load_with_integration(case, None, steps, None, None)
+}
+
+/// The case with the command line's integration overrides applied and checked; tolerances
+/// given to a fixed-step method are refused rather than ignored.
+pub fn load_with_integration(
+    case: Option<&str>,
+    integrator: Option<MethodArg>,
+    steps: Option<usize>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> Result<(Case, String), Failure> {
+    let (mut case, text) = load_case(case)?;
+    if let Some(m) = integrator {
+        case.integration.method = m.method();
+    }
+    if let Some(s) = steps {
+        case.integration.steps_per_rev = s;
+    }
+    if let Some(r) = rtol {
+        case.integration.rtol = r;
+    }
+    if let Some(r) = atol {
+        case.integration.atol = r;
+    }
+    check_integration(&case.integration, case.blades())
+        .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
+    refuse_ignored_tolerances(&case, rtol, atol)?;
+    Ok((case, text))
+}
+
+/// Reads CASE as a file if one exists there, else as a built-in name; returns the case
+/// and its text (which workers receive).
+pub fn load_case(arg: Option<&str>) -> Result<(Case, String), Failure> {
+    let name = arg.unwrap_or(builtin::DEFAULT_CASE);
+    let path = Path::new(name);
+    if path.is_file() {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| Failure::input(format!("{}: cannot read: {e}", path.display())))?;
+        let case = parse_case(&text, &path.display().to_string())
+            .map_err(|e| Failure::input(e.to_string()))?;
+        return Ok((case, text));
+    }
+    if let Some(b) = builtin::find(name) {
+        let case = parse_case(b.text, &format!("built-in case `{}`", b.name))
+            .map_err(|e| Failure::input(e.to_string()))?;
+        return Ok((case, b.text.to_string()));
+    }
+    let names: Vec<&str> = builtin::BUILTINS.iter().map(|b| b.name).collect();
+    if path.exists() {
+        return Err(Failure::input(format!("{name}: not a regular file")));
+    }
+    Err(Failure::input(format!(
+        "{name}: no such file, and no built-in case of that name (built-in: {})",
+        names.join(", ")
+    )))
+}

@@ -1,0 +1,205 @@
+//! The engine's contracts, run on everything shipped: `testing::check_system` on the
+//! system of every case in `cases/`, and `testing::check_farm` (the farm conformance
+//! suite) on `SequentialFarm` and `ThreadFarm` with several thread counts, fixed-step and
+//! adaptive; the shared-memory farm runs the same suite in `coordinator/tests/conformance.rs`.
+//! Broken systems check that the checks can fail.
+
+use faer::{MatMut, MatRef};
+use floquet_shared::case::parse_case;
+use floquet_shared::columns::IntegrationPlan;
+use floquet_shared::farm::{SequentialFarm, ThreadFarm};
+use floquet_shared::integrate::{Grid, Method};
+use floquet_shared::models::duffing::{DuffingParams, DuffingRing};
+use floquet_shared::permutation::BladeShift;
+use floquet_shared::system::PeriodicSystem;
+use floquet_shared::testing::{check_farm, check_system, Contract};
+use floquet_shared::with_system;
+
+fn cases() -> Vec<(String, String)> {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases");
+    let mut v: Vec<(String, String)> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "toml"))
+        .map(|e| {
+            let p = e.path();
+            (
+                p.display().to_string(),
+                std::fs::read_to_string(&p).unwrap(),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn every_shipped_system_keeps_the_contract() {
+    let all = cases();
+    assert!(all.len() >= 10, "{} cases", all.len());
+    for (path, text) in all {
+        let case = parse_case(&text, &path).unwrap();
+        let r = with_system!(case, sys => check_system(sys));
+        let r = r.unwrap_or_else(|v| panic!("{path}: {v}"));
+        // Linear and Duffing systems are evaluated exactly at ψ and ψ + ΔT up to the
+        // trigonometric round-off; the rotor's too.
+        assert!(r.symmetry_defect < 1e-11, "{path}: {r:?}");
+        assert!(r.integrand_defect < 1e-11, "{path}: {r:?}");
+    }
+}
+
+/// A Duffing ring with one thing wrong, to show each check can fail.
+struct Broken {
+    inner: DuffingRing,
+    flaw: Flaw,
+}
+
+#[derive(Clone, Copy)]
+enum Flaw {
+    /// Blade 1's stiffness is 1 % off: F is not symmetric under the blade shift.
+    Asymmetric,
+    /// Every column sees the block's first column: columns are not independent.
+    Leaky,
+    /// One name too few.
+    Names,
+    /// A trim integrand that depends on ψ with period 2π, not 2π/Q.
+    Integrand,
+}
+
+impl PeriodicSystem for Broken {
+    type Workspace = <DuffingRing as PeriodicSystem>::Workspace;
+    fn states(&self) -> usize {
+        self.inner.states()
+    }
+    fn controls(&self) -> usize {
+        self.inner.controls()
+    }
+    fn trim_integrands(&self) -> usize {
+        self.inner.trim_integrands()
+    }
+    fn symmetry(&self) -> &BladeShift {
+        self.inner.symmetry()
+    }
+    fn workspace(&self, width: usize) -> Self::Workspace {
+        self.inner.workspace(width)
+    }
+    fn rhs_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        mut h: MatMut<'_, f64>,
+        ws: &mut Self::Workspace,
+    ) {
+        self.inner.rhs_block(t, x, c, dx.as_mut(), h.as_mut(), ws);
+        for j in 0..x.ncols() {
+            match self.flaw {
+                Flaw::Asymmetric => dx[(1, j)] -= 0.01 * x[(0, j)],
+                Flaw::Leaky => dx[(0, j)] += 1e-3 * x[(0, 0)],
+                Flaw::Integrand => h[(0, j)] += 0.1 * t.sin(),
+                Flaw::Names => {}
+            }
+        }
+    }
+    fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]) {
+        self.inner.trim_error(means, c, delta)
+    }
+    fn initial_guess(&self) -> (Vec<f64>, Vec<f64>) {
+        self.inner.initial_guess()
+    }
+    fn state_names(&self) -> Vec<String> {
+        let mut v = self.inner.state_names();
+        if matches!(self.flaw, Flaw::Names) {
+            v.pop();
+        }
+        v
+    }
+    fn control_names(&self) -> Vec<String> {
+        self.inner.control_names()
+    }
+}
+
+#[test]
+fn broken_systems_are_caught() {
+    for (flaw, want) in [
+        (Flaw::Asymmetric, Contract::Symmetry),
+        (Flaw::Leaky, Contract::ColumnIndependence),
+        (Flaw::Names, Contract::Layout),
+        (Flaw::Integrand, Contract::TrimIntegrandInvariance),
+    ] {
+        let sys = Broken {
+            inner: DuffingRing::new(DuffingParams::default()),
+            flaw,
+        };
+        let v = check_system(&sys).expect_err("a broken system passed");
+        assert_eq!(v.contract, want, "{v}");
+    }
+}
+
+fn plans(sys: &impl PeriodicSystem) -> Vec<IntegrationPlan> {
+    let dt = 2.0 * std::f64::consts::PI / sys.symmetry().blades() as f64;
+    // A non-uniform grid stands in for an adaptive one.
+    let times: Vec<f64> = (0..=17).map(|i| dt * (i as f64 / 17.0).powf(1.3)).collect();
+    vec![
+        IntegrationPlan {
+            method: Method::Rk4,
+            grid: Grid::uniform(0.0, dt, 24),
+        },
+        IntegrationPlan {
+            method: Method::Dop853,
+            grid: Grid::from_times(times).unwrap(),
+        },
+    ]
+}
+
+#[test]
+fn in_process_farms_conform() {
+    for name in [
+        "hill-ring-q3.toml",
+        "duffing-ring.toml",
+        "paper-q3-e5-h1.toml",
+    ] {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/").to_string() + name;
+        let case = parse_case(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();
+        with_system!(case, sys => {
+            for plan in plans(sys) {
+                let n = check_farm(sys, &mut SequentialFarm::new(sys), &plan)
+                    .unwrap_or_else(|v| panic!("{name} sequential: {v}"));
+                assert!(n >= 10);
+                for threads in [1, 2, 3] {
+                    check_farm(sys, &mut ThreadFarm::new(sys, threads), &plan)
+                        .unwrap_or_else(|v| panic!("{name}, {threads} threads: {v}"));
+                }
+            }
+        });
+    }
+}
+
+/// A farm that gets one column wrong by one ulp is caught.
+#[test]
+fn a_farm_off_by_one_ulp_is_caught() {
+    use floquet_shared::columns::{ColumnBatch, ColumnResults};
+    use floquet_shared::farm::{Farm, FarmError};
+    struct Ulp<'a>(SequentialFarm<'a, DuffingRing>);
+    impl Farm for Ulp<'_> {
+        fn integrate(
+            &mut self,
+            plan: &IntegrationPlan,
+            batch: &ColumnBatch,
+        ) -> Result<ColumnResults, FarmError> {
+            let mut r = self.0.integrate(plan, batch)?;
+            if r.count > 9 {
+                r.data[3] = f64::from_bits(r.data[3].to_bits() + 1);
+            }
+            Ok(r)
+        }
+        fn workers(&self) -> usize {
+            0
+        }
+    }
+    let sys = DuffingRing::new(DuffingParams::default());
+    let plan = &plans(&sys)[0];
+    let v = check_farm(&sys, &mut Ulp(SequentialFarm::new(&sys)), plan).unwrap_err();
+    assert_eq!(v.contract, Contract::FarmResults);
+}
