@@ -203,3 +203,76 @@ fn a_farm_off_by_one_ulp_is_caught() {
     let v = check_farm(&sys, &mut Ulp(SequentialFarm::new(&sys)), plan).unwrap_err();
     assert_eq!(v.contract, Contract::FarmResults);
 }
+
+/// A model built in code refuses a bad parameter with the same key and message a case
+/// file gets: the validation lives beside the model, the loader only maps TOML.
+#[test]
+fn models_validate_their_own_parameters_like_the_case_loader() {
+    use floquet_shared::models::linear::LinearSystem;
+    use floquet_shared::models::rotor::{Rotor, RotorParams};
+    let rotor_case =
+        |extra: &str| format!("kind = \"rotor\"\ndefaults = \"paper-baseline\"\n{extra}");
+    let rotor_cases: [(&str, &str, fn(&mut RotorParams)); 4] = [
+        ("blade.lock_number", "[blade]\nlock_number = -1.0\n", |p| {
+            p.lock_number = -1.0
+        }),
+        (
+            "flight.advance_ratio",
+            "[flight]\nadvance_ratio = 1.5\n",
+            |p| p.advance_ratio = 1.5,
+        ),
+        ("rotor.hinge_offset", "[rotor]\nhinge_offset = 0.6\n", |p| {
+            p.hinge_offset = 0.6
+        }),
+        (
+            "blade.flap_frequency",
+            "[rotor]\nhinge_offset = 0.2\n[blade]\nflap_frequency = 1.0\n",
+            |p| {
+                p.hinge_offset = 0.2;
+                p.flap_frequency = 1.0
+            },
+        ),
+    ];
+    for (key, toml, set) in rotor_cases {
+        let from_file = parse_case(&rotor_case(toml), "t.toml").unwrap_err();
+        let mut p = RotorParams::default();
+        set(&mut p);
+        let in_code = Rotor::try_new(p).unwrap_err();
+        assert_eq!(in_code.key, key);
+        assert_eq!(from_file.key.as_deref(), Some(key));
+        assert_eq!(from_file.message, in_code.message);
+    }
+    let dup = parse_case(
+        "kind = \"linear\"\nstates = 1\n[matrix]\na0 = [[-1.0]]\n[[matrix.harmonic]]\nk = 1\ncos = [[0.1]]\n[[matrix.harmonic]]\nk = 1\nsin = [[0.1]]\n",
+        "t.toml",
+    )
+    .unwrap_err();
+    let h = |c: f64, s: f64| floquet_shared::models::linear::Harmonic {
+        k: 1,
+        cos: faer::Mat::from_fn(1, 1, |_, _| c),
+        sin: faer::Mat::from_fn(1, 1, |_, _| s),
+    };
+    let in_code = LinearSystem::try_new(
+        "t".into(),
+        faer::Mat::from_fn(1, 1, |_, _| -1.0),
+        vec![h(0.1, 0.0), h(0.0, 0.1)],
+        vec![0.0],
+        vec![],
+        BladeShift::identity(1),
+    )
+    .unwrap_err();
+    assert_eq!(dup.key.as_deref(), Some("matrix.harmonic[1].k"));
+    assert_eq!(in_code.key, "matrix.harmonic[1].k");
+    assert_eq!(dup.message, in_code.message);
+    // A shape a case file cannot even express is refused, not a panic.
+    let bad = LinearSystem::try_new(
+        "t".into(),
+        faer::Mat::zeros(2, 2),
+        vec![],
+        vec![0.0],
+        vec![],
+        BladeShift::identity(2),
+    )
+    .unwrap_err();
+    assert_eq!(bad.key, "forcing.g0");
+}

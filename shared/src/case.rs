@@ -4,6 +4,7 @@
 //! Every error names the origin (file), the key and what was expected.
 
 use crate::integrate::{IntegrationConfig, Method};
+use crate::models::check;
 use crate::models::duffing::{DuffingParams, DuffingRing};
 use crate::models::linear::{Harmonic, LinearSystem};
 use crate::models::rotor::{
@@ -99,20 +100,7 @@ impl Case {
 /// The largest estimated memory a run may take without `--allow-large`: 8 GiB.
 pub const MEMORY_LIMIT: u64 = 8 << 30;
 
-/// A number as a user wrote it, short: 1e300 rather than three hundred digits.
-pub fn compact(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
-/// The largest magnitude of a matrix coefficient of a linear case.
-pub const MAX_COEFFICIENT: f64 = 1e12;
-
-/// The largest magnitude of a scalar key that has no range of its own.
-pub const MAX_SCALAR: f64 = 1e6;
+pub use crate::models::{compact, ParamError, MAX_COEFFICIENT, MAX_SCALAR};
 
 // ---- file schema (private) -------------------------------------------------------------
 
@@ -306,69 +294,17 @@ impl Ctx<'_> {
         }
     }
 
-    fn finite(&self, key: &str, v: f64) -> Result<f64, CaseError> {
-        if v.is_finite() && v.abs() <= MAX_SCALAR {
-            Ok(v)
-        } else {
-            Err(self.err(
-                key,
-                format!(
-                    "expected a finite number of magnitude at most {}, found {}",
-                    compact(MAX_SCALAR),
-                    compact(v)
-                ),
-            ))
-        }
+    /// A model's refusal, located in this file.
+    fn param(&self, e: ParamError) -> CaseError {
+        self.err(e.key, e.message)
     }
 
     fn positive(&self, key: &str, v: f64) -> Result<f64, CaseError> {
-        self.finite(key, v)?;
-        if v > 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(
-                key,
-                format!("expected a positive number, found {}", compact(v)),
-            ))
-        }
+        check::positive(key, v).map_err(|e| self.param(e))
     }
 
-    fn nonneg(&self, key: &str, v: f64) -> Result<f64, CaseError> {
-        self.finite(key, v)?;
-        if v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(self.err(key, format!("expected a number ≥ 0, found {}", compact(v))))
-        }
-    }
-
-    /// `lo ≤ v ≤ hi` (`lo_open`: `lo < v`), the range stated in the message with its meaning.
-    fn within(
-        &self,
-        key: &str,
-        v: f64,
-        lo: f64,
-        lo_open: bool,
-        hi: f64,
-        what: &str,
-    ) -> Result<f64, CaseError> {
-        let above = if lo_open { v > lo } else { v >= lo };
-        if v.is_finite() && above && v <= hi {
-            Ok(v)
-        } else {
-            let op = if lo_open { "<" } else { "≤" };
-            Err(self.err(
-                key,
-                format!(
-                    "expected {} {op} {what} ≤ {}, found {}",
-                    compact(lo),
-                    compact(hi),
-                    compact(v)
-                ),
-            ))
-        }
-    }
-
+    /// Rows of a matrix key as a matrix (ragged rows refused here; entries and the
+    /// overall shape are the model's to check).
     fn matrix(&self, key: &str, rows: &[Vec<f64>], n: usize) -> Result<Mat<f64>, CaseError> {
         if rows.len() != n {
             return Err(self.err(
@@ -383,38 +319,8 @@ impl Ctx<'_> {
                     format!("expected {n} entries (states = {n}), found {}", r.len()),
                 ));
             }
-            for (j, v) in r.iter().enumerate() {
-                if !(v.is_finite() && v.abs() <= MAX_COEFFICIENT) {
-                    return Err(self.err(
-                        format!("{key}[{i}][{j}]"),
-                        format!(
-                            "expected a finite number of magnitude at most {}, found {}",
-                            compact(MAX_COEFFICIENT),
-                            compact(*v)
-                        ),
-                    ));
-                }
-            }
         }
         Ok(Mat::from_fn(n, n, |i, j| rows[i][j]))
-    }
-
-    fn vector(&self, key: &str, v: &[f64], n: usize) -> Result<Vec<f64>, CaseError> {
-        if v.len() != n {
-            return Err(self.err(
-                key,
-                format!("expected {n} entries (states = {n}), found {}", v.len()),
-            ));
-        }
-        for (i, x) in v.iter().enumerate() {
-            if !x.is_finite() {
-                return Err(self.err(
-                    format!("{key}[{i}]"),
-                    format!("expected a finite number, found {x}"),
-                ));
-            }
-        }
-        Ok(v.to_vec())
     }
 
     fn harmonic_k(&self, key: &str, k: i64) -> Result<u32, CaseError> {
@@ -566,10 +472,10 @@ pub fn check_integration(
 /// The most Peters-He harmonics a rotor case may ask for: the shape functions' normalizing
 /// factorials stay finite well beyond, and at Mh = 40 one column's right-hand side already
 /// factorizes two gain matrices of order ~440 (tens of milliseconds).
-pub const MAX_WAKE_HARMONICS: usize = 40;
+pub const MAX_WAKE_HARMONICS: usize = RotorParams::MAX_WAKE_HARMONICS;
 
 /// The tolerance on the relative symmetry defect of a linear case.
-pub const SYMMETRY_TOLERANCE: f64 = 1e-11;
+pub use crate::models::linear::SYMMETRY_TOLERANCE;
 
 /// Parses and validates a case. `origin` names the file (or built-in) in messages.
 pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
@@ -639,12 +545,6 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     for (i, h) in t.matrix.harmonic.iter().enumerate() {
         let key = format!("matrix.harmonic[{i}]");
         let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
-        if harmonics.iter().any(|o: &Harmonic| o.k == k) {
-            return Err(cx.err(
-                format!("{key}.k"),
-                format!("harmonic k = {k} is given twice; expected each k once (add the terms)"),
-            ));
-        }
         if h.cos.is_none() && h.sin.is_none() {
             return Err(cx.err(
                 key,
@@ -666,19 +566,11 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     let mut forcing = Vec::new();
     if let Some(f) = &t.forcing {
         if let Some(g) = &f.g0 {
-            g0 = cx.vector("forcing.g0", g, n)?;
+            g0 = g.clone();
         }
         for (i, h) in f.harmonic.iter().enumerate() {
             let key = format!("forcing.harmonic[{i}]");
             let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
-            if forcing.iter().any(|o: &(u32, Vec<f64>, Vec<f64>)| o.0 == k) {
-                return Err(cx.err(
-                    format!("{key}.k"),
-                    format!(
-                        "harmonic k = {k} is given twice; expected each k once (add the terms)"
-                    ),
-                ));
-            }
             if h.cos.is_none() && h.sin.is_none() {
                 return Err(cx.err(
                     key,
@@ -686,11 +578,11 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
                 ));
             }
             let cos = match &h.cos {
-                Some(v) => cx.vector(&format!("{key}.cos"), v, n)?,
+                Some(v) => v.clone(),
                 None => vec![0.0; n],
             };
             let sin = match &h.sin {
-                Some(v) => cx.vector(&format!("{key}.sin"), v, n)?,
+                Some(v) => v.clone(),
                 None => vec![0.0; n],
             };
             forcing.push((k, cos, sin));
@@ -698,20 +590,8 @@ fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     }
     let name = cx.name(t.name.clone(), "linear")?;
     let q = shift.blades();
-    let sys = LinearSystem::new(name.clone(), a0, harmonics, g0, forcing, shift);
-    if q > 1 {
-        let defect = sys.symmetry_defect();
-        if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
-            return Err(cx.err(
-                "symmetry",
-                format!(
-                    "the declared {q}-fold blade symmetry does not hold: A(ψ+2π/{q}) differs from \
-                     P A(ψ) Pᵀ (or G(ψ+2π/{q}) from P G(ψ)) by {defect:.3e} relative to the \
-                     largest coefficient; expected at most {SYMMETRY_TOLERANCE:e}"
-                ),
-            ));
-        }
-    }
+    let sys = LinearSystem::try_new(name.clone(), a0, harmonics, g0, forcing, shift)
+        .map_err(|e| cx.param(e))?;
     Ok(Case {
         name,
         kind: "linear",
@@ -881,7 +761,7 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         if p.inflow != Inflow::Frozen {
             return Err(cx.err("rotor.frozen_inflow", "only goes with inflow = \"frozen\""));
         }
-        p.frozen_inflow = Some(cx.within("rotor.frozen_inflow", v, -1.0, false, 1.0, "λ_i")?);
+        p.frozen_inflow = Some(v);
     }
     let classical = p.aerodynamics == Aerodynamics::Classical;
     p.kinematics = choice(
@@ -898,90 +778,24 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
             Kinematics::Exact
         },
     )?;
-    if classical && p.kinematics == Kinematics::Exact {
-        return Err(cx.err(
-            "rotor.kinematics",
-            "classical aerodynamics implies \"small-angle\" kinematics",
-        ));
-    }
     if let Some(v) = r.hinge_offset {
-        cx.nonneg("rotor.hinge_offset", v)?;
-        if v >= 0.5 {
-            return Err(cx.err(
-                "rotor.hinge_offset",
-                format!("expected 0 ≤ e < 0.5 (fraction of R), found {v}"),
-            ));
-        }
         p.hinge_offset = v;
     }
     if let Some(f) = t.flight {
-        if let Some(v) = f.advance_ratio {
-            cx.nonneg("flight.advance_ratio", v)?;
-            if v >= 1.0 {
-                return Err(cx.err(
-                    "flight.advance_ratio",
-                    format!("expected 0 ≤ μ < 1, found {v}"),
-                ));
-            }
-            p.advance_ratio = v;
-        }
-        if let Some(v) = f.weight_coefficient {
-            p.weight_coefficient =
-                cx.within("flight.weight_coefficient", v, 0.0, true, 0.1, "C_w")?;
-        }
-        if let Some(v) = f.flat_plate_area {
-            p.flat_plate_area =
-                cx.within("flight.flat_plate_area", v, 0.0, false, 1.0, "f/(πR²)")?;
-        }
+        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.advance_ratio, f.advance_ratio);
+        set(&mut p.weight_coefficient, f.weight_coefficient);
+        set(&mut p.flat_plate_area, f.flat_plate_area);
     }
     if let Some(b) = t.blade {
-        if let Some(v) = b.lock_number {
-            p.lock_number = cx.within("blade.lock_number", v, 0.0, true, 100.0, "γ")?;
-        }
-        if let Some(v) = b.flap_frequency {
-            p.flap_frequency = cx.within("blade.flap_frequency", v, 0.0, true, 20.0, "P_β")?;
-        }
-        if let Some(v) = b.lag_frequency {
-            p.lag_frequency = cx.within("blade.lag_frequency", v, 0.0, true, 20.0, "ω_ζ")?;
-        }
-        if let Some(v) = b.solidity {
-            cx.positive("blade.solidity", v)?;
-            if v >= 1.0 {
-                return Err(cx.err("blade.solidity", format!("expected 0 < σ < 1, found {v}")));
-            }
-            p.solidity = v;
-        }
-        if let Some(v) = b.lift_slope {
-            p.lift_slope = cx.within("blade.lift_slope", v, 0.0, true, 10.0, "a (per rad)")?;
-        }
-        if let Some(v) = b.profile_drag {
-            p.profile_drag = cx.within("blade.profile_drag", v, 0.0, false, 1.0, "c_d0")?;
-        }
-        if let Some(v) = b.twist {
-            p.twist = cx.within("blade.twist", v, -1.0, false, 1.0, "twist (rad)")?;
-        }
-    }
-    // Root springs must not be negative (spec 3.1): P_β² ≥ 1 + ε_S, ω_ζ² ≥ ε_S.
-    let eps_s = 1.5 * p.hinge_offset / (1.0 - p.hinge_offset);
-    if p.flap_frequency.powi(2) < 1.0 + eps_s {
-        return Err(cx.err(
-            "blade.flap_frequency",
-            format!(
-                "expected a rotating flap frequency ≥ √(1 + 1.5e/(1−e)) = {:.4} per rev (a hinged blade's centrifugal stiffness alone gives that), found {}",
-                (1.0 + eps_s).sqrt(),
-                p.flap_frequency
-            ),
-        ));
-    }
-    if p.blade_model == BladeModel::FlapLag && p.lag_frequency.powi(2) < eps_s {
-        return Err(cx.err(
-            "blade.lag_frequency",
-            format!(
-                "expected a rotating lag frequency ≥ √(1.5e/(1−e)) = {:.4} per rev, found {}",
-                eps_s.sqrt(),
-                p.lag_frequency
-            ),
-        ));
+        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.lock_number, b.lock_number);
+        set(&mut p.flap_frequency, b.flap_frequency);
+        set(&mut p.lag_frequency, b.lag_frequency);
+        set(&mut p.solidity, b.solidity);
+        set(&mut p.lift_slope, b.lift_slope);
+        set(&mut p.profile_drag, b.profile_drag);
+        set(&mut p.twist, b.twist);
     }
     if let Some(tr) = t.trim {
         p.trim_form = choice(
@@ -1001,7 +815,7 @@ fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         kind: "rotor",
         integration: cx.integration(t.integration, q, "rotor")?,
         newton: cx.newton(t.newton)?,
-        system: CaseSystem::Rotor(Rotor::new(p)),
+        system: CaseSystem::Rotor(Rotor::try_new(p).map_err(|e| cx.param(e))?),
     })
 }
 
@@ -1015,30 +829,15 @@ fn parse_duffing(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
             }
             p.blades = b as usize;
         }
-        if let Some(v) = d.omega {
-            p.omega = cx.positive("duffing.omega", v)?;
-        }
-        if let Some(v) = d.damping {
-            p.damping = cx.nonneg("duffing.damping", v)?;
-        }
-        if let Some(v) = d.modulation {
-            p.modulation = cx.finite("duffing.modulation", v)?;
-        }
-        if let Some(v) = d.cubic {
-            p.cubic = cx.nonneg("duffing.cubic", v)?;
-        }
-        if let Some(v) = d.forcing {
-            p.forcing = cx.finite("duffing.forcing", v)?;
-        }
-        if let Some(v) = d.coupling {
-            p.coupling = cx.finite("duffing.coupling", v)?;
-        }
-        if let Some(v) = d.ring {
-            p.ring = cx.finite("duffing.ring", v)?;
-        }
-        if let Some(v) = d.lag {
-            p.lag = cx.positive("duffing.lag", v)?;
-        }
+        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.omega, d.omega);
+        set(&mut p.damping, d.damping);
+        set(&mut p.modulation, d.modulation);
+        set(&mut p.cubic, d.cubic);
+        set(&mut p.forcing, d.forcing);
+        set(&mut p.coupling, d.coupling);
+        set(&mut p.ring, d.ring);
+        set(&mut p.lag, d.lag);
         if let Some(v) = d.targets {
             if v.len() != 2 {
                 return Err(cx.err(
@@ -1049,10 +848,7 @@ fn parse_duffing(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
                     ),
                 ));
             }
-            p.targets = [
-                cx.finite("duffing.targets[0]", v[0])?,
-                cx.finite("duffing.targets[1]", v[1])?,
-            ];
+            p.targets = [v[0], v[1]];
         }
     }
     let q = p.blades;
@@ -1061,7 +857,7 @@ fn parse_duffing(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         kind: "duffing",
         integration: cx.integration(t.integration, q, "duffing")?,
         newton: cx.newton(t.newton)?,
-        system: CaseSystem::Duffing(DuffingRing::new(p)),
+        system: CaseSystem::Duffing(DuffingRing::try_new(p).map_err(|e| cx.param(e))?),
     })
 }
 

@@ -10,6 +10,7 @@
 //! integrands are symmetric sums over the blades, so they are ΔT-periodic on the orbit
 //! (the analogue of the paper's Eq. 16) and the fast and classical trims coincide.
 
+use crate::models::{check, ParamError};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
 use faer::{MatMut, MatRef};
@@ -53,8 +54,44 @@ pub struct DuffingRing {
     shift: BladeShift,
 }
 
+impl DuffingParams {
+    /// Checks every parameter (errors name the case key `duffing.…`).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let p = self;
+        if !(1..=1000).contains(&p.blades) {
+            return Err(check::err(
+                "duffing.blades",
+                format!("expected 1 ≤ Q ≤ 1000, found {}", p.blades),
+            ));
+        }
+        check::positive("duffing.omega", p.omega)?;
+        check::nonneg("duffing.damping", p.damping)?;
+        check::finite("duffing.modulation", p.modulation)?;
+        check::nonneg("duffing.cubic", p.cubic)?;
+        check::finite("duffing.forcing", p.forcing)?;
+        check::finite("duffing.coupling", p.coupling)?;
+        check::finite("duffing.ring", p.ring)?;
+        check::positive("duffing.lag", p.lag)?;
+        check::finite("duffing.targets[0]", p.targets[0])?;
+        check::finite("duffing.targets[1]", p.targets[1])?;
+        Ok(())
+    }
+}
+
 impl DuffingRing {
+    /// The ring for validated parameters ([`DuffingParams::validate`]).
+    pub fn try_new(p: DuffingParams) -> Result<DuffingRing, ParamError> {
+        p.validate()?;
+        Ok(DuffingRing::build(p))
+    }
+
+    /// Panics with the parameter's error when one is out of range (use
+    /// [`DuffingRing::try_new`] for parameters from users).
     pub fn new(p: DuffingParams) -> DuffingRing {
+        DuffingRing::try_new(p).unwrap_or_else(|e| panic!("invalid Duffing parameters: {e}"))
+    }
+
+    fn build(p: DuffingParams) -> DuffingRing {
         let q = p.blades;
         DuffingRing {
             shift: BladeShift::new(q, 2, 2 * q + 1),

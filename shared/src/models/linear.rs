@@ -2,6 +2,7 @@
 //! A(ψ) = A0 + Σₖ (Cₖ cos kψ + Sₖ sin kψ) and G of the same form. No controls: the
 //! "trim" is the periodic forced response, found by the same shooting method.
 
+use crate::models::{check, compact, ParamError, MAX_COEFFICIENT};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
 use faer::linalg::matmul::matmul;
@@ -32,8 +33,127 @@ pub struct LinearWorkspace {
     t: f64,
 }
 
+/// Largest relative symmetry defect a declared blade symmetry may have
+/// ([`LinearSystem::symmetry_defect`]): round-off of the harmonic sums, not a modelling
+/// difference.
+pub const SYMMETRY_TOLERANCE: f64 = 1e-11;
+
 impl LinearSystem {
-    /// Shapes must agree (the case loader checks them and reports which key is off).
+    /// The system A(ψ) = A0 + Σ (Cₖ cos kψ + Sₖ sin kψ), G(ψ) = g0 + Σ (cₖ cos kψ + sₖ sin kψ)
+    /// with the declared blade symmetry, checked: shapes (N × N, N), finite coefficients of
+    /// magnitude at most [`MAX_COEFFICIENT`] (forcing: finite), each k once, and the
+    /// symmetry A(ψ+ΔT) = P A(ψ) Pᵀ, G(ψ+ΔT) = P G(ψ) to [`SYMMETRY_TOLERANCE`]. Errors
+    /// name the case key (`matrix.harmonic[1].cos[0][2]`).
+    pub fn try_new(
+        name: String,
+        a0: Mat<f64>,
+        harmonics: Vec<Harmonic>,
+        g0: Vec<f64>,
+        forcing: Vec<(u32, Vec<f64>, Vec<f64>)>,
+        shift: BladeShift,
+    ) -> Result<LinearSystem, ParamError> {
+        let n = a0.nrows();
+        let matrix = |key: &str, m: &Mat<f64>| -> Result<(), ParamError> {
+            if m.nrows() != n || m.ncols() != n {
+                return Err(check::err(
+                    key,
+                    format!(
+                        "expected {n} × {n} (states = {n}), found {} × {}",
+                        m.nrows(),
+                        m.ncols()
+                    ),
+                ));
+            }
+            for i in 0..n {
+                for j in 0..n {
+                    let v = m[(i, j)];
+                    if !(v.is_finite() && v.abs() <= MAX_COEFFICIENT) {
+                        return Err(check::err(
+                            &format!("{key}[{i}][{j}]"),
+                            format!(
+                                "expected a finite number of magnitude at most {}, found {}",
+                                compact(MAX_COEFFICIENT),
+                                compact(v)
+                            ),
+                        ));
+                    }
+                }
+            }
+            Ok(())
+        };
+        let vector = |key: &str, v: &[f64]| -> Result<(), ParamError> {
+            if v.len() != n {
+                return Err(check::err(
+                    key,
+                    format!("expected {n} entries (states = {n}), found {}", v.len()),
+                ));
+            }
+            match v.iter().position(|x| !x.is_finite()) {
+                Some(i) => Err(check::err(
+                    &format!("{key}[{i}]"),
+                    format!("expected a finite number, found {}", v[i]),
+                )),
+                None => Ok(()),
+            }
+        };
+        let twice = |key: String, k: u32| {
+            check::err(
+                &key,
+                format!("harmonic k = {k} is given twice; expected each k once (add the terms)"),
+            )
+        };
+        matrix("matrix.a0", &a0)?;
+        for (i, h) in harmonics.iter().enumerate() {
+            if harmonics[..i].iter().any(|o| o.k == h.k) {
+                return Err(twice(format!("matrix.harmonic[{i}].k"), h.k));
+            }
+            matrix(&format!("matrix.harmonic[{i}].cos"), &h.cos)?;
+            matrix(&format!("matrix.harmonic[{i}].sin"), &h.sin)?;
+        }
+        vector("forcing.g0", &g0)?;
+        for (i, (k, c, s)) in forcing.iter().enumerate() {
+            if forcing[..i].iter().any(|o| o.0 == *k) {
+                return Err(twice(format!("forcing.harmonic[{i}].k"), *k));
+            }
+            vector(&format!("forcing.harmonic[{i}].cos"), c)?;
+            vector(&format!("forcing.harmonic[{i}].sin"), s)?;
+        }
+        if shift.states() != n {
+            return Err(check::err(
+                "symmetry",
+                format!(
+                    "the blade layout covers {} states, the system has {n}",
+                    shift.states()
+                ),
+            ));
+        }
+        let sys = LinearSystem {
+            name,
+            a0,
+            harmonics,
+            g0,
+            forcing,
+            shift,
+        };
+        let q = sys.shift.blades();
+        if q > 1 {
+            let defect = sys.symmetry_defect();
+            if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
+                return Err(check::err(
+                    "symmetry",
+                    format!(
+                        "the declared {q}-fold blade symmetry does not hold: A(ψ+2π/{q}) differs \
+                         from P A(ψ) Pᵀ (or G(ψ+2π/{q}) from P G(ψ)) by {defect:.3e} relative to \
+                         the largest coefficient; expected at most {SYMMETRY_TOLERANCE:e}"
+                    ),
+                ));
+            }
+        }
+        Ok(sys)
+    }
+
+    /// As [`LinearSystem::try_new`], panicking with its error (for systems built in code
+    /// that are known to be right).
     pub fn new(
         name: String,
         a0: Mat<f64>,
@@ -42,25 +162,8 @@ impl LinearSystem {
         forcing: Vec<(u32, Vec<f64>, Vec<f64>)>,
         shift: BladeShift,
     ) -> LinearSystem {
-        let n = a0.nrows();
-        assert_eq!(a0.ncols(), n);
-        assert_eq!(g0.len(), n);
-        assert_eq!(shift.states(), n);
-        for h in &harmonics {
-            assert!(h.cos.nrows() == n && h.cos.ncols() == n);
-            assert!(h.sin.nrows() == n && h.sin.ncols() == n);
-        }
-        for (_, c, s) in &forcing {
-            assert!(c.len() == n && s.len() == n);
-        }
-        LinearSystem {
-            name,
-            a0,
-            harmonics,
-            g0,
-            forcing,
-            shift,
-        }
+        LinearSystem::try_new(name, a0, harmonics, g0, forcing, shift)
+            .unwrap_or_else(|e| panic!("invalid linear system: {e}"))
     }
 
     pub fn name(&self) -> &str {

@@ -12,6 +12,7 @@
 pub mod airfoil;
 pub mod wake;
 
+use crate::models::{check, ParamError};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
 use airfoil::Airfoil;
@@ -213,9 +214,146 @@ pub const LOAD_NAMES: [&str; 5] = [
     "pitch_moment_coefficient",
 ];
 
+impl RotorParams {
+    /// Largest Peters-He harmonic Mh (the wake order grows as Mh²).
+    pub const MAX_WAKE_HARMONICS: usize = 40;
+
+    /// Checks every parameter against its physical range (each error names the case key),
+    /// in the order a case file lists them.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let p = self;
+        check::count("rotor.blades", p.blades, 1, 64)?;
+        check::count("rotor.elements", p.elements, 1, 200)?;
+        check::count(
+            "rotor.wake_harmonics",
+            p.wake_harmonics,
+            0,
+            Self::MAX_WAKE_HARMONICS,
+        )?;
+        if let Some(v) = p.frozen_inflow {
+            check::within("rotor.frozen_inflow", v, -1.0, false, 1.0, "λ_i")?;
+        }
+        if p.aerodynamics == Aerodynamics::Classical && p.kinematics == Kinematics::Exact {
+            return Err(check::err(
+                "rotor.kinematics",
+                "classical aerodynamics implies \"small-angle\" kinematics",
+            ));
+        }
+        check::nonneg("rotor.hinge_offset", p.hinge_offset)?;
+        if p.hinge_offset >= 0.5 {
+            return Err(check::err(
+                "rotor.hinge_offset",
+                format!(
+                    "expected 0 ≤ e < 0.5 (fraction of R), found {}",
+                    p.hinge_offset
+                ),
+            ));
+        }
+        check::nonneg("flight.advance_ratio", p.advance_ratio)?;
+        if p.advance_ratio >= 1.0 {
+            return Err(check::err(
+                "flight.advance_ratio",
+                format!("expected 0 ≤ μ < 1, found {}", p.advance_ratio),
+            ));
+        }
+        check::within(
+            "flight.weight_coefficient",
+            p.weight_coefficient,
+            0.0,
+            true,
+            0.1,
+            "C_w",
+        )?;
+        check::within(
+            "flight.flat_plate_area",
+            p.flat_plate_area,
+            0.0,
+            false,
+            1.0,
+            "f/(πR²)",
+        )?;
+        check::within("blade.lock_number", p.lock_number, 0.0, true, 100.0, "γ")?;
+        check::within(
+            "blade.flap_frequency",
+            p.flap_frequency,
+            0.0,
+            true,
+            20.0,
+            "P_β",
+        )?;
+        check::within(
+            "blade.lag_frequency",
+            p.lag_frequency,
+            0.0,
+            true,
+            20.0,
+            "ω_ζ",
+        )?;
+        check::positive("blade.solidity", p.solidity)?;
+        if p.solidity >= 1.0 {
+            return Err(check::err(
+                "blade.solidity",
+                format!("expected 0 < σ < 1, found {}", p.solidity),
+            ));
+        }
+        check::within(
+            "blade.lift_slope",
+            p.lift_slope,
+            0.0,
+            true,
+            10.0,
+            "a (per rad)",
+        )?;
+        check::within(
+            "blade.profile_drag",
+            p.profile_drag,
+            0.0,
+            false,
+            1.0,
+            "c_d0",
+        )?;
+        check::within("blade.twist", p.twist, -1.0, false, 1.0, "twist (rad)")?;
+        // Root springs must not be negative: P_β² ≥ 1 + ε_S, ω_ζ² ≥ ε_S.
+        let eps_s = 1.5 * p.hinge_offset / (1.0 - p.hinge_offset);
+        if p.flap_frequency.powi(2) < 1.0 + eps_s {
+            return Err(check::err(
+                "blade.flap_frequency",
+                format!(
+                    "expected a rotating flap frequency ≥ √(1 + 1.5e/(1−e)) = {:.4} per rev (a \
+                     hinged blade's centrifugal stiffness alone gives that), found {}",
+                    (1.0 + eps_s).sqrt(),
+                    p.flap_frequency
+                ),
+            ));
+        }
+        if p.blade_model == BladeModel::FlapLag && p.lag_frequency.powi(2) < eps_s {
+            return Err(check::err(
+                "blade.lag_frequency",
+                format!(
+                    "expected a rotating lag frequency ≥ √(1.5e/(1−e)) = {:.4} per rev, found {}",
+                    eps_s.sqrt(),
+                    p.lag_frequency
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Rotor {
-    /// Builds the model; parameters must be validated (the case loader does it).
+    /// Builds the model from validated parameters ([`RotorParams::validate`]).
+    pub fn try_new(p: RotorParams) -> Result<Rotor, ParamError> {
+        p.validate()?;
+        Ok(Rotor::build(p))
+    }
+
+    /// Builds the model; panics with the parameter's error when one is out of range (use
+    /// [`Rotor::try_new`] for parameters from users).
     pub fn new(p: RotorParams) -> Rotor {
+        Rotor::try_new(p).unwrap_or_else(|e| panic!("invalid rotor parameters: {e}"))
+    }
+
+    fn build(p: RotorParams) -> Rotor {
         let e = p.hinge_offset;
         let len = 1.0 - e;
         let (rho, w): (Vec<f64>, Vec<f64>) = match p.stations {
