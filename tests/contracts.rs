@@ -212,7 +212,8 @@ fn models_validate_their_own_parameters_like_the_case_loader() {
     use floquet_shared::models::rotor::{Rotor, RotorParams};
     let rotor_case =
         |extra: &str| format!("kind = \"rotor\"\ndefaults = \"paper-baseline\"\n{extra}");
-    let rotor_cases: [(&str, &str, fn(&mut RotorParams)); 4] = [
+    type Case = (&'static str, &'static str, fn(&mut RotorParams));
+    let rotor_cases: [Case; 4] = [
         ("blade.lock_number", "[blade]\nlock_number = -1.0\n", |p| {
             p.lock_number = -1.0
         }),
