@@ -17,6 +17,7 @@ pub mod columns;
 pub mod eigen;
 pub mod farm;
 pub mod integrate;
+pub mod linearize;
 pub mod models;
 pub mod ode;
 pub mod permutation;

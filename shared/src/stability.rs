@@ -303,7 +303,7 @@ pub fn trim_modes<S: crate::system::PeriodicSystem>(
         ),
         Theory::Classical => (trim.phi11(), 1),
     };
-    let a0 = crate::system::linearize(system, 0.0, trim.initial_state(), trim.controls());
+    let a0 = crate::linearize::state_jacobian(system, 0.0, trim.initial_state(), trim.controls());
     let modes = floquet_modes(
         f.as_ref(),
         order,

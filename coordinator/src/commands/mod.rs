@@ -212,7 +212,7 @@ pub fn check_fixed_step(case: &Case) -> Result<(), Failure> {
     }
     let (radius, n) = with_system!(case, sys => {
         let (x0, c0) = sys.initial_guess();
-        let a = floquet_shared::system::linearize(sys, 0.0, &x0, &c0);
+        let a = floquet_shared::linearize::state_jacobian(sys, 0.0, &x0, &c0);
         let r = a
             .eigenvalues()
             .map(|v| v.iter().map(|z| z.norm()).fold(0.0, f64::max))

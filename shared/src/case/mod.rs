@@ -1,0 +1,380 @@
+//! Case files (TOML) → systems and settings. The serde schema types here are the
+//! file boundary and stay private; models are built from validated values.
+//!
+//! Every error names the origin (file), the key and what was expected.
+
+use crate::integrate::{IntegrationConfig, Method};
+use crate::models::check;
+use crate::models::duffing::DuffingRing;
+use crate::models::linear::LinearSystem;
+use crate::models::rotor::{Rotor, RotorParams};
+use crate::permutation::BladeShift;
+use crate::shooting::{NewtonConfig, StabilityJacobian};
+use crate::system::PeriodicSystem;
+use faer::Mat;
+use serde::Deserialize;
+
+/// A bad case: where, which key, what was expected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CaseError {
+    pub origin: String,
+    pub key: Option<String>,
+    pub message: String,
+}
+
+impl std::fmt::Display for CaseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.key {
+            Some(k) => write!(f, "{}: key `{}`: {}", self.origin, k, self.message),
+            None => write!(f, "{}: {}", self.origin, self.message),
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+/// The system a case describes (one per run: the size difference does not matter).
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
+pub enum CaseSystem {
+    Linear(LinearSystem),
+    Duffing(DuffingRing),
+    Rotor(Rotor),
+}
+
+/// A validated case.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub name: String,
+    pub kind: &'static str,
+    pub system: CaseSystem,
+    pub integration: IntegrationConfig,
+    pub newton: NewtonConfig,
+}
+
+/// Runs `$body` with `$s` bound to the case's concrete system (generic code is
+/// monomorphized per system type).
+#[macro_export]
+macro_rules! with_system {
+    ($case:expr, $s:ident => $body:expr) => {
+        match &$case.system {
+            $crate::case::CaseSystem::Linear($s) => $body,
+            $crate::case::CaseSystem::Duffing($s) => $body,
+            $crate::case::CaseSystem::Rotor($s) => $body,
+        }
+    };
+}
+
+impl Case {
+    pub fn symmetry(&self) -> &BladeShift {
+        with_system!(self, s => s.symmetry())
+    }
+
+    pub fn blades(&self) -> usize {
+        self.symmetry().blades()
+    }
+
+    pub fn states(&self) -> usize {
+        with_system!(self, s => s.states())
+    }
+
+    pub fn controls(&self) -> usize {
+        with_system!(self, s => s.controls())
+    }
+
+    /// The coordinator's memory for this case, estimated from its order before anything
+    /// is allocated: the forward and central batches with their results (3 M² + 3 M(N+K)
+    /// values), the Newton and stability matrices (about 6 M²), and the eigenvectors and
+    /// their workspace (about 8 N² values, complex ones counted twice). In bytes.
+    pub fn memory_estimate(&self) -> u64 {
+        let n = self.states() as u64;
+        let m = n + self.controls() as u64;
+        let k = with_system!(self, s => s.trim_integrands()) as u64;
+        8 * (3 * m * m + 3 * m * (n + k) + 6 * m * m + 8 * n * n)
+    }
+}
+
+/// The largest estimated memory a run may take without `--allow-large`: 8 GiB.
+pub const MEMORY_LIMIT: u64 = 8 << 30;
+
+pub use crate::models::{compact, ParamError, MAX_COEFFICIENT, MAX_SCALAR};
+
+// ---- file schema (private) -------------------------------------------------------------
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct IntegrationToml {
+    method: Option<String>,
+    steps_per_rev: Option<i64>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NewtonToml {
+    max_iterations: Option<i64>,
+    tolerance: Option<f64>,
+    perturbation: Option<f64>,
+    stability_jacobian: Option<String>,
+    central_perturbation: Option<f64>,
+}
+
+mod duffing;
+mod linear;
+mod rotor;
+#[cfg(test)]
+mod tests;
+
+use duffing::parse_duffing;
+use linear::parse_linear;
+use rotor::parse_rotor;
+
+// ---- parsing ---------------------------------------------------------------------------
+
+struct Ctx<'a> {
+    origin: &'a str,
+}
+
+impl Ctx<'_> {
+    fn err(&self, key: impl Into<String>, message: impl Into<String>) -> CaseError {
+        CaseError {
+            origin: self.origin.to_string(),
+            key: Some(key.into()),
+            message: message.into(),
+        }
+    }
+
+    fn toml_err(&self, e: toml::de::Error) -> CaseError {
+        CaseError {
+            origin: self.origin.to_string(),
+            key: None,
+            // serde speaks Rust types; say what a case author writes.
+            message: format!("{}", e)
+                .trim_end()
+                .replace("expected i64", "expected a whole number")
+                .replace("expected f64", "expected a number")
+                .replace("expected a sequence", "expected an array")
+                .replace("expected a string", "expected a quoted string")
+                .replace(
+                    "as i128, expected any valid TOML value",
+                    "too large for a whole number (at most 9223372036854775807)",
+                ),
+        }
+    }
+
+    /// A model's refusal, located in this file.
+    fn param(&self, e: ParamError) -> CaseError {
+        self.err(e.key, e.message)
+    }
+
+    fn positive(&self, key: &str, v: f64) -> Result<f64, CaseError> {
+        check::positive(key, v).map_err(|e| self.param(e))
+    }
+
+    /// Rows of a matrix key as a matrix (ragged rows refused here; entries and the
+    /// overall shape are the model's to check).
+    fn matrix(&self, key: &str, rows: &[Vec<f64>], n: usize) -> Result<Mat<f64>, CaseError> {
+        if rows.len() != n {
+            return Err(self.err(
+                key,
+                format!("expected {n} rows (states = {n}), found {}", rows.len()),
+            ));
+        }
+        for (i, r) in rows.iter().enumerate() {
+            if r.len() != n {
+                return Err(self.err(
+                    format!("{key}[{i}]"),
+                    format!("expected {n} entries (states = {n}), found {}", r.len()),
+                ));
+            }
+        }
+        Ok(Mat::from_fn(n, n, |i, j| rows[i][j]))
+    }
+
+    fn harmonic_k(&self, key: &str, k: i64) -> Result<u32, CaseError> {
+        if (1..=10_000).contains(&k) {
+            Ok(k as u32)
+        } else {
+            Err(self.err(key, format!("expected a harmonic number k ≥ 1, found {k}")))
+        }
+    }
+
+    /// The case's `name` (printed in every report): printable text, at most 120 characters.
+    fn name(&self, name: Option<String>, default: &str) -> Result<String, CaseError> {
+        let Some(n) = name else {
+            return Ok(default.into());
+        };
+        if n.chars().any(char::is_control) || n.chars().count() > 120 || n.trim().is_empty() {
+            return Err(self.err(
+                "name",
+                "expected printable text of 1 to 120 characters (no control characters such as \
+                 newlines or terminal escapes)",
+            ));
+        }
+        Ok(n)
+    }
+
+    /// `[integration]`; without `method`, the kind's default ([`default_method`]).
+    fn integration(
+        &self,
+        t: Option<IntegrationToml>,
+        blades: usize,
+        kind: &str,
+    ) -> Result<IntegrationConfig, CaseError> {
+        let mut c = IntegrationConfig {
+            method: default_method(kind),
+            ..IntegrationConfig::default()
+        };
+        if let Some(t) = t {
+            if let Some(m) = t.method {
+                c.method = parse_method(&m).ok_or_else(|| {
+                    self.err(
+                        "integration.method",
+                        format!("expected \"rk4\", \"dp45\" or \"dop853\", found \"{m}\""),
+                    )
+                })?;
+            }
+            if let Some(s) = t.steps_per_rev {
+                if !(1..=100_000_000).contains(&s) {
+                    return Err(self.err(
+                        "integration.steps_per_rev",
+                        format!("expected a positive whole number, found {s}"),
+                    ));
+                }
+                c.steps_per_rev = s as usize;
+            }
+            if let Some(r) = t.rtol {
+                c.rtol = self.positive("integration.rtol", r)?;
+            }
+            if let Some(a) = t.atol {
+                c.atol = self.positive("integration.atol", a)?;
+            }
+        }
+        check_integration(&c, blades).map_err(|(k, m)| self.err(format!("integration.{k}"), m))?;
+        Ok(c)
+    }
+
+    fn newton(&self, t: Option<NewtonToml>) -> Result<NewtonConfig, CaseError> {
+        let mut c = NewtonConfig::default();
+        if let Some(t) = t {
+            if let Some(m) = t.max_iterations {
+                if !(1..=10_000).contains(&m) {
+                    return Err(self.err(
+                        "newton.max_iterations",
+                        format!("expected a whole number from 1 to 10000, found {m}"),
+                    ));
+                }
+                c.max_iterations = m as usize;
+            }
+            if let Some(v) = t.tolerance {
+                c.tolerance = self.positive("newton.tolerance", v)?;
+            }
+            if let Some(v) = t.perturbation {
+                self.positive("newton.perturbation", v)?;
+                if v >= 1e-1 {
+                    return Err(self.err(
+                        "newton.perturbation",
+                        format!("expected a small relative step (< 0.1), found {v}"),
+                    ));
+                }
+                c.perturbation = v;
+            }
+            if let Some(v) = t.central_perturbation {
+                self.positive("newton.central_perturbation", v)?;
+                if v >= 1e-1 {
+                    return Err(self.err(
+                        "newton.central_perturbation",
+                        format!("expected a small relative step (< 0.1), found {v}"),
+                    ));
+                }
+                c.central_perturbation = v;
+            }
+            if let Some(v) = t.stability_jacobian {
+                c.stability_jacobian = match v.as_str() {
+                    "central" => StabilityJacobian::Central,
+                    "forward" => StabilityJacobian::Forward,
+                    _ => {
+                        return Err(self.err(
+                            "newton.stability_jacobian",
+                            format!("expected \"central\" or \"forward\", found \"{v}\""),
+                        ))
+                    }
+                };
+            }
+        }
+        Ok(c)
+    }
+}
+
+/// The integrator a case of this kind gets when `[integration] method` is absent, chosen
+/// from the measured cost of 1e-8 accuracy in the multipliers (README, "Integrators"):
+/// DOP853 for the smooth kinds (2-5x fewer right-hand sides than RK4 and DP45), DP45 for
+/// the rotor, whose stall kinks favour the lower order (RK4 does not reach 1e-8 there).
+pub fn default_method(kind: &str) -> Method {
+    match kind {
+        "rotor" => Method::Dp45,
+        _ => Method::Dop853,
+    }
+}
+
+/// "rk4" / "dp45" / "dop853".
+pub fn parse_method(s: &str) -> Option<Method> {
+    Method::from_name(s)
+}
+
+/// Integration settings that every theory can run with Q blades: `Err((key, message))`.
+pub fn check_integration(
+    c: &IntegrationConfig,
+    blades: usize,
+) -> Result<(), (&'static str, String)> {
+    c.check_steps(blades).map_err(|m| ("steps_per_rev", m))?;
+    if !(c.rtol > 0.0 && c.rtol < 1.0) {
+        return Err(("rtol", format!("expected 0 < rtol < 1, found {}", c.rtol)));
+    }
+    if !(c.atol > 0.0 && c.atol.is_finite()) {
+        return Err(("atol", format!("expected atol > 0, found {}", c.atol)));
+    }
+    Ok(())
+}
+
+/// The most Peters-He harmonics a rotor case may ask for: the shape functions' normalizing
+/// factorials stay finite well beyond, and at Mh = 40 one column's right-hand side already
+/// factorizes two gain matrices of order ~440 (tens of milliseconds).
+pub const MAX_WAKE_HARMONICS: usize = RotorParams::MAX_WAKE_HARMONICS;
+
+/// The tolerance on the relative symmetry defect of a linear case.
+pub use crate::models::linear::SYMMETRY_TOLERANCE;
+
+/// Parses and validates a case. `origin` names the file (or built-in) in messages.
+pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
+    let cx = Ctx { origin };
+    let table: toml::Table = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+    let kind = match table.get("kind") {
+        None => {
+            return Err(cx.err(
+                "kind",
+                "missing; expected \"linear\", \"duffing\" or \"rotor\"",
+            ))
+        }
+        Some(toml::Value::String(s)) => s.clone(),
+        Some(v) => {
+            return Err(cx.err(
+                "kind",
+                format!(
+                    "expected a string (\"linear\", \"duffing\" or \"rotor\"), found {}",
+                    v.type_str()
+                ),
+            ))
+        }
+    };
+    match kind.as_str() {
+        "linear" => parse_linear(&cx, text),
+        "duffing" => parse_duffing(&cx, text),
+        "rotor" => parse_rotor(&cx, text),
+        other => Err(cx.err(
+            "kind",
+            format!("expected \"linear\", \"duffing\" or \"rotor\", found \"{other}\""),
+        )),
+    }
+}

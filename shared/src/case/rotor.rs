@@ -1,0 +1,285 @@
+//! `kind = "rotor"`: TOML → [`Rotor::try_new`]; `defaults = "paper-baseline"` fills missing sections.
+
+use super::{Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml, MAX_WAKE_HARMONICS};
+use crate::models::rotor::{
+    Aerodynamics, BladeModel, Inflow, Kinematics, MeanInflow, Rotor, RotorParams, Stations,
+    TrimForm,
+};
+use serde::Deserialize;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotorCaseToml {
+    #[allow(dead_code)]
+    kind: String,
+    name: Option<String>,
+    /// "paper-baseline": missing [rotor], [flight] or [blade] sections take the paper's
+    /// baseline values (without it a missing section is an error).
+    defaults: Option<String>,
+    rotor: Option<RotorToml>,
+    flight: Option<FlightToml>,
+    blade: Option<BladeToml>,
+    trim: Option<TrimToml>,
+    integration: Option<IntegrationToml>,
+    newton: Option<NewtonToml>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotorToml {
+    blades: Option<i64>,
+    elements: Option<i64>,
+    stations: Option<String>,
+    blade_model: Option<String>,
+    aerodynamics: Option<String>,
+    inflow: Option<String>,
+    wake_harmonics: Option<i64>,
+    mean_inflow: Option<String>,
+    frozen_inflow: Option<f64>,
+    kinematics: Option<String>,
+    hinge_offset: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FlightToml {
+    advance_ratio: Option<f64>,
+    weight_coefficient: Option<f64>,
+    flat_plate_area: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BladeToml {
+    lock_number: Option<f64>,
+    flap_frequency: Option<f64>,
+    lag_frequency: Option<f64>,
+    solidity: Option<f64>,
+    lift_slope: Option<f64>,
+    profile_drag: Option<f64>,
+    twist: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrimToml {
+    form: Option<String>,
+}
+
+fn choice<T: Copy>(
+    cx: &Ctx,
+    key: &str,
+    v: &Option<String>,
+    options: &[(&str, T)],
+    default: T,
+) -> Result<T, CaseError> {
+    match v {
+        None => Ok(default),
+        Some(s) => options
+            .iter()
+            .find(|(n, _)| n == s)
+            .map(|(_, t)| *t)
+            .ok_or_else(|| {
+                let names: Vec<String> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                cx.err(
+                    key,
+                    format!("expected {}, found \"{s}\"", names.join(" | ")),
+                )
+            }),
+    }
+}
+
+fn whole(
+    cx: &Ctx,
+    key: &str,
+    v: Option<i64>,
+    lo: i64,
+    hi: i64,
+    default: usize,
+) -> Result<usize, CaseError> {
+    match v {
+        None => Ok(default),
+        Some(x) if (lo..=hi).contains(&x) => Ok(x as usize),
+        Some(x) => Err(cx.err(
+            key,
+            format!("expected a whole number from {lo} to {hi}, found {x}"),
+        )),
+    }
+}
+
+pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
+    let t: RotorCaseToml = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+    let baseline = match t.defaults.as_deref() {
+        None => false,
+        Some("paper-baseline") => true,
+        Some(other) => {
+            return Err(cx.err(
+                "defaults",
+                format!("expected \"paper-baseline\", found \"{other}\""),
+            ))
+        }
+    };
+    if !baseline {
+        for (section, present) in [
+            ("rotor", t.rotor.is_some()),
+            ("flight", t.flight.is_some()),
+            ("blade", t.blade.is_some()),
+        ] {
+            if !present {
+                return Err(cx.err(
+                    section,
+                    format!(
+                        "section [{section}] is missing; give it, or write defaults = \
+                         \"paper-baseline\" at the top to take the paper's baseline for every \
+                         missing section (M = 430, minutes of run time)"
+                    ),
+                ));
+            }
+        }
+    }
+    let mut p = RotorParams::default();
+    let r = t.rotor.unwrap_or(RotorToml {
+        blades: None,
+        elements: None,
+        stations: None,
+        blade_model: None,
+        aerodynamics: None,
+        inflow: None,
+        wake_harmonics: None,
+        mean_inflow: None,
+        frozen_inflow: None,
+        kinematics: None,
+        hinge_offset: None,
+    });
+    p.blades = whole(cx, "rotor.blades", r.blades, 1, 64, p.blades)?;
+    p.elements = whole(cx, "rotor.elements", r.elements, 1, 200, p.elements)?;
+    p.stations = choice(
+        cx,
+        "rotor.stations",
+        &r.stations,
+        &[("gauss", Stations::Gauss), ("midpoint", Stations::Midpoint)],
+        p.stations,
+    )?;
+    p.blade_model = choice(
+        cx,
+        "rotor.blade_model",
+        &r.blade_model,
+        &[
+            ("flap", BladeModel::Flap),
+            ("flap-lag", BladeModel::FlapLag),
+        ],
+        p.blade_model,
+    )?;
+    p.aerodynamics = choice(
+        cx,
+        "rotor.aerodynamics",
+        &r.aerodynamics,
+        &[
+            ("onera", Aerodynamics::Onera),
+            ("qs-linear", Aerodynamics::QsLinear),
+            ("qs-linear-pi", Aerodynamics::QsLinearPi),
+            ("qs-static", Aerodynamics::QsStatic),
+            ("classical", Aerodynamics::Classical),
+        ],
+        p.aerodynamics,
+    )?;
+    p.inflow = choice(
+        cx,
+        "rotor.inflow",
+        &r.inflow,
+        &[
+            ("peters-he", Inflow::PetersHe),
+            ("pitt-peters", Inflow::PittPeters),
+            ("dynamic-uniform", Inflow::DynamicUniform),
+            ("frozen", Inflow::Frozen),
+        ],
+        p.inflow,
+    )?;
+    if r.wake_harmonics.is_some() && p.inflow != Inflow::PetersHe {
+        return Err(cx.err(
+            "rotor.wake_harmonics",
+            "only goes with inflow = \"peters-he\"",
+        ));
+    }
+    p.wake_harmonics = whole(
+        cx,
+        "rotor.wake_harmonics",
+        r.wake_harmonics,
+        0,
+        MAX_WAKE_HARMONICS as i64,
+        p.wake_harmonics,
+    )?;
+    if r.mean_inflow.is_some() && p.inflow != Inflow::PetersHe {
+        return Err(cx.err("rotor.mean_inflow", "only goes with inflow = \"peters-he\""));
+    }
+    p.mean_inflow = choice(
+        cx,
+        "rotor.mean_inflow",
+        &r.mean_inflow,
+        &[
+            ("sqrt3", MeanInflow::Sqrt3),
+            ("momentum", MeanInflow::Momentum),
+        ],
+        p.mean_inflow,
+    )?;
+    if let Some(v) = r.frozen_inflow {
+        if p.inflow != Inflow::Frozen {
+            return Err(cx.err("rotor.frozen_inflow", "only goes with inflow = \"frozen\""));
+        }
+        p.frozen_inflow = Some(v);
+    }
+    let classical = p.aerodynamics == Aerodynamics::Classical;
+    p.kinematics = choice(
+        cx,
+        "rotor.kinematics",
+        &r.kinematics,
+        &[
+            ("exact", Kinematics::Exact),
+            ("small-angle", Kinematics::SmallAngle),
+        ],
+        if classical {
+            Kinematics::SmallAngle
+        } else {
+            Kinematics::Exact
+        },
+    )?;
+    if let Some(v) = r.hinge_offset {
+        p.hinge_offset = v;
+    }
+    if let Some(f) = t.flight {
+        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.advance_ratio, f.advance_ratio);
+        set(&mut p.weight_coefficient, f.weight_coefficient);
+        set(&mut p.flat_plate_area, f.flat_plate_area);
+    }
+    if let Some(b) = t.blade {
+        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.lock_number, b.lock_number);
+        set(&mut p.flap_frequency, b.flap_frequency);
+        set(&mut p.lag_frequency, b.lag_frequency);
+        set(&mut p.solidity, b.solidity);
+        set(&mut p.lift_slope, b.lift_slope);
+        set(&mut p.profile_drag, b.profile_drag);
+        set(&mut p.twist, b.twist);
+    }
+    if let Some(tr) = t.trim {
+        p.trim_form = choice(
+            cx,
+            "trim.form",
+            &tr.form,
+            &[
+                ("exact", TrimForm::Exact),
+                ("small-angle", TrimForm::SmallAngle),
+            ],
+            p.trim_form,
+        )?;
+    }
+    let q = p.blades;
+    Ok(Case {
+        name: cx.name(t.name, "rotor")?,
+        kind: "rotor",
+        integration: cx.integration(t.integration, q, "rotor")?,
+        newton: cx.newton(t.newton)?,
+        system: CaseSystem::Rotor(Rotor::try_new(p).map_err(|e| cx.param(e))?),
+    })
+}
