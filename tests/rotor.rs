@@ -796,3 +796,52 @@ fn the_wake_harmonics_limit_is_finite_and_enforced() {
         .to_string();
     assert!(e.contains("rotor.wake_harmonics"), "{e}");
 }
+
+/// The block gain solve (one factorization per chunk, refined per column) against one
+/// factorization per column: the same trim to 1e-10 (relative) and the same multipliers
+/// to 1e-9 of the spectral radius, in forward flight with √3 and with momentum mean
+/// inflow, at Mh = 4 (several harmonic blocks) and Q = 3.
+#[test]
+fn the_block_wake_solve_equals_the_per_column_solve() {
+    use floquet_shared::models::rotor::WakeSolve;
+    for mean in ["sqrt3", "momentum"] {
+        let text = format!(
+            "kind = \"rotor\"\nname = \"t\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 3\n\
+             elements = 4\nwake_harmonics = 4\nmean_inflow = \"{mean}\"\n"
+        );
+        let block = rotor(&text);
+        let mut p = block.params().clone();
+        p.wake_solve = WakeSolve::PerColumn;
+        let per_column = Rotor::new(p);
+        let st = setup(Theory::Fast, Method::Rk4, 120);
+        let (a, b) = (trim(&block, &st), trim(&per_column, &st));
+        let rel = |x: &[f64], y: &[f64]| {
+            let s = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            x.iter()
+                .zip(y)
+                .fold(0.0f64, |m, (u, v)| m.max((u - v).abs()))
+                / s
+        };
+        assert!(rel(a.controls(), b.controls()) < 1e-10, "{mean}: controls");
+        assert!(
+            rel(a.initial_state(), b.initial_state()) < 1e-10,
+            "{mean}: x(0)"
+        );
+        let za: Vec<c64> = modes(&block, &a).iter().map(|m| m.multiplier).collect();
+        let zb: Vec<c64> = modes(&per_column, &b)
+            .iter()
+            .map(|m| m.multiplier)
+            .collect();
+        let radius = za.iter().fold(0.0f64, |m, z| m.max(z.norm()));
+        let d = match_sets(&za, &zb);
+        assert!(
+            d < 1e-9 * radius.max(1.0),
+            "{mean}: multipliers differ by {d:e}"
+        );
+        eprintln!(
+            "{mean}: controls {:.1e}, x(0) {:.1e}, multipliers {d:.1e}",
+            rel(a.controls(), b.controls()),
+            rel(a.initial_state(), b.initial_state())
+        );
+    }
+}

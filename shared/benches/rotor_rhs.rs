@@ -1,5 +1,6 @@
 //! One right-hand-side evaluation of a block of CHUNK_WIDTH columns of the rotor model
-//! at M = 94, 430 and 1966 (where the run time of a trim goes).
+//! at M = 94, 430 and 1966 (where the run time of a trim goes), on the columns of a
+//! Jacobian chunk (each perturbed by the forward-difference step).
 //!
 //! `cargo bench -p floquet-shared --bench rotor_rhs`
 
@@ -26,8 +27,22 @@ fn bench(c: &mut Criterion) {
         let n = r.states();
         let m = n + 4;
         let (x0, c0) = r.initial_guess();
-        let x: Vec<f64> = (0..CHUNK_WIDTH).flat_map(|_| x0.iter().copied()).collect();
-        let cc: Vec<f64> = (0..CHUNK_WIDTH).flat_map(|_| c0.iter().copied()).collect();
+        // A Jacobian chunk: column j perturbs one state (the wake's first state for j = 1,
+        // which moves the skew X) or control by the forward-difference step.
+        let mut x: Vec<f64> = Vec::with_capacity(n * CHUNK_WIDTH);
+        let mut cc: Vec<f64> = Vec::with_capacity(4 * CHUNK_WIDTH);
+        for j in 0..CHUNK_WIDTH {
+            let mut xj = x0.clone();
+            let mut cj = c0.clone();
+            match j {
+                0 => {}
+                1 => xj[n - r.wake_states()] += 1e-7,
+                7 => cj[0] += 1e-7,
+                _ => xj[j * 3 % n] += 1e-7,
+            }
+            x.extend(xj);
+            cc.extend(cj);
+        }
         let mut dx = vec![0.0; n * CHUNK_WIDTH];
         let mut h = vec![0.0; 5 * CHUNK_WIDTH];
         let mut ws = r.workspace(CHUNK_WIDTH);

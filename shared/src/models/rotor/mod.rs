@@ -10,6 +10,7 @@
 #![allow(clippy::approx_constant)]
 
 pub mod airfoil;
+pub mod gain_solve;
 pub mod wake;
 
 use crate::models::{check, ParamError};
@@ -19,6 +20,7 @@ use airfoil::Airfoil;
 use faer::linalg::matmul::matmul;
 use faer::linalg::solvers::Solve;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
+use gain_solve::GainSolver;
 use std::f64::consts::PI;
 use wake::PetersHe;
 
@@ -100,6 +102,19 @@ pub struct RotorParams {
     /// Linear twist θtw (rad), about r = 0.75.
     pub twist: f64,
     pub trim_form: TrimForm,
+    /// How the Peters-He gain systems are solved (not a case key: the two agree to
+    /// round-off; `PerColumn` is the reference the tests compare with).
+    pub wake_solve: WakeSolve,
+}
+
+/// The Peters-He gain solve y = L(X)⁻¹ α of a block of columns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WakeSolve {
+    /// One factorization per block at its first column's X, refined per column
+    /// (`gain_solve`).
+    Block,
+    /// One factorization per column.
+    PerColumn,
 }
 
 impl Default for RotorParams {
@@ -127,6 +142,7 @@ impl Default for RotorParams {
             profile_drag: 0.0079,
             twist: 0.0,
             trim_form: TrimForm::Exact,
+            wake_solve: WakeSolve::Block,
         }
     }
 }
@@ -201,8 +217,19 @@ pub struct RotorWorkspace {
     lam: Mat<f64>,
     fz: Mat<f64>,
     tau: Mat<f64>,
-    lc: Mat<f64>,
-    ls: Mat<f64>,
+    /// (sin mψ, cos mψ) of one blade, m ≤ Mh.
+    trig: Vec<(f64, f64)>,
+    /// Peters-He: skew X, mean-flow parameters (V_T, V) and gain solutions of every column.
+    skew: Vec<f64>,
+    flow: Vec<(f64, f64)>,
+    yc: Mat<f64>,
+    ys: Mat<f64>,
+    /// The block gain solves (cosine, sine) at this width, and at width 1 for the
+    /// momentum mean inflow's fixed point.
+    gain_c: Option<GainSolver>,
+    gain_s: Option<GainSolver>,
+    gain_c1: Option<GainSolver>,
+    gain_s1: Option<GainSolver>,
 }
 
 /// Instantaneous rotor loads (C_T, C_H, C_Y, C_l, C_m).
@@ -452,7 +479,7 @@ impl Rotor {
     }
 
     /// Fills the inflow basis S(ψ): λ_i at (blade q, station k) = S[(qE + k), :] · wake.
-    fn basis(&self, t: f64, s: &mut Mat<f64>) {
+    fn basis(&self, t: f64, s: &mut Mat<f64>, trig: &mut [(f64, f64)]) {
         let (q, e) = (self.p.blades, self.p.elements);
         for b in 0..q {
             let psi = t + 2.0 * PI * b as f64 / q as f64;
@@ -461,9 +488,15 @@ impl Rotor {
                 match self.p.inflow {
                     Inflow::PetersHe => {
                         let ph = self.ph.as_ref().expect("Peters-He states");
+                        // cos mψ, sin mψ depend on the blade and m only.
+                        if k == 0 {
+                            for (m, t) in trig.iter_mut().enumerate() {
+                                *t = (m as f64 * psi).sin_cos();
+                            }
+                        }
                         for (c, st) in ph.states.iter().enumerate() {
-                            let ang = st.m as f64 * psi;
-                            let f = if st.sine { ang.sin() } else { ang.cos() };
+                            let (sn, cs) = trig[st.m];
+                            let f = if st.sine { sn } else { cs };
                             s[(row, c)] = self.phi[(k, c)] * f;
                         }
                     }
@@ -489,6 +522,112 @@ impl Rotor {
         let v = (mu * mu + lam * (lam + lambda_m)) / vt;
         let x = mu / (vt + lam).max(1e-10);
         (lambda_m, vt, v, x)
+    }
+
+    /// The Peters-He gain solves of every column of the block (spec 6.4-6.6): y = L(X)⁻¹ α
+    /// for the cosine and sine states into `ws.yc`, `ws.ys`, with X and (V_T, V) per
+    /// column in `ws.skew`, `ws.flow`. One factorization per block with the √3 mean inflow
+    /// (see `gain_solve`); the momentum mean inflow iterates λm = (2/√3) y₁⁰ per column,
+    /// with one factorization per column at its first X.
+    fn peters_he_block(&self, x: MatRef<'_, f64>, c: MatRef<'_, f64>, ws: &mut RotorWorkspace) {
+        let p = &self.p;
+        let ph = self.ph.as_ref().expect("Peters-He states");
+        let (nc, width) = (ph.cos_count, x.ncols());
+        let wake0 = p.blades * self.nb;
+        let mu = p.advance_ratio;
+        let ac = x.subrows(wake0, nc);
+        let as_ = x.subrows(wake0 + nc, ph.len() - nc);
+        let direct = p.wake_solve == WakeSolve::PerColumn;
+        for j in 0..width {
+            let lambda_f = mu * c[(3, j)].tan();
+            let (_, vt, v, xx) = self.mass_flow(lambda_f, 3f64.sqrt() * x[(wake0, j)]);
+            ws.skew[j] = xx;
+            ws.flow[j] = (vt, v);
+        }
+        let solve =
+            |g: &mut Option<GainSolver>, st, xs: &[f64], a: MatRef<'_, f64>, y: MatMut<'_, f64>| {
+                g.as_mut().expect("Peters-He solver").solve(st, xs, a, y)
+            };
+        if p.mean_inflow == MeanInflow::Momentum {
+            for j in 0..width {
+                let lambda_f = mu * c[(3, j)].tan();
+                let g1 = ws.gain_c1.as_mut().expect("Peters-He solver");
+                let mut lm = 3f64.sqrt() * x[(wake0, j)];
+                for it in 0..60 {
+                    let (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
+                    ws.flow[j] = (vt, v);
+                    ws.skew[j] = xx;
+                    // One factorization per column, at its first X.
+                    if it == 0 || direct {
+                        g1.factor(&ph.gain_c, xx);
+                    }
+                    g1.solve_factored(
+                        &ph.gain_c,
+                        &[xx],
+                        ac.subcols(j, 1),
+                        ws.yc.as_mut().subcols_mut(j, 1),
+                    );
+                    let next = 2.0 / 3f64.sqrt() * ws.yc[(0, j)];
+                    let done = (next - lm).abs() <= 1e-15 * lm.abs().max(1e-3);
+                    lm = next;
+                    if done {
+                        break;
+                    }
+                }
+            }
+            for j in 0..width {
+                solve(
+                    &mut ws.gain_s1,
+                    &ph.gain_s,
+                    &ws.skew[j..j + 1],
+                    as_.subcols(j, 1),
+                    ws.ys.as_mut().subcols_mut(j, 1),
+                );
+            }
+            return;
+        }
+        if direct || width == 1 {
+            for j in 0..width {
+                solve(
+                    &mut ws.gain_c1,
+                    &ph.gain_c,
+                    &ws.skew[j..j + 1],
+                    ac.subcols(j, 1),
+                    ws.yc.as_mut().subcols_mut(j, 1),
+                );
+                solve(
+                    &mut ws.gain_s1,
+                    &ph.gain_s,
+                    &ws.skew[j..j + 1],
+                    as_.subcols(j, 1),
+                    ws.ys.as_mut().subcols_mut(j, 1),
+                );
+            }
+        } else {
+            solve(&mut ws.gain_c, &ph.gain_c, &ws.skew, ac, ws.yc.as_mut());
+            solve(&mut ws.gain_s, &ph.gain_s, &ws.skew, as_, ws.ys.as_mut());
+        }
+    }
+
+    /// The Peters-He wake equations of column j from the gain solutions (spec 6.6).
+    fn peters_he_column(&self, j: usize, dx: &mut MatMut<'_, f64>, ws: &RotorWorkspace) {
+        let p = &self.p;
+        let ph = self.ph.as_ref().expect("Peters-He states");
+        let nc = ph.cos_count;
+        let wake0 = p.blades * self.nb;
+        let sq = p.solidity / p.blades as f64;
+        let (vt, v) = ws.flow[j];
+        for (i, st) in ph.states.iter().enumerate() {
+            let scale = if st.m == 0 { 0.5 * sq } else { sq };
+            let tau = scale * ws.tau[(i, j)];
+            let vh = if st.m == 0 && st.n == 1 { vt } else { v };
+            let y = if i < nc {
+                ws.yc[(i, j)]
+            } else {
+                ws.ys[(i - nc, j)]
+            };
+            dx[(wake0 + i, j)] = (0.5 * tau - vh * y) / ph.apparent_mass[i];
+        }
     }
 }
 
@@ -523,8 +662,21 @@ impl PeriodicSystem for Rotor {
             lam: Mat::zeros(qe, width),
             fz: Mat::zeros(qe, width),
             tau: Mat::zeros(self.nw, width),
-            lc: Mat::zeros(nc, nc),
-            ls: Mat::zeros(ns, ns),
+            trig: vec![(0.0, 0.0); self.p.wake_harmonics + 1],
+            skew: vec![0.0; width],
+            flow: vec![(0.0, 0.0); width],
+            yc: Mat::zeros(nc, width),
+            ys: Mat::zeros(ns, width),
+            gain_c: self
+                .ph
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_c, width)),
+            gain_s: self
+                .ph
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_s, width)),
+            gain_c1: self.ph.as_ref().map(|ph| GainSolver::new(&ph.gain_c, 1)),
+            gain_s1: self.ph.as_ref().map(|ph| GainSolver::new(&ph.gain_s, 1)),
         }
     }
 
@@ -550,7 +702,7 @@ impl PeriodicSystem for Rotor {
         // Induced inflow at every station of every blade, all columns: λ_i = S(ψ) X_w.
         if self.nw > 0 {
             if ws.s_t.to_bits() != t.to_bits() {
-                self.basis(t, &mut ws.s);
+                self.basis(t, &mut ws.s, &mut ws.trig);
                 ws.s_t = t;
             }
             matmul(
@@ -706,6 +858,9 @@ impl PeriodicSystem for Rotor {
             1.0,
             Par::Seq,
         );
+        if p.inflow == Inflow::PetersHe {
+            self.peters_he_block(x, c, ws);
+        }
         for j in 0..width {
             let lambda_f = mu * c[(3, j)].tan();
             match p.inflow {
@@ -733,43 +888,7 @@ impl PeriodicSystem for Rotor {
                         dx[(wake0 + i, j)] = (f - vh[i] * y[(i, 0)]) / m[i];
                     }
                 }
-                Inflow::PetersHe => {
-                    let ph = self.ph.as_ref().expect("Peters-He states");
-                    let nc = ph.cos_count;
-                    let ac = Mat::from_fn(nc, 1, |i, _| x[(wake0 + i, j)]);
-                    let mut lm = 3f64.sqrt() * x[(wake0, j)];
-                    let (mut vt, mut v) = (0.0, 0.0);
-                    let mut yc = Mat::zeros(nc, 1);
-                    for _ in 0..60 {
-                        let xx;
-                        (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
-                        ph.gains(xx, &mut ws.lc, &mut ws.ls);
-                        yc = ws.lc.partial_piv_lu().solve(&ac);
-                        if p.mean_inflow == MeanInflow::Sqrt3 {
-                            break;
-                        }
-                        let next = 2.0 / 3f64.sqrt() * yc[(0, 0)];
-                        let done = (next - lm).abs() <= 1e-15 * lm.abs().max(1e-3);
-                        lm = next;
-                        if done {
-                            break;
-                        }
-                    }
-                    let ns = ph.len() - nc;
-                    let ys = if ns > 0 {
-                        let as_ = Mat::from_fn(ns, 1, |i, _| x[(wake0 + nc + i, j)]);
-                        ws.ls.partial_piv_lu().solve(&as_)
-                    } else {
-                        Mat::zeros(0, 1)
-                    };
-                    for (i, st) in ph.states.iter().enumerate() {
-                        let scale = if st.m == 0 { 0.5 * sq } else { sq };
-                        let tau = scale * ws.tau[(i, j)];
-                        let vh = if st.m == 0 && st.n == 1 { vt } else { v };
-                        let y = if i < nc { yc[(i, 0)] } else { ys[(i - nc, 0)] };
-                        dx[(wake0 + i, j)] = (0.5 * tau - vh * y) / ph.apparent_mass[i];
-                    }
-                }
+                Inflow::PetersHe => self.peters_he_column(j, &mut dx, ws),
                 Inflow::Frozen => {}
             }
         }

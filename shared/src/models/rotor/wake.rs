@@ -2,6 +2,7 @@
 //! apparent mass K (6.3), gain matrices L(X) from the closed-form Γ (6.4)-(6.5), and the
 //! state ordering of §2.1 (cosine states by m then n, then sine states).
 
+use super::gain_solve::GainStructure;
 use faer::Mat;
 use std::f64::consts::PI;
 
@@ -100,6 +101,53 @@ pub struct PetersHe {
     /// at every right-hand side.
     terms_c: Vec<(u16, u16, f64, f64)>,
     terms_s: Vec<(u16, u16, f64, f64)>,
+    /// Lᶜ and Lˢ in block form, Γ ∘ F(X), for the block gain solve.
+    pub gain_c: GainStructure,
+    pub gain_s: GainStructure,
+}
+
+/// The block form of one gain matrix: Γ, the harmonic blocks of `states` (contiguous, by
+/// m), and per block pair the powers and sign of f_rm(X) = X^k1 + σ X^k2.
+fn gain_structure(states: &[WakeState], sine: bool) -> GainStructure {
+    let n = states.len();
+    let mut blocks: Vec<std::ops::Range<usize>> = Vec::new();
+    let mut harm = Vec::new();
+    for (i, st) in states.iter().enumerate() {
+        match blocks.last_mut() {
+            Some(b) if harm.last() == Some(&st.m) => b.end = i + 1,
+            _ => {
+                blocks.push(i..i + 1);
+                harm.push(st.m);
+            }
+        }
+    }
+    let nb = blocks.len();
+    let mut factor = vec![(0u16, 0u16, 0.0); nb * nb];
+    let mut max_power = 0;
+    for b in 0..nb {
+        for a in 0..nb {
+            let (r, m) = (harm[a], harm[b]);
+            let s = if r.min(m) % 2 == 0 { 1.0 } else { -1.0 };
+            let f = if sine {
+                (m.abs_diff(r) as u16, (m + r) as u16, -s)
+            } else if r == 0 {
+                (m as u16, 0, 0.0)
+            } else {
+                (m.abs_diff(r) as u16, (m + r) as u16, s)
+            };
+            max_power = max_power.max(f.0 as usize).max(f.1 as usize);
+            factor[a + nb * b] = f;
+        }
+    }
+    let gamma = Mat::from_fn(n, n, |i, l| {
+        gamma(states[i].m, states[i].n, states[l].m, states[l].n)
+    });
+    GainStructure {
+        gamma,
+        blocks,
+        factor,
+        max_power,
+    }
 }
 
 impl PetersHe {
@@ -141,6 +189,8 @@ impl PetersHe {
             }
         }
         let cos_count = cos.len();
+        let gain_c = gain_structure(&cos, false);
+        let gain_s = gain_structure(&sin, true);
         let mut states = cos;
         states.extend(sin);
         let apparent_mass = states.iter().map(|st| k_nm(st.m, st.n)).collect();
@@ -151,6 +201,8 @@ impl PetersHe {
             apparent_mass,
             terms_c,
             terms_s,
+            gain_c,
+            gain_s,
         }
     }
 

@@ -1,0 +1,444 @@
+//! The Peters-He gain solve y = L(X)⁻¹ a of every column of a block with one LU
+//! factorization (rotor-model doc, "wake solve").
+//!
+//! L(X) = Γ ∘ F(X) (Eq. 6.4): the closed-form Γ of Eq. (6.5) times a factor that is the
+//! same for every entry of a harmonic block (r, m), f_rm(X) = X^|m−r| + σ_rm X^(m+r)
+//! (σ = 0 in the cosine row r = 0). A column depends on the block only through its own skew
+//! X_j, and the columns of a Jacobian chunk differ in X by the perturbation (|ΔX| ~ 1e-7
+//! relative). So the block's first column is the reference: L(X_0) is filled and factored
+//! once, and every other column solves L(X_j) y_j = a_j by the fixed-point iteration
+//! y ← y₀ − L(X_0)⁻¹ ΔL_j y, y₀ = L(X_0)⁻¹ a_j, ΔL_j = Γ ∘ (F(X_j) − F(X_0)), which converges
+//! at the rate ρ ≈ |ΔX| ‖L⁻¹ L′‖ and is stopped when the predicted remaining change is below
+//! round-off (two iterations at ρ = 1e-7). A column whose iteration would not converge
+//! quickly (ρ > 1/2, or 16 iterations) is factored on its own.
+//!
+//! Determinism: the reference is the block's column 0, fixed by the chunk composition (which
+//! is fixed by column index); every solve has the block's shape (n × width), whatever the
+//! values; a converged column is frozen. So a column's result is a function of its own
+//! values and column 0's, the same in every process, and within round-off (measured in the
+//! tests) of a factorization of its own L(X_j).
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::{factor, solve};
+use faer::{Mat, MatMut, MatRef, Par};
+
+/// One gain matrix (cosine or sine) in block form: Γ, the harmonic block of every state and
+/// the (k1, k2, σ) of every block pair.
+#[derive(Clone, Debug)]
+pub struct GainStructure {
+    /// Γ of Eq. (6.5), n × n (column-major).
+    pub gamma: Mat<f64>,
+    /// Contiguous state ranges of the harmonic blocks.
+    pub blocks: Vec<std::ops::Range<usize>>,
+    /// (k1, k2, σ) of block pair (row block a, column block b) at `a + blocks * b`.
+    pub factor: Vec<(u16, u16, f64)>,
+    /// Largest power of X any factor needs.
+    pub max_power: usize,
+}
+
+impl GainStructure {
+    pub fn len(&self) -> usize {
+        self.gamma.nrows()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.gamma.nrows() == 0
+    }
+
+    /// X⁰ … X^max_power into `pw`.
+    fn powers(&self, x: f64, pw: &mut [f64]) {
+        pw[0] = 1.0;
+        for k in 1..=self.max_power {
+            pw[k] = pw[k - 1] * x;
+        }
+    }
+
+    /// The block factors f_ab(X) into `f` (blocks² values).
+    fn factors(&self, x: f64, pw: &mut [f64], f: &mut [f64]) {
+        self.powers(x, pw);
+        for (o, &(k1, k2, s)) in f.iter_mut().zip(&self.factor) {
+            *o = pw[k1 as usize] + s * pw[k2 as usize];
+        }
+    }
+
+    /// L = Γ ∘ F for block factors `f`.
+    fn fill(&self, f: &[f64], mut out: MatMut<'_, f64>) {
+        let nb = self.blocks.len();
+        for (b, cols) in self.blocks.iter().enumerate() {
+            for l in cols.clone() {
+                for (a, rows) in self.blocks.iter().enumerate() {
+                    let s = f[a + nb * b];
+                    for i in rows.clone() {
+                        out[(i, l)] = s * self.gamma[(i, l)];
+                    }
+                }
+            }
+        }
+    }
+
+    /// out = (Γ ∘ E) y for block values `e`.
+    fn apply(&self, e: &[f64], y: &[f64], out: &mut [f64]) {
+        let nb = self.blocks.len();
+        out.fill(0.0);
+        for (b, cols) in self.blocks.iter().enumerate() {
+            for l in cols.clone() {
+                let g = self
+                    .gamma
+                    .col(l)
+                    .try_as_col_major()
+                    .expect("faer columns are contiguous")
+                    .as_slice();
+                for (a, rows) in self.blocks.iter().enumerate() {
+                    let c = e[a + nb * b] * y[l];
+                    if c == 0.0 {
+                        continue;
+                    }
+                    for (o, gi) in out[rows.clone()].iter_mut().zip(&g[rows.clone()]) {
+                        *o += c * gi;
+                    }
+                }
+            }
+        }
+    }
+
+    /// L(X) itself (for the reference path and the tests).
+    pub fn matrix(&self, x: f64) -> Mat<f64> {
+        let nb = self.blocks.len();
+        let mut pw = vec![0.0; self.max_power + 1];
+        let mut f = vec![0.0; nb * nb];
+        self.factors(x, &mut pw, &mut f);
+        let mut m = Mat::zeros(self.len(), self.len());
+        self.fill(&f, m.as_mut());
+        m
+    }
+}
+
+/// Most fixed-point iterations before a column is factored on its own.
+const MAX_ITERATIONS: usize = 16;
+
+/// Scratch of the gain solve for blocks of one width.
+pub struct GainSolver {
+    lu: Mat<f64>,
+    own: Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    own_perm: Vec<usize>,
+    own_perm_inv: Vec<usize>,
+    stack: MemBuffer,
+    y0: Mat<f64>,
+    d: Mat<f64>,
+    f_ref: Vec<f64>,
+    f_col: Vec<f64>,
+    pw: Vec<f64>,
+    tmp: Vec<f64>,
+    done: Vec<bool>,
+    last_change: Vec<f64>,
+    x_ref: f64,
+    /// Fixed-point iterations and own factorizations so far (for the benchmarks).
+    pub iterations: u64,
+    pub own_factorizations: u64,
+}
+
+impl GainSolver {
+    pub fn new(st: &GainStructure, width: usize) -> GainSolver {
+        let n = st.len();
+        let nb = st.blocks.len();
+        let req = factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default()).or(
+            solve::solve_in_place_scratch::<usize, f64>(n, width, Par::Seq),
+        );
+        GainSolver {
+            lu: Mat::zeros(n, n),
+            own: Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+            own_perm: vec![0; n],
+            own_perm_inv: vec![0; n],
+            stack: MemBuffer::new(req),
+            y0: Mat::zeros(n, width),
+            d: Mat::zeros(n, width),
+            f_ref: vec![0.0; nb * nb],
+            f_col: vec![0.0; nb * nb],
+            pw: vec![0.0; st.max_power + 1],
+            tmp: vec![0.0; n],
+            done: vec![false; width],
+            last_change: vec![0.0; width],
+            x_ref: f64::NAN,
+            iterations: 0,
+            own_factorizations: 0,
+        }
+    }
+
+    /// Solves L(xs[j]) y_j = a[:, j] for every column j of `a` (n × w, w = the width this
+    /// solver was made for), the reference being column 0; `y` receives the solutions.
+    pub fn solve(
+        &mut self,
+        st: &GainStructure,
+        xs: &[f64],
+        a: MatRef<'_, f64>,
+        y: MatMut<'_, f64>,
+    ) {
+        self.factor(st, xs[0]);
+        self.solve_factored(st, xs, a, y);
+    }
+
+    /// Factors L(x_ref), the reference of the following [`GainSolver::solve_factored`].
+    pub fn factor(&mut self, st: &GainStructure, x_ref: f64) {
+        if st.is_empty() {
+            return;
+        }
+        self.x_ref = x_ref;
+        st.factors(x_ref, &mut self.pw, &mut self.f_ref);
+        st.fill(&self.f_ref, self.lu.as_mut());
+        factor::lu_in_place(
+            self.lu.as_mut(),
+            &mut self.perm,
+            &mut self.perm_inv,
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+            Default::default(),
+        );
+    }
+
+    /// As [`GainSolver::solve`] against the reference last factored.
+    pub fn solve_factored(
+        &mut self,
+        st: &GainStructure,
+        xs: &[f64],
+        a: MatRef<'_, f64>,
+        mut y: MatMut<'_, f64>,
+    ) {
+        let n = st.len();
+        let w = a.ncols();
+        debug_assert_eq!(w, self.y0.ncols());
+        if n == 0 {
+            return;
+        }
+        let x_ref = self.x_ref;
+        let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
+        // y₀ = L(X_0)⁻¹ a for every column, in the block's shape.
+        self.y0.copy_from(a);
+        solve::solve_in_place(
+            self.lu.as_ref(),
+            self.lu.as_ref(),
+            perm,
+            self.y0.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+        );
+        y.copy_from(&self.y0);
+        for j in 0..w {
+            self.done[j] = xs[j].to_bits() == x_ref.to_bits();
+            self.last_change[j] = f64::INFINITY;
+        }
+        let nb = st.blocks.len();
+        for _ in 0..MAX_ITERATIONS {
+            if self.done[..w].iter().all(|&d| d) {
+                break;
+            }
+            for j in 0..w {
+                let dcol = self
+                    .d
+                    .as_mut()
+                    .col_mut(j)
+                    .try_as_col_major_mut()
+                    .expect("contiguous")
+                    .as_slice_mut();
+                if self.done[j] {
+                    dcol.fill(0.0);
+                    continue;
+                }
+                st.factors(xs[j], &mut self.pw, &mut self.f_col);
+                for (e, r) in self.f_col[..nb * nb].iter_mut().zip(&self.f_ref) {
+                    *e -= r;
+                }
+                for (t, i) in self.tmp.iter_mut().zip(0..n) {
+                    *t = y[(i, j)];
+                }
+                st.apply(&self.f_col, &self.tmp, dcol);
+            }
+            self.iterations += 1;
+            let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
+            solve::solve_in_place(
+                self.lu.as_ref(),
+                self.lu.as_ref(),
+                perm,
+                self.d.as_mut(),
+                Par::Seq,
+                MemStack::new(&mut self.stack),
+            );
+            for j in 0..w {
+                if self.done[j] {
+                    continue;
+                }
+                let (mut change, mut size) = (0.0f64, 0.0f64);
+                for i in 0..n {
+                    let next = self.y0[(i, j)] - self.d[(i, j)];
+                    change = change.max((next - y[(i, j)]).abs());
+                    size = size.max(next.abs());
+                    y[(i, j)] = next;
+                }
+                // Linear convergence at the rate ρ ≈ change / last change: the changes
+                // still to come sum to change·ρ/(1 − ρ).
+                // The first change is ρ‖y‖ itself.
+                let rho_est = if self.last_change[j].is_finite() {
+                    change / self.last_change[j]
+                } else {
+                    change / size.max(f64::MIN_POSITIVE)
+                };
+                self.last_change[j] = change;
+                if rho_est > 0.5 || !change.is_finite() {
+                    self.factor_own(st, xs[j], a, y.as_mut(), j);
+                    self.done[j] = true;
+                } else if change * rho_est / (1.0 - rho_est) <= f64::EPSILON * size || change == 0.0
+                {
+                    self.done[j] = true;
+                }
+            }
+        }
+        for j in 0..w {
+            if !self.done[j] {
+                self.factor_own(st, xs[j], a, y.as_mut(), j);
+            }
+        }
+    }
+
+    /// The column's own factorization: y_j = L(X_j)⁻¹ a_j (shape n × 1).
+    fn factor_own(
+        &mut self,
+        st: &GainStructure,
+        x: f64,
+        a: MatRef<'_, f64>,
+        mut y: MatMut<'_, f64>,
+        j: usize,
+    ) {
+        self.own_factorizations += 1;
+        st.factors(x, &mut self.pw, &mut self.f_col);
+        st.fill(&self.f_col, self.own.as_mut());
+        let (_, p) = factor::lu_in_place(
+            self.own.as_mut(),
+            &mut self.own_perm,
+            &mut self.own_perm_inv,
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+            Default::default(),
+        );
+        let mut col = y.as_mut().subcols_mut(j, 1);
+        col.copy_from(a.subcols(j, 1));
+        solve::solve_in_place(
+            self.own.as_ref(),
+            self.own.as_ref(),
+            p,
+            col,
+            Par::Seq,
+            MemStack::new(&mut self.stack),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::rotor::wake::PetersHe;
+    use faer::linalg::solvers::Solve;
+
+    #[test]
+    fn the_block_form_is_the_gain_matrix() {
+        for mh in [0, 1, 2, 5, 19] {
+            let ph = PetersHe::new(mh);
+            let (nc, ns) = (ph.cos_count, ph.len() - ph.cos_count);
+            for x in [0.0, 0.3, 0.97] {
+                let mut lc = Mat::zeros(nc, nc);
+                let mut ls = Mat::zeros(ns, ns);
+                ph.gains(x, &mut lc, &mut ls);
+                // The same entries up to the rounding of g·(X^a ± X^b) against
+                // g·X^a ± g·X^b.
+                for (st, direct) in [(&ph.gain_c, &lc), (&ph.gain_s, &ls)] {
+                    let block = st.matrix(x);
+                    for i in 0..direct.nrows() {
+                        for j in 0..direct.ncols() {
+                            let (u, v) = (block[(i, j)], direct[(i, j)]);
+                            // |Γ|(X^a + X^b) ≤ 2|Γ| bounds the terms that round.
+                            assert!(
+                                (u - v).abs() <= 8.0 * f64::EPSILON * st.gamma[(i, j)].abs(),
+                                "Mh = {mh}, X = {x}, ({i}, {j}): {u} against {v}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Against a factorization of each column's own L(X_j): Jacobian-size perturbations,
+    /// probe-size ones, and one far away (factored on its own), at Mh = 19.
+    #[test]
+    fn the_block_solve_matches_each_columns_own_factorization() {
+        let ph = PetersHe::new(19);
+        for st in [&ph.gain_c, &ph.gain_s] {
+            let n = st.len();
+            let x0 = 0.62;
+            let xs = [
+                x0,
+                x0 * (1.0 + 1e-7),
+                x0 * (1.0 - 3e-8),
+                x0 + 1e-4,
+                0.1,
+                x0,
+                0.9,
+                x0 - 2e-5,
+            ];
+            let w = xs.len();
+            let a = Mat::from_fn(n, w, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
+            let mut y = Mat::zeros(n, w);
+            let mut solver = GainSolver::new(st, w);
+            solver.solve(st, &xs, a.as_ref(), y.as_mut());
+            for j in 0..w {
+                let direct = st.matrix(xs[j]).partial_piv_lu().solve(a.subcols(j, 1));
+                let scale = (0..n).map(|i| direct[(i, 0)].abs()).fold(0.0, f64::max);
+                let err = (0..n)
+                    .map(|i| (y[(i, j)] - direct[(i, 0)]).abs())
+                    .fold(0.0, f64::max);
+                assert!(
+                    err <= 1e-13 * scale,
+                    "column {j} (X = {}): {err:e} of {scale:e}",
+                    xs[j]
+                );
+            }
+            assert!(
+                solver.own_factorizations >= 1,
+                "the far columns are factored on their own"
+            );
+            // Residuals of the block solve itself.
+            for j in 0..w {
+                let l = st.matrix(xs[j]);
+                let r = &l * y.subcols(j, 1) - a.subcols(j, 1);
+                let rn = (0..n).map(|i| r[(i, 0)].abs()).fold(0.0, f64::max);
+                assert!(rn < 1e-13, "column {j}: residual {rn:e}");
+            }
+        }
+    }
+
+    /// A column's result does not depend on the other columns of its block beyond column 0
+    /// (the reference), bit for bit.
+    #[test]
+    fn a_column_depends_only_on_itself_and_the_reference() {
+        let ph = PetersHe::new(6);
+        let st = &ph.gain_c;
+        let n = st.len();
+        let xs1 = [0.5, 0.5 + 1e-8, 0.5 - 1e-7, 0.5 + 1e-6];
+        let xs2 = [0.5, 0.7, 0.5 - 1e-7, 0.2];
+        let a1 = Mat::from_fn(n, 4, |i, j| (i as f64 + 1.0) * (j as f64 + 0.5));
+        let mut a2 = a1.clone();
+        for i in 0..n {
+            a2[(i, 1)] = -3.0 * i as f64;
+            a2[(i, 3)] = 1.0;
+        }
+        let (mut y1, mut y2) = (Mat::zeros(n, 4), Mat::zeros(n, 4));
+        GainSolver::new(st, 4).solve(st, &xs1, a1.as_ref(), y1.as_mut());
+        GainSolver::new(st, 4).solve(st, &xs2, a2.as_ref(), y2.as_mut());
+        for i in 0..n {
+            assert_eq!(y1[(i, 2)].to_bits(), y2[(i, 2)].to_bits());
+            assert_eq!(y1[(i, 0)].to_bits(), y2[(i, 0)].to_bits());
+        }
+    }
+}
