@@ -226,8 +226,8 @@ impl GainSolver {
             MemStack::new(&mut self.stack),
         );
         y.copy_from(&self.y0);
-        for j in 0..w {
-            self.done[j] = xs[j].to_bits() == x_ref.to_bits();
+        for (j, x) in xs.iter().enumerate().take(w) {
+            self.done[j] = x.to_bits() == x_ref.to_bits();
             self.last_change[j] = f64::INFINITY;
         }
         let nb = st.blocks.len();
@@ -295,9 +295,9 @@ impl GainSolver {
                 }
             }
         }
-        for j in 0..w {
+        for (j, &x) in xs.iter().enumerate().take(w) {
             if !self.done[j] {
-                self.factor_own(st, xs[j], a, y.as_mut(), j);
+                self.factor_own(st, x, a, y.as_mut(), j);
             }
         }
     }
@@ -409,8 +409,8 @@ mod tests {
                 "the far columns are factored on their own"
             );
             // Residuals of the block solve itself.
-            for j in 0..w {
-                let l = st.matrix(xs[j]);
+            for (j, &x) in xs.iter().enumerate() {
+                let l = st.matrix(x);
                 let r = &l * y.subcols(j, 1) - a.subcols(j, 1);
                 let rn = (0..n).map(|i| r[(i, 0)].abs()).fold(0.0, f64::max);
                 assert!(rn < 1e-13, "column {j}: residual {rn:e}");
