@@ -21,14 +21,17 @@ pub struct Airfoil {
     pub r0: f64,
     pub r2: f64,
     pub e2: f64,
+    /// cos 2αss, of the stall angle set by `new` (the shortcut of `attached_lift`).
+    cos_twice_stall: f64,
 }
 
 impl Airfoil {
     pub fn new(lift_slope: f64, profile_drag: f64) -> Airfoil {
+        let stall_angle = 12f64.to_radians();
         Airfoil {
             lift_slope,
             profile_drag,
-            stall_angle: 12f64.to_radians(),
+            stall_angle,
             stall_decay: 4f64.to_radians(),
             k_fp: 1.1,
             k_d: 2.0,
@@ -39,6 +42,7 @@ impl Airfoil {
             r0: 0.20,
             r2: 0.10,
             e2: -0.60,
+            cos_twice_stall: (2.0 * stall_angle).cos(),
         }
     }
 
@@ -89,10 +93,44 @@ impl Airfoil {
     /// ONERA rates (5.5)-(5.8) in rotor time for one element, ω = U/b̂; returns c_l, c_d
     /// and writes the five derivatives.
     pub fn onera(&self, alpha: f64, omega: f64, s: &[f64], ds: &mut [f64]) -> (f64, f64) {
+        // cl_lin, delta_cl and delta_cd with one fold and one sine: below stall the static
+        // polar is the linear one, so Δc_l = Δc_d = 0 exactly.
+        let ab = Self::fold(alpha);
+        let cll = 0.5 * self.lift_slope * (2.0 * ab).sin();
+        let (dcl, dcd) = if ab.abs() <= self.stall_angle {
+            (0.0, 0.0)
+        } else {
+            (cll - self.cl_static(alpha), self.delta_cd(alpha))
+        };
+        self.onera_rates(cll, dcl, dcd, omega, s, ds)
+    }
+
+    /// c_l,lin = (a/2) sin 2α for α = θ − atan2(U_P, U_T) when the section is below static
+    /// stall (|ᾱ| ≤ αss), else None; from (sin 2θ, cos 2θ) and the inflow angle's
+    /// (cos φ, sin φ) = (U_T, U_P)/U without atan2 or a sine: sin 2α = sin 2θ cos 2φ −
+    /// cos 2θ sin 2φ, and |ᾱ| ≤ αss exactly when cos 2α ≥ cos 2αss (2ᾱ ∈ [−π, π)).
+    pub fn attached_lift(&self, twice_theta: (f64, f64), ut: f64, up: f64) -> Option<f64> {
+        let (s2t, c2t) = twice_theta;
+        let u2 = ut * ut + up * up;
+        if u2 <= 0.0 {
+            return None;
+        }
+        let (c2f, s2f) = ((ut * ut - up * up) / u2, 2.0 * ut * up / u2);
+        let (s2a, c2a) = (s2t * c2f - c2t * s2f, c2t * c2f + s2t * s2f);
+        (c2a >= self.cos_twice_stall).then(|| 0.5 * self.lift_slope * s2a)
+    }
+
+    /// The ONERA rates from c_l,lin, Δc_l and Δc_d (see [`Airfoil::onera`]).
+    pub fn onera_rates(
+        &self,
+        cll: f64,
+        dcl: f64,
+        dcd: f64,
+        omega: f64,
+        s: &[f64],
+        ds: &mut [f64],
+    ) -> (f64, f64) {
         let (x1, y1, y2h, d1, d2) = (s[0], s[1], s[2], s[3], s[4]);
-        let cll = self.cl_lin(alpha);
-        let dcl = self.delta_cl(alpha);
-        let dcd = self.delta_cd(alpha);
         let dcl2 = dcl * dcl;
         let a_l = self.a0 + self.a2 * dcl2;
         let sr = self.r0 + self.r2 * dcl2;
@@ -104,5 +142,43 @@ impl Airfoil {
         ds[3] = omega * d2;
         ds[4] = omega * (-a_l * d2 - r_l * (d1 - dcd));
         (x1 + self.alpha_l * cll + y1, self.profile_drag + d1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The attached-flow shortcut against c_l,lin at α = θ − atan2(U_P, U_T), over pitch,
+    /// inflow angles on both sides of stall and reversed flow.
+    #[test]
+    fn attached_lift_is_cl_lin_below_stall_and_none_above() {
+        let air = Airfoil::new(6.28, 0.0079);
+        let mut seen = (0, 0);
+        for i in 0..4000 {
+            let f = i as f64;
+            let theta = 0.6 * (0.37 * f).sin();
+            let ut = 1.2 * (0.11 * f).cos();
+            let up = 0.5 * (0.071 * f + 0.3).sin();
+            let alpha = theta - up.atan2(ut);
+            let attached = Airfoil::fold(alpha).abs() <= air.stall_angle;
+            match air.attached_lift((2.0 * theta).sin_cos(), ut, up) {
+                Some(cl) => {
+                    assert!(attached || (Airfoil::fold(alpha).abs() - air.stall_angle) < 1e-12);
+                    assert!(
+                        (cl - air.cl_lin(alpha)).abs() < 1e-14,
+                        "{i}: {cl} {}",
+                        air.cl_lin(alpha)
+                    );
+                    seen.0 += 1;
+                }
+                None => {
+                    assert!(!attached || (air.stall_angle - Airfoil::fold(alpha).abs()) < 1e-12);
+                    seen.1 += 1;
+                }
+            }
+        }
+        assert!(seen.0 > 500 && seen.1 > 500, "{seen:?}");
+        assert_eq!(air.attached_lift((0.0, 1.0), 0.0, 0.0), None);
     }
 }

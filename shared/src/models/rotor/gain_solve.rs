@@ -76,26 +76,29 @@ impl GainStructure {
         }
     }
 
-    /// out = (Γ ∘ E) y for block values `e`.
-    fn apply(&self, e: &[f64], y: &[f64], out: &mut [f64]) {
+    /// out = (Γ ∘ E) y for block values `e`: per column block b, t = Γ[:, b] y_b (full-length
+    /// axpys), then out += e[a(i), b] t_i row block by row block.
+    fn apply(&self, e: &[f64], y: &[f64], t: &mut [f64], out: &mut [f64]) {
         let nb = self.blocks.len();
         out.fill(0.0);
         for (b, cols) in self.blocks.iter().enumerate() {
+            t.fill(0.0);
             for l in cols.clone() {
+                let yl = y[l];
                 let g = self
                     .gamma
                     .col(l)
                     .try_as_col_major()
                     .expect("faer columns are contiguous")
                     .as_slice();
-                for (a, rows) in self.blocks.iter().enumerate() {
-                    let c = e[a + nb * b] * y[l];
-                    if c == 0.0 {
-                        continue;
-                    }
-                    for (o, gi) in out[rows.clone()].iter_mut().zip(&g[rows.clone()]) {
-                        *o += c * gi;
-                    }
+                for (ti, gi) in t.iter_mut().zip(g) {
+                    *ti += gi * yl;
+                }
+            }
+            for (a, rows) in self.blocks.iter().enumerate() {
+                let s = e[a + nb * b];
+                for (o, ti) in out[rows.clone()].iter_mut().zip(&t[rows.clone()]) {
+                    *o += s * ti;
                 }
             }
         }
@@ -131,6 +134,7 @@ pub struct GainSolver {
     f_col: Vec<f64>,
     pw: Vec<f64>,
     tmp: Vec<f64>,
+    tmp2: Vec<f64>,
     done: Vec<bool>,
     last_change: Vec<f64>,
     x_ref: f64,
@@ -160,6 +164,7 @@ impl GainSolver {
             f_col: vec![0.0; nb * nb],
             pw: vec![0.0; st.max_power + 1],
             tmp: vec![0.0; n],
+            tmp2: vec![0.0; n],
             done: vec![false; width],
             last_change: vec![0.0; width],
             x_ref: f64::NAN,
@@ -254,7 +259,7 @@ impl GainSolver {
                 for (t, i) in self.tmp.iter_mut().zip(0..n) {
                     *t = y[(i, j)];
                 }
-                st.apply(&self.f_col, &self.tmp, dcol);
+                st.apply(&self.f_col, &self.tmp, &mut self.tmp2, dcol);
             }
             self.iterations += 1;
             let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);

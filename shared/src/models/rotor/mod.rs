@@ -191,6 +191,8 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 pub struct Rotor {
     p: RotorParams,
     air: Airfoil,
+    /// (sin 2τ_k, cos 2τ_k) of each station's twist τ_k = θtw (r_k − 0.75).
+    twist_trig: Vec<(f64, f64)>,
     rho: Vec<f64>,
     w: Vec<f64>,
     r: Vec<f64>,
@@ -418,6 +420,10 @@ impl Rotor {
         };
         let n = p.blades * nb + nw;
         Rotor {
+            twist_trig: r
+                .iter()
+                .map(|rk| (2.0 * p.twist * (rk - 0.75)).sin_cos())
+                .collect(),
             air: Airfoil::new(p.lift_slope, p.profile_drag),
             k_beta: p.flap_frequency.powi(2) - 1.0 - eps_s,
             k_zeta: p.lag_frequency.powi(2) - eps_s,
@@ -740,6 +746,18 @@ impl PeriodicSystem for Rotor {
                     (beta.sin(), beta.cos(), zeta.sin(), zeta.cos())
                 };
                 let theta_r = th0 + th1c * cp + th1s * sp;
+                // sin 2θ, cos 2θ at the root pitch (ONERA's attached-flow lift).
+                let (s2r, c2r) = if self.onera {
+                    (2.0 * theta_r).sin_cos()
+                } else {
+                    (0.0, 1.0)
+                };
+                // sin, cos (ψ − ζ) of the blade (exact kinematics), once for its elements.
+                let pz = if small {
+                    (0.0, 0.0)
+                } else {
+                    (psi - zeta).sin_cos()
+                };
                 let (mut qb, mut qz) = (0.0, 0.0);
                 let el0 = o + if self.lag { 4 } else { 2 };
                 for k in 0..e {
@@ -757,7 +775,7 @@ impl PeriodicSystem for Rotor {
                             lam + rho * beta_d + mu * beta * cp,
                         )
                     } else {
-                        let (s_pz, c_pz) = (psi - zeta).sin_cos();
+                        let (s_pz, c_pz) = pz;
                         (
                             rho * cb * (1.0 - zeta_d) + p.hinge_offset * cz + mu * s_pz,
                             lam * cb + mu * sb * c_pz + rho * beta_d + p.hinge_offset * sb * sz,
@@ -770,7 +788,7 @@ impl PeriodicSystem for Rotor {
                         )
                     } else {
                         let u = (ut * ut + up * up).sqrt();
-                        let alpha = theta - up.atan2(ut);
+                        let alpha = || theta - up.atan2(ut);
                         let (cl, cd) = match p.aerodynamics {
                             Aerodynamics::QsLinear => {
                                 let at = if ut != 0.0 {
@@ -780,8 +798,9 @@ impl PeriodicSystem for Rotor {
                                 };
                                 (a * at, p.profile_drag)
                             }
-                            Aerodynamics::QsLinearPi => (self.air.cl_lin(alpha), p.profile_drag),
+                            Aerodynamics::QsLinearPi => (self.air.cl_lin(alpha()), p.profile_drag),
                             Aerodynamics::QsStatic => {
+                                let alpha = alpha();
                                 (self.air.cl_static(alpha), self.air.cd_static(alpha))
                             }
                             Aerodynamics::Onera => {
@@ -794,7 +813,18 @@ impl PeriodicSystem for Rotor {
                                     x[(so + 4, j)],
                                 ];
                                 let mut ds = [0.0; 5];
-                                let r = self.air.onera(alpha, u / self.b_hat, &s, &mut ds);
+                                // sin 2α and cos 2α from θ and the inflow angle φ, whose
+                                // (cos φ, sin φ) = (U_T, U_P)/U: no atan2 or sine in attached
+                                // flow (cos 2α ≥ cos 2αss), the usual path above stall.
+                                let (st, ct) = self.twist_trig[k];
+                                let twice_theta = (s2r * ct + c2r * st, c2r * ct - s2r * st);
+                                let omega = u / self.b_hat;
+                                let r = match self.air.attached_lift(twice_theta, ut, up) {
+                                    Some(cll) => {
+                                        self.air.onera_rates(cll, 0.0, 0.0, omega, &s, &mut ds)
+                                    }
+                                    None => self.air.onera(alpha(), omega, &s, &mut ds),
+                                };
                                 for (i, v) in ds.iter().enumerate() {
                                     dx[(so + i, j)] = *v;
                                 }
