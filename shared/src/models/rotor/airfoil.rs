@@ -117,7 +117,7 @@ impl Airfoil {
         }
         let (c2f, s2f) = ((ut * ut - up * up) / u2, 2.0 * ut * up / u2);
         let (s2a, c2a) = (s2t * c2f - c2t * s2f, c2t * c2f + s2t * s2f);
-        (c2a >= self.cos_twice_stall).then(|| 0.5 * self.lift_slope * s2a)
+        (c2a >= self.cos_twice_stall).then_some(0.5 * self.lift_slope * s2a)
     }
 
     /// The ONERA rates from c_l,lin, Δc_l and Δc_d (see [`Airfoil::onera`]).
