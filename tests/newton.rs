@@ -7,8 +7,8 @@ use floquet_shared::farm::{Farm, SequentialFarm};
 use floquet_shared::integrate::{Grid, Method};
 use floquet_shared::models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::shooting::{
-    solve_trim, IterationRecord, NoObserver, SetupError, ShootingError, StopReason, Theory,
-    TrimSolution,
+    solve_trim, IterationRecord, JacobianUpdate, NoObserver, SetupError, ShootingError, StopReason,
+    Theory, TrimSolution,
 };
 use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;
@@ -50,6 +50,7 @@ fn poor_start(sys: &DuffingRing) -> (Vec<f64>, Vec<f64>) {
 fn run(sys: &DuffingRing, max_iterations: usize) -> Result<TrimSolution, ShootingError> {
     let mut st = setup(Theory::Fast, Method::Rk4, 360);
     st.newton.max_iterations = max_iterations;
+    st.newton.jacobian = JacobianUpdate::Full;
     let mut farm = SequentialFarm::new(sys);
     solve_trim(sys, &mut farm, &st, poor_start(sys), &mut NoObserver)
 }
@@ -253,4 +254,43 @@ fn a_start_of_the_wrong_length_is_a_setup_error() {
         err,
         ShootingError::Setup(SetupError::StartLength { what: "states", .. })
     ));
+}
+
+/// Broyden updates against a full Jacobian every iteration, from the poor start: the same
+/// trim to what the Newton tolerance allows, in fewer column integrations; every
+/// iteration after a step that did not halve ‖E‖ (or was damped) has a fresh Jacobian.
+#[test]
+fn broyden_reaches_the_same_trim_with_fewer_integrations() {
+    let sys = DuffingRing::new(DuffingParams::default());
+    let full = run(&sys, 40).unwrap();
+    let mut st = setup(Theory::Fast, Method::Rk4, 360);
+    st.newton.jacobian = JacobianUpdate::Broyden;
+    let mut farm = SequentialFarm::new(&sys);
+    let b = solve_trim(&sys, &mut farm, &st, poor_start(&sys), &mut NoObserver).unwrap();
+    let d = full
+        .s
+        .iter()
+        .zip(&b.s)
+        .map(|(x, y)| (x - y).abs() / x.abs().max(1.0))
+        .fold(0.0, f64::max);
+    assert!(d < 1e-9, "trims differ by {d:e}");
+    assert!(b.residual_norm <= st.newton.tolerance);
+    assert!(
+        b.integrations < full.integrations,
+        "{} against {}",
+        b.integrations,
+        full.integrations
+    );
+    let h = &b.history;
+    assert!(
+        h.iter().any(|r| r.jacobian == JacobianUpdate::Broyden),
+        "{h:?}"
+    );
+    assert_eq!(h[0].jacobian, JacobianUpdate::Full);
+    for w in h.windows(2) {
+        let halved = w[1].residual_norm <= 0.5 * w[0].residual_norm;
+        if w[1].jacobian == JacobianUpdate::Broyden && w[1].damping.is_some() {
+            assert!(halved && w[0].damping == Some(1.0), "{w:?}");
+        }
+    }
 }

@@ -3,6 +3,7 @@
 
 use floquet_shared::analysis::Analysis;
 use floquet_shared::case::Case;
+use floquet_shared::shooting::JacobianUpdate;
 use floquet_shared::shooting::{IterationRecord, ShootingSetup, TrimSolution};
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -51,6 +52,8 @@ pub struct NewtonReport {
     pub tolerance: f64,
     pub perturbation: f64,
     pub max_iterations: usize,
+    /// "full" (a forward-difference Jacobian every iteration) or "broyden".
+    pub jacobian: &'static str,
 }
 
 #[derive(Serialize)]
@@ -80,6 +83,8 @@ pub struct HistoryReport {
     /// converged trim) and the steps of its grid.
     pub grid_pass: usize,
     pub grid_steps: usize,
+    /// The Jacobian of the iteration's step: "full" or "broyden" (updated).
+    pub jacobian: &'static str,
 }
 
 #[derive(Serialize)]
@@ -166,6 +171,7 @@ fn history(h: &[IterationRecord]) -> Vec<HistoryReport> {
             trials: r.trials,
             grid_pass: r.grid_pass,
             grid_steps: r.grid_steps,
+            jacobian: r.jacobian.name(),
         })
         .collect()
 }
@@ -252,6 +258,7 @@ pub fn build(
             tolerance: setup.newton.tolerance,
             perturbation: setup.newton.perturbation,
             max_iterations: setup.newton.max_iterations,
+            jacobian: setup.newton.jacobian.name(),
         },
         trim: TrimReport {
             converged: trim.converged,
@@ -359,19 +366,20 @@ pub fn iteration_line(r: &IterationRecord) -> String {
         None => format!("{:>w$}", "-"),
     };
     format!(
-        "{:>5}  {:>12.4e}  {}  {}  {:>6}  {:>4}  {:>7}",
+        "{:>5}  {:>12.4e}  {}  {}  {:>6}  {:>4}  {:>7}  {}",
         r.iteration,
         r.residual_norm,
         opt(r.damping, 10, 3),
         opt(r.step_norm, 12, 4),
         r.trials,
         r.grid_pass,
-        r.grid_steps
+        r.grid_steps,
+        r.jacobian.name()
     )
 }
 
 pub const ITERATION_HEADER: &str =
-    " iter  residual ‖E‖   damping χ   step ‖χΔs‖  trials  grid    steps";
+    " iter  residual ‖E‖   damping χ   step ‖χΔs‖  trials  grid    steps  jacobian";
 
 /// The human-readable body after the run.
 pub fn human(report: &Report) -> String {
@@ -392,6 +400,11 @@ pub fn human(report: &Report) -> String {
             trials: h.trials,
             grid_pass: h.grid_pass,
             grid_steps: h.grid_steps,
+            jacobian: if h.jacobian == "broyden" {
+                JacobianUpdate::Broyden
+            } else {
+                JacobianUpdate::Full
+            },
         };
         let _ = writeln!(s, "{}", iteration_line(&rec));
     }

@@ -40,6 +40,11 @@ fn bench(c: &mut Criterion) {
                 7 => cj[0] += 1e-7,
                 _ => xj[j * 3 % n] += 1e-7,
             }
+            // Later in a step every perturbation has reached the mean inflow (and the skew
+            // X): each column's differs from column 0's.
+            if j > 0 && r.wake_states() > 0 {
+                xj[n - r.wake_states()] *= 1.0 + 1e-9 * j as f64;
+            }
             x.extend(xj);
             cc.extend(cj);
         }

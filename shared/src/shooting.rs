@@ -72,6 +72,27 @@ pub struct NewtonConfig {
     pub stability_jacobian: StabilityJacobian,
     /// Relative step of the central differences: εᵢ = central_perturbation · max(|sᵢ|, 1).
     pub central_perturbation: f64,
+    /// How the Newton Jacobian is kept up to date between iterations.
+    pub jacobian: JacobianUpdate,
+}
+
+/// The Jacobian of each Newton iteration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JacobianUpdate {
+    /// A fresh forward-difference Jacobian every iteration (M + 1 columns; the paper's).
+    Full,
+    /// Broyden's rank-one update after a full step that at least halved ‖E‖ (one column,
+    /// the trial point, per iteration); a fresh Jacobian otherwise.
+    Broyden,
+}
+
+impl JacobianUpdate {
+    pub fn name(self) -> &'static str {
+        match self {
+            JacobianUpdate::Full => "full",
+            JacobianUpdate::Broyden => "broyden",
+        }
+    }
 }
 
 /// The converged Jacobian, from which the EFTM and the reliability figures come.
@@ -103,6 +124,8 @@ impl Default for NewtonConfig {
             min_damping: 1.0 / 1024.0,
             stability_jacobian: StabilityJacobian::Central,
             central_perturbation: 1e-5,
+            // 30-50 % fewer column integrations on every shipped case (README, "Newton").
+            jacobian: JacobianUpdate::Broyden,
         }
     }
 }
@@ -144,6 +167,9 @@ pub struct IterationRecord {
     pub grid_pass: usize,
     /// Steps of the grid the iteration was integrated on.
     pub grid_steps: usize,
+    /// The Jacobian the iteration's step came from: `Full` (forward differences at this
+    /// iterate) or `Broyden` (the previous one, updated).
+    pub jacobian: JacobianUpdate,
 }
 
 /// Timing split of a trim solution.
@@ -675,6 +701,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
         rnorm: f64,
         step: Option<(f64, f64)>,
         trials: usize,
+        jacobian: JacobianUpdate,
     ) -> ControlFlow<()> {
         let rec = IterationRecord {
             iteration: self.history.len(),
@@ -684,6 +711,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             trials,
             grid_pass: self.pass,
             grid_steps: self.grid_steps,
+            jacobian,
         };
         let flow = observer.iteration(&rec);
         self.history.push(rec);
@@ -752,7 +780,10 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
         })
     }
 
-    /// Damped Newton on one frozen grid, from `s` to ‖E‖ ≤ tolerance.
+    /// Damped Newton on one frozen grid, from `s` to ‖E‖ ≤ tolerance. With Broyden updates
+    /// the Jacobian of a step that was taken in full and at least halved ‖E‖ is updated
+    /// instead of integrated again; a Broyden step that does not decrease ‖E‖ at χ = 1 is
+    /// dropped and a fresh Jacobian integrated at the same iterate.
     fn newton(
         &mut self,
         plan: &IntegrationPlan,
@@ -762,34 +793,54 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
         let cfg = self.iv.setup.newton;
         // E(s) when the line search already computed it on this grid.
         let mut known: Option<(Vec<f64>, Vec<f64>)> = None;
+        // The Jacobian to update, with E and s where it was used for the step to s.
+        let mut carried: Option<(Linearization, Vec<f64>, Vec<f64>)> = None;
         loop {
-            if let Some((e, means)) = known.take().filter(|(e, _)| norm(e) <= cfg.tolerance) {
-                let rnorm = norm(&e);
-                let _ = self.record(observer, rnorm, None, 0);
-                return Ok(Converged {
-                    s,
-                    rnorm,
-                    means,
-                    lin: None,
-                });
+            let now = known.take();
+            if let Some((e, means)) = &now {
+                if norm(e) <= cfg.tolerance {
+                    let rnorm = norm(e);
+                    // The Jacobian this iterate would have stepped with.
+                    let kind = if carried.is_some() {
+                        JacobianUpdate::Broyden
+                    } else {
+                        JacobianUpdate::Full
+                    };
+                    let _ = self.record(observer, rnorm, None, 0, kind);
+                    return Ok(Converged {
+                        s,
+                        rnorm,
+                        means: means.clone(),
+                        lin: None,
+                    });
+                }
             }
-            let (e, lin, means) = self.iv.forward(&mut self.farm, &s, plan)?;
+            let (e, lin, means, kind) = match (carried.take(), now) {
+                (Some((mut lin, e_old, s_old)), Some((e, means))) => {
+                    self.iv.broyden_update(&mut lin.phi, &s_old, &s, &e_old, &e);
+                    (e, lin, means, JacobianUpdate::Broyden)
+                }
+                _ => {
+                    let (e, lin, means) = self.iv.forward(&mut self.farm, &s, plan)?;
+                    (e, lin, means, JacobianUpdate::Full)
+                }
+            };
             let rnorm = norm(&e);
             if !rnorm.is_finite() {
-                let _ = self.record(observer, rnorm, None, 0);
+                let _ = self.record(observer, rnorm, None, 0, kind);
                 return Err(self.fail(s, rnorm, means, lin, StopReason::NonFiniteResidual));
             }
             if rnorm <= cfg.tolerance {
-                let _ = self.record(observer, rnorm, None, 0);
+                let _ = self.record(observer, rnorm, None, 0, kind);
                 return Ok(Converged {
                     s,
                     rnorm,
                     means,
-                    lin: Some(lin),
+                    lin: (kind == JacobianUpdate::Full).then_some(lin),
                 });
             }
             if self.history.len() + 1 >= cfg.max_iterations {
-                let _ = self.record(observer, rnorm, None, 0);
+                let _ = self.record(observer, rnorm, None, 0, kind);
                 let reason = StopReason::MaxIterations {
                     iterations: cfg.max_iterations,
                     tolerance: cfg.tolerance,
@@ -806,14 +857,20 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             let z = scaled.partial_piv_lu().solve(&rhs);
             let delta: Vec<f64> = (0..m).map(|i| col_scale[i] * z[(i, 0)]).collect();
             if delta.iter().any(|d| !d.is_finite()) {
-                let _ = self.record(observer, rnorm, None, 0);
+                let _ = self.record(observer, rnorm, None, 0, kind);
+                if kind == JacobianUpdate::Broyden {
+                    known = None; // a fresh Jacobian at the same iterate
+                    continue;
+                }
                 return Err(self.fail(s, rnorm, means, lin, StopReason::SingularJacobian));
             }
 
             // Damped step, Eq. (28): halve χ until ‖E‖ decreases enough (Armijo, 1e-4).
-            // Trials are integrated on the same frozen grid, so E is smooth in s.
+            // Trials are integrated on the same frozen grid, so E is smooth in s. A Broyden
+            // step gets one trial.
             let mut chi = 1.0;
             let mut trials = 0;
+            let mut tnorm;
             let accepted = loop {
                 let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
                 trials += 1;
@@ -822,16 +879,17 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                     Err(ShootingError::Farm(FarmError::NonFinite(_))) => None,
                     Err(other) => return Err(other),
                 };
-                let tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
+                tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
                 if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
                     break Some((trial, te));
                 }
                 chi *= 0.5;
-                if chi < cfg.min_damping {
+                if chi < cfg.min_damping || kind == JacobianUpdate::Broyden {
                     break None;
                 }
             };
-            let flow = self.record(observer, rnorm, Some((chi, chi * norm(&delta))), trials);
+            let step = accepted.as_ref().map(|_| (chi, chi * norm(&delta)));
+            let flow = self.record(observer, rnorm, step, trials, kind);
             match accepted {
                 Some((t, te)) => {
                     if flow.is_break() {
@@ -844,8 +902,15 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                             StopReason::Stopped { iteration },
                         ));
                     }
+                    if cfg.jacobian == JacobianUpdate::Broyden && chi == 1.0 && tnorm <= 0.5 * rnorm
+                    {
+                        carried = Some((lin, e, s));
+                    }
                     s = t;
                     known = te;
+                }
+                None if kind == JacobianUpdate::Broyden => {
+                    known = None; // a fresh Jacobian at the same iterate
                 }
                 None => {
                     let reason = StopReason::LineSearchFailed {
@@ -854,6 +919,53 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                     };
                     return Err(self.fail(s, rnorm, means, lin, reason));
                 }
+            }
+        }
+    }
+}
+
+impl<S: PeriodicSystem> Interval<'_, S> {
+    /// Broyden's ("good") rank-one update of Φ after the step s_old → s with residuals
+    /// e_old → e, in the variables scaled by max(|s_i|, 1) (the perturbations' scale):
+    /// J₊ = J + (y − J Δs) (W²Δs)ᵀ / (Δsᵀ W² Δs), y = e − e_old, J = Φ − [P 0; 0 0], so that
+    /// J₊ Δs = y (the secant condition). Φ and J differ by a constant, so Φ takes the same
+    /// update.
+    fn broyden_update(
+        &self,
+        phi: &mut Mat<f64>,
+        s_old: &[f64],
+        s: &[f64],
+        e_old: &[f64],
+        e: &[f64],
+    ) {
+        let n = self.system.states();
+        let m = s.len();
+        let ds: Vec<f64> = s.iter().zip(s_old).map(|(a, b)| a - b).collect();
+        let w: Vec<f64> = ds
+            .iter()
+            .zip(s_old)
+            .map(|(d, v)| d / v.abs().max(1.0).powi(2))
+            .collect();
+        let denom: f64 = ds.iter().zip(&w).map(|(d, x)| d * x).sum();
+        if !(denom > 0.0 && denom.is_finite()) {
+            return;
+        }
+        // u = y − J Δs = y − Φ Δs + P̂ Δs.
+        let mut u: Vec<f64> = (0..m).map(|r| e[r] - e_old[r]).collect();
+        for (r, ur) in u.iter_mut().enumerate() {
+            let mut jd = 0.0;
+            for (c, d) in ds.iter().enumerate() {
+                jd += phi[(r, c)] * d;
+            }
+            if r < n {
+                jd -= ds[self.shift.source(r)];
+            }
+            *ur -= jd;
+        }
+        for c in 0..m {
+            let f = w[c] / denom;
+            for (r, ur) in u.iter().enumerate() {
+                phi[(r, c)] += ur * f;
             }
         }
     }

@@ -49,6 +49,9 @@ pub struct AnalyzeArgs {
     /// Absolute tolerance of the adaptive integrator.
     #[arg(long)]
     pub atol: Option<f64>,
+    /// Newton Jacobian between iterations (overrides the case's [newton] jacobian).
+    #[arg(long, value_enum)]
+    pub jacobian: Option<JacobianArg>,
     /// Write the results as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -105,10 +108,14 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
             worker_exe: None,
         })
     };
+    let mut newton = case.newton;
+    if let Some(j) = a.jacobian {
+        newton.jacobian = j.update();
+    }
     let setup = ShootingSetup {
         theory: a.theory.theory(),
         integration: case.integration,
-        newton: case.newton,
+        newton,
     };
     let progress = !a.quiet && std::io::stderr().is_terminal();
     let run = Run {

@@ -31,6 +31,23 @@ pub enum TheoryArg {
     Classical,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+pub enum JacobianArg {
+    /// A forward-difference Jacobian every Newton iteration (M + 1 columns).
+    Full,
+    /// Broyden rank-one updates between full Jacobians (one column per iteration).
+    Broyden,
+}
+
+impl JacobianArg {
+    pub fn update(self) -> floquet_shared::shooting::JacobianUpdate {
+        match self {
+            JacobianArg::Full => floquet_shared::shooting::JacobianUpdate::Full,
+            JacobianArg::Broyden => floquet_shared::shooting::JacobianUpdate::Broyden,
+        }
+    }
+}
+
 impl TheoryArg {
     pub fn theory(self) -> Theory {
         match self {
@@ -113,11 +130,16 @@ pub fn facts_line(f: &serde_json::Value) -> String {
     )
 }
 
+/// The setup of the paper's benchmark commands (`scale`, `compare`, `orders`): the case's,
+/// with a full forward-difference Jacobian every Newton iteration (the paper's procedure,
+/// whose M + 1 columns per iteration are what the processor scaling measures).
 pub fn bench_setup(case: &Case, theory: Theory) -> ShootingSetup {
+    let mut newton = case.newton;
+    newton.jacobian = floquet_shared::shooting::JacobianUpdate::Full;
     ShootingSetup {
         theory,
         integration: case.integration,
-        newton: case.newton,
+        newton,
     }
 }
 

@@ -9,7 +9,7 @@ use crate::models::duffing::DuffingRing;
 use crate::models::linear::LinearSystem;
 use crate::models::rotor::{Rotor, RotorParams};
 use crate::permutation::BladeShift;
-use crate::shooting::{NewtonConfig, StabilityJacobian};
+use crate::shooting::{JacobianUpdate, NewtonConfig, StabilityJacobian};
 use crate::system::PeriodicSystem;
 use faer::Mat;
 use serde::Deserialize;
@@ -118,6 +118,7 @@ struct NewtonToml {
     perturbation: Option<f64>,
     stability_jacobian: Option<String>,
     central_perturbation: Option<f64>,
+    jacobian: Option<String>,
 }
 
 mod duffing;
@@ -289,6 +290,18 @@ impl Ctx<'_> {
                     ));
                 }
                 c.central_perturbation = v;
+            }
+            if let Some(v) = t.jacobian {
+                c.jacobian = match v.as_str() {
+                    "full" => JacobianUpdate::Full,
+                    "broyden" => JacobianUpdate::Broyden,
+                    _ => {
+                        return Err(self.err(
+                            "newton.jacobian",
+                            format!("expected \"full\" | \"broyden\", found \"{v}\""),
+                        ))
+                    }
+                };
             }
             if let Some(v) = t.stability_jacobian {
                 c.stability_jacobian = match v.as_str() {

@@ -20,7 +20,8 @@
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
-use faer::{Mat, MatMut, MatRef, Par};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// One gain matrix (cosine or sine) in block form: Γ, the harmonic block of every state and
 /// the (k1, k2, σ) of every block pair.
@@ -76,34 +77,6 @@ impl GainStructure {
         }
     }
 
-    /// out = (Γ ∘ E) y for block values `e`: per column block b, t = Γ[:, b] y_b (full-length
-    /// axpys), then out += e[a(i), b] t_i row block by row block.
-    fn apply(&self, e: &[f64], y: &[f64], t: &mut [f64], out: &mut [f64]) {
-        let nb = self.blocks.len();
-        out.fill(0.0);
-        for (b, cols) in self.blocks.iter().enumerate() {
-            t.fill(0.0);
-            for l in cols.clone() {
-                let yl = y[l];
-                let g = self
-                    .gamma
-                    .col(l)
-                    .try_as_col_major()
-                    .expect("faer columns are contiguous")
-                    .as_slice();
-                for (ti, gi) in t.iter_mut().zip(g) {
-                    *ti += gi * yl;
-                }
-            }
-            for (a, rows) in self.blocks.iter().enumerate() {
-                let s = e[a + nb * b];
-                for (o, ti) in out[rows.clone()].iter_mut().zip(&t[rows.clone()]) {
-                    *o += s * ti;
-                }
-            }
-        }
-    }
-
     /// L(X) itself (for the reference path and the tests).
     pub fn matrix(&self, x: f64) -> Mat<f64> {
         let nb = self.blocks.len();
@@ -133,8 +106,9 @@ pub struct GainSolver {
     f_ref: Vec<f64>,
     f_col: Vec<f64>,
     pw: Vec<f64>,
-    tmp: Vec<f64>,
-    tmp2: Vec<f64>,
+    /// F(X_j) − F(X_0) of every column (blocks² each) and the block products Γ[:, b] Y_b.
+    e: Vec<f64>,
+    t: Mat<f64>,
     done: Vec<bool>,
     last_change: Vec<f64>,
     x_ref: f64,
@@ -163,8 +137,8 @@ impl GainSolver {
             f_ref: vec![0.0; nb * nb],
             f_col: vec![0.0; nb * nb],
             pw: vec![0.0; st.max_power + 1],
-            tmp: vec![0.0; n],
-            tmp2: vec![0.0; n],
+            e: vec![0.0; nb * nb * width],
+            t: Mat::zeros(n, width),
             done: vec![false; width],
             last_change: vec![0.0; width],
             x_ref: f64::NAN,
@@ -240,26 +214,55 @@ impl GainSolver {
             if self.done[..w].iter().all(|&d| d) {
                 break;
             }
-            for j in 0..w {
-                let dcol = self
-                    .d
-                    .as_mut()
-                    .col_mut(j)
-                    .try_as_col_major_mut()
-                    .expect("contiguous")
-                    .as_slice_mut();
+            // ΔL_j y_j for every column at once: per column block b, T = Γ[:, b] Y_b (one
+            // faer product over the block's width), then D += E_j[a(i), b] T row block by
+            // row block (E_j = F(X_j) − F(X_0); zero for converged columns).
+            for (j, &x) in xs.iter().enumerate().take(w) {
+                let e = &mut self.e[j * nb * nb..(j + 1) * nb * nb];
                 if self.done[j] {
-                    dcol.fill(0.0);
+                    e.fill(0.0);
                     continue;
                 }
-                st.factors(xs[j], &mut self.pw, &mut self.f_col);
-                for (e, r) in self.f_col[..nb * nb].iter_mut().zip(&self.f_ref) {
-                    *e -= r;
+                st.factors(x, &mut self.pw, e);
+                for (v, r) in e.iter_mut().zip(&self.f_ref) {
+                    *v -= r;
                 }
-                for (t, i) in self.tmp.iter_mut().zip(0..n) {
-                    *t = y[(i, j)];
+            }
+            self.d.fill(0.0);
+            for (b, cols) in st.blocks.iter().enumerate() {
+                matmul(
+                    self.t.as_mut(),
+                    Accum::Replace,
+                    st.gamma.subcols(cols.start, cols.len()),
+                    y.as_ref().subrows(cols.start, cols.len()),
+                    1.0,
+                    Par::Seq,
+                );
+                for j in 0..w {
+                    if self.done[j] {
+                        continue;
+                    }
+                    let e = &self.e[j * nb * nb..(j + 1) * nb * nb];
+                    let t = self
+                        .t
+                        .col(j)
+                        .try_as_col_major()
+                        .expect("contiguous")
+                        .as_slice();
+                    let dcol = self
+                        .d
+                        .as_mut()
+                        .col_mut(j)
+                        .try_as_col_major_mut()
+                        .expect("contiguous")
+                        .as_slice_mut();
+                    for (a, rows) in st.blocks.iter().enumerate() {
+                        let sc = e[a + nb * b];
+                        for (o, ti) in dcol[rows.clone()].iter_mut().zip(&t[rows.clone()]) {
+                            *o += sc * ti;
+                        }
+                    }
                 }
-                st.apply(&self.f_col, &self.tmp, &mut self.tmp2, dcol);
             }
             self.iterations += 1;
             let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);

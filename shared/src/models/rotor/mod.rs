@@ -18,7 +18,6 @@ use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
 use airfoil::Airfoil;
 use faer::linalg::matmul::matmul;
-use faer::linalg::solvers::Solve;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use gain_solve::GainSolver;
 use std::f64::consts::PI;
@@ -904,18 +903,20 @@ impl PeriodicSystem for Rotor {
                     let l = [x[(wake0, j)], x[(wake0 + 1, j)], x[(wake0 + 2, j)]];
                     let (_, vt, v, xx) = self.mass_flow(lambda_f, l[0]);
                     let k = 15.0 * PI / 64.0 * xx;
-                    let lpp = faer::mat![
-                        [0.5, 0.0, -k],
-                        [0.0, 2.0 * (1.0 + xx * xx), 0.0],
-                        [k, 0.0, 2.0 * (1.0 - xx * xx)]
+                    // L = [[1/2, 0, −k], [0, 2(1 + X²), 0], [k, 0, 2(1 − X²)]]: the sine row
+                    // decouples and the 2 × 2 rest has det = (1 − X²) + k² > 0.
+                    let (d11, d22) = (2.0 * (1.0 + xx * xx), 2.0 * (1.0 - xx * xx));
+                    let det = 0.5 * d22 + k * k;
+                    let y = [
+                        (d22 * l[0] + k * l[2]) / det,
+                        l[1] / d11,
+                        (0.5 * l[2] - k * l[0]) / det,
                     ];
-                    let rhs = Mat::from_fn(3, 1, |i, _| l[i]);
-                    let y = lpp.partial_piv_lu().solve(&rhs);
                     let m = [8.0 / (3.0 * PI), 16.0 / (45.0 * PI), 16.0 / (45.0 * PI)];
                     let vh = [vt, v, v];
                     for i in 0..3 {
                         let f = sq * ws.tau[(i, j)];
-                        dx[(wake0 + i, j)] = (f - vh[i] * y[(i, 0)]) / m[i];
+                        dx[(wake0 + i, j)] = (f - vh[i] * y[i]) / m[i];
                     }
                 }
                 Inflow::PetersHe => self.peters_he_column(j, &mut dx, ws),
