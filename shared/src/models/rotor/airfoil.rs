@@ -115,7 +115,8 @@ impl Airfoil {
         if u2 <= 0.0 {
             return None;
         }
-        let (c2f, s2f) = ((ut * ut - up * up) / u2, 2.0 * ut * up / u2);
+        let inv = 1.0 / u2;
+        let (c2f, s2f) = ((ut * ut - up * up) * inv, 2.0 * ut * up * inv);
         let (s2a, c2a) = (s2t * c2f - c2t * s2f, c2t * c2f + s2t * s2f);
         (c2a >= self.cos_twice_stall).then_some(0.5 * self.lift_slope * s2a)
     }

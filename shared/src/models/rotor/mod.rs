@@ -192,13 +192,14 @@ pub struct Rotor {
     air: Airfoil,
     /// (sin 2τ_k, cos 2τ_k) of each station's twist τ_k = θtw (r_k − 0.75).
     twist_trig: Vec<(f64, f64)>,
+    /// 1 / b̂ (ONERA's reduced frequency ω = U/b̂).
+    inv_b_hat: f64,
     rho: Vec<f64>,
     w: Vec<f64>,
     r: Vec<f64>,
     eps_s: f64,
     k_beta: f64,
     k_zeta: f64,
-    b_hat: f64,
     /// States per blade and its parts.
     nb: usize,
     lag: bool,
@@ -220,6 +221,8 @@ pub struct RotorWorkspace {
     tau: Mat<f64>,
     /// (sin mψ, cos mψ) of one blade, m ≤ Mh.
     trig: Vec<(f64, f64)>,
+    /// (ψ_q, sin ψ_q, cos ψ_q) of every blade at the current azimuth.
+    azimuth: Vec<(f64, f64, f64)>,
     /// Peters-He: skew X, mean-flow parameters (V_T, V) and gain solutions of every column.
     skew: Vec<f64>,
     flow: Vec<(f64, f64)>,
@@ -426,7 +429,7 @@ impl Rotor {
             air: Airfoil::new(p.lift_slope, p.profile_drag),
             k_beta: p.flap_frequency.powi(2) - 1.0 - eps_s,
             k_zeta: p.lag_frequency.powi(2) - eps_s,
-            b_hat: p.solidity * PI / (2.0 * p.blades as f64),
+            inv_b_hat: 2.0 * p.blades as f64 / (p.solidity * PI),
             shift: BladeShift::new(p.blades, nb, n),
             rho,
             w,
@@ -668,6 +671,7 @@ impl PeriodicSystem for Rotor {
             fz: Mat::zeros(qe, width),
             tau: Mat::zeros(self.nw, width),
             trig: vec![(0.0, 0.0); self.p.wake_harmonics + 1],
+            azimuth: vec![(0.0, 0.0, 0.0); self.p.blades],
             skew: vec![0.0; width],
             flow: vec![(0.0, 0.0); width],
             yc: Mat::zeros(nc, width),
@@ -719,7 +723,21 @@ impl PeriodicSystem for Rotor {
                 Par::Seq,
             );
         }
+        // Blade azimuths and their sines and cosines: the same for every column.
+        for (b, az) in ws.azimuth.iter_mut().enumerate() {
+            let psi = t + 2.0 * PI * b as f64 / qf;
+            let (sp, cp) = psi.sin_cos();
+            *az = (psi, sp, cp);
+        }
         for j in 0..width {
+            // Column j of the block as slices (faer columns are contiguous).
+            let xj = x.col(j).try_as_col_major().expect("contiguous").as_slice();
+            let dxj = dx
+                .as_mut()
+                .col_mut(j)
+                .try_as_col_major_mut()
+                .expect("contiguous")
+                .as_slice_mut();
             let (th0, th1c, th1s, alpha_s) = (c[(0, j)], c[(1, j)], c[(2, j)], c[(3, j)]);
             let lambda_f = mu * alpha_s.tan();
             let lam_frozen = if p.inflow == Inflow::Frozen {
@@ -730,19 +748,19 @@ impl PeriodicSystem for Rotor {
             let mut loads = [0.0; 5];
             for b in 0..q {
                 let o = b * self.nb;
-                let psi = t + 2.0 * PI * b as f64 / qf;
-                let (sp, cp) = psi.sin_cos();
-                let beta = x[(o, j)];
-                let beta_d = x[(o + 1, j)];
+                let (_, sp, cp) = ws.azimuth[b];
+                let beta = xj[o];
+                let beta_d = xj[o + 1];
                 let (zeta, zeta_d) = if self.lag {
-                    (x[(o + 2, j)], x[(o + 3, j)])
+                    (xj[o + 2], xj[o + 3])
                 } else {
                     (0.0, 0.0)
                 };
                 let (sb, cb, sz, cz) = if small {
                     (beta, 1.0, zeta, 1.0)
                 } else {
-                    (beta.sin(), beta.cos(), zeta.sin(), zeta.cos())
+                    let ((sb, cb), (sz, cz)) = (beta.sin_cos(), zeta.sin_cos());
+                    (sb, cb, sz, cz)
                 };
                 let theta_r = th0 + th1c * cp + th1s * sp;
                 // sin 2θ, cos 2θ at the root pitch (ONERA's attached-flow lift).
@@ -755,7 +773,8 @@ impl PeriodicSystem for Rotor {
                 let pz = if small {
                     (0.0, 0.0)
                 } else {
-                    (psi - zeta).sin_cos()
+                    // sin(ψ − ζ), cos(ψ − ζ) by the difference formulas.
+                    (sp * cz - cp * sz, cp * cz + sp * sz)
                 };
                 let (mut qb, mut qz) = (0.0, 0.0);
                 let el0 = o + if self.lag { 4 } else { 2 };
@@ -804,20 +823,14 @@ impl PeriodicSystem for Rotor {
                             }
                             Aerodynamics::Onera => {
                                 let so = el0 + 5 * k;
-                                let s = [
-                                    x[(so, j)],
-                                    x[(so + 1, j)],
-                                    x[(so + 2, j)],
-                                    x[(so + 3, j)],
-                                    x[(so + 4, j)],
-                                ];
+                                let s = [xj[so], xj[so + 1], xj[so + 2], xj[so + 3], xj[so + 4]];
                                 let mut ds = [0.0; 5];
                                 // sin 2α and cos 2α from θ and the inflow angle φ, whose
                                 // (cos φ, sin φ) = (U_T, U_P)/U: no atan2 or sine in attached
                                 // flow (cos 2α ≥ cos 2αss), the usual path above stall.
                                 let (st, ct) = self.twist_trig[k];
                                 let twice_theta = (s2r * ct + c2r * st, c2r * ct - s2r * st);
-                                let omega = u / self.b_hat;
+                                let omega = u * self.inv_b_hat;
                                 let r = match self.air.attached_lift(twice_theta, ut, up) {
                                     Some(cll) => {
                                         self.air.onera_rates(cll, 0.0, 0.0, omega, &s, &mut ds)
@@ -825,7 +838,7 @@ impl PeriodicSystem for Rotor {
                                     None => self.air.onera(alpha(), omega, &s, &mut ds),
                                 };
                                 for (i, v) in ds.iter().enumerate() {
-                                    dx[(so + i, j)] = *v;
+                                    dxj[so + i] = *v;
                                 }
                                 r
                             }
@@ -854,17 +867,17 @@ impl PeriodicSystem for Rotor {
                     ws.fz[(b * e + k, j)] = wk * fzz;
                 }
                 // Blade equations (3.1)-(3.2), solved for β″ and ζ″.
-                dx[(o, j)] = beta_d;
+                dxj[o] = beta_d;
                 let (sbcb, cb2) = if small {
                     (beta, 1.0)
                 } else {
                     (sb * cb, cb * cb)
                 };
-                dx[(o + 1, j)] =
+                dxj[o + 1] =
                     qb - sbcb * (1.0 - zeta_d).powi(2) - self.eps_s * sb * cz - self.k_beta * beta;
                 if self.lag {
-                    dx[(o + 2, j)] = zeta_d;
-                    dx[(o + 3, j)] = (qz
+                    dxj[o + 2] = zeta_d;
+                    dxj[o + 3] = (qz
                         - 2.0 * sbcb * beta_d * (1.0 - zeta_d)
                         - self.eps_s * cb * sz
                         - self.k_zeta * zeta)
