@@ -1,12 +1,23 @@
-//! One right-hand-side evaluation of a block of CHUNK_WIDTH columns of the rotor model
-//! at M = 94, 430 and 1966 (where the run time of a trim goes), on the columns of a
-//! Jacobian chunk (each perturbed by the forward-difference step).
+//! Where the run time of a rotor trim goes, on the columns of a Jacobian chunk (each
+//! perturbed by the forward-difference step):
+//!
+//! - `rotor_rhs_block/M`: one right-hand side of a block of CHUNK_WIDTH columns at
+//!   M = 94, 262, 430 and 1881, with its throughput in estimated floating-point operations
+//!   (the flop model of `flops` below: dense wake products, the gain factorization and one
+//!   refinement, ~150 per blade element), i.e. "Gelem/s" = GFLOP/s;
+//! - `rhs_vs_harmonics/Mh`: the same at Q = 4, E = 10 for Mh = 1 … 19;
+//! - `chunk_over_dt/M`: one chunk integrated across ΔT = 2π/Q with RK4 at the shipped
+//!   cases' steps (what a worker does per task);
+//! - `faer_matmul/n`: this machine's rate for faer's dense product (n × n times n × 8 and
+//!   n × n × n, sequential), the reference the GFLOP/s above compare with.
 //!
 //! `cargo bench -p floquet-shared --bench rotor_rhs`
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use floquet_shared::columns::CHUNK_WIDTH;
-use floquet_shared::faer::{MatMut, MatRef};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH};
+use floquet_shared::faer::linalg::matmul::matmul;
+use floquet_shared::faer::{Accum, Mat, MatMut, MatRef, Par};
+use floquet_shared::integrate::{Grid, Method};
 use floquet_shared::models::rotor::{Rotor, RotorParams};
 use floquet_shared::system::PeriodicSystem;
 
@@ -19,39 +30,71 @@ fn rotor(q: usize, e: usize, mh: usize) -> Rotor {
     })
 }
 
-fn bench(c: &mut Criterion) {
+/// (Q, E, Mh) of M = 94, 262, 430 (the shipped paper cases) and 1881 (Mh = 40, the limit).
+const SIZES: [(usize, usize, usize); 4] = [(3, 5, 1), (3, 16, 2), (4, 10, 19), (4, 50, 40)];
+
+/// Estimated flops of one block right-hand side: λ = S X_w and τ = Sᵀ f (2·QE·Nw·w each),
+/// per gain matrix of order n the fill (n²), LU (2n³/3), first solve and one refinement
+/// (3 · 2n²·w), and ~150 per blade element and column.
+fn flops(r: &Rotor, w: usize) -> u64 {
+    let p = r.params();
+    let qe = p.blades * p.elements;
+    let nw = r.wake_states();
+    let ph_n = |mh: usize| {
+        let mut c = 0;
+        let mut s = 0;
+        for m in 0..=mh {
+            let k = (mh - m) / 2 + 1;
+            c += k;
+            if m > 0 {
+                s += k;
+            }
+        }
+        (c, s)
+    };
+    let (nc, ns) = ph_n(p.wake_harmonics);
+    let gain = |n: usize| n * n + 2 * n * n * n / 3 + 3 * 2 * n * n * w;
+    (4 * qe * nw * w + gain(nc) + gain(ns) + 150 * qe * w) as u64
+}
+
+/// A Jacobian chunk: column j perturbs one state or control by the forward-difference
+/// step, and (as later in a step, once the perturbation has reached the mean inflow) its
+/// first wake state slightly, so the skew X differs from column 0's.
+fn chunk(r: &Rotor) -> (Vec<f64>, Vec<f64>) {
+    let n = r.states();
+    let (x0, c0) = r.initial_guess();
+    let mut x: Vec<f64> = Vec::with_capacity(n * CHUNK_WIDTH);
+    let mut cc: Vec<f64> = Vec::with_capacity(4 * CHUNK_WIDTH);
+    for j in 0..CHUNK_WIDTH {
+        let mut xj = x0.clone();
+        let mut cj = c0.clone();
+        match j {
+            0 => {}
+            1 => xj[n - r.wake_states()] += 1e-7,
+            7 => cj[0] += 1e-7,
+            _ => xj[j * 3 % n] += 1e-7,
+        }
+        if j > 0 && r.wake_states() > 0 {
+            xj[n - r.wake_states()] *= 1.0 + 1e-9 * j as f64;
+        }
+        x.extend(xj);
+        cc.extend(cj);
+    }
+    (x, cc)
+}
+
+fn rhs(c: &mut Criterion) {
     let mut g = c.benchmark_group("rotor_rhs_block");
-    // M = 94, 430, and 1966 = 4(4 + 5·50) + 946 + 4 (Q = 4, E = 50, Mh = 42).
-    for (q, e, mh) in [(3, 5, 1), (4, 10, 19), (4, 50, 42)] {
+    for (q, e, mh) in SIZES {
         let r = rotor(q, e, mh);
         let n = r.states();
         let m = n + 4;
-        let (x0, c0) = r.initial_guess();
-        // A Jacobian chunk: column j perturbs one state (the wake's first state for j = 1,
-        // which moves the skew X) or control by the forward-difference step.
-        let mut x: Vec<f64> = Vec::with_capacity(n * CHUNK_WIDTH);
-        let mut cc: Vec<f64> = Vec::with_capacity(4 * CHUNK_WIDTH);
-        for j in 0..CHUNK_WIDTH {
-            let mut xj = x0.clone();
-            let mut cj = c0.clone();
-            match j {
-                0 => {}
-                1 => xj[n - r.wake_states()] += 1e-7,
-                7 => cj[0] += 1e-7,
-                _ => xj[j * 3 % n] += 1e-7,
-            }
-            // Later in a step every perturbation has reached the mean inflow (and the skew
-            // X): each column's differs from column 0's.
-            if j > 0 && r.wake_states() > 0 {
-                xj[n - r.wake_states()] *= 1.0 + 1e-9 * j as f64;
-            }
-            x.extend(xj);
-            cc.extend(cj);
-        }
+        let (x, cc) = chunk(&r);
         let mut dx = vec![0.0; n * CHUNK_WIDTH];
         let mut h = vec![0.0; 5 * CHUNK_WIDTH];
         let mut ws = r.workspace(CHUNK_WIDTH);
         let mut t = 0.0;
+        g.throughput(Throughput::Elements(flops(&r, CHUNK_WIDTH)));
         g.bench_with_input(BenchmarkId::new("M", m), &m, |b, _| {
             b.iter(|| {
                 t += 1e-3; // a new azimuth each call, as in an integration
@@ -69,9 +112,96 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// The cost of a block right-hand side against the wake harmonics Mh at Q = 4, E = 10 (the
+/// wake order grows as Mh²/2; the exponent of the time in Mh is fitted in the README).
+fn rhs_vs_harmonics(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rhs_vs_harmonics");
+    for mh in [1, 3, 7, 11, 15, 19] {
+        let r = rotor(4, 10, mh);
+        let n = r.states();
+        let (x, cc) = chunk(&r);
+        let mut dx = vec![0.0; n * CHUNK_WIDTH];
+        let mut h = vec![0.0; 5 * CHUNK_WIDTH];
+        let mut ws = r.workspace(CHUNK_WIDTH);
+        let mut t = 0.0;
+        g.bench_with_input(BenchmarkId::new("Mh", mh), &mh, |b, _| {
+            b.iter(|| {
+                t += 1e-3;
+                r.rhs_block(
+                    t,
+                    MatRef::from_column_major_slice(&x, n, CHUNK_WIDTH),
+                    MatRef::from_column_major_slice(&cc, 4, CHUNK_WIDTH),
+                    MatMut::from_column_major_slice_mut(&mut dx, n, CHUNK_WIDTH),
+                    MatMut::from_column_major_slice_mut(&mut h, 5, CHUNK_WIDTH),
+                    &mut ws,
+                );
+            })
+        });
+    }
+    g.finish();
+}
+
+fn chunk_over_dt(c: &mut Criterion) {
+    let mut g = c.benchmark_group("chunk_over_dt");
+    g.sample_size(10);
+    // Steps per rev of the shipped cases: 720 (M = 94), 360 (M = 262, 430).
+    for ((q, e, mh), spr) in SIZES[..3].iter().zip([720, 360, 360]) {
+        let r = rotor(*q, *e, *mh);
+        let n = r.states();
+        let m = n + 4;
+        let (x, cc) = chunk(&r);
+        let s: Vec<f64> = (0..CHUNK_WIDTH)
+            .flat_map(|j| {
+                x[j * n..(j + 1) * n]
+                    .iter()
+                    .chain(&cc[j * 4..(j + 1) * 4])
+                    .copied()
+                    .collect::<Vec<f64>>()
+            })
+            .collect();
+        let dt = 2.0 * std::f64::consts::PI / *q as f64;
+        let plan = IntegrationPlan {
+            method: Method::Rk4,
+            grid: Grid::uniform(0.0, dt, spr / q),
+        };
+        let mut cw = ChunkWorkspace::new(&r);
+        let mut out = vec![0.0; (n + 5) * CHUNK_WIDTH];
+        g.throughput(Throughput::Elements(
+            flops(&r, CHUNK_WIDTH) * 4 * (spr / q) as u64,
+        ));
+        g.bench_with_input(BenchmarkId::new("M", m), &m, |b, _| {
+            b.iter(|| integrate_chunk(&r, &plan, &s, 0, CHUNK_WIDTH, &mut cw, &mut out).unwrap())
+        });
+    }
+    g.finish();
+}
+
+fn faer_rate(c: &mut Criterion) {
+    let mut g = c.benchmark_group("faer_matmul");
+    for (n, k) in [(110, CHUNK_WIDTH), (256, 256)] {
+        let a = Mat::from_fn(n, n, |i, j| ((i * 7 + j) as f64).sin());
+        let b = Mat::from_fn(n, k, |i, j| ((i + 3 * j) as f64).cos());
+        let mut out = Mat::<f64>::zeros(n, k);
+        g.throughput(Throughput::Elements((2 * n * n * k) as u64));
+        g.bench_with_input(BenchmarkId::new(format!("{n}x{n}x"), k), &k, |bch, _| {
+            bch.iter(|| {
+                matmul(
+                    out.as_mut(),
+                    Accum::Replace,
+                    a.as_ref(),
+                    b.as_ref(),
+                    1.0,
+                    Par::Seq,
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = bench
+    targets = rhs, rhs_vs_harmonics, chunk_over_dt, faer_rate
 }
 criterion_main!(benches);
