@@ -51,13 +51,29 @@ pub fn residual_bound(a: MatRef<'_, f64>) -> f64 {
 pub(crate) fn abs_residual(a: MatRef<'_, f64>, transpose: bool, lambda: c64, x: &[c64]) -> f64 {
     let n = a.nrows();
     let mut r = 0.0;
-    for i in 0..n {
-        let mut s = c64::new(0.0, 0.0);
-        for (j, xj) in x.iter().enumerate() {
-            let aij = if transpose { a[(j, i)] } else { a[(i, j)] };
-            s += xj * aij;
+    if transpose {
+        // (Aᵀx)_i = column i · x: contiguous in faer's column-major storage.
+        for i in 0..n {
+            let col = a.col(i);
+            let mut s = c64::new(0.0, 0.0);
+            for (j, xj) in x.iter().enumerate() {
+                s += xj * col[j];
+            }
+            r += (s - lambda * x[i]).norm_sqr();
         }
-        r += (s - lambda * x[i]).norm_sqr();
+    } else {
+        // A x = Σ_j A[:, j] x_j, column by column (contiguous), real and imaginary parts.
+        let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
+        for (j, xj) in x.iter().enumerate() {
+            let col = a.col(j);
+            for i in 0..n {
+                re[i] += col[i] * xj.re;
+                im[i] += col[i] * xj.im;
+            }
+        }
+        for i in 0..n {
+            r += (c64::new(re[i], im[i]) - lambda * x[i]).norm_sqr();
+        }
     }
     r.sqrt()
         / x.iter()
@@ -297,16 +313,11 @@ fn subspace(
     // H = Qᴴ A Q. A cluster whose members spread over a fraction of the distance to the
     // next eigenvalue converges by that fraction per step, so a few steps may not do.
     let bound = residual_bound(a) * (start.ncols() as f64).sqrt();
-    let op = |q: &Mat<c64>| {
-        Mat::<c64>::from_fn(n, q.ncols(), |i, j| {
-            (0..n)
-                .map(|l| {
-                    let v = if transpose { a[(l, i)] } else { a[(i, l)] };
-                    q[(l, j)] * v
-                })
-                .sum::<c64>()
-        })
-    };
+    // A Q (or Aᵀ Q) as one faer product: the shifted matrix plus σ I is A itself.
+    let a_op = Mat::<c64>::from_fn(n, n, |i, j| {
+        c64::new(if transpose { a[(j, i)] } else { a[(i, j)] }, 0.0)
+    });
+    let op = |q: &Mat<c64>| &a_op * q;
     for step in 0..MAX_INVERSE_STEPS {
         let y = lu.solve(&x);
         if !y.is_all_finite() {
@@ -343,9 +354,8 @@ fn repair(
     let q = subspace(a, false, centre, &start_r)?;
     let p = subspace(a, true, centre, &start_l)?;
     // Rayleigh-Ritz in the right subspace: H = Qᴴ A Q.
-    let aq = Mat::<c64>::from_fn(n, k, |i, j| {
-        (0..n).map(|l| q[(l, j)] * a[(i, l)]).sum::<c64>()
-    });
+    let a_c = Mat::<c64>::from_fn(n, n, |i, j| c64::new(a[(i, j)], 0.0));
+    let aq = &a_c * &q;
     let h = q.adjoint() * &aq;
     let (theta, x) = if k == 1 {
         (vec![h[(0, 0)]], q.clone())
