@@ -97,8 +97,14 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
             p.wall_s
         );
     }
+    // A power law fitted over less than a factor 1.5 in M is noise, not a growth rate.
+    let wide = |pts: &[(f64, f64)]| {
+        let lo = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+        let hi = pts.iter().map(|p| p.0).fold(0.0, f64::max);
+        hi >= 1.5 * lo
+    };
     let exponent = |pts: &[(f64, f64)]| {
-        (pts.len() >= 2).then(|| {
+        (pts.len() >= 2 && wide(pts)).then(|| {
             let x: Vec<f64> = pts.iter().map(|p| p.0.ln()).collect();
             let y: Vec<f64> = pts.iter().map(|p| p.1.ln()).collect();
             scaling::linear_fit(&x, &y).1
@@ -111,9 +117,14 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     let par_pts: Vec<(f64, f64)> = rows.iter().map(|r| (r.0 as f64, r.4.wall_s)).collect();
     let (es, ep) = (exponent(&seq_pts), exponent(&par_pts));
     outln!(
-        "fitted growth t ∝ M^b: sequential b = {}, parallel b = {} (the paper: ≈ 2.4 for its sequential code)",
+        "fitted growth t ∝ M^b: sequential b = {}, parallel b = {} (the paper: ≈ 2.4 for its sequential code){}",
         es.map_or("-".into(), |b| format!("{b:.2}")),
-        ep.map_or("-".into(), |b| format!("{b:.2}"))
+        ep.map_or("-".into(), |b| format!("{b:.2}")),
+        if wide(&par_pts) {
+            ""
+        } else {
+            "; not fitted: the orders span less than a factor 1.5"
+        }
     );
     if let Some(path) = &a.json {
         let pts: Vec<serde_json::Value> = rows
