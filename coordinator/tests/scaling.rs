@@ -118,7 +118,7 @@ fn orders_fits_a_growth_exponent() {
         "--blades",
         "2",
         "--elements",
-        "2,3",
+        "2,5",
         "--harmonics",
         "0,1",
         "--steps-per-rev",
@@ -130,7 +130,7 @@ fn orders_fits_a_growth_exponent() {
     assert_eq!(pts.len(), 4);
     let orders: Vec<u64> = pts.iter().map(|p| p["order"].as_u64().unwrap()).collect();
     // M = Q(4 + 5E) + (Mh+1)(Mh+2)/2 + 4 for Q = 2.
-    assert_eq!(orders, [33, 35, 43, 45]);
+    assert_eq!(orders, [33, 35, 63, 65]);
     for p in pts {
         assert!(
             p["sequential_s"].as_f64().unwrap() > 0.0 && p["parallel_s"].as_f64().unwrap() > 0.0
@@ -138,4 +138,20 @@ fn orders_fits_a_growth_exponent() {
     }
     assert!(v["exponent"]["sequential"].as_f64().unwrap().is_finite());
     assert!(v["exponent"]["parallel"].as_f64().unwrap().is_finite());
+    // Orders within a factor 1.5 of each other give no exponent, rather than noise.
+    let narrow = floquet(&[
+        "orders",
+        "--blades",
+        "2",
+        "--elements",
+        "2",
+        "--harmonics",
+        "0,1",
+        "--steps-per-rev",
+        "120",
+        "--workers",
+        "2",
+        "--parallel-only",
+    ]);
+    assert!(narrow["exponent"]["parallel"].is_null(), "{narrow}");
 }
