@@ -221,6 +221,8 @@ pub struct RotorWorkspace {
     tau: Mat<f64>,
     /// (sin mψ, cos mψ) of one blade, m ≤ Mh.
     trig: Vec<(f64, f64)>,
+    /// λ_f = μ tan α_s of every column.
+    lambda_f: Vec<f64>,
     /// (ψ_q, sin ψ_q, cos ψ_q) of every blade at the current azimuth.
     azimuth: Vec<(f64, f64, f64)>,
     /// Peters-He: skew X, mean-flow parameters (V_T, V) and gain solutions of every column.
@@ -534,20 +536,21 @@ impl Rotor {
 
     /// The Peters-He gain solves of every column of the block (spec 6.4-6.6): y = L(X)⁻¹ α
     /// for the cosine and sine states into `ws.yc`, `ws.ys`, with X and (V_T, V) per
-    /// column in `ws.skew`, `ws.flow`. One factorization per block with the √3 mean inflow
+    /// column in `ws.skew`, `ws.flow` (λ_f from `ws.lambda_f`, set by this call's blade loop).
+    /// One factorization per block with the √3 mean inflow
     /// (see `gain_solve`); the momentum mean inflow iterates λm = (2/√3) y₁⁰ per column,
     /// with one factorization per column at its first X.
-    fn peters_he_block(&self, x: MatRef<'_, f64>, c: MatRef<'_, f64>, ws: &mut RotorWorkspace) {
+    fn peters_he_block(&self, x: MatRef<'_, f64>, ws: &mut RotorWorkspace) {
         let p = &self.p;
         let ph = self.ph.as_ref().expect("Peters-He states");
         let (nc, width) = (ph.cos_count, x.ncols());
         let wake0 = p.blades * self.nb;
-        let mu = p.advance_ratio;
+
         let ac = x.subrows(wake0, nc);
         let as_ = x.subrows(wake0 + nc, ph.len() - nc);
         let direct = p.wake_solve == WakeSolve::PerColumn;
         for j in 0..width {
-            let lambda_f = mu * c[(3, j)].tan();
+            let lambda_f = ws.lambda_f[j];
             let (_, vt, v, xx) = self.mass_flow(lambda_f, 3f64.sqrt() * x[(wake0, j)]);
             ws.skew[j] = xx;
             ws.flow[j] = (vt, v);
@@ -558,7 +561,7 @@ impl Rotor {
             };
         if p.mean_inflow == MeanInflow::Momentum {
             for j in 0..width {
-                let lambda_f = mu * c[(3, j)].tan();
+                let lambda_f = ws.lambda_f[j];
                 let g1 = ws.gain_c1.as_mut().expect("Peters-He solver");
                 let mut lm = 3f64.sqrt() * x[(wake0, j)];
                 for it in 0..60 {
@@ -673,6 +676,7 @@ impl PeriodicSystem for Rotor {
             trig: vec![(0.0, 0.0); self.p.wake_harmonics + 1],
             azimuth: vec![(0.0, 0.0, 0.0); self.p.blades],
             skew: vec![0.0; width],
+            lambda_f: vec![0.0; width],
             flow: vec![(0.0, 0.0); width],
             yc: Mat::zeros(nc, width),
             ys: Mat::zeros(ns, width),
@@ -740,6 +744,7 @@ impl PeriodicSystem for Rotor {
                 .as_slice_mut();
             let (th0, th1c, th1s, alpha_s) = (c[(0, j)], c[(1, j)], c[(2, j)], c[(3, j)]);
             let lambda_f = mu * alpha_s.tan();
+            ws.lambda_f[j] = lambda_f;
             let lam_frozen = if p.inflow == Inflow::Frozen {
                 self.frozen_lambda(lambda_f)
             } else {
@@ -776,7 +781,9 @@ impl PeriodicSystem for Rotor {
                     // sin(ψ − ζ), cos(ψ − ζ) by the difference formulas.
                     (sp * cz - cp * sz, cp * cz + sp * sz)
                 };
-                let (mut qb, mut qz) = (0.0, 0.0);
+                // Σ_k w_k f3, Σ w_k f_L, Σ w_k ρ f3, Σ w_k ρ f_L: the blade's generalized
+                // forces and hub loads are linear in them with per-blade coefficients.
+                let (mut s_f3, mut s_fl, mut s_rf3, mut s_rfl) = (0.0, 0.0, 0.0, 0.0);
                 let el0 = o + if self.lag { 4 } else { 2 };
                 for k in 0..e {
                     let (rho, wk, rk) = (self.rho[k], self.w[k], self.r[k]);
@@ -846,26 +853,31 @@ impl PeriodicSystem for Rotor {
                         };
                         (0.5 * u * (cl * ut - cd * up), 0.5 * u * (cl * up + cd * ut))
                     };
-                    qb += ga / a * wk * rho * f3;
-                    qz += ga / a * wk * rho * cb * fl;
-                    // Element force and position, rotating frame → hub (spec 7.1).
-                    let fx = -fl * sz - f3 * sb * cz;
-                    let fy = -fl * cz + f3 * sb * sz;
-                    let fzz = f3 * cb;
-                    let (fxh, fyh) = (fx * cp - fy * sp, fx * sp + fy * cp);
-                    let rx = p.hinge_offset + rho * cb * cz;
-                    let ry = -rho * cb * sz;
-                    let rz = rho * sb;
-                    let (rxh, ryh) = (rx * cp - ry * sp, rx * sp + ry * cp);
-                    let mx = ryh * fzz - rz * fyh;
-                    let my = rz * fxh - rxh * fzz;
-                    loads[0] += sq * wk * fzz;
-                    loads[1] += sq * wk * fxh;
-                    loads[2] += sq * wk * fyh;
-                    loads[3] -= sq * wk * mx;
-                    loads[4] += sq * wk * my;
-                    ws.fz[(b * e + k, j)] = wk * fzz;
+                    s_f3 += wk * f3;
+                    s_fl += wk * fl;
+                    s_rf3 += wk * rho * f3;
+                    s_rfl += wk * rho * fl;
+                    ws.fz[(b * e + k, j)] = wk * f3 * cb;
                 }
+                let qb = ga / a * s_rf3;
+                let qz = ga / a * cb * s_rfl;
+                // Element forces and positions, rotating frame → hub (spec 7.1), summed over
+                // the elements: with F = (−f_L sζ − f3 sβ cζ, −f_L cζ + f3 sβ sζ, f3 cβ) and
+                // r = (e + ρ cβ cζ, −ρ cβ sζ, ρ sβ) rotated by ψ, every sum is one of the four
+                // above times blade constants (C = cos(ψ − ζ), D = −sin(ψ − ζ)).
+                let (cc, dd) = (sz * sp + cz * cp, sz * cp - cz * sp);
+                let e0 = p.hinge_offset;
+                let fx = -sz * s_fl - sb * cz * s_f3;
+                let fy = -cz * s_fl + sb * sz * s_f3;
+                loads[0] += sq * cb * s_f3;
+                loads[1] += sq * (fx * cp - fy * sp);
+                loads[2] += sq * (fx * sp + fy * cp);
+                let mx =
+                    cb * (e0 * sp * s_f3 - cb * dd * s_rf3) - sb * (-cc * s_rfl + sb * dd * s_rf3);
+                let my =
+                    sb * (-dd * s_rfl - sb * cc * s_rf3) - cb * (e0 * cp * s_f3 + cb * cc * s_rf3);
+                loads[3] -= sq * mx;
+                loads[4] += sq * my;
                 // Blade equations (3.1)-(3.2), solved for β″ and ζ″.
                 dxj[o] = beta_d;
                 let (sbcb, cb2) = if small {
@@ -901,10 +913,10 @@ impl PeriodicSystem for Rotor {
             Par::Seq,
         );
         if p.inflow == Inflow::PetersHe {
-            self.peters_he_block(x, c, ws);
+            self.peters_he_block(x, ws);
         }
         for j in 0..width {
-            let lambda_f = mu * c[(3, j)].tan();
+            let lambda_f = ws.lambda_f[j];
             match p.inflow {
                 Inflow::DynamicUniform => {
                     let l0 = x[(wake0, j)];
