@@ -13,7 +13,10 @@
 //!
 //! `cargo bench -p floquet-shared --bench rotor_rhs`
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{
+    criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
+};
 use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH};
 use floquet_shared::faer::linalg::matmul::matmul;
 use floquet_shared::faer::{Accum, Mat, MatMut, MatRef, Par};
@@ -83,31 +86,38 @@ fn chunk(r: &Rotor) -> (Vec<f64>, Vec<f64>) {
     (x, cc)
 }
 
+/// One block right-hand side of the Jacobian chunk of `r`, at a new azimuth each call (as
+/// in an integration).
+fn bench_block(g: &mut BenchmarkGroup<'_, WallTime>, id: BenchmarkId, r: &Rotor) {
+    let n = r.states();
+    let (x, cc) = chunk(r);
+    let mut dx = vec![0.0; n * CHUNK_WIDTH];
+    let mut h = vec![0.0; 5 * CHUNK_WIDTH];
+    let mut ws = r.workspace(CHUNK_WIDTH);
+    let mut t = 0.0;
+    g.bench_function(id, |b| {
+        b.iter(|| {
+            t += 1e-3;
+            r.rhs_block(
+                t,
+                MatRef::from_column_major_slice(&x, n, CHUNK_WIDTH),
+                MatRef::from_column_major_slice(&cc, 4, CHUNK_WIDTH),
+                MatMut::from_column_major_slice_mut(&mut dx, n, CHUNK_WIDTH),
+                MatMut::from_column_major_slice_mut(&mut h, 5, CHUNK_WIDTH),
+                &mut ws,
+            );
+        })
+    });
+}
+
 fn rhs(c: &mut Criterion) {
     let mut g = c.benchmark_group("rotor_rhs_block");
     for (q, e, mh) in SIZES {
         let r = rotor(q, e, mh);
         let n = r.states();
         let m = n + 4;
-        let (x, cc) = chunk(&r);
-        let mut dx = vec![0.0; n * CHUNK_WIDTH];
-        let mut h = vec![0.0; 5 * CHUNK_WIDTH];
-        let mut ws = r.workspace(CHUNK_WIDTH);
-        let mut t = 0.0;
         g.throughput(Throughput::Elements(flops(&r, CHUNK_WIDTH)));
-        g.bench_with_input(BenchmarkId::new("M", m), &m, |b, _| {
-            b.iter(|| {
-                t += 1e-3; // a new azimuth each call, as in an integration
-                r.rhs_block(
-                    t,
-                    MatRef::from_column_major_slice(&x, n, CHUNK_WIDTH),
-                    MatRef::from_column_major_slice(&cc, 4, CHUNK_WIDTH),
-                    MatMut::from_column_major_slice_mut(&mut dx, n, CHUNK_WIDTH),
-                    MatMut::from_column_major_slice_mut(&mut h, 5, CHUNK_WIDTH),
-                    &mut ws,
-                );
-            })
-        });
+        bench_block(&mut g, BenchmarkId::new("M", m), &r);
     }
     g.finish();
 }
@@ -117,26 +127,7 @@ fn rhs(c: &mut Criterion) {
 fn rhs_vs_harmonics(c: &mut Criterion) {
     let mut g = c.benchmark_group("rhs_vs_harmonics");
     for mh in [1, 3, 7, 11, 15, 19] {
-        let r = rotor(4, 10, mh);
-        let n = r.states();
-        let (x, cc) = chunk(&r);
-        let mut dx = vec![0.0; n * CHUNK_WIDTH];
-        let mut h = vec![0.0; 5 * CHUNK_WIDTH];
-        let mut ws = r.workspace(CHUNK_WIDTH);
-        let mut t = 0.0;
-        g.bench_with_input(BenchmarkId::new("Mh", mh), &mh, |b, _| {
-            b.iter(|| {
-                t += 1e-3;
-                r.rhs_block(
-                    t,
-                    MatRef::from_column_major_slice(&x, n, CHUNK_WIDTH),
-                    MatRef::from_column_major_slice(&cc, 4, CHUNK_WIDTH),
-                    MatMut::from_column_major_slice_mut(&mut dx, n, CHUNK_WIDTH),
-                    MatMut::from_column_major_slice_mut(&mut h, 5, CHUNK_WIDTH),
-                    &mut ws,
-                );
-            })
-        });
+        bench_block(&mut g, BenchmarkId::new("Mh", mh), &rotor(4, 10, mh));
     }
     g.finish();
 }

@@ -256,6 +256,18 @@ impl Ctx<'_> {
         Ok(c)
     }
 
+    /// A relative finite-difference step: positive and below 0.1.
+    fn small_step(&self, key: &str, v: f64) -> Result<f64, CaseError> {
+        self.positive(key, v)?;
+        if v >= 1e-1 {
+            return Err(self.err(
+                key,
+                format!("expected a small relative step (< 0.1), found {v}"),
+            ));
+        }
+        Ok(v)
+    }
+
     fn newton(&self, t: Option<NewtonToml>) -> Result<NewtonConfig, CaseError> {
         let mut c = NewtonConfig::default();
         if let Some(t) = t {
@@ -272,37 +284,21 @@ impl Ctx<'_> {
                 c.tolerance = self.positive("newton.tolerance", v)?;
             }
             if let Some(v) = t.perturbation {
-                self.positive("newton.perturbation", v)?;
-                if v >= 1e-1 {
-                    return Err(self.err(
-                        "newton.perturbation",
-                        format!("expected a small relative step (< 0.1), found {v}"),
-                    ));
-                }
-                c.perturbation = v;
+                c.perturbation = self.small_step("newton.perturbation", v)?;
             }
             if let Some(v) = t.central_perturbation {
-                self.positive("newton.central_perturbation", v)?;
-                if v >= 1e-1 {
-                    return Err(self.err(
-                        "newton.central_perturbation",
-                        format!("expected a small relative step (< 0.1), found {v}"),
-                    ));
-                }
-                c.central_perturbation = v;
+                c.central_perturbation = self.small_step("newton.central_perturbation", v)?;
             }
-            if let Some(v) = t.jacobian {
-                c.jacobian = match v.as_str() {
-                    "full" => JacobianUpdate::Full,
-                    "broyden" => JacobianUpdate::Broyden,
-                    _ => {
-                        return Err(self.err(
-                            "newton.jacobian",
-                            format!("expected \"full\" | \"broyden\", found \"{v}\""),
-                        ))
-                    }
-                };
-            }
+            c.jacobian = choice(
+                self,
+                "newton.jacobian",
+                &t.jacobian,
+                &[
+                    ("full", JacobianUpdate::Full),
+                    ("broyden", JacobianUpdate::Broyden),
+                ],
+                c.jacobian,
+            )?;
             if let Some(v) = t.stability_jacobian {
                 c.stability_jacobian = match v.as_str() {
                     "central" => StabilityJacobian::Central,
@@ -317,6 +313,30 @@ impl Ctx<'_> {
             }
         }
         Ok(c)
+    }
+}
+
+/// A string key that names one of `options`; `default` when absent.
+fn choice<T: Copy>(
+    cx: &Ctx,
+    key: &str,
+    v: &Option<String>,
+    options: &[(&str, T)],
+    default: T,
+) -> Result<T, CaseError> {
+    match v {
+        None => Ok(default),
+        Some(s) => options
+            .iter()
+            .find(|(n, _)| n == s)
+            .map(|(_, t)| *t)
+            .ok_or_else(|| {
+                let names: Vec<String> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
+                cx.err(
+                    key,
+                    format!("expected {}, found \"{s}\"", names.join(" | ")),
+                )
+            }),
     }
 }
 

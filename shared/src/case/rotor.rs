@@ -1,6 +1,8 @@
 //! `kind = "rotor"`: TOML → [`Rotor::try_new`]; `defaults = "paper-baseline"` fills missing sections.
 
-use super::{Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml, MAX_WAKE_HARMONICS};
+use super::{
+    choice, Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml, MAX_WAKE_HARMONICS,
+};
 use crate::models::rotor::{
     Aerodynamics, BladeModel, Inflow, Kinematics, MeanInflow, Rotor, RotorParams, Stations,
     TrimForm,
@@ -64,29 +66,6 @@ struct BladeToml {
 #[serde(deny_unknown_fields)]
 struct TrimToml {
     form: Option<String>,
-}
-
-fn choice<T: Copy>(
-    cx: &Ctx,
-    key: &str,
-    v: &Option<String>,
-    options: &[(&str, T)],
-    default: T,
-) -> Result<T, CaseError> {
-    match v {
-        None => Ok(default),
-        Some(s) => options
-            .iter()
-            .find(|(n, _)| n == s)
-            .map(|(_, t)| *t)
-            .ok_or_else(|| {
-                let names: Vec<String> = options.iter().map(|(n, _)| format!("\"{n}\"")).collect();
-                cx.err(
-                    key,
-                    format!("expected {}, found \"{s}\"", names.join(" | ")),
-                )
-            }),
-    }
 }
 
 fn whole(

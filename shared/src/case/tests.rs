@@ -122,6 +122,17 @@ fn out_of_range_values_are_refused() {
         "{GOOD}\n[newton]\nstability_jacobian = \"backward\"\n"
     ));
     assert!(s.contains("`newton.stability_jacobian`"), "{s}");
+    let s = err(&format!("{GOOD}\n[newton]\njacobian = \"secant\"\n"));
+    assert!(
+        s.contains("`newton.jacobian`")
+            && s.contains("expected \"full\" | \"broyden\", found \"secant\""),
+        "{s}"
+    );
+    let s = err(&format!("{GOOD}\n[newton]\ncentral_perturbation = 0.5\n"));
+    assert!(
+        s.contains("`newton.central_perturbation`") && s.contains("< 0.1"),
+        "{s}"
+    );
 }
 
 #[test]

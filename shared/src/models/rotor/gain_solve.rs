@@ -89,17 +89,58 @@ impl GainStructure {
     }
 }
 
+/// An LU factorization of L(X) with its row permutation, in preallocated storage.
+struct Factored {
+    lu: Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+}
+
+impl Factored {
+    fn new(n: usize) -> Factored {
+        Factored {
+            lu: Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+        }
+    }
+
+    /// Fills L = Γ ∘ F for the block factors `f` and factors it in place.
+    fn factor(&mut self, st: &GainStructure, f: &[f64], stack: &mut MemBuffer) {
+        st.fill(f, self.lu.as_mut());
+        factor::lu_in_place(
+            self.lu.as_mut(),
+            &mut self.perm,
+            &mut self.perm_inv,
+            Par::Seq,
+            MemStack::new(stack),
+            Default::default(),
+        );
+    }
+
+    /// rhs ← L⁻¹ rhs.
+    fn solve(&self, rhs: MatMut<'_, f64>, stack: &mut MemBuffer) {
+        let n = self.perm.len();
+        let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
+        solve::solve_in_place(
+            self.lu.as_ref(),
+            self.lu.as_ref(),
+            perm,
+            rhs,
+            Par::Seq,
+            MemStack::new(stack),
+        );
+    }
+}
+
 /// Most fixed-point iterations before a column is factored on its own.
 const MAX_ITERATIONS: usize = 16;
 
 /// Scratch of the gain solve for blocks of one width.
 pub struct GainSolver {
-    lu: Mat<f64>,
-    own: Mat<f64>,
-    perm: Vec<usize>,
-    perm_inv: Vec<usize>,
-    own_perm: Vec<usize>,
-    own_perm_inv: Vec<usize>,
+    /// L(X_0) of the block's reference column, and a column's own L(X_j).
+    reference: Factored,
+    own: Factored,
     stack: MemBuffer,
     y0: Mat<f64>,
     d: Mat<f64>,
@@ -112,8 +153,7 @@ pub struct GainSolver {
     done: Vec<bool>,
     last_change: Vec<f64>,
     x_ref: f64,
-    /// Fixed-point iterations and own factorizations so far (for the benchmarks).
-    pub iterations: u64,
+    /// Columns factored on their own so far.
     pub own_factorizations: u64,
 }
 
@@ -125,12 +165,8 @@ impl GainSolver {
             solve::solve_in_place_scratch::<usize, f64>(n, width, Par::Seq),
         );
         GainSolver {
-            lu: Mat::zeros(n, n),
-            own: Mat::zeros(n, n),
-            perm: vec![0; n],
-            perm_inv: vec![0; n],
-            own_perm: vec![0; n],
-            own_perm_inv: vec![0; n],
+            reference: Factored::new(n),
+            own: Factored::new(n),
             stack: MemBuffer::new(req),
             y0: Mat::zeros(n, width),
             d: Mat::zeros(n, width),
@@ -142,7 +178,6 @@ impl GainSolver {
             done: vec![false; width],
             last_change: vec![0.0; width],
             x_ref: f64::NAN,
-            iterations: 0,
             own_factorizations: 0,
         }
     }
@@ -167,15 +202,7 @@ impl GainSolver {
         }
         self.x_ref = x_ref;
         st.factors(x_ref, &mut self.pw, &mut self.f_ref);
-        st.fill(&self.f_ref, self.lu.as_mut());
-        factor::lu_in_place(
-            self.lu.as_mut(),
-            &mut self.perm,
-            &mut self.perm_inv,
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-            Default::default(),
-        );
+        self.reference.factor(st, &self.f_ref, &mut self.stack);
     }
 
     /// As [`GainSolver::solve`] against the reference last factored.
@@ -193,17 +220,9 @@ impl GainSolver {
             return;
         }
         let x_ref = self.x_ref;
-        let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
         // y₀ = L(X_0)⁻¹ a for every column, in the block's shape.
         self.y0.copy_from(a);
-        solve::solve_in_place(
-            self.lu.as_ref(),
-            self.lu.as_ref(),
-            perm,
-            self.y0.as_mut(),
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-        );
+        self.reference.solve(self.y0.as_mut(), &mut self.stack);
         y.copy_from(&self.y0);
         for (j, x) in xs.iter().enumerate().take(w) {
             self.done[j] = x.to_bits() == x_ref.to_bits();
@@ -264,16 +283,7 @@ impl GainSolver {
                     }
                 }
             }
-            self.iterations += 1;
-            let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
-            solve::solve_in_place(
-                self.lu.as_ref(),
-                self.lu.as_ref(),
-                perm,
-                self.d.as_mut(),
-                Par::Seq,
-                MemStack::new(&mut self.stack),
-            );
+            self.reference.solve(self.d.as_mut(), &mut self.stack);
             for j in 0..w {
                 if self.done[j] {
                     continue;
@@ -321,25 +331,10 @@ impl GainSolver {
     ) {
         self.own_factorizations += 1;
         st.factors(x, &mut self.pw, &mut self.f_col);
-        st.fill(&self.f_col, self.own.as_mut());
-        let (_, p) = factor::lu_in_place(
-            self.own.as_mut(),
-            &mut self.own_perm,
-            &mut self.own_perm_inv,
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-            Default::default(),
-        );
+        self.own.factor(st, &self.f_col, &mut self.stack);
         let mut col = y.as_mut().subcols_mut(j, 1);
         col.copy_from(a.subcols(j, 1));
-        solve::solve_in_place(
-            self.own.as_ref(),
-            self.own.as_ref(),
-            p,
-            col,
-            Par::Seq,
-            MemStack::new(&mut self.stack),
-        );
+        self.own.solve(col, &mut self.stack);
     }
 }
 

@@ -488,36 +488,36 @@ impl Rotor {
         l
     }
 
-    /// Fills the inflow basis S(ψ): λ_i at (blade q, station k) = S[(qE + k), :] · wake.
-    fn basis(&self, t: f64, s: &mut Mat<f64>, trig: &mut [(f64, f64)]) {
-        let (q, e) = (self.p.blades, self.p.elements);
-        for b in 0..q {
-            let psi = t + 2.0 * PI * b as f64 / q as f64;
+    /// Fills the inflow basis S(ψ) from this call's blade azimuths: λ_i at (blade q,
+    /// station k) = S[(qE + k), :] · wake.
+    fn basis(&self, s: &mut Mat<f64>, trig: &mut [(f64, f64)], azimuth: &[(f64, f64, f64)]) {
+        let e = self.p.elements;
+        for (b, &(psi, sp, cp)) in azimuth.iter().enumerate() {
+            if let Some(ph) = &self.ph {
+                // cos mψ, sin mψ depend on the blade and m only.
+                for (m, t) in trig.iter_mut().enumerate() {
+                    *t = (m as f64 * psi).sin_cos();
+                }
+                for k in 0..e {
+                    for (c, st) in ph.states.iter().enumerate() {
+                        let (sn, cs) = trig[st.m];
+                        let f = if st.sine { sn } else { cs };
+                        s[(b * e + k, c)] = self.phi[(k, c)] * f;
+                    }
+                }
+                continue;
+            }
             for k in 0..e {
                 let row = b * e + k;
                 match self.p.inflow {
-                    Inflow::PetersHe => {
-                        let ph = self.ph.as_ref().expect("Peters-He states");
-                        // cos mψ, sin mψ depend on the blade and m only.
-                        if k == 0 {
-                            for (m, t) in trig.iter_mut().enumerate() {
-                                *t = (m as f64 * psi).sin_cos();
-                            }
-                        }
-                        for (c, st) in ph.states.iter().enumerate() {
-                            let (sn, cs) = trig[st.m];
-                            let f = if st.sine { sn } else { cs };
-                            s[(row, c)] = self.phi[(k, c)] * f;
-                        }
-                    }
                     Inflow::PittPeters => {
                         let rr = self.r[k];
                         s[(row, 0)] = 1.0;
-                        s[(row, 1)] = rr * psi.sin();
-                        s[(row, 2)] = rr * psi.cos();
+                        s[(row, 1)] = rr * sp;
+                        s[(row, 2)] = rr * cp;
                     }
                     Inflow::DynamicUniform => s[(row, 0)] = 1.0,
-                    Inflow::Frozen => {}
+                    Inflow::PetersHe | Inflow::Frozen => {}
                 }
             }
         }
@@ -712,10 +712,16 @@ impl PeriodicSystem for Rotor {
             p.kinematics == Kinematics::SmallAngle || p.aerodynamics == Aerodynamics::Classical;
         let (ga, a) = (p.lock_number, p.lift_slope);
         let sq = p.solidity / qf;
+        // Blade azimuths and their sines and cosines: the same for every column.
+        for (b, az) in ws.azimuth.iter_mut().enumerate() {
+            let psi = t + 2.0 * PI * b as f64 / qf;
+            let (sp, cp) = psi.sin_cos();
+            *az = (psi, sp, cp);
+        }
         // Induced inflow at every station of every blade, all columns: λ_i = S(ψ) X_w.
         if self.nw > 0 {
             if ws.s_t.to_bits() != t.to_bits() {
-                self.basis(t, &mut ws.s, &mut ws.trig);
+                self.basis(&mut ws.s, &mut ws.trig, &ws.azimuth);
                 ws.s_t = t;
             }
             matmul(
@@ -726,12 +732,6 @@ impl PeriodicSystem for Rotor {
                 1.0,
                 Par::Seq,
             );
-        }
-        // Blade azimuths and their sines and cosines: the same for every column.
-        for (b, az) in ws.azimuth.iter_mut().enumerate() {
-            let psi = t + 2.0 * PI * b as f64 / qf;
-            let (sp, cp) = psi.sin_cos();
-            *az = (psi, sp, cp);
         }
         for j in 0..width {
             // Column j of the block as slices (faer columns are contiguous).
