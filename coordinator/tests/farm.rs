@@ -244,7 +244,7 @@ fn a_killed_worker_loses_no_work() {
     ]);
     let workers = wait_children(&child, 2);
     assert_eq!(workers.len(), 2, "workers did not start");
-    std::thread::sleep(Duration::from_millis(700));
+    std::thread::sleep(Duration::from_millis(300));
     let t = Instant::now();
     signal(workers[0], "-KILL");
     let cpid = child.id();
