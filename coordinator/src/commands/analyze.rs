@@ -194,19 +194,14 @@ impl Run<'_> {
         };
         let (rep, failure) = match outcome {
             Ok(an) => (build(&an.trim, Some(&an)), None),
-            Err(AnalysisError::Shooting(e @ ShootingError::NotConverged { .. })) => {
-                let code = crate::exit::shooting_code(&e);
-                let ShootingError::NotConverged { reason, solution } = e else {
-                    unreachable!("matched above")
-                };
-                (
-                    build(&solution, None),
-                    Some(Failure {
-                        code,
-                        message: format!("Newton iteration did not converge: {reason}"),
-                    }),
-                )
-            }
+            // The report of the last iterate is printed, then the run fails.
+            Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => (
+                build(&solution, None),
+                Some(Failure {
+                    code: crate::exit::NOT_CONVERGED,
+                    message: format!("Newton iteration did not converge: {reason}"),
+                }),
+            ),
             Err(e) => {
                 let message = match &e {
                     AnalysisError::Shooting(ShootingError::Farm(FarmError::NonFinite(c))) => {

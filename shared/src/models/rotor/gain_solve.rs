@@ -344,22 +344,36 @@ mod tests {
     use crate::models::rotor::wake::PetersHe;
     use faer::linalg::solvers::Solve;
 
+    /// The entries of Eq. (6.4) written out state pair by state pair:
+    /// L = Γ X^|m−r| + σ Γ X^(m+r), σ = ±(−1)^min(r,m) (+ cosine, − sine), and Γ X^m in the
+    /// cosine row r = 0.
+    fn entry(ph: &PetersHe, i: usize, l: usize, x: f64) -> f64 {
+        use crate::models::rotor::wake::gamma;
+        let (a, b) = (ph.states[i], ph.states[l]);
+        let (r, m) = (a.m, b.m);
+        let g = gamma(a.m, a.n, b.m, b.n);
+        let s = if r.min(m) % 2 == 0 { 1.0 } else { -1.0 };
+        let pw = |k: usize| x.powi(k as i32);
+        if a.sine {
+            g * pw(m.abs_diff(r)) - s * g * pw(m + r)
+        } else if r == 0 {
+            g * pw(m)
+        } else {
+            g * pw(m.abs_diff(r)) + s * g * pw(m + r)
+        }
+    }
+
     #[test]
     fn the_block_form_is_the_gain_matrix() {
         for mh in [0, 1, 2, 5, 19] {
             let ph = PetersHe::new(mh);
-            let (nc, ns) = (ph.cos_count, ph.len() - ph.cos_count);
+            let nc = ph.cos_count;
             for x in [0.0, 0.3, 0.97] {
-                let mut lc = Mat::zeros(nc, nc);
-                let mut ls = Mat::zeros(ns, ns);
-                ph.gains(x, &mut lc, &mut ls);
-                // The same entries up to the rounding of g·(X^a ± X^b) against
-                // g·X^a ± g·X^b.
-                for (st, direct) in [(&ph.gain_c, &lc), (&ph.gain_s, &ls)] {
+                for (st, first) in [(&ph.gain_c, 0), (&ph.gain_s, nc)] {
                     let block = st.matrix(x);
-                    for i in 0..direct.nrows() {
-                        for j in 0..direct.ncols() {
-                            let (u, v) = (block[(i, j)], direct[(i, j)]);
+                    for i in 0..st.len() {
+                        for j in 0..st.len() {
+                            let (u, v) = (block[(i, j)], entry(&ph, first + i, first + j, x));
                             // |Γ|(X^a + X^b) ≤ 2|Γ| bounds the terms that round.
                             assert!(
                                 (u - v).abs() <= 8.0 * f64::EPSILON * st.gamma[(i, j)].abs(),

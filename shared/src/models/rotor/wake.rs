@@ -96,11 +96,6 @@ pub struct PetersHe {
     pub cos_count: usize,
     /// Apparent mass Kₙᵐ of every state, in state order.
     pub apparent_mass: Vec<f64>,
-    /// L(X) entries, column-major per block: (power k1, power k2, Γ, ±Γ) so that
-    /// L = Γ X^k1 + (±Γ) X^k2 (6.4). Precomputed: the gains are rebuilt for every column
-    /// at every right-hand side.
-    terms_c: Vec<(u16, u16, f64, f64)>,
-    terms_s: Vec<(u16, u16, f64, f64)>,
     /// Lᶜ and Lˢ in block form, Γ ∘ F(X), for the block gain solve.
     pub gain_c: GainStructure,
     pub gain_s: GainStructure,
@@ -164,30 +159,6 @@ impl PetersHe {
                 n += 2;
             }
         }
-        // Column-major (b outer, a inner) to match faer's storage.
-        let mut terms_c = Vec::with_capacity(cos.len() * cos.len());
-        for cb in &cos {
-            for ra in &cos {
-                let (r, m) = (ra.m, cb.m);
-                let g = gamma(ra.m, ra.n, cb.m, cb.n);
-                let t = if r == 0 {
-                    (m as u16, 0, g, 0.0)
-                } else {
-                    let s = if r.min(m) % 2 == 0 { 1.0 } else { -1.0 };
-                    (m.abs_diff(r) as u16, (m + r) as u16, g, s * g)
-                };
-                terms_c.push(t);
-            }
-        }
-        let mut terms_s = Vec::with_capacity(sin.len() * sin.len());
-        for cb in &sin {
-            for ra in &sin {
-                let (r, m) = (ra.m, cb.m);
-                let g = gamma(ra.m, ra.n, cb.m, cb.n);
-                let s = if r.min(m) % 2 == 0 { 1.0 } else { -1.0 };
-                terms_s.push((m.abs_diff(r) as u16, (m + r) as u16, g, -s * g));
-            }
-        }
         let cos_count = cos.len();
         let gain_c = gain_structure(&cos, false);
         let gain_s = gain_structure(&sin, true);
@@ -199,8 +170,6 @@ impl PetersHe {
             states,
             cos_count,
             apparent_mass,
-            terms_c,
-            terms_s,
             gain_c,
             gain_s,
         }
@@ -214,29 +183,10 @@ impl PetersHe {
         self.states.is_empty()
     }
 
-    /// Lᶜ(X) and Lˢ(X) of (6.4) into the given matrices.
+    /// Lᶜ(X) and Lˢ(X) of (6.4) into the given matrices (from the block form Γ ∘ F(X)).
     pub fn gains(&self, x: f64, lc: &mut Mat<f64>, ls: &mut Mat<f64>) {
-        // X^k for k ≤ 2 Mh, once, instead of a power per entry.
-        let mut pw = vec![1.0; 2 * self.harmonics + 2];
-        for k in 1..pw.len() {
-            pw[k] = pw[k - 1] * x;
-        }
-        let fill = |l: &mut Mat<f64>, terms: &[(u16, u16, f64, f64)]| {
-            let n = l.nrows();
-            for j in 0..n {
-                let col = l
-                    .as_mut()
-                    .col_mut(j)
-                    .try_as_col_major_mut()
-                    .expect("faer columns are contiguous")
-                    .as_slice_mut();
-                for (o, &(k1, k2, g1, g2)) in col.iter_mut().zip(&terms[j * n..(j + 1) * n]) {
-                    *o = g1 * pw[k1 as usize] + g2 * pw[k2 as usize];
-                }
-            }
-        };
-        fill(lc, &self.terms_c);
-        fill(ls, &self.terms_s);
+        lc.copy_from(self.gain_c.matrix(x));
+        ls.copy_from(self.gain_s.matrix(x));
     }
 }
 
