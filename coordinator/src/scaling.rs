@@ -27,6 +27,8 @@ pub struct Timed {
     pub ipc_s: f64,
     pub iterations: usize,
     pub integrations: usize,
+    /// Column right-hand-side evaluations (one column, one stage).
+    pub rhs_evaluations: usize,
     pub jacobian_condition: f64,
     /// Eigenvalue condition and eigenpair residual of the least-damped mode.
     pub mode_condition: f64,
@@ -81,6 +83,7 @@ fn timed_generic<S: PeriodicSystem>(
         ipc_s: stats.publish_s + stats.gather_s,
         iterations: an.trim.history.len(),
         integrations: an.trim.integrations,
+        rhs_evaluations: an.trim.rhs_evaluations,
         jacobian_condition: an.jacobian_condition,
         mode_condition: least.map_or(f64::NAN, |m| m.condition),
         mode_residual: least.map_or(f64::NAN, |m| m.residual),

@@ -79,23 +79,30 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
         report::cores()
     );
     outln!(
-        "{:>6} {:>4} {:>4} {:>14} {:>14}",
+        "{:>6} {:>4} {:>4} {:>14} {:>14} {:>16}",
         "M",
         "E",
         "Mh",
         "sequential s",
-        "parallel s"
+        "parallel s",
+        "µs/column-rhs"
     );
     for (m, e, h, s, p) in &rows {
+        let (cost, approx) = column_rhs_us(s.as_ref(), p);
         outln!(
-            "{:>6} {:>4} {:>4} {:>14} {:>14.4}",
+            "{:>6} {:>4} {:>4} {:>14} {:>14.4} {:>15.3}{}",
             m,
             e,
             h,
             s.as_ref()
                 .map_or("-".into(), |t| format!("{:.4}", t.wall_s)),
-            p.wall_s
+            p.wall_s,
+            cost,
+            if approx { "≈" } else { " " }
         );
+    }
+    if rows.iter().any(|r| r.3.is_none()) {
+        outln!("   ≈: from the parallel run, integration wall time × workers (no sequential run)");
     }
     // A power law fitted over less than a factor 1.5 in M is noise, not a growth rate.
     let wide = |pts: &[(f64, f64)]| {
@@ -126,20 +133,48 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
             "; not fitted: the orders span less than a factor 1.5"
         }
     );
+    // Growth of the column-rhs cost in the wake harmonics at fixed E (Mh = 0 has no wake
+    // term to grow, so it is left out of the fit).
+    let mut harmonic_exponents = Vec::new();
+    for &e in &a.elements {
+        let pts: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.1 == e && r.2 > 0)
+            .map(|r| (r.2 as f64, column_rhs_us(r.3.as_ref(), &r.4).0))
+            .collect();
+        if let Some(b) = exponent(&pts) {
+            // The slope between the two largest Mh: the asymptotic rate, free of the
+            // blade part that flattens the fit at small Mh.
+            let mut p = pts.clone();
+            p.sort_by(|x, y| x.0.total_cmp(&y.0));
+            let (x0, y0) = p[p.len() - 2];
+            let (x1, y1) = p[p.len() - 1];
+            let last = (y1 / y0).ln() / (x1 / x0).ln();
+            outln!(
+                "column-rhs cost ∝ Mh^b at E = {e}: b = {b:.2} over Mh = {}..{}, {last:.2} between the last two",
+                x0.min(p[0].0),
+                x1
+            );
+            harmonic_exponents
+                .push(serde_json::json!({"elements": e, "exponent": b, "last_exponent": last}));
+        }
+    }
     if let Some(path) = &a.json {
         let pts: Vec<serde_json::Value> = rows
             .iter()
             .map(|(m, e, h, s, p)| {
                 serde_json::json!({"order": m, "elements": e, "wake_harmonics": h,
                     "sequential_s": s.as_ref().map(|t| t.wall_s), "parallel_s": p.wall_s,
-                    "iterations": p.iterations})
+                    "iterations": p.iterations,
+                    "column_rhs_us": column_rhs_us(s.as_ref(), p).0})
             })
             .collect();
         write_json(
             path,
             &serde_json::json!({"blades": a.blades, "workers": workers, "cores": report::cores(),
                 "steps_per_rev": a.steps_per_rev, "points": pts,
-                "exponent": {"sequential": es, "parallel": ep}}),
+                "exponent": {"sequential": es, "parallel": ep},
+                "harmonic_exponent": harmonic_exponents}),
         )?;
     }
     if let Some(path) = &a.plot {
@@ -152,4 +187,16 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
         output::write(path, svg.as_bytes()).map_err(Failure::io)?;
     }
     Ok(())
+}
+
+/// Microseconds per column right-hand side: integration time over column-rhs evaluations,
+/// from the sequential run when there is one (then exact), else from the parallel run's
+/// integration wall time times its workers (flagged approximate: it includes IPC waits).
+fn column_rhs_us(seq: Option<&scaling::Timed>, par: &scaling::Timed) -> (f64, bool) {
+    let per =
+        |t: &scaling::Timed, w: f64| 1e6 * t.integrate_s * w / t.rhs_evaluations.max(1) as f64;
+    match seq {
+        Some(t) => (per(t, 1.0), false),
+        None => (per(par, par.workers.max(1) as f64), true),
+    }
 }

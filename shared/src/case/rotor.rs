@@ -3,11 +3,14 @@
 use super::{
     choice, Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml, MAX_WAKE_HARMONICS,
 };
+use crate::models::rotor::elastic::MAX_MODES as MAX_ELASTIC_MODES;
 use crate::models::rotor::{
     Aerodynamics, BladeModel, Inflow, Kinematics, MeanInflow, Rotor, RotorParams, Stations,
     TrimForm,
 };
 use serde::Deserialize;
+
+const MAX_MODES: i64 = MAX_ELASTIC_MODES as i64;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -21,6 +24,7 @@ struct RotorCaseToml {
     rotor: Option<RotorToml>,
     flight: Option<FlightToml>,
     blade: Option<BladeToml>,
+    elastic: Option<ElasticToml>,
     trim: Option<TrimToml>,
     integration: Option<IntegrationToml>,
     newton: Option<NewtonToml>,
@@ -60,6 +64,21 @@ struct BladeToml {
     lift_slope: Option<f64>,
     profile_drag: Option<f64>,
     twist: Option<f64>,
+}
+
+/// `[elastic]`: the elastic blade (with `rotor.blade_model = "elastic"` only).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ElasticToml {
+    flap_modes: Option<i64>,
+    lag_modes: Option<i64>,
+    torsion_modes: Option<i64>,
+    flap_stiffness: Option<f64>,
+    lag_stiffness: Option<f64>,
+    torsion_stiffness: Option<f64>,
+    mass_radius_of_gyration: Option<f64>,
+    structural_coupling: Option<f64>,
+    precone: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -146,6 +165,7 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         &[
             ("flap", BladeModel::Flap),
             ("flap-lag", BladeModel::FlapLag),
+            ("elastic", BladeModel::Elastic),
         ],
         p.blade_model,
     )?;
@@ -208,6 +228,14 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         p.frozen_inflow = Some(v);
     }
     let classical = p.aerodynamics == Aerodynamics::Classical;
+    let elastic = p.blade_model == BladeModel::Elastic;
+    if elastic && r.kinematics.is_some() {
+        return Err(cx.err(
+            "rotor.kinematics",
+            "does not apply to blade_model = \"elastic\" (the elastic blade's kinematics are \
+             its own second-order ones)",
+        ));
+    }
     p.kinematics = choice(
         cx,
         "rotor.kinematics",
@@ -230,6 +258,63 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         set(&mut p.advance_ratio, f.advance_ratio);
         set(&mut p.weight_coefficient, f.weight_coefficient);
         set(&mut p.flat_plate_area, f.flat_plate_area);
+    }
+    if let Some(b) = &t.blade {
+        for (key, v) in [
+            ("blade.flap_frequency", b.flap_frequency),
+            ("blade.lag_frequency", b.lag_frequency),
+        ] {
+            if elastic && v.is_some() {
+                return Err(cx.err(
+                    key,
+                    "does not apply to blade_model = \"elastic\": its frequencies follow from \
+                     the [elastic] stiffnesses (`floquet info` prints them)",
+                ));
+            }
+        }
+    }
+    match t.elastic {
+        Some(_) if !elastic => {
+            return Err(cx.err(
+                "elastic",
+                "the [elastic] section needs rotor.blade_model = \"elastic\"",
+            ))
+        }
+        Some(el) => {
+            let d = &mut p.elastic;
+            d.flap_modes = whole(
+                cx,
+                "elastic.flap_modes",
+                el.flap_modes,
+                1,
+                MAX_MODES,
+                d.flap_modes,
+            )?;
+            d.lag_modes = whole(
+                cx,
+                "elastic.lag_modes",
+                el.lag_modes,
+                0,
+                MAX_MODES,
+                d.lag_modes,
+            )?;
+            d.torsion_modes = whole(
+                cx,
+                "elastic.torsion_modes",
+                el.torsion_modes,
+                0,
+                MAX_MODES,
+                d.torsion_modes,
+            )?;
+            let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+            set(&mut d.flap_stiffness, el.flap_stiffness);
+            set(&mut d.lag_stiffness, el.lag_stiffness);
+            set(&mut d.torsion_stiffness, el.torsion_stiffness);
+            set(&mut d.mass_radius_of_gyration, el.mass_radius_of_gyration);
+            set(&mut d.structural_coupling, el.structural_coupling);
+            set(&mut d.precone, el.precone);
+        }
+        None => {}
     }
     if let Some(b) = t.blade {
         let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);

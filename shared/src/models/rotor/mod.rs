@@ -9,14 +9,18 @@
 // The paper's lift slope is 6.28 per rad, a measured value, not 2π.
 #![allow(clippy::approx_constant)]
 
+mod aero;
 pub mod airfoil;
+pub mod elastic;
 pub mod gain_solve;
+mod rigid;
 pub mod wake;
 
 use crate::models::{check, ParamError};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
 use airfoil::Airfoil;
+use elastic::{ElasticBlade, ElasticParams};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use gain_solve::GainSolver;
@@ -25,8 +29,12 @@ use wake::PetersHe;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum BladeModel {
+    /// Rigid flapping blade with a root spring.
     Flap,
+    /// Rigid flap-lag blade with root springs.
     FlapLag,
+    /// Elastic flap-lag-torsion hingeless blade (`elastic`, [`ElasticParams`]).
+    Elastic,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -101,6 +109,8 @@ pub struct RotorParams {
     /// Linear twist θtw (rad), about r = 0.75.
     pub twist: f64,
     pub trim_form: TrimForm,
+    /// The elastic blade (read with `blade_model = Elastic` only).
+    pub elastic: ElasticParams,
     /// How the Peters-He gain systems are solved (not a case key: the two agree to
     /// round-off; `PerColumn` is the reference the tests compare with).
     pub wake_solve: WakeSolve,
@@ -141,6 +151,7 @@ impl Default for RotorParams {
             profile_drag: 0.0079,
             twist: 0.0,
             trim_form: TrimForm::Exact,
+            elastic: ElasticParams::default(),
             wake_solve: WakeSolve::Block,
         }
     }
@@ -185,6 +196,27 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
+/// What the blade loop hands one blade: its azimuth, the column's controls and free-stream
+/// inflow, the induced inflow at its stations, and its slices of the column.
+struct BladeIn<'a> {
+    /// (sin ψ_q, cos ψ_q).
+    pub azimuth: (f64, f64),
+    /// (θ0, θ1c, θ1s).
+    pub pitch: (f64, f64, f64),
+    pub lambda_f: f64,
+    /// λ_i at each station (undeformed position, §6.1).
+    pub inflow: &'a [f64],
+    pub x: &'a [f64],
+}
+
+/// What one blade returns: its rates, the disk-normal element forces w_k F_Z that force
+/// the wake, and its contribution to the five rotor loads.
+struct BladeOut<'a> {
+    pub dx: &'a mut [f64],
+    pub fz: &'a mut [f64],
+    pub loads: &'a mut [f64; 5],
+}
+
 /// The rotor as a [`PeriodicSystem`].
 #[derive(Clone, Debug)]
 pub struct Rotor {
@@ -200,9 +232,12 @@ pub struct Rotor {
     eps_s: f64,
     k_beta: f64,
     k_zeta: f64,
-    /// States per blade and its parts.
+    /// States per blade and its parts: structural (`dofs`) then 5 ONERA per element.
     nb: usize,
+    dofs: usize,
     lag: bool,
+    small_angle: bool,
+    elastic: Option<ElasticBlade>,
     onera: bool,
     nw: usize,
     ph: Option<PetersHe>,
@@ -266,7 +301,14 @@ impl RotorParams {
         if let Some(v) = p.frozen_inflow {
             check::within("rotor.frozen_inflow", v, -1.0, false, 1.0, "λ_i")?;
         }
-        if p.aerodynamics == Aerodynamics::Classical && p.kinematics == Kinematics::Exact {
+        let elastic = p.blade_model == BladeModel::Elastic;
+        if elastic {
+            p.elastic.validate()?;
+        }
+        if !elastic
+            && p.aerodynamics == Aerodynamics::Classical
+            && p.kinematics == Kinematics::Exact
+        {
             return Err(check::err(
                 "rotor.kinematics",
                 "classical aerodynamics implies \"small-angle\" kinematics",
@@ -346,6 +388,10 @@ impl RotorParams {
             "c_d0",
         )?;
         check::within("blade.twist", p.twist, -1.0, false, 1.0, "twist (rad)")?;
+        if elastic {
+            // The elastic blade's frequencies follow from its stiffnesses.
+            return Ok(());
+        }
         // Root springs must not be negative: P_β² ≥ 1 + ε_S, ω_ζ² ≥ ε_S.
         let eps_s = 1.5 * p.hinge_offset / (1.0 - p.hinge_offset);
         if p.flap_frequency.powi(2) < 1.0 + eps_s {
@@ -408,7 +454,17 @@ impl Rotor {
         let eps_s = 1.5 * e / (1.0 - e);
         let lag = p.blade_model == BladeModel::FlapLag;
         let onera = p.aerodynamics == Aerodynamics::Onera;
-        let nb = if lag { 4 } else { 2 } + if onera { 5 * p.elements } else { 0 };
+        let elastic = (p.blade_model == BladeModel::Elastic).then(|| {
+            let el = &p.elastic;
+            let most = el.flap_modes.max(el.lag_modes).max(el.torsion_modes);
+            ElasticBlade::new(el, e, &r, elastic::quadrature_points(most))
+        });
+        let dofs = match &elastic {
+            Some(el) => 2 * el.coordinates(),
+            None if lag => 4,
+            None => 2,
+        };
+        let nb = dofs + if onera { 5 * p.elements } else { 0 };
         let ph = (p.inflow == Inflow::PetersHe).then(|| PetersHe::new(p.wake_harmonics));
         let nw = match p.inflow {
             Inflow::PetersHe => ph.as_ref().map_or(0, |x| x.len()),
@@ -438,7 +494,11 @@ impl Rotor {
             r,
             eps_s,
             nb,
+            dofs,
             lag,
+            small_angle: p.kinematics == Kinematics::SmallAngle
+                || p.aerodynamics == Aerodynamics::Classical,
+            elastic,
             onera,
             nw,
             ph,
@@ -708,9 +768,6 @@ impl PeriodicSystem for Rotor {
         let width = x.ncols();
         let wake0 = q * self.nb;
         let mu = p.advance_ratio;
-        let small =
-            p.kinematics == Kinematics::SmallAngle || p.aerodynamics == Aerodynamics::Classical;
-        let (ga, a) = (p.lock_number, p.lift_slope);
         let sq = p.solidity / qf;
         // Blade azimuths and their sines and cosines: the same for every column.
         for (b, az) in ws.azimuth.iter_mut().enumerate() {
@@ -742,158 +799,44 @@ impl PeriodicSystem for Rotor {
                 .try_as_col_major_mut()
                 .expect("contiguous")
                 .as_slice_mut();
-            let (th0, th1c, th1s, alpha_s) = (c[(0, j)], c[(1, j)], c[(2, j)], c[(3, j)]);
-            let lambda_f = mu * alpha_s.tan();
+            let lambda_f = mu * c[(3, j)].tan();
             ws.lambda_f[j] = lambda_f;
-            let lam_frozen = if p.inflow == Inflow::Frozen {
-                self.frozen_lambda(lambda_f)
-            } else {
-                0.0
-            };
+            let lam = ws
+                .lam
+                .as_mut()
+                .col_mut(j)
+                .try_as_col_major_mut()
+                .expect("contiguous")
+                .as_slice_mut();
+            if p.inflow == Inflow::Frozen {
+                lam.fill(self.frozen_lambda(lambda_f));
+            }
+            let fz = ws
+                .fz
+                .as_mut()
+                .col_mut(j)
+                .try_as_col_major_mut()
+                .expect("contiguous")
+                .as_slice_mut();
             let mut loads = [0.0; 5];
             for b in 0..q {
                 let o = b * self.nb;
                 let (_, sp, cp) = ws.azimuth[b];
-                let beta = xj[o];
-                let beta_d = xj[o + 1];
-                let (zeta, zeta_d) = if self.lag {
-                    (xj[o + 2], xj[o + 3])
-                } else {
-                    (0.0, 0.0)
+                let input = BladeIn {
+                    azimuth: (sp, cp),
+                    pitch: (c[(0, j)], c[(1, j)], c[(2, j)]),
+                    lambda_f,
+                    inflow: &lam[b * e..(b + 1) * e],
+                    x: &xj[o..o + self.nb],
                 };
-                let (sb, cb, sz, cz) = if small {
-                    (beta, 1.0, zeta, 1.0)
-                } else {
-                    let ((sb, cb), (sz, cz)) = (beta.sin_cos(), zeta.sin_cos());
-                    (sb, cb, sz, cz)
+                let out = BladeOut {
+                    dx: &mut dxj[o..o + self.nb],
+                    fz: &mut fz[b * e..(b + 1) * e],
+                    loads: &mut loads,
                 };
-                let theta_r = th0 + th1c * cp + th1s * sp;
-                // sin 2θ, cos 2θ at the root pitch (ONERA's attached-flow lift).
-                let (s2r, c2r) = if self.onera {
-                    (2.0 * theta_r).sin_cos()
-                } else {
-                    (0.0, 1.0)
-                };
-                // sin, cos (ψ − ζ) of the blade (exact kinematics), once for its elements.
-                let pz = if small {
-                    (0.0, 0.0)
-                } else {
-                    // sin(ψ − ζ), cos(ψ − ζ) by the difference formulas.
-                    (sp * cz - cp * sz, cp * cz + sp * sz)
-                };
-                // Σ_k w_k f3, Σ w_k f_L, Σ w_k ρ f3, Σ w_k ρ f_L: the blade's generalized
-                // forces and hub loads are linear in them with per-blade coefficients.
-                let (mut s_f3, mut s_fl, mut s_rf3, mut s_rfl) = (0.0, 0.0, 0.0, 0.0);
-                let el0 = o + if self.lag { 4 } else { 2 };
-                for k in 0..e {
-                    let (rho, wk, rk) = (self.rho[k], self.w[k], self.r[k]);
-                    let li = if self.nw > 0 {
-                        ws.lam[(b * e + k, j)]
-                    } else {
-                        lam_frozen
-                    };
-                    let lam = lambda_f + li;
-                    let theta = theta_r + p.twist * (rk - 0.75);
-                    let (ut, up) = if small {
-                        (
-                            rk - rho * zeta_d + mu * (sp - zeta * cp),
-                            lam + rho * beta_d + mu * beta * cp,
-                        )
-                    } else {
-                        let (s_pz, c_pz) = pz;
-                        (
-                            rho * cb * (1.0 - zeta_d) + p.hinge_offset * cz + mu * s_pz,
-                            lam * cb + mu * sb * c_pz + rho * beta_d + p.hinge_offset * sb * sz,
-                        )
-                    };
-                    let (f3, fl) = if p.aerodynamics == Aerodynamics::Classical {
-                        (
-                            0.5 * a * (ut * ut * theta - ut * up),
-                            0.5 * (a * (ut * up * theta - up * up) + p.profile_drag * ut * ut),
-                        )
-                    } else {
-                        let u = (ut * ut + up * up).sqrt();
-                        let alpha = || theta - up.atan2(ut);
-                        let (cl, cd) = match p.aerodynamics {
-                            Aerodynamics::QsLinear => {
-                                let at = if ut != 0.0 {
-                                    theta - (up / ut).atan()
-                                } else {
-                                    theta - up.signum() * PI / 2.0
-                                };
-                                (a * at, p.profile_drag)
-                            }
-                            Aerodynamics::QsLinearPi => (self.air.cl_lin(alpha()), p.profile_drag),
-                            Aerodynamics::QsStatic => {
-                                let alpha = alpha();
-                                (self.air.cl_static(alpha), self.air.cd_static(alpha))
-                            }
-                            Aerodynamics::Onera => {
-                                let so = el0 + 5 * k;
-                                let s = [xj[so], xj[so + 1], xj[so + 2], xj[so + 3], xj[so + 4]];
-                                let mut ds = [0.0; 5];
-                                // sin 2α and cos 2α from θ and the inflow angle φ, whose
-                                // (cos φ, sin φ) = (U_T, U_P)/U: no atan2 or sine in attached
-                                // flow (cos 2α ≥ cos 2αss), the usual path above stall.
-                                let (st, ct) = self.twist_trig[k];
-                                let twice_theta = (s2r * ct + c2r * st, c2r * ct - s2r * st);
-                                let omega = u * self.inv_b_hat;
-                                let r = match self.air.attached_lift(twice_theta, ut, up) {
-                                    Some(cll) => {
-                                        self.air.onera_rates(cll, 0.0, 0.0, omega, &s, &mut ds)
-                                    }
-                                    None => self.air.onera(alpha(), omega, &s, &mut ds),
-                                };
-                                for (i, v) in ds.iter().enumerate() {
-                                    dxj[so + i] = *v;
-                                }
-                                r
-                            }
-                            Aerodynamics::Classical => unreachable!(),
-                        };
-                        (0.5 * u * (cl * ut - cd * up), 0.5 * u * (cl * up + cd * ut))
-                    };
-                    s_f3 += wk * f3;
-                    s_fl += wk * fl;
-                    s_rf3 += wk * rho * f3;
-                    s_rfl += wk * rho * fl;
-                    ws.fz[(b * e + k, j)] = wk * f3 * cb;
-                }
-                let qb = ga / a * s_rf3;
-                let qz = ga / a * cb * s_rfl;
-                // Element forces and positions, rotating frame → hub (spec 7.1), summed over
-                // the elements: with F = (−f_L sζ − f3 sβ cζ, −f_L cζ + f3 sβ sζ, f3 cβ) and
-                // r = (e + ρ cβ cζ, −ρ cβ sζ, ρ sβ) rotated by ψ, every sum is one of the four
-                // above times blade constants (C = cos(ψ − ζ), D = −sin(ψ − ζ)).
-                let (cc, dd) = (sz * sp + cz * cp, sz * cp - cz * sp);
-                let e0 = p.hinge_offset;
-                let fx = -sz * s_fl - sb * cz * s_f3;
-                let fy = -cz * s_fl + sb * sz * s_f3;
-                loads[0] += sq * cb * s_f3;
-                loads[1] += sq * (fx * cp - fy * sp);
-                loads[2] += sq * (fx * sp + fy * cp);
-                let mx =
-                    cb * (e0 * sp * s_f3 - cb * dd * s_rf3) - sb * (-cc * s_rfl + sb * dd * s_rf3);
-                let my =
-                    sb * (-dd * s_rfl - sb * cc * s_rf3) - cb * (e0 * cp * s_f3 + cb * cc * s_rf3);
-                loads[3] -= sq * mx;
-                loads[4] += sq * my;
-                // Blade equations (3.1)-(3.2), solved for β″ and ζ″.
-                dxj[o] = beta_d;
-                let (sbcb, cb2) = if small {
-                    (beta, 1.0)
-                } else {
-                    (sb * cb, cb * cb)
-                };
-                dxj[o + 1] =
-                    qb - sbcb * (1.0 - zeta_d).powi(2) - self.eps_s * sb * cz - self.k_beta * beta;
-                if self.lag {
-                    dxj[o + 2] = zeta_d;
-                    dxj[o + 3] = (qz
-                        - 2.0 * sbcb * beta_d * (1.0 - zeta_d)
-                        - self.eps_s * cb * sz
-                        - self.k_zeta * zeta)
-                        / cb2;
+                match &self.elastic {
+                    Some(el) => self.elastic_blade(el, input, out),
+                    None => self.rigid_blade(input, out),
                 }
             }
             for (i, v) in loads.iter().enumerate() {
@@ -999,8 +942,18 @@ impl PeriodicSystem for Rotor {
     fn state_names(&self) -> Vec<String> {
         let mut v = Vec::with_capacity(self.states());
         for b in 1..=self.p.blades {
-            v.push(format!("blade{b}.beta"));
-            v.push(format!("blade{b}.beta_dot"));
+            if let Some(el) = &self.elastic {
+                let names: Vec<String> = (1..=el.nf)
+                    .map(|i| format!("blade{b}.w{i}"))
+                    .chain((1..=el.nl).map(|i| format!("blade{b}.v{i}")))
+                    .chain((1..=el.nt).map(|i| format!("blade{b}.phi{i}")))
+                    .collect();
+                v.extend(names.iter().cloned());
+                v.extend(names.iter().map(|s| format!("{s}_dot")));
+            } else {
+                v.push(format!("blade{b}.beta"));
+                v.push(format!("blade{b}.beta_dot"));
+            }
             if self.lag {
                 v.push(format!("blade{b}.zeta"));
                 v.push(format!("blade{b}.zeta_dot"));
@@ -1074,7 +1027,7 @@ impl PeriodicSystem for Rotor {
         if self.onera {
             let mut amax: f64 = 0.0;
             for b in 0..self.p.blades {
-                let el0 = b * self.nb + if self.lag { 4 } else { 2 };
+                let el0 = b * self.nb + self.dofs;
                 for z in &v[el0..el0 + 5 * self.p.elements] {
                     amax = amax.max(z.norm());
                 }
@@ -1085,7 +1038,26 @@ impl PeriodicSystem for Rotor {
                 return Some("dynamic stall".into());
             }
         }
-        let dof = if best_i % self.nb == 0 { "flap" } else { "lag" };
+        let local = best_i % self.nb;
+        let dof = match &self.elastic {
+            // The elastic blade: which Galerkin coordinate dominates, numbered past the first.
+            Some(el) => {
+                let (kind, i) = if local < el.nf {
+                    ("flap", local)
+                } else if local < el.nf + el.nl {
+                    ("lag", local - el.nf)
+                } else {
+                    ("torsion", local - el.nf - el.nl)
+                };
+                if i == 0 {
+                    kind.to_string()
+                } else {
+                    format!("{kind} {}", i + 1)
+                }
+            }
+            None if local == 0 => "flap".to_string(),
+            None => "lag".to_string(),
+        };
         let q = self.p.blades as i64;
         // p comes from the eigenvector's blade-to-blade phase (stability::floquet_modes),
         // the same in both theories.
@@ -1107,9 +1079,14 @@ impl PeriodicSystem for Rotor {
     fn frequency_states(&self) -> Vec<usize> {
         let mut v = Vec::new();
         for b in 0..self.p.blades {
-            v.push(b * self.nb);
-            if self.lag {
-                v.push(b * self.nb + 2);
+            match &self.elastic {
+                Some(el) => v.extend((0..el.coordinates()).map(|i| b * self.nb + i)),
+                None => {
+                    v.push(b * self.nb);
+                    if self.lag {
+                        v.push(b * self.nb + 2);
+                    }
+                }
             }
         }
         v

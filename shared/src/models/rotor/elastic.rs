@@ -1,0 +1,675 @@
+//! The elastic flap-lag-torsion hingeless blade (`blade_model = "elastic"`,
+//! `docs/elastic-blade.md`): moderate-deflection beam equations to second order (§3),
+//! reduced by Galerkin's method on the nonrotating uniform-cantilever modes (§2, §4, the
+//! reduced equations E1-E3), with the sectional kinematics, pitch and generalized forces of
+//! §6 and the hub loads of §7. The aerodynamics, inflow and trim are the rotor's.
+//!
+//! Per blade the states are q_w (flap), q_v (lag), q_t (torsion), then their rates, then
+//! the ONERA states of every station (§8).
+
+// The tensor contractions are written with the indices of the equations they implement.
+#![allow(clippy::needless_range_loop)]
+
+use super::{gauss_legendre, BladeIn, BladeOut, Rotor};
+use crate::models::{check, ParamError};
+
+/// Largest number of Galerkin modes of each kind (the quadrature below is sized for it).
+pub const MAX_MODES: usize = 8;
+
+/// The `[elastic]` case section (nondimensional: stiffnesses by mΩ²R⁴, lengths by R).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ElasticParams {
+    pub flap_modes: usize,
+    pub lag_modes: usize,
+    pub torsion_modes: usize,
+    /// EI_flap / (mΩ²R⁴).
+    pub flap_stiffness: f64,
+    /// EI_lag / (mΩ²R⁴).
+    pub lag_stiffness: f64,
+    /// GJ / (mΩ²R⁴).
+    pub torsion_stiffness: f64,
+    /// k_m / R, the section's mass radius of gyration (mass along the chord).
+    pub mass_radius_of_gyration: f64,
+    /// R_s: 0 = principal bending axes do not turn with the pitch, 1 = they turn with it.
+    pub structural_coupling: f64,
+    /// β_p (rad).
+    pub precone: f64,
+}
+
+impl Default for ElasticParams {
+    /// The soft-inplane hingeless blade of the model document's examples (E8).
+    fn default() -> Self {
+        ElasticParams {
+            flap_modes: 2,
+            lag_modes: 2,
+            torsion_modes: 1,
+            flap_stiffness: 0.0145,
+            lag_stiffness: 0.0267,
+            torsion_stiffness: 0.006,
+            mass_radius_of_gyration: 0.025,
+            structural_coupling: 0.0,
+            precone: 0.0,
+        }
+    }
+}
+
+impl ElasticParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        check::count("elastic.flap_modes", self.flap_modes, 1, MAX_MODES)?;
+        check::count("elastic.lag_modes", self.lag_modes, 0, MAX_MODES)?;
+        check::count("elastic.torsion_modes", self.torsion_modes, 0, MAX_MODES)?;
+        check::within(
+            "elastic.flap_stiffness",
+            self.flap_stiffness,
+            0.0,
+            true,
+            100.0,
+            "EI_flap/(mΩ²R⁴)",
+        )?;
+        check::within(
+            "elastic.lag_stiffness",
+            self.lag_stiffness,
+            0.0,
+            true,
+            100.0,
+            "EI_lag/(mΩ²R⁴)",
+        )?;
+        check::within(
+            "elastic.torsion_stiffness",
+            self.torsion_stiffness,
+            0.0,
+            true,
+            100.0,
+            "GJ/(mΩ²R⁴)",
+        )?;
+        check::within(
+            "elastic.mass_radius_of_gyration",
+            self.mass_radius_of_gyration,
+            0.0,
+            true,
+            0.2,
+            "k_m/R",
+        )?;
+        check::within(
+            "elastic.structural_coupling",
+            self.structural_coupling,
+            0.0,
+            false,
+            1.0,
+            "R_s",
+        )?;
+        check::within(
+            "elastic.precone",
+            self.precone,
+            -0.2,
+            false,
+            0.2,
+            "β_p (rad)",
+        )?;
+        Ok(())
+    }
+}
+
+/// One clamped-free beam function φ_i(ξ) = cosh βξ − cos βξ − α(sinh βξ − sin βξ) (§2.1),
+/// evaluated in the cancellation-free form of §2 (cosh βξ − α sinh βξ written with
+/// exponentials and 1 − α formed without subtraction).
+#[derive(Clone, Copy, Debug)]
+pub struct CantileverMode {
+    pub beta: f64,
+    pub alpha: f64,
+    one_minus_alpha: f64,
+}
+
+impl CantileverMode {
+    /// Mode i ≥ 1: the i-th root of cos β cosh β = −1, by Newton on cos β + 1/cosh β.
+    pub fn new(i: usize) -> CantileverMode {
+        assert!(i >= 1);
+        let mut b = if i == 1 {
+            1.875
+        } else {
+            (2.0 * i as f64 - 1.0) * std::f64::consts::PI / 2.0
+        };
+        for _ in 0..50 {
+            let f = b.cos() + 1.0 / b.cosh();
+            let df = -b.sin() - b.tanh() / b.cosh();
+            let db = f / df;
+            b -= db;
+            if db.abs() < 1e-15 * b {
+                break;
+            }
+        }
+        let (sh, s, c) = (b.sinh(), b.sin(), b.cos());
+        let den = sh + s;
+        CantileverMode {
+            beta: b,
+            alpha: (b.cosh() + c) / den,
+            one_minus_alpha: (-(-b).exp() + s - c) / den,
+        }
+    }
+
+    /// (φ, dφ/dξ, d²φ/dξ², ∫₀^ξ φ) at ξ.
+    pub fn eval(&self, xi: f64) -> [f64; 4] {
+        let (b, a) = (self.beta, self.alpha);
+        let bx = b * xi;
+        let (ep, em) = (bx.exp(), (-bx).exp());
+        // cosh − α sinh and sinh − α cosh.
+        let ch = 0.5 * (self.one_minus_alpha * ep + (1.0 + a) * em);
+        let sh = 0.5 * (self.one_minus_alpha * ep - (1.0 + a) * em);
+        let (s, c) = bx.sin_cos();
+        // The antiderivative at 0: sinh 0 − α cosh 0 − sin 0 − α cos 0 = −2α.
+        [
+            ch - c + a * s,
+            b * (sh + s + a * c),
+            b * b * (ch + c - a * s),
+            (sh - s - a * c + 2.0 * a) / b,
+        ]
+    }
+}
+
+/// Mode functions and their x-derivatives (d/dx = ℓ⁻¹ d/dξ) at one radius.
+#[derive(Clone, Debug, Default)]
+struct ModeValues {
+    w: Vec<f64>,
+    wd: Vec<f64>,
+    wdd: Vec<f64>,
+    v: Vec<f64>,
+    vd: Vec<f64>,
+    vdd: Vec<f64>,
+    /// ∫ₓ¹ V_j (the Coriolis-tension kernel Ā_j of §4).
+    v_tail: Vec<f64>,
+    t: Vec<f64>,
+    td: Vec<f64>,
+}
+
+/// What one aerodynamic station needs (§6.1): mode values and the foreshortening and
+/// kinematic-twist integrals I^w_k, I^v_k, J_k from the clamp to x_k.
+#[derive(Clone, Debug)]
+struct Station {
+    x: f64,
+    w: Vec<f64>,
+    wd: Vec<f64>,
+    v: Vec<f64>,
+    vd: Vec<f64>,
+    t: Vec<f64>,
+    /// n_f × n_f, row-major.
+    iw: Vec<f64>,
+    /// n_l × n_l.
+    iv: Vec<f64>,
+    /// J_{k,ji} = ∫ V_j'' W_i', n_l × n_f.
+    j: Vec<f64>,
+}
+
+/// The Galerkin tensors of §4 (computed once from the geometry) and the station tables.
+/// Matrices are row-major; a tensor T_{k,im} is stored at `(k * rows + i) * cols + m`.
+#[derive(Clone, Debug)]
+pub struct ElasticBlade {
+    pub nf: usize,
+    pub nl: usize,
+    pub nt: usize,
+    /// Clamp radius e and beam length ℓ = 1 − e.
+    pub clamp: f64,
+    pub length: f64,
+    params: ElasticParams,
+    pub(super) cos_precone: f64,
+    pub(super) sin_precone: f64,
+    pub ktw: Vec<f64>,
+    pub ktv: Vec<f64>,
+    pub bw: Vec<f64>,
+    pub bv: Vec<f64>,
+    pub bwv: Vec<f64>,
+    pub kt: Vec<f64>,
+    pub bt: Vec<f64>,
+    pub fw: Vec<f64>,
+    pub c: Vec<f64>,
+    pub gw: Vec<f64>,
+    pub gv: Vec<f64>,
+    pub hww: Vec<f64>,
+    pub hwv: Vec<f64>,
+    pub hvv: Vec<f64>,
+    /// ∫W_iW_j, ∫V_iV_j, ∫Φ_kΦ_l by quadrature (ℓδ, ℓδ, ℓδ/2 analytically; the equations
+    /// use the analytic diagonals, the tests compare).
+    pub mw: Vec<f64>,
+    pub mv: Vec<f64>,
+    pub mt: Vec<f64>,
+    stations: Vec<Station>,
+}
+
+/// Gauss points used for the structural integrals: the integrands are products of up to
+/// three mode functions oscillating like sin β_max ξ; 16 per mode plus 32 makes every
+/// tensor exact to round-off for the mode counts allowed (tested against twice as many).
+pub fn quadrature_points(max_modes: usize) -> usize {
+    16 * max_modes.max(1) + 32
+}
+
+/// An indexable product of matrices: the helper the tensor loops below fill.
+fn tensor(n: usize) -> Vec<f64> {
+    vec![0.0; n]
+}
+
+impl ElasticBlade {
+    /// The tensors for clamp radius `clamp` and aerodynamic stations `x` (radii on
+    /// (clamp, 1)); `points` Gauss points for the integrals (see [`quadrature_points`]).
+    pub fn new(p: &ElasticParams, clamp: f64, x: &[f64], points: usize) -> ElasticBlade {
+        let (nf, nl, nt) = (p.flap_modes, p.lag_modes, p.torsion_modes);
+        let len = 1.0 - clamp;
+        let bending: Vec<CantileverMode> = (1..=nf.max(nl)).map(CantileverMode::new).collect();
+        let values = |xr: f64| -> ModeValues {
+            let xi = (xr - clamp) / len;
+            let mut m = ModeValues::default();
+            for (i, mode) in bending.iter().enumerate() {
+                let [f, d, dd, int] = mode.eval(xi);
+                let total = mode.eval(1.0)[3];
+                if i < nf {
+                    m.w.push(f);
+                    m.wd.push(d / len);
+                    m.wdd.push(dd / (len * len));
+                }
+                if i < nl {
+                    m.v.push(f);
+                    m.vd.push(d / len);
+                    m.vdd.push(dd / (len * len));
+                    m.v_tail.push(len * (total - int));
+                }
+            }
+            for k in 1..=nt {
+                let h = (2 * k - 1) as f64 * std::f64::consts::FRAC_PI_2;
+                let (s, c) = (h * xi).sin_cos();
+                m.t.push(s);
+                m.td.push(h * c / len);
+            }
+            m
+        };
+        let (g, gw) = gauss_legendre(points);
+        let nodes: Vec<(f64, f64, ModeValues)> = g
+            .iter()
+            .zip(&gw)
+            .map(|(z, wz)| {
+                let xr = clamp + 0.5 * len * (z + 1.0);
+                (xr, 0.5 * len * wz, values(xr))
+            })
+            .collect();
+        let mut b = ElasticBlade {
+            nf,
+            nl,
+            nt,
+            clamp,
+            length: len,
+            params: p.clone(),
+            cos_precone: p.precone.cos(),
+            sin_precone: p.precone.sin(),
+            ktw: tensor(nf * nf),
+            ktv: tensor(nl * nl),
+            bw: tensor(nf * nf),
+            bv: tensor(nl * nl),
+            bwv: tensor(nf * nl),
+            kt: tensor(nt * nt),
+            bt: tensor(nt),
+            fw: tensor(nf),
+            c: tensor(nf * nl),
+            gw: tensor(nl * nf * nf),
+            gv: tensor(nl * nl * nl),
+            hww: tensor(nt * nf * nf),
+            hwv: tensor(nt * nf * nl),
+            hvv: tensor(nt * nl * nl),
+            mw: tensor(nf * nf),
+            mv: tensor(nl * nl),
+            mt: tensor(nt * nt),
+            stations: Vec::new(),
+        };
+        for (xr, wq, m) in &nodes {
+            let (xr, wq) = (*xr, *wq);
+            let tension = 0.5 * (1.0 - xr * xr);
+            for i in 0..nf {
+                b.fw[i] += wq * xr * m.w[i];
+                for l in 0..nf {
+                    b.mw[i * nf + l] += wq * m.w[i] * m.w[l];
+                    b.ktw[i * nf + l] += wq * tension * m.wd[i] * m.wd[l];
+                    b.bw[i * nf + l] += wq * m.wdd[i] * m.wdd[l];
+                }
+                for j in 0..nl {
+                    b.bwv[i * nl + j] += wq * m.wdd[i] * m.vdd[j];
+                    b.c[i * nl + j] += wq * m.w[i] * m.v[j];
+                }
+            }
+            for i in 0..nl {
+                for l in 0..nl {
+                    b.mv[i * nl + l] += wq * m.v[i] * m.v[l];
+                    b.ktv[i * nl + l] += wq * tension * m.vd[i] * m.vd[l];
+                    b.bv[i * nl + l] += wq * m.vdd[i] * m.vdd[l];
+                }
+            }
+            for j in 0..nl {
+                let a = wq * m.v_tail[j];
+                for i in 0..nf {
+                    for l in 0..nf {
+                        b.gw[(j * nf + i) * nf + l] += a * m.wd[i] * m.wd[l];
+                    }
+                }
+                for i in 0..nl {
+                    for l in 0..nl {
+                        b.gv[(j * nl + i) * nl + l] += a * m.vd[i] * m.vd[l];
+                    }
+                }
+            }
+            for k in 0..nt {
+                b.bt[k] += wq * m.t[k];
+                for l in 0..nt {
+                    b.mt[k * nt + l] += wq * m.t[k] * m.t[l];
+                    b.kt[k * nt + l] += wq * m.td[k] * m.td[l];
+                }
+                let a = wq * m.t[k];
+                for i in 0..nf {
+                    for l in 0..nf {
+                        b.hww[(k * nf + i) * nf + l] += a * m.wdd[i] * m.wdd[l];
+                    }
+                    for j in 0..nl {
+                        b.hwv[(k * nf + i) * nl + j] += a * m.wdd[i] * m.vdd[j];
+                    }
+                }
+                for i in 0..nl {
+                    for l in 0..nl {
+                        b.hvv[(k * nl + i) * nl + l] += a * m.vdd[i] * m.vdd[l];
+                    }
+                }
+            }
+        }
+        // Station tables: the integrals from the clamp to x_k by their own Gauss rule.
+        b.stations = x
+            .iter()
+            .map(|&xk| {
+                let m = values(xk);
+                let mut st = Station {
+                    x: xk,
+                    w: m.w.clone(),
+                    wd: m.wd.clone(),
+                    v: m.v.clone(),
+                    vd: m.vd.clone(),
+                    t: m.t.clone(),
+                    iw: tensor(nf * nf),
+                    iv: tensor(nl * nl),
+                    j: tensor(nl * nf),
+                };
+                let span = xk - clamp;
+                for (z, wz) in g.iter().zip(&gw) {
+                    let xr = clamp + 0.5 * span * (z + 1.0);
+                    let wq = 0.5 * span * wz;
+                    let mm = values(xr);
+                    for i in 0..nf {
+                        for l in 0..nf {
+                            st.iw[i * nf + l] += wq * mm.wd[i] * mm.wd[l];
+                        }
+                    }
+                    for i in 0..nl {
+                        for l in 0..nl {
+                            st.iv[i * nl + l] += wq * mm.vd[i] * mm.vd[l];
+                        }
+                        for l in 0..nf {
+                            st.j[i * nf + l] += wq * mm.vdd[i] * mm.wd[l];
+                        }
+                    }
+                }
+                st
+            })
+            .collect();
+        b
+    }
+
+    /// Generalized coordinates per blade, n_q = n_f + n_l + n_t.
+    pub fn coordinates(&self) -> usize {
+        self.nf + self.nl + self.nt
+    }
+
+    /// D̄ and D̄′ of Eq. (3.6) at control pitch θ: (D̄_ww, D̄_vv, D̄_wv, D̄′_ww, D̄′_vv, D̄′_wv).
+    pub fn stiffness_factors(&self, theta: f64) -> [f64; 6] {
+        let p = &self.params;
+        let (rs, delta) = (p.structural_coupling, p.lag_stiffness - p.flap_stiffness);
+        let (s, c) = theta.sin_cos();
+        let (s2, c2) = (2.0 * theta).sin_cos();
+        [
+            p.flap_stiffness + rs * delta * s * s,
+            p.lag_stiffness - rs * delta * s * s,
+            rs * delta * s * c,
+            rs * delta * s2,
+            -rs * delta * s2,
+            delta * ((1.0 - rs) + rs * c2),
+        ]
+    }
+
+    /// The structural left sides of (E1)-(E3) without the mass terms, at control pitch θ
+    /// and its second derivative θ̈, for displacements `q` and rates `r` (each n_q long,
+    /// flap, lag, torsion): `out[i]` is what M q̈ must balance besides the aerodynamic
+    /// forces. Public for the tests (potential, symmetry and vacuum frequencies).
+    pub fn structural_forces(
+        &self,
+        theta: f64,
+        theta_dd: f64,
+        q: &[f64],
+        r: &[f64],
+        out: &mut [f64],
+    ) {
+        let (nf, nl, nt) = (self.nf, self.nl, self.nt);
+        let p = &self.params;
+        let [dww, dvv, dwv, pww, pvv, pwv] = self.stiffness_factors(theta);
+        let bp = p.precone;
+        let (qw, qv, qt) = (&q[..nf], &q[nf..nf + nl], &q[nf + nl..nf + nl + nt]);
+        let (rw, rv) = (&r[..nf], &r[nf..nf + nl]);
+        // Flap (E1).
+        for i in 0..nf {
+            let mut s = bp * self.fw[i];
+            for m in 0..nf {
+                s += (self.ktw[i * nf + m] + dww * self.bw[i * nf + m]) * qw[m];
+            }
+            for j in 0..nl {
+                s += dwv * self.bwv[i * nl + j] * qv[j] + 2.0 * bp * self.c[i * nl + j] * rv[j];
+            }
+            for (k, &t) in qt.iter().enumerate() {
+                for m in 0..nf {
+                    s += t * pww * self.hww[(k * nf + i) * nf + m] * qw[m];
+                }
+                for j in 0..nl {
+                    s += t * pwv * self.hwv[(k * nf + i) * nl + j] * qv[j];
+                }
+            }
+            for (j, &rvj) in rv.iter().enumerate() {
+                for m in 0..nf {
+                    s += 2.0 * rvj * self.gw[(j * nf + i) * nf + m] * qw[m];
+                }
+            }
+            out[i] = s;
+        }
+        // Lag (E2), row l.
+        for l in 0..nl {
+            let mut s = 0.0;
+            for m in 0..nl {
+                // −M^v q_v: the in-plane centrifugal softening (M^v = ℓδ).
+                let soft = if l == m { self.length } else { 0.0 };
+                s += (self.ktv[l * nl + m] - soft + dvv * self.bv[l * nl + m]) * qv[m];
+            }
+            for i in 0..nf {
+                s += dwv * self.bwv[i * nl + l] * qw[i] - 2.0 * bp * self.c[i * nl + l] * rw[i];
+            }
+            for (k, &t) in qt.iter().enumerate() {
+                for i in 0..nf {
+                    s += t * pwv * self.hwv[(k * nf + i) * nl + l] * qw[i];
+                }
+                for m in 0..nl {
+                    s += t * pvv * self.hvv[(k * nl + l) * nl + m] * qv[m];
+                }
+            }
+            // Coriolis: −2[q_wᵀ G^w_l ṙ_w + q_vᵀ G^v_l ṙ_v] + 2 Σ_j q̇_v,j (G^v_j q_v)_l.
+            let mut cor = 0.0;
+            for i in 0..nf {
+                for m in 0..nf {
+                    cor -= qw[i] * self.gw[(l * nf + i) * nf + m] * rw[m];
+                }
+            }
+            for i in 0..nl {
+                for m in 0..nl {
+                    cor -= qv[i] * self.gv[(l * nl + i) * nl + m] * rv[m];
+                    cor += rv[i] * self.gv[(i * nl + l) * nl + m] * qv[m];
+                }
+            }
+            out[nf + l] = s + 2.0 * cor;
+        }
+        // Torsion (E3), row k.
+        let km2 = p.mass_radius_of_gyration.powi(2);
+        let (s2, c2) = (2.0 * theta).sin_cos();
+        for k in 0..nt {
+            let mut s = km2 * self.bt[k] * (theta_dd + 0.5 * s2);
+            for m in 0..nt {
+                s += p.torsion_stiffness * self.kt[k * nt + m] * qt[m];
+            }
+            s += km2 * c2 * 0.5 * self.length * qt[k];
+            let mut quad = 0.0;
+            for i in 0..nf {
+                for m in 0..nf {
+                    quad += pww * qw[i] * self.hww[(k * nf + i) * nf + m] * qw[m];
+                }
+                for j in 0..nl {
+                    quad += 2.0 * pwv * qw[i] * self.hwv[(k * nf + i) * nl + j] * qv[j];
+                }
+            }
+            for i in 0..nl {
+                for m in 0..nl {
+                    quad += pvv * qv[i] * self.hvv[(k * nl + i) * nl + m] * qv[m];
+                }
+            }
+            out[nf + nl + k] = s + 0.5 * quad;
+        }
+    }
+
+    /// The diagonal of the mass matrix per generalized coordinate: ℓ (flap, lag), k_m² ℓ/2
+    /// (torsion).
+    pub fn mass(&self, i: usize) -> f64 {
+        if i < self.nf + self.nl {
+            self.length
+        } else {
+            self.params.mass_radius_of_gyration.powi(2) * 0.5 * self.length
+        }
+    }
+}
+
+impl Rotor {
+    /// One elastic blade's right-hand side (§9): kinematics per station, the rotor's
+    /// section aerodynamics, generalized forces (6.6), hub loads (§7) and (E1)-(E3).
+    pub(super) fn elastic_blade(&self, el: &ElasticBlade, b: BladeIn<'_>, o: BladeOut<'_>) {
+        let p = &self.p;
+        let (nf, nl, nt) = (el.nf, el.nl, el.nt);
+        let nq = nf + nl + nt;
+        let (sp, cp) = b.azimuth;
+        let (th0, th1c, th1s) = b.pitch;
+        let theta_c = th0 + th1c * cp + th1s * sp;
+        let theta_dd = -th1c * cp - th1s * sp;
+        let x = b.x;
+        let (qw, qv, qt) = (&x[..nf], &x[nf..nf + nl], &x[nf + nl..nq]);
+        let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nf + nl]);
+        let (cb, sb) = (el.cos_precone, el.sin_precone);
+        let e0 = el.clamp;
+        let mu = p.advance_ratio;
+        let sq = p.solidity / p.blades as f64;
+        let mut qaw = [0.0; MAX_MODES];
+        let mut qav = [0.0; MAX_MODES];
+        let mut aw = [0.0; MAX_MODES];
+        let mut av = [0.0; MAX_MODES];
+        let ons = 2 * nq;
+        for (k, st) in el.stations.iter().enumerate() {
+            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+            let (w, wd, wdot) = (dot(qw, &st.w), dot(qw, &st.wd), dot(rw, &st.w));
+            let (v, vd, vdot) = (dot(qv, &st.v), dot(qv, &st.vd), dot(rv, &st.v));
+            let phi = dot(qt, &st.t);
+            for i in 0..nf {
+                aw[i] = dot(&st.iw[i * nf..(i + 1) * nf], qw);
+            }
+            for j in 0..nl {
+                av[j] = dot(&st.iv[j * nl..(j + 1) * nl], qv);
+            }
+            // Foreshortening u and its rate (6.1); I^w, I^v are symmetric.
+            let u = -0.5 * (dot(qw, &aw[..nf]) + dot(qv, &av[..nl]));
+            let udot = -(dot(&aw[..nf], rw) + dot(&av[..nl], rv));
+            let mut kin = 0.0;
+            for j in 0..nl {
+                kin += qv[j] * dot(&st.j[j * nf..(j + 1) * nf], qw);
+            }
+            // Position (1.1) and velocity of the elastic axis, rotating components.
+            let xe = st.x - e0 + u;
+            let r = [e0 + xe * cb - w * sb, v, xe * sb + w * cb];
+            let vb = [
+                udot * cb - wdot * sb - r[1],
+                vdot + r[0],
+                udot * sb + wdot * cb,
+            ];
+            // Section frame (6.2): e2 the chord reference, e3 the blade normal.
+            let n2 = 1.0 / (1.0 + vd * vd).sqrt();
+            let e2b = [-vd * n2, n2, 0.0];
+            let e1x = 1.0 - 0.5 * (vd * vd + wd * wd);
+            let c3 = [-wd, -vd * wd, e1x + vd * vd];
+            let n3 = 1.0 / (c3[0] * c3[0] + c3[1] * c3[1] + c3[2] * c3[2]).sqrt();
+            let e3b = [c3[0] * n3, c3[1] * n3, c3[2] * n3];
+            let coned = |a: [f64; 3]| [cb * a[0] - sb * a[2], a[1], sb * a[0] + cb * a[2]];
+            let (e2, e3) = (coned(e2b), coned(e3b));
+            // Air velocity relative to the section (6.3).
+            let lam = b.lambda_f + b.inflow[k];
+            let rel = [vb[0] - mu * cp, vb[1] + mu * sp, vb[2] + lam];
+            let ut = rel[0] * e2[0] + rel[1] * e2[1] + rel[2] * e2[2];
+            let up = rel[0] * e3[0] + rel[1] * e3[1] + rel[2] * e3[2];
+            // Pitch seen by the airfoil (6.4).
+            let theta = theta_c + p.twist * (st.x - 0.75) + phi - kin;
+            let so = ons + 5 * k;
+            let (f3, fl) = if self.onera {
+                self.section(
+                    ut,
+                    up,
+                    theta,
+                    (2.0 * theta).sin_cos(),
+                    &x[so..so + 5],
+                    &mut o.dx[so..so + 5],
+                )
+            } else {
+                self.section(ut, up, theta, (0.0, 1.0), &[], &mut [])
+            };
+            // Section force F = f3 e3 − f_L e2 and the virtual displacements (6.5).
+            let f = [
+                f3 * e3[0] - fl * e2[0],
+                f3 * e3[1] - fl * e2[1],
+                f3 * e3[2] - fl * e2[2],
+            ];
+            let wk = self.w[k];
+            for i in 0..nf {
+                let du = -aw[i];
+                qaw[i] += wk * (f[0] * (cb * du - sb * st.w[i]) + f[2] * (sb * du + cb * st.w[i]));
+            }
+            for j in 0..nl {
+                let du = -av[j];
+                qav[j] += wk * (f[0] * cb * du + f[1] * st.v[j] + f[2] * sb * du);
+            }
+            o.fz[k] = wk * f[2];
+            // Hub frame (rotation by ψ_q) and the rotor coefficients (§7).
+            let fh = [f[0] * cp - f[1] * sp, f[0] * sp + f[1] * cp, f[2]];
+            let rh = [r[0] * cp - r[1] * sp, r[0] * sp + r[1] * cp, r[2]];
+            let s = sq * wk;
+            o.loads[0] += s * fh[2];
+            o.loads[1] += s * fh[0];
+            o.loads[2] += s * fh[1];
+            o.loads[3] -= s * (rh[1] * fh[2] - rh[2] * fh[1]);
+            o.loads[4] += s * (rh[2] * fh[0] - rh[0] * fh[2]);
+        }
+        // Structural equations: M q̈ = (γ/3a) Q^A − (everything else).
+        let kappa = p.lock_number / (3.0 * p.lift_slope);
+        let mut lhs = [0.0; 3 * MAX_MODES];
+        el.structural_forces(theta_c, theta_dd, &x[..nq], &x[nq..2 * nq], &mut lhs);
+        for i in 0..nq {
+            o.dx[i] = x[nq + i];
+            let qa = if i < nf {
+                qaw[i]
+            } else if i < nf + nl {
+                qav[i - nf]
+            } else {
+                0.0
+            };
+            o.dx[nq + i] = (kappa * qa - lhs[i]) / el.mass(i);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;
