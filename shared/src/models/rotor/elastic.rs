@@ -538,6 +538,60 @@ impl ElasticBlade {
         }
     }
 
+    /// Rotating natural frequencies in vacuum (per rev) at control pitch θ with the blade
+    /// undeformed, lowest first, each with the kind of coordinate that dominates its mode
+    /// ("flap", "lag", "torsion"): the generalized eigenproblem K v = ω² M v of the
+    /// linearized (E1)-(E3). K is read off [`ElasticBlade::structural_forces`] by central
+    /// differences, exact here because the forces are at most quadratic in q.
+    pub fn vacuum_frequencies(&self, theta: f64) -> Vec<(f64, &'static str)> {
+        let nq = self.coordinates();
+        let zero = vec![0.0; nq];
+        let (mut fp, mut fm) = (vec![0.0; nq], vec![0.0; nq]);
+        let mut k = faer::Mat::<f64>::zeros(nq, nq);
+        for j in 0..nq {
+            let mut q = zero.clone();
+            q[j] = 1e-3;
+            self.structural_forces(theta, 0.0, &q, &zero, &mut fp);
+            q[j] = -1e-3;
+            self.structural_forces(theta, 0.0, &q, &zero, &mut fm);
+            for i in 0..nq {
+                k[(i, j)] = (fp[i] - fm[i]) / 2e-3;
+            }
+        }
+        // M^(-1/2) K M^(-1/2), symmetrized against round-off.
+        let s = faer::Mat::<f64>::from_fn(nq, nq, |i, j| {
+            0.5 * (k[(i, j)] + k[(j, i)]) / (self.mass(i) * self.mass(j)).sqrt()
+        });
+        let Ok(eig) = s.self_adjoint_eigen(faer::Side::Lower) else {
+            return Vec::new();
+        };
+        let mut out: Vec<(f64, &'static str)> = (0..nq)
+            .map(|m| {
+                let v = eig.U().col(m);
+                let (mut best, mut at) = (0.0, 0);
+                for i in 0..nq {
+                    // In M^(1/2)-scaled coordinates |v_i|² is coordinate i's share of the
+                    // mode's kinetic energy.
+                    let a = v[i].abs();
+                    if a > best {
+                        best = a;
+                        at = i;
+                    }
+                }
+                let kind = if at < self.nf {
+                    "flap"
+                } else if at < self.nf + self.nl {
+                    "lag"
+                } else {
+                    "torsion"
+                };
+                (eig.S().column_vector()[m].max(0.0).sqrt(), kind)
+            })
+            .collect();
+        out.sort_by(|a, b| a.0.total_cmp(&b.0));
+        out
+    }
+
     /// The diagonal of the mass matrix per generalized coordinate: ℓ (flap, lag), k_m² ℓ/2
     /// (torsion).
     pub fn mass(&self, i: usize) -> f64 {

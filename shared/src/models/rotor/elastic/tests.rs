@@ -112,3 +112,417 @@ fn golden_right_hand_side_e9() {
         );
     }
 }
+
+fn blade(p: &ElasticParams, clamp: f64) -> ElasticBlade {
+    let most = p.flap_modes.max(p.lag_modes).max(p.torsion_modes);
+    ElasticBlade::new(p, clamp, &[0.5], quadrature_points(most))
+}
+
+/// The cantilever roots and α_i of §2.1, and the tensor values the document prints for
+/// e = 0 (2 + 2 + 1 modes).
+#[test]
+fn cantilever_modes_and_tensors_match_the_document() {
+    let roots = [1.8751040687, 4.6940911330, 7.8547574382, 10.9955407349];
+    for (i, r) in roots.iter().enumerate() {
+        let m = CantileverMode::new(i + 1);
+        assert!((m.beta - r).abs() < 1e-9, "β_{} = {}", i + 1, m.beta);
+        // The clamped root and the free tip: φ(0) = φ'(0) = 0, φ''(1) = φ'''(1) = 0.
+        let [f0, d0, _, i0] = m.eval(0.0);
+        assert!(f0.abs() < 1e-13 && d0.abs() < 1e-12 && i0.abs() < 1e-13);
+        assert!(m.eval(1.0)[2].abs() < 1e-10 * m.beta.powi(2));
+    }
+    // α_i as tabulated in the beam literature (0.734095514, 1.018467319, 0.999224497); the
+    // model document prints α₂, α₃ about 2e-9 lower.
+    for (i, a) in [0.734095514, 1.018467319, 0.999224497].iter().enumerate() {
+        let got = CantileverMode::new(i + 1).alpha;
+        assert!((got - a).abs() < 1e-9, "α_{} = {got}", i + 1);
+    }
+    let b = blade(&ElasticParams::default(), 0.0);
+    let close = |got: f64, want: f64, tol: f64, what: &str| {
+        assert!((got - want).abs() <= tol, "{what}: {got} vs {want}");
+    };
+    close(b.ktw[0], 1.193336, 1e-6, "K^Tw_11");
+    close(b.ktw[1], -0.685855, 1e-6, "K^Tw_12");
+    close(b.ktw[3], 6.478225, 1e-6, "K^Tw_22");
+    close(b.bw[0], 12.3624, 1e-4, "B^w_11");
+    close(b.bw[3], 485.5188, 1e-4, "B^w_22");
+    close(b.bw[1], 0.0, 1e-10, "B^w_12");
+    close(b.bt[0], 0.63661977, 1e-8, "b_1");
+    close(b.fw[0], 0.56882574, 1e-8, "f_1");
+    close(b.fw[1], 0.09076679, 1e-8, "f_2");
+    close(b.gw[0], 2.133333, 1e-6, "G^w_1,11");
+    close(b.gw[1], -1.49601, 1e-5, "G^w_1,12");
+    close(b.gw[3], 11.613957, 1e-6, "G^w_1,22");
+    close(b.gw[4], -0.212169, 1e-6, "G^w_2,11");
+    close(b.gw[5], 1.944164, 1e-6, "G^w_2,12");
+    close(b.gw[7], -2.133333, 1e-6, "G^w_2,22");
+    close(b.hww[0], 3.56319, 1e-5, "H^ww_1,11");
+    close(b.hww[1], -16.35332, 1e-5, "H^ww_1,12");
+    close(b.hww[3], 269.26255, 1e-5, "H^ww_1,22");
+    // Flap and lag use the same functions, so their tables are equal.
+    assert_eq!(b.ktw, b.ktv);
+    assert_eq!(b.gw, b.gv);
+}
+
+/// The quadrature is converged: every tensor with twice the points agrees to round-off,
+/// for the largest mode count and a clamp offset; the mass matrices are ℓδ and ℓδ/2.
+#[test]
+fn galerkin_integrals_are_exact_to_round_off() {
+    let p = ElasticParams {
+        flap_modes: MAX_MODES,
+        lag_modes: MAX_MODES,
+        torsion_modes: MAX_MODES,
+        ..ElasticParams::default()
+    };
+    let x = [0.3, 0.77, 0.98];
+    let n = quadrature_points(MAX_MODES);
+    let (a, b) = (
+        ElasticBlade::new(&p, 0.1, &x, n),
+        ElasticBlade::new(&p, 0.1, &x, 2 * n),
+    );
+    let pairs = [
+        (&a.ktw, &b.ktw),
+        (&a.bw, &b.bw),
+        (&a.bwv, &b.bwv),
+        (&a.kt, &b.kt),
+        (&a.c, &b.c),
+        (&a.gw, &b.gw),
+        (&a.gv, &b.gv),
+        (&a.hww, &b.hww),
+        (&a.hwv, &b.hwv),
+        (&a.hvv, &b.hvv),
+        (&a.mw, &b.mw),
+        (&a.mt, &b.mt),
+    ];
+    for (k, (u, v)) in pairs.iter().enumerate() {
+        let scale = v.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        for (s, t) in u.iter().zip(v.iter()) {
+            assert!((s - t).abs() <= 1e-12 * scale, "tensor {k}: {s} vs {t}");
+        }
+    }
+    for (sa, sb) in a.stations.iter().zip(&b.stations) {
+        for (s, t) in sa.iw.iter().zip(&sb.iw).chain(sa.j.iter().zip(&sb.j)) {
+            assert!((s - t).abs() <= 1e-11 * t.abs().max(1.0), "{s} vs {t}");
+        }
+    }
+    let nm = MAX_MODES;
+    for i in 0..nm {
+        for j in 0..nm {
+            let d = if i == j { 0.9 } else { 0.0 };
+            assert!((a.mw[i * nm + j] - d).abs() < 1e-12, "M^w {i}{j}");
+            assert!((a.mt[i * nm + j] - d / 2.0).abs() < 1e-12, "M^t {i}{j}");
+        }
+    }
+}
+
+/// E1: rotating vacuum frequencies at θ = 0, e = 0, 3 + 3 + 2 modes, against the
+/// document's Galerkin values; torsion against its closed form √(S_t ((2k−1)π/2)²/k_m² + 1);
+/// and against a Hermite finite-element model of the rotating beam written here (the
+/// Galerkin values are Rayleigh-Ritz upper bounds, within the modal truncation of it).
+#[test]
+fn vacuum_frequencies_e1() {
+    let p = ElasticParams {
+        flap_modes: 3,
+        lag_modes: 3,
+        torsion_modes: 2,
+        ..ElasticParams::default()
+    };
+    let b = blade(&p, 0.0);
+    let f = b.vacuum_frequencies(0.0);
+    let pick = |kind: &str| -> Vec<f64> { f.iter().filter(|x| x.1 == kind).map(|x| x.0).collect() };
+    let (flap, lag, tor) = (pick("flap"), pick("lag"), pick("torsion"));
+    for (got, want) in flap.iter().zip([1.151289, 3.681859, 8.547732]) {
+        assert!((got - want).abs() < 1e-6, "flap {got} vs {want}");
+    }
+    for (got, want) in lag.iter().zip([0.701406, 4.297371, 10.885767]) {
+        assert!((got - want).abs() < 1e-6, "lag {got} vs {want}");
+    }
+    for (k, got) in tor.iter().enumerate() {
+        let h = (2 * k + 1) as f64 * std::f64::consts::FRAC_PI_2;
+        let want = (0.006 * h * h / 0.025f64.powi(2) + 1.0).sqrt();
+        assert!((got - want).abs() < 1e-10, "torsion {got} vs {want}");
+    }
+    // Hermite cubic elements: S w'''' − (T w')' = ω² w (flap), with −w added (lag).
+    let fem = |stiff: f64, soft: f64| -> Vec<f64> {
+        let ne = 60;
+        let h = 1.0 / ne as f64;
+        let nd = 2 * (ne + 1);
+        let mut k = faer::Mat::<f64>::zeros(nd, nd);
+        let mut m = faer::Mat::<f64>::zeros(nd, nd);
+        let (g, gw) = crate::models::rotor::gauss_legendre(6);
+        for el in 0..ne {
+            let x0 = el as f64 * h;
+            for (z, wz) in g.iter().zip(&gw) {
+                let s = 0.5 * (z + 1.0);
+                let (x, w) = (x0 + s * h, 0.5 * h * wz);
+                let n = [
+                    1.0 - 3.0 * s * s + 2.0 * s.powi(3),
+                    h * (s - 2.0 * s * s + s.powi(3)),
+                    3.0 * s * s - 2.0 * s.powi(3),
+                    h * (-s * s + s.powi(3)),
+                ];
+                let d1 = [
+                    (-6.0 * s + 6.0 * s * s) / h,
+                    1.0 - 4.0 * s + 3.0 * s * s,
+                    (6.0 * s - 6.0 * s * s) / h,
+                    -2.0 * s + 3.0 * s * s,
+                ];
+                let d2 = [
+                    (-6.0 + 12.0 * s) / (h * h),
+                    (-4.0 + 6.0 * s) / h,
+                    (6.0 - 12.0 * s) / (h * h),
+                    (-2.0 + 6.0 * s) / h,
+                ];
+                let t = 0.5 * (1.0 - x * x);
+                for a in 0..4 {
+                    for c in 0..4 {
+                        let (ia, ic) = (2 * el + a, 2 * el + c);
+                        k[(ia, ic)] +=
+                            w * (stiff * d2[a] * d2[c] + t * d1[a] * d1[c] - soft * n[a] * n[c]);
+                        m[(ia, ic)] += w * n[a] * n[c];
+                    }
+                }
+            }
+        }
+        // Clamp w = w' = 0 at the root: drop the first two degrees of freedom.
+        let r = nd - 2;
+        let kk = faer::Mat::<f64>::from_fn(r, r, |i, j| k[(i + 2, j + 2)]);
+        let mm = faer::Mat::<f64>::from_fn(r, r, |i, j| m[(i + 2, j + 2)]);
+        let l = mm.llt(faer::Side::Lower).expect("mass positive definite");
+        let a = faer::linalg::solvers::Solve::solve(&l, &kk);
+        let ev = a.eigenvalues().expect("eigenvalues");
+        let mut w: Vec<f64> = ev.iter().map(|z| z.re.sqrt()).collect();
+        w.sort_by(f64::total_cmp);
+        w
+    };
+    let (ff, fl) = (fem(0.0145, 0.0), fem(0.0267, 1.0));
+    for (g, r) in flap.iter().zip(&ff).chain(lag.iter().zip(&fl)) {
+        // Upper bound, and the 3-mode truncation error of the document (≤ 0.2 %).
+        assert!(
+            *g >= r - 1e-6 && (g - r) / r < 2e-3,
+            "Galerkin {g} vs FEM {r}"
+        );
+    }
+    assert!((ff[0] - 1.150078).abs() < 2e-5, "FEM flap {}", ff[0]);
+}
+
+/// E3/E4 in exact form: in vacuum at fixed pitch the structural forces split into a
+/// gradient (∂F_i/∂q_j symmetric at every q, so a potential V exists) and gyroscopic rate
+/// terms that do no work (q̇ · [F(q, q̇) − F(q, 0)] = 0), which together conserve the Jacobi
+/// integral ½ q̇ᵀ M q̇ + V(q). Central differences are exact for these quadratic forces.
+#[test]
+fn structural_forces_are_a_potential_plus_gyroscopic_terms() {
+    let p = ElasticParams {
+        flap_modes: 3,
+        lag_modes: 2,
+        torsion_modes: 2,
+        structural_coupling: 0.5,
+        precone: 0.05,
+        ..ElasticParams::default()
+    };
+    let b = blade(&p, 0.07);
+    let nq = b.coordinates();
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut rand = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for theta in [0.0, 0.3, -0.2] {
+        let q: Vec<f64> = (0..nq).map(|_| 0.1 * rand()).collect();
+        let r: Vec<f64> = (0..nq).map(|_| 0.1 * rand()).collect();
+        let zero = vec![0.0; nq];
+        let (mut f1, mut f0) = (vec![0.0; nq], vec![0.0; nq]);
+        b.structural_forces(theta, 0.0, &q, &r, &mut f1);
+        b.structural_forces(theta, 0.0, &q, &zero, &mut f0);
+        let work: f64 = r
+            .iter()
+            .zip(f1.iter().zip(&f0))
+            .map(|(v, (a, c))| v * (a - c))
+            .sum();
+        let scale: f64 = f1.iter().map(|x| x.abs()).sum::<f64>() * 0.1;
+        assert!(
+            work.abs() < 1e-14 * scale.max(1.0),
+            "gyroscopic work {work}"
+        );
+        let h = 1e-3;
+        let mut k = vec![0.0; nq * nq];
+        for j in 0..nq {
+            let (mut qp, mut qm) = (q.clone(), q.clone());
+            qp[j] += h;
+            qm[j] -= h;
+            let (mut fp, mut fm) = (vec![0.0; nq], vec![0.0; nq]);
+            b.structural_forces(theta, 0.0, &qp, &zero, &mut fp);
+            b.structural_forces(theta, 0.0, &qm, &zero, &mut fm);
+            for i in 0..nq {
+                k[i * nq + j] = (fp[i] - fm[i]) / (2.0 * h);
+            }
+        }
+        let big = k.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        for i in 0..nq {
+            for j in 0..i {
+                let (a, c) = (k[i * nq + j], k[j * nq + i]);
+                assert!(
+                    (a - c).abs() < 1e-9 * big,
+                    "θ = {theta}: K[{i}{j}] {a} vs {c}"
+                );
+            }
+        }
+    }
+}
+
+/// A static equilibrium of a one-bladed hover rotor at fixed controls (Newton on the
+/// full state with the model's own Jacobian) and the eigenvalues there.
+fn hover_equilibrium(rotor: &Rotor, c: &[f64]) -> (Vec<f64>, Vec<faer::c64>) {
+    let n = rotor.states();
+    let mut x = vec![0.0; n];
+    for _ in 0..30 {
+        let (f, _) = rhs(rotor, 0.0, &x, c);
+        let norm = f.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if norm < 1e-14 {
+            break;
+        }
+        let a = crate::linearize::state_jacobian(rotor, 0.0, &x, c);
+        let rhs_col = faer::Mat::<f64>::from_fn(n, 1, |i, _| -f[i]);
+        let dx = faer::linalg::solvers::Solve::solve(&a.partial_piv_lu(), &rhs_col);
+        for i in 0..n {
+            x[i] += dx[(i, 0)];
+        }
+    }
+    let (f, _) = rhs(rotor, 0.0, &x, c);
+    assert!(f.iter().all(|v| v.abs() < 1e-13), "no equilibrium: {f:?}");
+    let a = crate::linearize::state_jacobian(rotor, 0.0, &x, c);
+    (x, a.eigenvalues().expect("eigenvalues"))
+}
+
+fn hover_params(flap: usize, lag: usize, torsion: usize, elements: usize) -> RotorParams {
+    RotorParams {
+        blades: 1,
+        elements,
+        blade_model: BladeModel::Elastic,
+        aerodynamics: Aerodynamics::Classical,
+        inflow: Inflow::Frozen,
+        frozen_inflow: Some(0.0),
+        kinematics: crate::models::rotor::Kinematics::SmallAngle,
+        advance_ratio: 0.0,
+        lock_number: 5.0,
+        profile_drag: 0.0,
+        elastic: ElasticParams {
+            flap_modes: flap,
+            lag_modes: lag,
+            torsion_modes: torsion,
+            ..ElasticParams::default()
+        },
+        ..RotorParams::default()
+    }
+}
+
+/// E2, hover flap-only with classical loads, λ = θ = c_d0 = 0: the document's eigenvalues
+/// for one and two modes, and for one mode the constant-coefficient system built here
+/// from the textbook beam function (mass ℓ, stiffness ∫T W'² + S_f β⁴, damping
+/// (γ/6) Σ w_k x_k W(x_k)² at the Gauss stations).
+#[test]
+fn hover_flap_eigenvalues_e2() {
+    let nearest = |ev: &[faer::c64], im: f64| -> faer::c64 {
+        *ev.iter()
+            .min_by(|a, b| (a.im - im).abs().total_cmp(&(b.im - im).abs()))
+            .unwrap()
+    };
+    let one = Rotor::new(hover_params(1, 0, 0, 5));
+    let (_, ev) = hover_equilibrium(&one, &[0.0; 4]);
+    let s = nearest(&ev, 1.12);
+    assert!(
+        (s.re - -0.33605746).abs() < 1e-6 && (s.im - 1.12234399).abs() < 1e-6,
+        "{s}"
+    );
+    // The same system assembled independently.
+    let beta = 1.8751040687119611f64;
+    let alpha = (beta.cosh() + beta.cos()) / (beta.sinh() + beta.sin());
+    let phi = |x: f64| {
+        (beta * x).cosh() - (beta * x).cos() - alpha * ((beta * x).sinh() - (beta * x).sin())
+    };
+    let dphi = |x: f64| {
+        beta * ((beta * x).sinh() + (beta * x).sin()
+            - alpha * ((beta * x).cosh() - (beta * x).cos()))
+    };
+    let (g, gw) = crate::models::rotor::gauss_legendre(40);
+    let kt: f64 = g
+        .iter()
+        .zip(&gw)
+        .map(|(z, w)| {
+            let x = 0.5 * (z + 1.0);
+            0.5 * w * 0.5 * (1.0 - x * x) * dphi(x).powi(2)
+        })
+        .sum();
+    let k = kt + 0.0145 * beta.powi(4);
+    let (r, w) = one.stations();
+    let c: f64 = r
+        .iter()
+        .zip(w)
+        .map(|(x, w)| 5.0 / 6.0 * w * x * phi(*x).powi(2))
+        .sum();
+    let (re, im) = (-c / 2.0, (k - c * c / 4.0).sqrt());
+    assert!(
+        (s.re - re).abs() < 1e-7 && (s.im - im).abs() < 1e-7,
+        "{s} vs {re} {im}"
+    );
+    let two = Rotor::new(hover_params(2, 0, 0, 5));
+    let (_, ev) = hover_equilibrium(&two, &[0.0; 4]);
+    for (re, im) in [(-0.32911192, 1.10801911), (-0.25478666, 3.67032223)] {
+        let s = nearest(&ev, im);
+        assert!(
+            (s.re - re).abs() < 1e-6 && (s.im - im).abs() < 1e-6,
+            "{s} vs {re} {im}"
+        );
+    }
+}
+
+/// E7, hover coupled flap-lag-torsion stability at fixed collective (one blade, classical
+/// loads with c_d0 = 0.01, σ = 0.1, a = 2π, momentum inflow frozen, E = 12): the lag mode
+/// of the document's table - including the stiff in-plane blade that torsion flexibility
+/// destabilizes at R_s = 0 and full structural coupling stabilizes - the flap mode and the
+/// tip twist.
+#[test]
+fn hover_flap_lag_torsion_stability_e7() {
+    let case = |lag_stiffness: f64, rs: f64, theta: f64| {
+        let mut p = hover_params(2, 2, 1, 12);
+        p.profile_drag = 0.01;
+        p.solidity = 0.1;
+        p.lift_slope = 2.0 * std::f64::consts::PI;
+        let sa = p.solidity * p.lift_slope;
+        p.frozen_inflow = Some(sa / 16.0 * ((1.0 + 24.0 * theta / sa).sqrt() - 1.0));
+        p.elastic.lag_stiffness = lag_stiffness;
+        p.elastic.structural_coupling = rs;
+        let rotor = Rotor::new(p);
+        hover_equilibrium(&rotor, &[theta, 0.0, 0.0, 0.0])
+    };
+    let mode = |ev: &[faer::c64], im: f64| -> faer::c64 {
+        *ev.iter()
+            .filter(|z| z.im > 0.0)
+            .min_by(|a, b| (a.im - im).abs().total_cmp(&(b.im - im).abs()))
+            .unwrap()
+    };
+    for (sl, rs, theta, re, im) in [
+        (0.167, 0.0, 0.1, 0.00155, 1.4972),
+        (0.167, 0.0, 0.3, 0.03323, 1.4727),
+        (0.167, 1.0, 0.3, -0.06193, 1.6156),
+        (0.0267, 0.0, 0.3, -0.01682, 0.7053),
+        (0.0267, 1.0, 0.2, -0.01202, 0.7003),
+    ] {
+        let (_, ev) = case(sl, rs, theta);
+        let s = mode(&ev, im);
+        assert!(
+            (s.re - re).abs() < 6e-6 && (s.im - im).abs() < 6e-5,
+            "S_l = {sl}, R_s = {rs}, θ = {theta}: lag {s} vs {re} @ {im}"
+        );
+    }
+    let (x, ev) = case(0.0267, 0.0, 0.3);
+    let s = mode(&ev, 1.0786);
+    assert!(
+        (s.re - -0.3266).abs() < 6e-5 && (s.im - 1.0786).abs() < 6e-5,
+        "flap {s}"
+    );
+    // Tip twist φ(1) = Σ q_t,k sin((2k−1)π/2) = q_t,1.
+    assert!((x[4] - -0.0115).abs() < 6e-5, "tip twist {}", x[4]);
+}
