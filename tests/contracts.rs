@@ -159,6 +159,7 @@ fn in_process_farms_conform() {
         "hill-ring-q3.toml",
         "duffing-ring.toml",
         "paper-q3-e5-h1.toml",
+        "elastic-q3-e5.toml",
     ] {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases/").to_string() + name;
         let case = parse_case(&std::fs::read_to_string(&path).unwrap(), &path).unwrap();

@@ -149,14 +149,15 @@ fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64
 /// Modes of the EFTM `f` of a system with symmetry order `q` (1 for the classical FTM).
 ///
 /// `a0` is A(0) = ∂F/∂x on the periodic orbit at ψ = 0, `candidates` the states allowed as
-/// dominant components when resolving the frequency's integer multiple, and `blades` the
+/// dominant components when resolving the frequency's integer multiple, each with the weight
+/// its component carries in that choice, and `blades` the
 /// system's blade layout (its own symmetry, whatever the theory), from which the
 /// inter-blade phase index p is read off the eigenvector. Sorted least damped first.
 pub fn floquet_modes(
     f: MatRef<'_, f64>,
     q: usize,
     a0: MatRef<'_, f64>,
-    candidates: &[usize],
+    candidates: &[(usize, f64)],
     blades: &BladeShift,
 ) -> Result<Vec<Mode>, StabilityError> {
     let n = f.nrows();
@@ -181,8 +182,8 @@ pub fn floquet_modes(
         let d = candidates
             .iter()
             .copied()
-            .max_by(|&a, &b| x[a].norm().total_cmp(&x[b].norm()))
-            .unwrap_or(0);
+            .max_by(|&(a, wa), &(b, wb)| (wa * x[a].norm()).total_cmp(&(wb * x[b].norm())))
+            .map_or(0, |(i, _)| i);
         let mut harmonic = 0;
         let mut rot = f64::NAN;
         if x[d].norm() > 0.0 {
@@ -308,7 +309,11 @@ pub fn trim_modes<S: crate::system::PeriodicSystem>(
         f.as_ref(),
         order,
         a0.as_ref(),
-        &system.frequency_states(),
+        &system
+            .frequency_states()
+            .into_iter()
+            .map(|i| (i, system.frequency_state_weight(i)))
+            .collect::<Vec<_>>(),
         system.symmetry(),
     )?;
     Ok((modes, order))
@@ -377,7 +382,7 @@ mod tests {
             m.as_ref(),
             1,
             Mat::<f64>::zeros(2, 2).as_ref(),
-            &[0, 1],
+            &[(0, 1.0), (1, 1.0)],
             &BladeShift::identity(2),
         )
         .unwrap();
@@ -396,7 +401,7 @@ mod tests {
             s.as_ref(),
             1,
             Mat::<f64>::zeros(2, 2).as_ref(),
-            &[0, 1],
+            &[(0, 1.0), (1, 1.0)],
             &BladeShift::identity(2),
         )
         .unwrap();

@@ -56,6 +56,14 @@ pub trait PeriodicSystem: Send + Sync {
         (0..self.states()).collect()
     }
 
+    /// The weight of state `i`'s eigenvector component when the dominant frequency state is
+    /// chosen (default 1): states in different units are compared by this scale (the
+    /// elastic rotor blade: √ of the generalized mass, so the dominant coordinate is the one
+    /// with the largest share of the mode's kinetic energy).
+    fn frequency_state_weight(&self, _i: usize) -> f64 {
+        1.0
+    }
+
     /// Names of the K trim integrands (reported as the trim outputs).
     fn trim_integrand_names(&self) -> Vec<String> {
         (1..=self.trim_integrands())

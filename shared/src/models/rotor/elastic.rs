@@ -592,6 +592,20 @@ impl ElasticBlade {
         out
     }
 
+    /// The diagonal of the vacuum stiffness at θ = 0 per generalized coordinate (its strain
+    /// energy per unit amplitude squared, ×2).
+    pub fn stiffness(&self, i: usize) -> f64 {
+        let nq = self.coordinates();
+        let zero = vec![0.0; nq];
+        let (mut fp, mut fm) = (vec![0.0; nq], vec![0.0; nq]);
+        let mut q = zero.clone();
+        q[i] = 1e-3;
+        self.structural_forces(0.0, 0.0, &q, &zero, &mut fp);
+        q[i] = -1e-3;
+        self.structural_forces(0.0, 0.0, &q, &zero, &mut fm);
+        (fp[i] - fm[i]) / 2e-3
+    }
+
     /// The diagonal of the mass matrix per generalized coordinate: ℓ (flap, lag), k_m² ℓ/2
     /// (torsion).
     pub fn mass(&self, i: usize) -> f64 {

@@ -238,6 +238,8 @@ pub struct Rotor {
     lag: bool,
     small_angle: bool,
     elastic: Option<ElasticBlade>,
+    /// √ of the elastic blade's vacuum stiffness per coordinate (mode identification).
+    stiffness_weights: Vec<f64>,
     onera: bool,
     nw: usize,
     ph: Option<PetersHe>,
@@ -498,6 +500,11 @@ impl Rotor {
             lag,
             small_angle: p.kinematics == Kinematics::SmallAngle
                 || p.aerodynamics == Aerodynamics::Classical,
+            stiffness_weights: elastic.as_ref().map_or(Vec::new(), |el| {
+                (0..el.coordinates())
+                    .map(|i| el.stiffness(i).max(1e-12).sqrt())
+                    .collect()
+            }),
             elastic,
             onera,
             nw,
@@ -1012,11 +1019,14 @@ impl PeriodicSystem for Rotor {
         let disp = self.frequency_states();
         let (mut best, mut best_i) = (0.0, 0);
         for &i in &disp {
-            if v[i].norm() > best {
-                best = v[i].norm();
+            let a = self.frequency_state_weight(i) * v[i].norm();
+            if a > best {
+                best = a;
                 best_i = i;
             }
         }
+        // Compare the wake and ONERA components with the largest displacement itself.
+        let best = v[best_i].norm();
         let wake0 = self.p.blades * self.nb;
         let wmax = v[wake0..].iter().map(|z| z.norm()).fold(0.0, f64::max);
         // Blade modes carry wake components of a few percent of their largest
@@ -1074,6 +1084,18 @@ impl PeriodicSystem for Rotor {
         } else {
             format!("{dof} {kind}")
         })
+    }
+
+    /// The elastic blade's coordinates are in different units (bending per R, twist in
+    /// rad): weighted by √ of their vacuum stiffness, the dominant one is the one with the
+    /// largest share of the mode's strain energy. (Kinetic energy does not tell torsion
+    /// from bending: the torsional inertia k_m² is so small that a 5/rev torsion mode's
+    /// few percent of flap carry as much kinetic energy as its twist.)
+    fn frequency_state_weight(&self, i: usize) -> f64 {
+        match &self.elastic {
+            Some(_) => self.stiffness_weights[i % self.nb],
+            None => 1.0,
+        }
     }
 
     fn frequency_states(&self) -> Vec<usize> {

@@ -1,0 +1,174 @@
+//! The elastic flap-lag-torsion rotor (`blade_model = "elastic"`) end to end: the model
+//! document's forward-flight trim and modes (E8), fast against classical Floquet theory,
+//! ONERA dynamic stall with a Peters-He wake on the elastic blade, and the case keys.
+
+use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_shared::faer::c64;
+use floquet_shared::integrate::Method;
+use floquet_shared::models::rotor::Rotor;
+use floquet_shared::shooting::Theory;
+use floquet_shared::system::PeriodicSystem;
+use floquet_tests::*;
+
+fn rotor(text: &str) -> Rotor {
+    match parse_case(text, "test").unwrap().system {
+        CaseSystem::Rotor(r) => r,
+        _ => panic!("rotor case expected"),
+    }
+}
+
+fn case_file(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// E8: Q = 3, 2 + 2 + 1 modes, QS-linear, dynamic uniform inflow, μ = 0.3, RK4 at 120
+/// steps per ΔT: the document's trim (printed to 1e-5 deg) and least-damped exponents
+/// (torsion, then the lag pair it lists), and fast = classical theory.
+#[test]
+fn forward_flight_trim_and_modes_e8() {
+    let sys = rotor(&case_file("elastic-q3-e5.toml"));
+    assert_eq!(sys.states() + 4, 35);
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
+    let c: Vec<f64> = sol.controls().iter().map(|x| x.to_degrees()).collect();
+    for (got, want, name) in [
+        (c[0], 9.34892, "θ0"),
+        (c[1], 1.16704, "θ1c"),
+        (c[2], -5.18746, "θ1s"),
+        (c[3], 6.30912, "αs"),
+    ] {
+        assert!((got - want).abs() < 1e-5, "{name}: {got:.6}° vs {want}°");
+    }
+    // λ0 of the dynamic-uniform wake, the last state.
+    let lambda0 = sol.initial_state()[sys.states() - 1];
+    assert!((lambda0 - 0.006221).abs() < 1e-6, "λ0 = {lambda0}");
+    let m = modes(&sys, &sol);
+    // Least damped first: the three torsion modes, each at ±(principal frequency).
+    let torsion = [
+        (-0.000682, 1.0357),
+        (-0.000695, 0.9643),
+        (-0.000699, 0.0357),
+    ];
+    for (md, (d, f)) in m.iter().step_by(2).zip(torsion) {
+        assert!(
+            (md.damping - d).abs() < 1e-6,
+            "damping {} vs {d}",
+            md.damping
+        );
+        let p = md.principal_frequency.abs();
+        assert!(
+            (p - f).abs() < 1e-4 || (1.0 - p - f).abs() < 1e-4,
+            "frequency {p} vs {f}"
+        );
+    }
+    for d in [-0.002214, -0.002220] {
+        assert!(
+            m.iter().any(|md| (md.damping - d).abs() < 1e-6),
+            "no mode with damping {d}"
+        );
+    }
+    let cl = trim(&sys, &setup(Theory::Classical, Method::Rk4, 360));
+    let d = rel_diff(&sol.s, &cl.s);
+    assert!(d < 1e-9, "fast and classical trims differ by {d:e}");
+    let zf: Vec<c64> = m.iter().map(|m| m.multiplier).collect();
+    let zc: Vec<c64> = modes(&sys, &cl).iter().map(|m| m.eigenvalue).collect();
+    let e = match_sets(&zf, &zc);
+    assert!(e < 1e-8, "multipliers differ by {e:e}");
+}
+
+/// Every aerodynamics and inflow option runs on the elastic blade: ONERA dynamic stall
+/// with a Peters-He wake (and a clamp offset, precone and structural coupling) trims, and
+/// fast and classical theory agree on it.
+#[test]
+fn onera_and_peters_he_on_the_elastic_blade() {
+    let text = case_file("elastic-q3-e5.toml")
+        .replace("aerodynamics = \"qs-linear\"", "aerodynamics = \"onera\"")
+        .replace(
+            "inflow = \"dynamic-uniform\"",
+            "inflow = \"peters-he\"\nwake_harmonics = 2",
+        )
+        .replace("hinge_offset = 0.0", "hinge_offset = 0.04")
+        .replace("precone = 0.0", "precone = 0.03")
+        .replace("structural_coupling = 0.0", "structural_coupling = 0.6");
+    let sys = rotor(&text);
+    assert_eq!(sys.states_per_blade(), 10 + 25);
+    let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
+    let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, 360));
+    let d = rel_diff(&f.s, &c.s);
+    assert!(d < 1e-9, "trim differs by {d:e}");
+    let zf: Vec<c64> = modes(&sys, &f).iter().map(|m| m.multiplier).collect();
+    let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
+    let e = match_sets(&zf, &zc);
+    assert!(e < 1e-8, "multipliers differ by {e:e}");
+    for aero in ["qs-linear-pi", "qs-static", "classical"] {
+        for inflow in ["pitt-peters", "frozen"] {
+            let t = case_file("elastic-q3-e5.toml")
+                .replace(
+                    "aerodynamics = \"qs-linear\"",
+                    &format!("aerodynamics = \"{aero}\""),
+                )
+                .replace(
+                    "inflow = \"dynamic-uniform\"",
+                    &format!("inflow = \"{inflow}\""),
+                );
+            let sys = rotor(&t);
+            let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
+            assert!(sol.converged, "{aero} + {inflow} did not trim");
+        }
+    }
+}
+
+/// The case keys: [elastic] needs the elastic blade, rigid-blade keys are refused with it,
+/// and each elastic key's range is checked with the key named.
+#[test]
+fn elastic_case_keys_are_checked() {
+    let base = case_file("elastic-q3-e5.toml");
+    let err = |t: &str| {
+        parse_case(t, "case.toml")
+            .err()
+            .expect("refused")
+            .to_string()
+    };
+    let e = err(&base.replace("blade_model = \"elastic\"", "blade_model = \"flap-lag\""));
+    assert!(e.contains("[elastic]"), "{e}");
+    let e = err(&base.replace(
+        "lock_number = 5.0",
+        "lock_number = 5.0\nflap_frequency = 1.1",
+    ));
+    assert!(e.contains("blade.flap_frequency"), "{e}");
+    let e = err(&base.replace(
+        "hinge_offset = 0.0",
+        "hinge_offset = 0.0\nkinematics = \"exact\"",
+    ));
+    assert!(e.contains("rotor.kinematics"), "{e}");
+    for (from, to, key) in [
+        ("flap_modes = 2", "flap_modes = 0", "elastic.flap_modes"),
+        ("lag_modes = 2", "lag_modes = 99", "elastic.lag_modes"),
+        (
+            "flap_stiffness = 0.0145",
+            "flap_stiffness = -1.0",
+            "elastic.flap_stiffness",
+        ),
+        (
+            "torsion_stiffness = 0.006",
+            "torsion_stiffness = 0.0",
+            "elastic.torsion_stiffness",
+        ),
+        (
+            "structural_coupling = 0.0",
+            "structural_coupling = 1.5",
+            "elastic.structural_coupling",
+        ),
+        ("precone = 0.0", "precone = 1.0", "elastic.precone"),
+        (
+            "mass_radius_of_gyration = 0.025",
+            "mass_radius_of_gyration = nan",
+            "elastic.mass_radius_of_gyration",
+        ),
+        ("precone = 0.0", "precone = 0.0\nfoo = 1", "foo"),
+    ] {
+        let t = base.replace(from, to);
+        assert_ne!(t, base, "{from}");
+        let e = err(&t);
+        assert!(e.contains(key), "{key}: {e}");
+    }
+}
