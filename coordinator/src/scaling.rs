@@ -72,7 +72,7 @@ fn timed_generic<S: PeriodicSystem>(
         .modes
         .iter()
         .zip(&an.labels)
-        .find(|(_, l)| l.as_deref() == Some("lag regressive"))
+        .find(|(_, l)| matches!(l.as_deref(), Some("lag regressive" | "lag 1 regressive")))
         .map(|(m, _)| m);
     Ok(Timed {
         workers: farm.workers(),

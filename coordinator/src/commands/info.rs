@@ -1,6 +1,7 @@
 //! `floquet info` (a case's layout) and `floquet cases` (the built-in cases).
 
 use super::*;
+use floquet_shared::case::CaseSystem;
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
@@ -16,7 +17,11 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
     let (names, outputs, controls) = with_system!(case, sys => (sys.state_names(), sys.trim_integrand_names(), sys.control_names()));
     let sym = case.symmetry();
     let nb = sym.states_per_blade();
-    let info = serde_json::json!({
+    let blade_frequencies = match &case.system {
+        CaseSystem::Rotor(r) => r.blade_frequencies(),
+        _ => None,
+    };
+    let mut info = serde_json::json!({
         "case": case.name,
         "kind": case.kind,
         "states": case.states(),
@@ -34,6 +39,12 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
             "steps_per_rev": case.integration.steps_per_rev,
         },
     });
+    if let Some(f) = &blade_frequencies {
+        info["blade_frequencies"] = f
+            .iter()
+            .map(|(label, w)| serde_json::json!({"label": label, "frequency": w}))
+            .collect();
+    }
     if i.json {
         outln!(
             "{}",
@@ -66,6 +77,13 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
         }
         if !controls.is_empty() {
             outln!("controls      {}", controls.join(", "));
+        }
+        if let Some(f) = &blade_frequencies {
+            let shown: Vec<String> = f.iter().map(|(l, w)| format!("{l} {w:.4}")).collect();
+            outln!(
+                "blade modes   {} (/rev, rotating, in vacuum at zero pitch)",
+                shown.join(", ")
+            );
         }
     }
     Ok(())

@@ -14,7 +14,7 @@ use super::{gauss_legendre, BladeIn, BladeOut, Rotor};
 use crate::models::{check, ParamError};
 
 /// Largest number of Galerkin modes of each kind (the quadrature below is sized for it).
-pub const MAX_MODES: usize = 8;
+pub const MAX_MODES: usize = 24;
 
 /// The `[elastic]` case section (nondimensional: stiffnesses by mΩ²R⁴, lengths by R).
 #[derive(Clone, Debug, PartialEq)]
@@ -620,7 +620,7 @@ impl ElasticBlade {
 impl Rotor {
     /// One elastic blade's right-hand side (§9): kinematics per station, the rotor's
     /// section aerodynamics, generalized forces (6.6), hub loads (§7) and (E1)-(E3).
-    pub(super) fn elastic_blade(&self, el: &ElasticBlade, b: BladeIn<'_>, o: BladeOut<'_>) {
+    pub(super) fn elastic_blade_rhs(&self, el: &ElasticBlade, b: BladeIn<'_>, o: BladeOut<'_>) {
         let p = &self.p;
         let (nf, nl, nt) = (el.nf, el.nl, el.nt);
         let nq = nf + nl + nt;

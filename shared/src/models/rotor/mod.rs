@@ -514,6 +514,29 @@ impl Rotor {
         }
     }
 
+    /// The elastic blade's rotating natural frequencies per rev in vacuum at zero pitch,
+    /// labelled "flap 1", "flap 2", "lag 1", "torsion 1", ... in ascending frequency within
+    /// each kind (None for a rigid blade).
+    pub fn blade_frequencies(&self) -> Option<Vec<(String, f64)>> {
+        let el = self.elastic.as_ref()?;
+        let mut count = std::collections::HashMap::new();
+        Some(
+            el.vacuum_frequencies(0.0)
+                .into_iter()
+                .map(|(f, kind)| {
+                    let k = count.entry(kind).or_insert(0);
+                    *k += 1;
+                    (format!("{kind} {k}"), f)
+                })
+                .collect(),
+        )
+    }
+
+    /// The elastic blade's Galerkin tensors and station tables (None for a rigid blade).
+    pub fn elastic_blade(&self) -> Option<&ElasticBlade> {
+        self.elastic.as_ref()
+    }
+
     pub fn params(&self) -> &RotorParams {
         &self.p
     }
@@ -842,7 +865,7 @@ impl PeriodicSystem for Rotor {
                     loads: &mut loads,
                 };
                 match &self.elastic {
-                    Some(el) => self.elastic_blade(el, input, out),
+                    Some(el) => self.elastic_blade_rhs(el, input, out),
                     None => self.rigid_blade(input, out),
                 }
             }
@@ -1050,7 +1073,7 @@ impl PeriodicSystem for Rotor {
         }
         let local = best_i % self.nb;
         let dof = match &self.elastic {
-            // The elastic blade: which Galerkin coordinate dominates, numbered past the first.
+            // The elastic blade: which Galerkin coordinate dominates ("flap 1", "lag 2", ...).
             Some(el) => {
                 let (kind, i) = if local < el.nf {
                     ("flap", local)
@@ -1059,11 +1082,7 @@ impl PeriodicSystem for Rotor {
                 } else {
                     ("torsion", local - el.nf - el.nl)
                 };
-                if i == 0 {
-                    kind.to_string()
-                } else {
-                    format!("{kind} {}", i + 1)
-                }
+                format!("{kind} {}", i + 1)
             }
             None if local == 0 => "flap".to_string(),
             None => "lag".to_string(),

@@ -201,8 +201,11 @@ fn galerkin_integrals_are_exact_to_round_off() {
         }
     }
     for (sa, sb) in a.stations.iter().zip(&b.stations) {
-        for (s, t) in sa.iw.iter().zip(&sb.iw).chain(sa.j.iter().zip(&sb.j)) {
-            assert!((s - t).abs() <= 1e-11 * t.abs().max(1.0), "{s} vs {t}");
+        for (u, v) in [(&sa.iw, &sb.iw), (&sa.iv, &sb.iv), (&sa.j, &sb.j)] {
+            let scale = v.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            for (s, t) in u.iter().zip(v.iter()) {
+                assert!((s - t).abs() <= 1e-12 * scale, "{s} vs {t}");
+            }
         }
     }
     let nm = MAX_MODES;
@@ -217,8 +220,8 @@ fn galerkin_integrals_are_exact_to_round_off() {
 
 /// E1: rotating vacuum frequencies at θ = 0, e = 0, 3 + 3 + 2 modes, against the
 /// document's Galerkin values; torsion against its closed form √(S_t ((2k−1)π/2)²/k_m² + 1);
-/// and against a Hermite finite-element model of the rotating beam written here (the
-/// Galerkin values are Rayleigh-Ritz upper bounds, within the modal truncation of it).
+/// and against a Hermite finite-element model of the rotating beam written here: at three
+/// modes the Galerkin values are above it by their truncation error (≤ 0.2 %).
 #[test]
 fn vacuum_frequencies_e1() {
     let p = ElasticParams {
@@ -242,62 +245,9 @@ fn vacuum_frequencies_e1() {
         let want = (0.006 * h * h / 0.025f64.powi(2) + 1.0).sqrt();
         assert!((got - want).abs() < 1e-10, "torsion {got} vs {want}");
     }
-    // Hermite cubic elements: S w'''' − (T w')' = ω² w (flap), with −w added (lag).
-    let fem = |stiff: f64, soft: f64| -> Vec<f64> {
-        let ne = 60;
-        let h = 1.0 / ne as f64;
-        let nd = 2 * (ne + 1);
-        let mut k = faer::Mat::<f64>::zeros(nd, nd);
-        let mut m = faer::Mat::<f64>::zeros(nd, nd);
-        let (g, gw) = crate::models::rotor::gauss_legendre(6);
-        for el in 0..ne {
-            let x0 = el as f64 * h;
-            for (z, wz) in g.iter().zip(&gw) {
-                let s = 0.5 * (z + 1.0);
-                let (x, w) = (x0 + s * h, 0.5 * h * wz);
-                let n = [
-                    1.0 - 3.0 * s * s + 2.0 * s.powi(3),
-                    h * (s - 2.0 * s * s + s.powi(3)),
-                    3.0 * s * s - 2.0 * s.powi(3),
-                    h * (-s * s + s.powi(3)),
-                ];
-                let d1 = [
-                    (-6.0 * s + 6.0 * s * s) / h,
-                    1.0 - 4.0 * s + 3.0 * s * s,
-                    (6.0 * s - 6.0 * s * s) / h,
-                    -2.0 * s + 3.0 * s * s,
-                ];
-                let d2 = [
-                    (-6.0 + 12.0 * s) / (h * h),
-                    (-4.0 + 6.0 * s) / h,
-                    (6.0 - 12.0 * s) / (h * h),
-                    (-2.0 + 6.0 * s) / h,
-                ];
-                let t = 0.5 * (1.0 - x * x);
-                for a in 0..4 {
-                    for c in 0..4 {
-                        let (ia, ic) = (2 * el + a, 2 * el + c);
-                        k[(ia, ic)] +=
-                            w * (stiff * d2[a] * d2[c] + t * d1[a] * d1[c] - soft * n[a] * n[c]);
-                        m[(ia, ic)] += w * n[a] * n[c];
-                    }
-                }
-            }
-        }
-        // Clamp w = w' = 0 at the root: drop the first two degrees of freedom.
-        let r = nd - 2;
-        let kk = faer::Mat::<f64>::from_fn(r, r, |i, j| k[(i + 2, j + 2)]);
-        let mm = faer::Mat::<f64>::from_fn(r, r, |i, j| m[(i + 2, j + 2)]);
-        let l = mm.llt(faer::Side::Lower).expect("mass positive definite");
-        let a = faer::linalg::solvers::Solve::solve(&l, &kk);
-        let ev = a.eigenvalues().expect("eigenvalues");
-        let mut w: Vec<f64> = ev.iter().map(|z| z.re.sqrt()).collect();
-        w.sort_by(f64::total_cmp);
-        w
-    };
-    let (ff, fl) = (fem(0.0145, 0.0), fem(0.0267, 1.0));
+    let (ff, fl) = (fem(0.0145, 0.0, 60), fem(0.0267, 1.0, 60));
     for (g, r) in flap.iter().zip(&ff).chain(lag.iter().zip(&fl)) {
-        // Upper bound, and the 3-mode truncation error of the document (≤ 0.2 %).
+        // The 3-mode truncation error dominates the 60-element one (~1e-7).
         assert!(
             *g >= r - 1e-6 && (g - r) / r < 2e-3,
             "Galerkin {g} vs FEM {r}"
@@ -525,4 +475,186 @@ fn hover_flap_lag_torsion_stability_e7() {
     );
     // Tip twist φ(1) = Σ q_t,k sin((2k−1)π/2) = q_t,1.
     assert!((x[4] - -0.0115).abs() < 6e-5, "tip twist {}", x[4]);
+}
+
+/// Hermite cubic finite elements of the rotating clamped-free beam, `ne` elements:
+/// S w⁗ − (T w′)′ − soft·w = ω² w (flap: soft = 0; lag: soft = 1), T = (1 − x²)/2.
+/// Natural frequencies ascending.
+fn fem(stiff: f64, soft: f64, ne: usize) -> Vec<f64> {
+    let h = 1.0 / ne as f64;
+    let nd = 2 * (ne + 1);
+    let mut k = faer::Mat::<f64>::zeros(nd, nd);
+    let mut m = faer::Mat::<f64>::zeros(nd, nd);
+    let (g, gw) = crate::models::rotor::gauss_legendre(6);
+    for el in 0..ne {
+        let x0 = el as f64 * h;
+        for (z, wz) in g.iter().zip(&gw) {
+            let s = 0.5 * (z + 1.0);
+            let (x, w) = (x0 + s * h, 0.5 * h * wz);
+            let n = [
+                1.0 - 3.0 * s * s + 2.0 * s.powi(3),
+                h * (s - 2.0 * s * s + s.powi(3)),
+                3.0 * s * s - 2.0 * s.powi(3),
+                h * (-s * s + s.powi(3)),
+            ];
+            let d1 = [
+                (-6.0 * s + 6.0 * s * s) / h,
+                1.0 - 4.0 * s + 3.0 * s * s,
+                (6.0 * s - 6.0 * s * s) / h,
+                -2.0 * s + 3.0 * s * s,
+            ];
+            let d2 = [
+                (-6.0 + 12.0 * s) / (h * h),
+                (-4.0 + 6.0 * s) / h,
+                (6.0 - 12.0 * s) / (h * h),
+                (-2.0 + 6.0 * s) / h,
+            ];
+            let t = 0.5 * (1.0 - x * x);
+            for a in 0..4 {
+                for c in 0..4 {
+                    let (ia, ic) = (2 * el + a, 2 * el + c);
+                    k[(ia, ic)] +=
+                        w * (stiff * d2[a] * d2[c] + t * d1[a] * d1[c] - soft * n[a] * n[c]);
+                    m[(ia, ic)] += w * n[a] * n[c];
+                }
+            }
+        }
+    }
+    // Clamp w = w' = 0 at the root: drop the first two degrees of freedom.
+    let r = nd - 2;
+    let kk = faer::Mat::<f64>::from_fn(r, r, |i, j| k[(i + 2, j + 2)]);
+    let mm = faer::Mat::<f64>::from_fn(r, r, |i, j| m[(i + 2, j + 2)]);
+    let l = mm.llt(faer::Side::Lower).expect("mass positive definite");
+    let a = faer::linalg::solvers::Solve::solve(&l, &kk);
+    let ev = a.eigenvalues().expect("eigenvalues");
+    let mut w: Vec<f64> = ev.iter().map(|z| z.re.sqrt()).collect();
+    w.sort_by(f64::total_cmp);
+    // The dense solver's eigenvalues carry an absolute error ~ε‖M⁻¹K‖ (1e-7 of the lowest
+    // at 120 elements): refine the lowest ones by shifted inverse iteration (relative
+    // accuracy) with Rayleigh quotients.
+    for wi in w.iter_mut().take(4) {
+        let sigma = *wi * *wi * (1.0 - 1e-6);
+        let shifted = faer::Mat::<f64>::from_fn(r, r, |i, j| kk[(i, j)] - sigma * mm[(i, j)]);
+        let lu = shifted.partial_piv_lu();
+        let mut x = faer::Mat::<f64>::from_fn(r, 1, |i, _| 1.0 + (i as f64).sin());
+        let mut lambda = sigma;
+        for _ in 0..20 {
+            let y = faer::linalg::solvers::Solve::solve(&lu, &(&mm * &x));
+            let n = y.norm_l2();
+            x = y * faer::Scale(1.0 / n);
+            let (kx, mx) = (&kk * &x, &mm * &x);
+            let num: f64 = (0..r).map(|i| x[(i, 0)] * kx[(i, 0)]).sum();
+            let den: f64 = (0..r).map(|i| x[(i, 0)] * mx[(i, 0)]).sum();
+            lambda = num / den;
+        }
+        *wi = lambda.sqrt();
+    }
+    w
+}
+
+/// The Galerkin frequencies converge to the finite-element ones (120 elements) as modes
+/// are added, within 1e-6 for the first three at 24 modes. The convergence is algebraic,
+/// about n⁻⁴·⁵ for the first flap mode (relative error 4.3e-3, 3.6e-4, 1.8e-5, 6.9e-7,
+/// 9.7e-8 at 2, 4, 8, 16, 24 modes), because the rotating mode is not a finite sum of the
+/// nonrotating ones; the shipped cases use 2-4 modes per kind (E1's 3-mode values are
+/// 1e-3 high).
+#[test]
+fn galerkin_converges_to_finite_elements_with_the_mode_count() {
+    let reference = fem(0.0145, 0.0, 120);
+    let mut last = f64::INFINITY;
+    for n in [2, 4, 8, 16, 24] {
+        let p = ElasticParams {
+            flap_modes: n,
+            lag_modes: 0,
+            torsion_modes: 0,
+            ..ElasticParams::default()
+        };
+        let f = blade(&p, 0.0).vacuum_frequencies(0.0);
+        let err = (f[0].0 - reference[0]) / reference[0];
+        assert!(
+            err.abs() < last,
+            "n = {n}: relative error {err:e} after {last:e}"
+        );
+        last = err.abs();
+        if n == 24 {
+            for (g, r) in f.iter().zip(&reference).take(3) {
+                assert!(((g.0 - r) / r).abs() < 1e-6, "24 modes: {} vs FEM {r}", g.0);
+            }
+        }
+    }
+}
+
+/// The limits of the rotating beam: nonrotating frequencies β_i²√S and (2i−1)(π/2)√S_t/k_m
+/// when the stiffness dwarfs the centrifugal terms; Southwell's ω² − ω_nr² → K^T_11 =
+/// 1.193336 for a stiff blade; lag ω² = flap ω² − 1 at equal stiffness (the in-plane
+/// centrifugal softening); and the rotating string √(n(2n − 1)) approached from above as
+/// S → 0 (slowly: the clamped beam functions impose w′(0) = 0, which a string does not
+/// have).
+#[test]
+fn rotating_beam_limits() {
+    let stiff = ElasticParams {
+        flap_modes: 3,
+        lag_modes: 3,
+        torsion_modes: 2,
+        flap_stiffness: 1e6,
+        lag_stiffness: 1e6,
+        torsion_stiffness: 1e6,
+        ..ElasticParams::default()
+    };
+    let f = blade(&stiff, 0.0).vacuum_frequencies(0.0);
+    let kind = |f: &[(f64, &str)], k: &str| -> Vec<f64> {
+        f.iter().filter(|x| x.1 == k).map(|x| x.0).collect()
+    };
+    let roots: Vec<f64> = (1..=3).map(|i| CantileverMode::new(i).beta).collect();
+    for k in ["flap", "lag"] {
+        for (w, b) in kind(&f, k).iter().zip(&roots) {
+            let nr = b * b * 1e3;
+            assert!(((w - nr) / nr).abs() < 1e-6, "{k}: {w} vs {nr}");
+        }
+    }
+    for (i, w) in kind(&f, "torsion").iter().enumerate() {
+        let nr = (2 * i + 1) as f64 * std::f64::consts::FRAC_PI_2 * 1e3 / 0.025;
+        assert!(((w - nr) / nr).abs() < 1e-6, "torsion: {w} vs {nr}");
+    }
+    // Southwell: ω² − β⁴S → K^T_11 for a stiff blade.
+    let one = ElasticParams {
+        flap_modes: 3,
+        lag_modes: 3,
+        torsion_modes: 0,
+        flap_stiffness: 1e4,
+        lag_stiffness: 1e4,
+        ..ElasticParams::default()
+    };
+    let f = blade(&one, 0.0).vacuum_frequencies(0.0);
+    let (flap, lag) = (kind(&f, "flap"), kind(&f, "lag"));
+    let nr = roots[0].powi(4) * 1e4;
+    assert!(
+        (flap[0].powi(2) - nr - 1.193336).abs() < 2e-4,
+        "{}",
+        flap[0].powi(2) - nr
+    );
+    for (wf, wl) in flap.iter().zip(&lag) {
+        assert!(
+            (wf * wf - 1.0 - wl * wl).abs() < 1e-9 * wf * wf,
+            "{wf} {wl}"
+        );
+    }
+    let mut last = [f64::INFINITY; 2];
+    for n in [2, 4, 8, 16] {
+        let string = ElasticParams {
+            flap_modes: n,
+            lag_modes: 0,
+            torsion_modes: 0,
+            flap_stiffness: 1e-10,
+            ..ElasticParams::default()
+        };
+        let f = blade(&string, 0.0).vacuum_frequencies(0.0);
+        for k in 0..2 {
+            let exact = (((k + 1) * (2 * k + 1)) as f64).sqrt();
+            let w = f[k].0;
+            assert!(w > exact && w < last[k], "n = {n}, mode {k}: {w} ({exact})");
+            last[k] = w;
+        }
+    }
+    assert!(last[0] - 1.0 < 0.01, "16 modes: {}", last[0]);
 }
