@@ -122,11 +122,9 @@ fn onera_and_peters_he_on_the_elastic_blade() {
 #[test]
 fn elastic_case_keys_are_checked() {
     let base = case_file("elastic-q3-e5.toml");
-    let err = |t: &str| {
-        parse_case(t, "case.toml")
-            .err()
-            .expect("refused")
-            .to_string()
+    let err = |t: &str| match parse_case(t, "case.toml") {
+        Ok(_) => panic!("accepted:\n{t}"),
+        Err(e) => e.to_string(),
     };
     let e = err(&base.replace("blade_model = \"elastic\"", "blade_model = \"flap-lag\""));
     assert!(e.contains("[elastic]"), "{e}");
