@@ -170,3 +170,75 @@ fn elastic_case_keys_are_checked() {
         assert!(e.contains(key), "{key}: {e}");
     }
 }
+
+/// Hover, flap only, classical loads, a negligible thrust (so the trim is the undeformed
+/// blade at zero pitch and inflow to 1e-6): the Floquet multipliers of the trimmed rotor
+/// (fast theory, Q = 3: z̄^Q) equal exp(2πs) for the exponents s of the constant-coefficient
+/// system built here from the textbook beam function: mass 1, damping (γ/6) Σ w_k x_k W²,
+/// stiffness ∫ T W′² + S_f β⁴.
+#[test]
+fn hover_flap_multipliers_are_the_constant_coefficient_exponents() {
+    let text = case_file("elastic-q3-e5.toml")
+        .replace(
+            "aerodynamics = \"qs-linear\"",
+            "aerodynamics = \"classical\"",
+        )
+        .replace("inflow = \"dynamic-uniform\"", "inflow = \"frozen\"")
+        .replace("lag_modes = 2", "lag_modes = 0")
+        .replace("torsion_modes = 1", "torsion_modes = 0")
+        .replace("advance_ratio = 0.3", "advance_ratio = 0.0")
+        .replace("weight_coefficient = 0.00375", "weight_coefficient = 1e-12")
+        .replace("profile_drag = 0.0079", "profile_drag = 0.0")
+        .replace("flap_modes = 2", "flap_modes = 1")
+        .replace("steps_per_rev = 360", "steps_per_rev = 3600");
+    let sys = rotor(&text);
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+    assert!(sol.controls()[0].abs() < 1e-5, "θ0 = {}", sol.controls()[0]);
+    let beta = 1.8751040687119611f64;
+    let alpha = (beta.cosh() + beta.cos()) / (beta.sinh() + beta.sin());
+    let phi = |x: f64| {
+        (beta * x).cosh() - (beta * x).cos() - alpha * ((beta * x).sinh() - (beta * x).sin())
+    };
+    let dphi = |x: f64| {
+        beta * ((beta * x).sinh() + (beta * x).sin()
+            - alpha * ((beta * x).cosh() - (beta * x).cos()))
+    };
+    // ∫₀¹ T φ′² by the composite Simpson rule (2000 panels).
+    let n = 2000;
+    let kt: f64 = (0..=n)
+        .map(|i| {
+            let x = i as f64 / n as f64;
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w / (3.0 * n as f64) * 0.5 * (1.0 - x * x) * dphi(x).powi(2)
+        })
+        .sum();
+    let k = kt + 0.0145 * beta.powi(4);
+    let (r, w) = sys.stations();
+    let c: f64 = r
+        .iter()
+        .zip(w)
+        .map(|(x, w)| 5.0 / 6.0 * w * x * phi(*x).powi(2))
+        .sum();
+    let s = c64::new(-c / 2.0, (k - c * c / 4.0).sqrt());
+    let z = (s * 2.0 * std::f64::consts::PI).exp();
+    let m = modes(&sys, &sol);
+    assert_eq!(m.len(), 6);
+    for md in &m {
+        let zz = md.multiplier;
+        let e = (zz - z).norm().min((zz - z.conj()).norm());
+        assert!(e < 2e-6, "multiplier {zz} vs exp(2πs) = {z}");
+        // The exponent itself, from the EFTM eigenvalue and the resolved frequency.
+        assert!(
+            (md.damping - s.re).abs() < 1e-6,
+            "damping {} vs {}",
+            md.damping,
+            s.re
+        );
+    }
+}

@@ -178,6 +178,27 @@ fn results_do_not_depend_on_the_worker_count() {
     assert_eq!(r2, r0, "rotor with 2 workers differs from in-process");
     assert_eq!(r3, r0, "rotor with 3 workers differs from in-process");
     assert_eq!(r0["trim"]["converged"], true);
+    // The elastic flap-lag-torsion rotor: ONERA + Peters-He, M = 166.
+    let elastic = case_path("elastic-q3-e8-h2.toml");
+    let args = |w: &'static str| {
+        vec![
+            "analyze",
+            elastic.as_str(),
+            "--steps-per-rev",
+            "180",
+            "--workers",
+            w,
+        ]
+    };
+    let (_, e0) = run_json(&args("0"), "elastic-0");
+    assert_eq!(e0["trim"]["converged"], true);
+    for w in ["1", "2", "3"] {
+        let (_, v) = run_json(&args(w), &format!("elastic-{w}"));
+        assert_eq!(
+            v, e0,
+            "elastic rotor with {w} workers differs from in-process"
+        );
+    }
 }
 
 /// Adaptive grids are chosen by the coordinator from the batch's inputs alone, so both

@@ -18,6 +18,10 @@ pub struct OrdersArgs {
     /// Skip the sequential (in-process) runs.
     #[arg(long)]
     pub parallel_only: bool,
+    /// Elastic flap-lag-torsion blades with these Galerkin mode counts, FLAP,LAG,TORSION
+    /// (default: rigid flap-lag blades).
+    #[arg(long, value_name = "F,L,T", value_delimiter = ',')]
+    pub elastic: Option<Vec<usize>>,
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
     /// SVG plot of t against M on log-log axes.
@@ -38,6 +42,17 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
             "orders: --blades and --elements must be positive, with at least one --harmonics",
         ));
     }
+    let elastic = match a.elastic.as_deref() {
+        None => String::new(),
+        Some([f, l, t]) => format!(
+            "blade_model = \"elastic\"\n[elastic]\nflap_modes = {f}\nlag_modes = {l}\ntorsion_modes = {t}\n"
+        ),
+        Some(_) => {
+            return Err(Failure::input(
+                "orders: --elastic takes three mode counts, FLAP,LAG,TORSION (e.g. 3,2,1)",
+            ))
+        }
+    };
     let workers = a.workers.unwrap_or_else(report::cores).max(1);
     let mut combos = Vec::new();
     for &e in &a.elements {
@@ -50,7 +65,7 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     let mut rows = Vec::new();
     for (e, h) in combos {
         let text = format!(
-            "kind = \"rotor\"\nname = \"orders-q{q}-e{e}-h{h}\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = {q}\nelements = {e}\nwake_harmonics = {h}\n[integration]\nmethod = \"rk4\"\nsteps_per_rev = {s}\n",
+            "kind = \"rotor\"\nname = \"orders-q{q}-e{e}-h{h}\"\ndefaults = \"paper-baseline\"\n[integration]\nmethod = \"rk4\"\nsteps_per_rev = {s}\n[rotor]\nblades = {q}\nelements = {e}\nwake_harmonics = {h}\n{elastic}",
             q = a.blades,
             s = a.steps_per_rev
         );
@@ -72,8 +87,12 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     pb.finish_and_clear();
     rows.sort_by_key(|r| r.0);
     outln!(
-        "run time against order (Q = {}, fast theory, rk4 {} steps/rev, {} workers; {} cores)",
+        "run time against order (Q = {}, {} blades, fast theory, rk4 {} steps/rev, {} workers; {} cores)",
         a.blades,
+        match a.elastic.as_deref() {
+            Some([f, l, t]) => format!("elastic {f}+{l}+{t}-mode"),
+            _ => "rigid flap-lag".to_string(),
+        },
         a.steps_per_rev,
         workers,
         report::cores()
@@ -171,7 +190,7 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
             .collect();
         write_json(
             path,
-            &serde_json::json!({"blades": a.blades, "workers": workers, "cores": report::cores(),
+            &serde_json::json!({"blades": a.blades, "elastic_modes": a.elastic, "workers": workers, "cores": report::cores(),
                 "steps_per_rev": a.steps_per_rev, "points": pts,
                 "exponent": {"sequential": es, "parallel": ep},
                 "harmonic_exponent": harmonic_exponents}),
