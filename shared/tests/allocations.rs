@@ -6,7 +6,10 @@
 use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH};
 use floquet_shared::faer::{MatMut, MatRef};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_shared::models::rotor::{Aerodynamics, Inflow, MeanInflow, Rotor, RotorParams};
+use floquet_shared::models::rotor::elastic::ElasticParams;
+use floquet_shared::models::rotor::{
+    Aerodynamics, BladeModel, Inflow, MeanInflow, Rotor, RotorParams,
+};
 use floquet_shared::system::PeriodicSystem;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -57,16 +60,27 @@ fn rotors() -> Vec<(String, Rotor)> {
                 if mean == MeanInflow::Momentum && inflow != Inflow::PetersHe {
                     continue;
                 }
-                let p = RotorParams {
-                    blades: 3,
-                    elements: 5,
-                    inflow,
-                    aerodynamics: aero,
-                    mean_inflow: mean,
-                    wake_harmonics: 3,
-                    ..RotorParams::default()
-                };
-                v.push((format!("{inflow:?} {aero:?} {mean:?}"), Rotor::new(p)));
+                for blade in [BladeModel::FlapLag, BladeModel::Elastic] {
+                    let p = RotorParams {
+                        blades: 3,
+                        elements: 5,
+                        inflow,
+                        aerodynamics: aero,
+                        mean_inflow: mean,
+                        wake_harmonics: 3,
+                        blade_model: blade,
+                        elastic: ElasticParams {
+                            flap_modes: 3,
+                            precone: 0.02,
+                            ..ElasticParams::default()
+                        },
+                        ..RotorParams::default()
+                    };
+                    v.push((
+                        format!("{blade:?} {inflow:?} {aero:?} {mean:?}"),
+                        Rotor::new(p),
+                    ));
+                }
             }
         }
     }
