@@ -845,3 +845,89 @@ fn the_block_wake_solve_equals_the_per_column_solve() {
         );
     }
 }
+
+/// A sweep of the classical flap-only rotor over μ = 0 … 0.35 (each point started from the
+/// secant through the two trims before it): every point's multipliers equal those of the
+/// flapping equation (10.1) integrated here, and the collective flap mode keeps one track
+/// and its label at every point.
+#[test]
+fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
+    use floquet_shared::analysis::{analyze, AnalysisOptions};
+    use floquet_shared::farm::SequentialFarm;
+    use floquet_shared::shooting::NoObserver;
+    use floquet_shared::sweep::{extrapolate, PointMode, Tracker};
+    let base = case_file("flap-classical-mu03.toml");
+    let mut tracker = Tracker::new();
+    let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut collective = None;
+    for k in 0..=7 {
+        let mu = 0.05 * k as f64;
+        let sys = rotor(&base.replace("advance_ratio = 0.3", &format!("advance_ratio = {mu}")));
+        let n = sys.states();
+        let start = extrapolate(&history[history.len().saturating_sub(2)..], mu)
+            .map(|s| (s[..n].to_vec(), s[n..].to_vec()));
+        let options = AnalysisOptions {
+            setup: setup(Theory::Fast, Method::Rk4, 3600),
+            start,
+        };
+        let an = analyze(
+            &sys,
+            &mut SequentialFarm::new(&sys),
+            &options,
+            &mut NoObserver,
+        )
+        .unwrap();
+        history.push((mu, an.trim.s.clone()));
+        let ode = Flapping {
+            gamma: 5.0,
+            p: 1.15,
+            mu,
+        };
+        let mut ftm = Mat::<f64>::zeros(2, 2);
+        for j in 0..2 {
+            let mut y = vec![0.0; 2];
+            y[j] = 1.0;
+            reference_solve(&ode, &mut y, 2.0 * PI);
+            ftm[(0, j)] = y[0];
+            ftm[(1, j)] = y[1];
+        }
+        let reference = eigenpairs(ftm.as_ref()).unwrap().values;
+        let z: Vec<c64> = an.modes.iter().map(|m| m.multiplier).collect();
+        let repeated: Vec<c64> = (0..3).flat_map(|_| reference.iter().copied()).collect();
+        let e = match_sets(&z, &repeated);
+        assert!(
+            e < 1e-9,
+            "μ = {mu}: multipliers differ from the flapping equation by {e:e}"
+        );
+        let modes: Vec<PointMode> = an
+            .modes
+            .iter()
+            .zip(&an.labels)
+            .map(|(m, l)| PointMode {
+                damping: m.damping,
+                frequency: m.frequency,
+                multiplier: m.multiplier,
+                label: l.clone(),
+                vector: m.vector.clone(),
+            })
+            .collect();
+        let placed = tracker.push(mu, &sys.state_names(), &modes);
+        let c: Vec<_> = placed
+            .iter()
+            .filter(|m| m.label.as_deref() == Some("flap collective"))
+            .collect();
+        assert_eq!(c.len(), 1, "μ = {mu}: {placed:?}");
+        match collective {
+            None => collective = Some(c[0].track),
+            Some(id) => assert_eq!(
+                c[0].track, id,
+                "μ = {mu}: the collective mode changed track"
+            ),
+        }
+    }
+    let tracks = tracker.tracks();
+    let t = &tracks[collective.unwrap()];
+    assert_eq!(t.label.as_deref(), Some("flap collective"));
+    assert_eq!(t.points.len(), 8);
+    assert!(t.crossings.is_empty());
+}

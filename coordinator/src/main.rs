@@ -62,6 +62,9 @@ enum Command {
     Compare(commands::compare::CompareArgs),
     /// Run time against model order M for rotor models of growing size.
     Orders(commands::orders::OrdersArgs),
+    /// Trim and stability over a range of one case key, with modes tracked from point to
+    /// point and damping crossings reported.
+    Sweep(commands::sweep::SweepArgs),
     /// Integration accuracy: the case at two or more step densities (RK4) or tolerances
     /// (DP45, DOP853), the estimated error of every trim control and every mode's damping
     /// and frequency, and the setting a target accuracy needs.
@@ -90,6 +93,7 @@ fn main() -> ExitCode {
         Command::Scale(a) => commands::scale::run_scale(a),
         Command::Compare(a) => commands::compare::run_compare(a),
         Command::Orders(a) => commands::orders::run_orders(a),
+        Command::Sweep(a) => commands::sweep::run_sweep(a),
         Command::Accuracy(a) => commands::accuracy::run_accuracy(a),
         Command::BenchIpc(b) => commands::bench_ipc::run_bench_ipc(b),
     };

@@ -70,6 +70,9 @@ pub struct TrimReport {
     pub history: Vec<HistoryReport>,
     /// Interval means of the trim integrands at the solution (rotor: C_T, C_H, …).
     pub outputs: std::collections::BTreeMap<String, f64>,
+    /// Why the trim failed (absent when it converged).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diagnosis: Option<floquet_shared::diagnosis::TrimDiagnosis>,
 }
 
 #[derive(Serialize)]
@@ -277,6 +280,7 @@ pub fn build(
                 .cloned()
                 .zip(trim.trim_outputs.iter().copied())
                 .collect(),
+            diagnosis: None,
         },
         stability,
         timing: TimingReport {

@@ -14,6 +14,7 @@
 pub mod analysis;
 pub mod case;
 pub mod columns;
+pub mod diagnosis;
 pub mod eigen;
 pub mod farm;
 pub mod integrate;
@@ -23,6 +24,7 @@ pub mod ode;
 pub mod permutation;
 pub mod shooting;
 pub mod stability;
+pub mod sweep;
 pub mod system;
 pub mod testing;
 

@@ -192,6 +192,9 @@ pub struct TrimSolution {
     /// s = [x(0); c] of the last iterate.
     pub s: Vec<f64>,
     pub residual_norm: f64,
+    /// E(s) itself: the periodicity error x(T) − P x(0) (N rows) then the trim error δ
+    /// (c rows), what [`crate::diagnosis`] reads when the trim fails.
+    pub residual: Vec<f64>,
     /// Interval means of the trim integrands at s (e.g. C_T, C_H, C_Y, C_l, C_m).
     pub trim_outputs: Vec<f64>,
     pub history: Vec<IterationRecord>,
@@ -673,6 +676,7 @@ const PROBE_STEP: f64 = 1e-4;
 /// Where a Newton pass on one grid ended.
 struct Converged {
     s: Vec<f64>,
+    e: Vec<f64>,
     rnorm: f64,
     means: Vec<f64>,
     /// The forward-difference Jacobian at s, when one was integrated there.
@@ -721,6 +725,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
     fn finish(
         &mut self,
         s: Vec<f64>,
+        e: Vec<f64>,
         rnorm: f64,
         means: Vec<f64>,
         converged: bool,
@@ -734,6 +739,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             states: self.iv.system.states(),
             s,
             residual_norm: rnorm,
+            residual: e,
             trim_outputs: means,
             history: std::mem::take(&mut self.history),
             phi: lin.phi,
@@ -757,12 +763,13 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
     fn fail(
         &mut self,
         s: Vec<f64>,
+        e: Vec<f64>,
         rnorm: f64,
         means: Vec<f64>,
         lin: Linearization,
         reason: StopReason,
     ) -> ShootingError {
-        let sol = self.finish(s, rnorm, means, false, lin);
+        let sol = self.finish(s, e, rnorm, means, false, lin);
         ShootingError::NotConverged {
             reason,
             solution: Box::new(sol),
@@ -809,6 +816,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                     let _ = self.record(observer, rnorm, None, 0, kind);
                     return Ok(Converged {
                         s,
+                        e: e.clone(),
                         rnorm,
                         means: means.clone(),
                         lin: None,
@@ -828,12 +836,13 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             let rnorm = norm(&e);
             if !rnorm.is_finite() {
                 let _ = self.record(observer, rnorm, None, 0, kind);
-                return Err(self.fail(s, rnorm, means, lin, StopReason::NonFiniteResidual));
+                return Err(self.fail(s, e, rnorm, means, lin, StopReason::NonFiniteResidual));
             }
             if rnorm <= cfg.tolerance {
                 let _ = self.record(observer, rnorm, None, 0, kind);
                 return Ok(Converged {
                     s,
+                    e,
                     rnorm,
                     means,
                     lin: (kind == JacobianUpdate::Full).then_some(lin),
@@ -846,7 +855,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                     tolerance: cfg.tolerance,
                     residual: rnorm,
                 };
-                return Err(self.fail(s, rnorm, means, lin, reason));
+                return Err(self.fail(s, e, rnorm, means, lin, reason));
             }
 
             // Newton direction Δ = J⁻¹ E via diag(r) J diag(c) z = diag(r) E, Δ = diag(c) z.
@@ -862,7 +871,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                     known = None; // a fresh Jacobian at the same iterate
                     continue;
                 }
-                return Err(self.fail(s, rnorm, means, lin, StopReason::SingularJacobian));
+                return Err(self.fail(s, e, rnorm, means, lin, StopReason::SingularJacobian));
             }
 
             // Damped step, Eq. (28): halve χ until ‖E‖ decreases enough (Armijo, 1e-4).
@@ -896,6 +905,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                         let iteration = self.history.len() - 1;
                         return Err(self.fail(
                             s,
+                            e,
                             rnorm,
                             means,
                             lin,
@@ -917,7 +927,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                         residual: rnorm,
                         min_damping: cfg.min_damping,
                     };
-                    return Err(self.fail(s, rnorm, means, lin, reason));
+                    return Err(self.fail(s, e, rnorm, means, lin, reason));
                 }
             }
         }
@@ -1055,7 +1065,7 @@ pub fn solve_trim<S: PeriodicSystem>(
                 change,
                 settle,
             };
-            return Err(run.fail(conv.s, conv.rnorm, conv.means, lin, reason));
+            return Err(run.fail(conv.s, conv.e, conv.rnorm, conv.means, lin, reason));
         }
         run.pass += 1;
         anchor = conv.s.clone();
@@ -1067,7 +1077,7 @@ pub fn solve_trim<S: PeriodicSystem>(
         (StabilityJacobian::Forward, Some(l)) => l,
         (StabilityJacobian::Forward, None) => run.iv.forward(&mut run.farm, &conv.s, &plan)?.1,
     };
-    Ok(run.finish(conv.s, conv.rnorm, conv.means, true, lin))
+    Ok(run.finish(conv.s, conv.e, conv.rnorm, conv.means, true, lin))
 }
 
 /// E at a trial point (and the trim outputs there): the unperturbed column alone.

@@ -64,6 +64,19 @@ pub trait PeriodicSystem: Send + Sync {
         1.0
     }
 
+    /// Names of the c trim equations δ (default `trim equation k`).
+    fn trim_equation_names(&self) -> Vec<String> {
+        (1..=self.controls())
+            .map(|k| format!("trim equation {k}"))
+            .collect()
+    }
+
+    /// What to try when a failed trim's residual is carried by the component `name` (a
+    /// trim equation or `periodicity of STATE`), where the model can tell.
+    fn trim_advice(&self, _name: &str) -> Option<String> {
+        None
+    }
+
     /// Names of the K trim integrands (reported as the trim outputs).
     fn trim_integrand_names(&self) -> Vec<String> {
         (1..=self.trim_integrands())

@@ -2,6 +2,7 @@
 
 use super::*;
 use floquet_shared::analysis::{analyze, Analysis, AnalysisError, AnalysisOptions};
+use floquet_shared::diagnosis::diagnose;
 use floquet_shared::farm::FarmError;
 use floquet_shared::shooting::{IterationRecord, ShootingError, TrimSolution};
 use std::io::IsTerminal;
@@ -58,6 +59,44 @@ pub struct AnalyzeArgs {
     /// No progress lines on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// Start Newton from a previous run's trim (its `--json` output: `trim.initial_state`
+    /// and `trim.controls`) instead of the case's initial guess.
+    #[arg(long, value_name = "FILE.json")]
+    pub start: Option<PathBuf>,
+}
+
+/// (x(0), c) from a previous `--json` report, checked against the case's sizes.
+pub fn read_start(path: &Path, case: &Case) -> Result<(Vec<f64>, Vec<f64>), Failure> {
+    let where_ = path.display();
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::input(format!("--start {where_}: cannot read: {e}")))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| Failure::input(format!("--start {where_}: not JSON: {e}")))?;
+    let field = |key: &str, len: usize| -> Result<Vec<f64>, Failure> {
+        let arr = v["trim"][key].as_array().ok_or_else(|| {
+            Failure::input(format!(
+                "--start {where_}: trim.{key}: expected an array of numbers (a `floquet analyze --json` report)"
+            ))
+        })?;
+        let x: Option<Vec<f64>> = arr
+            .iter()
+            .map(|a| a.as_f64().filter(|f| f.is_finite()))
+            .collect();
+        match x {
+            Some(x) if x.len() == len => Ok(x),
+            Some(x) => Err(Failure::input(format!(
+                "--start {where_}: trim.{key}: expected {len} values for this case, found {}",
+                x.len()
+            ))),
+            None => Err(Failure::input(format!(
+                "--start {where_}: trim.{key}: expected finite numbers"
+            ))),
+        }
+    };
+    Ok((
+        field("initial_state", case.states())?,
+        field("controls", case.controls())?,
+    ))
 }
 
 pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
@@ -117,8 +156,13 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         integration: case.integration,
         newton,
     };
+    let start = match &a.start {
+        Some(p) => Some(read_start(p, &case)?),
+        None => None,
+    };
     let progress = !a.quiet && std::io::stderr().is_terminal();
     let run = Run {
+        start,
         case: &case,
         text: &text,
         setup: &setup,
@@ -132,6 +176,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
 
 /// One `analyze` run, generic over the case's system.
 struct Run<'a> {
+    start: Option<(Vec<f64>, Vec<f64>)>,
     case: &'a Case,
     text: &'a str,
     setup: &'a ShootingSetup,
@@ -176,7 +221,7 @@ impl Run<'_> {
         };
         let options = AnalysisOptions {
             setup: *self.setup,
-            start: None,
+            start: self.start.clone(),
         };
         let outcome = analyze(sys, farm, &options, &mut observer);
         let stats = farm.stats();
@@ -195,13 +240,22 @@ impl Run<'_> {
         let (rep, failure) = match outcome {
             Ok(an) => (build(&an.trim, Some(&an)), None),
             // The report of the last iterate is printed, then the run fails.
-            Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => (
-                build(&solution, None),
-                Some(Failure {
-                    code: crate::exit::NOT_CONVERGED,
-                    message: format!("Newton iteration did not converge: {reason}"),
-                }),
-            ),
+            Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => {
+                let d = diagnose(sys, &solution, &reason);
+                let message = format!(
+                    "Newton iteration did not converge: {reason}\n{}",
+                    d.summary()
+                );
+                let mut rep = build(&solution, None);
+                rep.trim.diagnosis = Some(d);
+                (
+                    rep,
+                    Some(Failure {
+                        code: crate::exit::NOT_CONVERGED,
+                        message,
+                    }),
+                )
+            }
             Err(e) => {
                 let message = match &e {
                     AnalysisError::Shooting(ShootingError::Farm(FarmError::NonFinite(c))) => {

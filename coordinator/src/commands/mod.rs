@@ -9,6 +9,7 @@ pub mod compare;
 pub mod info;
 pub mod orders;
 pub mod scale;
+pub mod sweep;
 pub mod worker;
 
 pub(crate) use crate::exit::Failure;

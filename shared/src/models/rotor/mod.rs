@@ -1029,6 +1029,47 @@ impl PeriodicSystem for Rotor {
         LOAD_NAMES.map(String::from).to_vec()
     }
 
+    /// The four trim equations of §7 in their order in `trim_error`.
+    fn trim_equation_names(&self) -> Vec<String> {
+        [
+            "vertical_force",
+            "propulsive_force",
+            "roll_moment",
+            "pitch_moment",
+        ]
+        .map(String::from)
+        .to_vec()
+    }
+
+    fn trim_advice(&self, name: &str) -> Option<String> {
+        let p = &self.p;
+        let frozen = p.inflow == Inflow::Frozen;
+        Some(match name {
+            "propulsive_force" => format!(
+                "the rotor cannot produce the propulsive force at advance ratio {}{}: reduce \
+                 flight.flat_plate_area or flight.advance_ratio{}",
+                p.advance_ratio,
+                if frozen { " with frozen inflow" } else { "" },
+                if frozen {
+                    ", or free the inflow (rotor.inflow = \"dynamic-uniform\" or \"peters-he\")"
+                } else {
+                    ""
+                }
+            ),
+            "vertical_force" => format!(
+                "the rotor cannot carry the weight coefficient {}: reduce \
+                 flight.weight_coefficient, or raise blade.solidity or blade.lift_slope (the \
+                 blades may be stalled)",
+                p.weight_coefficient
+            ),
+            "roll_moment" | "pitch_moment" => "the cyclic pitch cannot balance the hub moment: \
+                 check the advance ratio and the blade stiffness (a very stiff hingeless blade \
+                 needs large cyclic), or start from a nearby trim (--start)"
+                .to_string(),
+            _ => return None,
+        })
+    }
+
     /// flap/lag from the largest blade displacement component; "wake" when a wake state
     /// reaches half the largest displacement; "dynamic stall" when an ONERA state is 300
     /// times it (heuristic thresholds, set on the M = 94 baseline);

@@ -1,0 +1,638 @@
+//! `floquet sweep`: trim and stability over a range of one case key, each point started
+//! from the previous trims (secant extrapolation), modes tracked from point to point
+//! (`floquet_shared::sweep`), damping crossings reported, JSON / CSV / SVG outputs.
+
+use super::*;
+use floquet_shared::analysis::{analyze, AnalysisError, AnalysisOptions};
+use floquet_shared::diagnosis::diagnose;
+use floquet_shared::farm::FarmError;
+use floquet_shared::shooting::{NoObserver, ShootingError};
+use floquet_shared::sweep::{extrapolate, PointMode, Track, Tracked, Tracker};
+
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    /// A case file (TOML) or a built-in case name.
+    pub case: String,
+    /// KEY=START:STOP:STEP (STOP included) or KEY=V1,V2,... for the swept key, in dotted
+    /// form (`flight.advance_ratio`); more `--set KEY=V` fix other keys for every point.
+    #[arg(long = "set", value_name = "KEY=VALUES", required = true)]
+    pub set: Vec<String>,
+    /// Worker processes (default: the available cores); 0 = in-process.
+    #[arg(long)]
+    pub workers: Option<usize>,
+    #[arg(long, value_enum, default_value = "fast")]
+    pub theory: TheoryArg,
+    /// Fixed-step density per 2π (overrides the case).
+    #[arg(long)]
+    pub steps_per_rev: Option<usize>,
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// One row per point and track.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Damping and frequency per track against the parameter.
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+/// A `--set` value as the case file should hold it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Value {
+    Int(i64),
+    Float(f64),
+}
+
+impl Value {
+    fn as_f64(self) -> f64 {
+        match self {
+            Value::Int(i) => i as f64,
+            Value::Float(f) => f,
+        }
+    }
+
+    fn toml(self) -> toml::Value {
+        match self {
+            Value::Int(i) => toml::Value::Integer(i),
+            Value::Float(f) => toml::Value::Float(f),
+        }
+    }
+}
+
+fn number(spec: &str, s: &str) -> Result<Value, Failure> {
+    let t = s.trim();
+    let whole = !t.contains(['.', 'e', 'E']) && !t.contains("inf") && !t.contains("nan");
+    if whole {
+        if let Ok(i) = t.parse::<i64>() {
+            return Ok(Value::Int(i));
+        }
+    }
+    match t.parse::<f64>() {
+        Ok(f) if f.is_finite() => Ok(Value::Float(f)),
+        _ => Err(Failure::input(format!(
+            "--set {spec}: expected a number, found \"{t}\""
+        ))),
+    }
+}
+
+/// KEY and its values from one `--set`.
+fn parse_set(spec: &str) -> Result<(String, Vec<Value>), Failure> {
+    let Some((key, vals)) = spec.split_once('=') else {
+        return Err(Failure::input(format!(
+            "--set {spec}: expected KEY=START:STOP:STEP, KEY=V1,V2,... or KEY=V"
+        )));
+    };
+    let key = key.trim();
+    let ok_key = !key.is_empty()
+        && key
+            .split('.')
+            .all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'));
+    if !ok_key {
+        return Err(Failure::input(format!(
+            "--set {spec}: expected a dotted case key such as flight.advance_ratio, found \"{key}\""
+        )));
+    }
+    if vals.contains(':') {
+        let parts: Vec<&str> = vals.split(':').collect();
+        if parts.len() != 3 {
+            return Err(Failure::input(format!(
+                "--set {spec}: a range is START:STOP:STEP"
+            )));
+        }
+        let (a, b, h) = (
+            number(spec, parts[0])?,
+            number(spec, parts[1])?,
+            number(spec, parts[2])?,
+        );
+        let (fa, fb, fh) = (a.as_f64(), b.as_f64(), h.as_f64());
+        if fh == 0.0 || (fb - fa) * fh < 0.0 {
+            return Err(Failure::input(format!(
+                "--set {spec}: STEP {fh} does not lead from {fa} to {fb}"
+            )));
+        }
+        // STOP is included up to rounding of the step.
+        let n = ((fb - fa) / fh + 1e-9).floor() as usize + 1;
+        if n > 10_000 {
+            return Err(Failure::input(format!(
+                "--set {spec}: {n} points (at most 10000)"
+            )));
+        }
+        let ints = matches!((a, h), (Value::Int(_), Value::Int(_)));
+        let v = (0..n)
+            .map(|k| {
+                if ints {
+                    Value::Int(a.as_f64() as i64 + k as i64 * h.as_f64() as i64)
+                } else {
+                    // 12 significant digits: 0.1 + 2·0.1 is 0.3, not 0.30000000000000004.
+                    let x = fa + k as f64 * fh;
+                    Value::Float(format!("{x:.12e}").parse().unwrap_or(x))
+                }
+            })
+            .collect();
+        return Ok((key.to_string(), v));
+    }
+    let v: Vec<Value> = vals
+        .split(',')
+        .map(|s| number(spec, s))
+        .collect::<Result<_, _>>()?;
+    if v.is_empty() {
+        return Err(Failure::input(format!("--set {spec}: no values")));
+    }
+    Ok((key.to_string(), v))
+}
+
+/// The case text with `key` set to `v` (sections created when the file omits them).
+fn with_key(text: &str, key: &str, v: Value) -> Result<String, String> {
+    let mut doc: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut t = &mut doc;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = match entry {
+            toml::Value::Table(tt) => tt,
+            _ => return Err(format!("{p} is not a section")),
+        };
+    }
+    let last = parts[parts.len() - 1];
+    if let Some(old) = t.get(last) {
+        if !matches!(old, toml::Value::Integer(_) | toml::Value::Float(_)) {
+            return Err(format!("{key} is not a numeric key (it holds {old})"));
+        }
+    }
+    // A float key given a whole number stays a float where the file had one.
+    let val = match (t.get(last), v) {
+        (Some(toml::Value::Float(_)), Value::Int(i)) => toml::Value::Float(i as f64),
+        _ => v.toml(),
+    };
+    t.insert(last.to_string(), val);
+    toml::to_string(&doc).map_err(|e| e.to_string())
+}
+
+/// One point's result.
+struct PointResult {
+    value: f64,
+    converged: bool,
+    iterations: usize,
+    s: Vec<f64>,
+    controls: Vec<(String, f64)>,
+    outputs: Vec<(String, f64)>,
+    names: Vec<String>,
+    modes: Vec<PointMode>,
+    error: Option<String>,
+}
+
+pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
+    check_outputs(
+        Some(&a.case),
+        &[
+            ("--json", a.json.as_ref()),
+            ("--csv", a.csv.as_ref()),
+            ("--plot", a.plot.as_ref()),
+        ],
+    )?;
+    let (base_case, base_text) = load_case(Some(&a.case))?;
+    let mut swept: Option<(String, Vec<Value>)> = None;
+    let mut text = base_text.clone();
+    for spec in &a.set {
+        let (key, vals) = parse_set(spec)?;
+        if vals.len() == 1 && !spec.contains(':') {
+            text = with_key(&text, &key, vals[0])
+                .map_err(|m| Failure::input(format!("--set {spec}: {m}")))?;
+        } else if swept.is_some() {
+            return Err(Failure::input(format!(
+                "--set {spec}: one key is swept at a time (the others take one value)"
+            )));
+        } else {
+            swept = Some((key, vals));
+        }
+    }
+    let Some((key, values)) = swept else {
+        return Err(Failure::input(
+            "--set: give the swept key a range START:STOP:STEP or a list V1,V2,...",
+        ));
+    };
+    // Every point's case, checked before anything runs.
+    let mut points = Vec::with_capacity(values.len());
+    for &v in &values {
+        let t =
+            with_key(&text, &key, v).map_err(|m| Failure::input(format!("--set {key}: {m}")))?;
+        let label = format!("{} with {key} = {}", a.case, v.as_f64());
+        let mut case = parse_case(&t, &label).map_err(|e| Failure::input(e.to_string()))?;
+        if let Some(s) = a.steps_per_rev {
+            case.integration.steps_per_rev = s;
+        }
+        check_integration(&case.integration, case.blades())
+            .map_err(|(k, m)| Failure::input(format!("{label}: {k}: {m}")))?;
+        check_size(&case, false)?;
+        points.push((v.as_f64(), case, t));
+    }
+    let _ = base_case;
+    iceoryx_log(false);
+    let workers = a.workers.unwrap_or_else(report::cores);
+    let pb = scaling::progress(points.len() as u64, a.quiet);
+    let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut tracker = Tracker::new();
+    let mut results: Vec<(PointResult, Vec<Tracked>)> = Vec::new();
+    for (value, case, t) in &points {
+        pb.set_message(format!("{key} = {value}"));
+        let setup = ShootingSetup {
+            theory: a.theory.theory(),
+            integration: case.integration,
+            newton: case.newton,
+        };
+        let m = case.states() + case.controls();
+        let same: Vec<(f64, Vec<f64>)> = history
+            .iter()
+            .filter(|(_, s)| s.len() == m)
+            .cloned()
+            .collect();
+        let start = extrapolate(&same[same.len().saturating_sub(2)..], *value);
+        let farm = (workers > 0).then(|| farm_opts(workers));
+        let r = with_system!(case, sys => run_point(sys, t, &setup, farm.as_ref(), start, *value))?;
+        pb.inc(1);
+        let tracked = if r.converged && r.error.is_none() {
+            history.push((*value, r.s.clone()));
+            tracker.push(*value, &r.names, &r.modes)
+        } else {
+            Vec::new()
+        };
+        results.push((r, tracked));
+    }
+    pb.finish_and_clear();
+    let tracks = tracker.tracks();
+    report_human(&a.case, &key, &results, &tracks)?;
+    if let Some(p) = &a.json {
+        write_json(p, &json(&a.case, &key, &results, &tracks))?;
+    }
+    if let Some(p) = &a.csv {
+        output::write(p, csv(&results, &tracks).as_bytes()).map_err(Failure::io)?;
+    }
+    if let Some(p) = &a.plot {
+        let svg = plot(&a.case, &key, &results, &tracks)
+            .map_err(|m| Failure::io(format!("{}: {m}", p.display())))?;
+        output::write(p, svg.as_bytes()).map_err(Failure::io)?;
+    }
+    if results.iter().all(|(r, _)| !r.converged) {
+        return Err(Failure {
+            code: crate::exit::NOT_CONVERGED,
+            message: "no point of the sweep trimmed".into(),
+        });
+    }
+    Ok(())
+}
+
+fn run_point<S: PeriodicSystem>(
+    sys: &S,
+    text: &str,
+    setup: &ShootingSetup,
+    farm: Option<&floquet_farm::FarmOptions>,
+    start: Option<Vec<f64>>,
+    value: f64,
+) -> Result<PointResult, Failure> {
+    let mut f: Box<dyn Farm + '_> = match farm {
+        None => Box::new(SequentialFarm::new(sys)),
+        Some(o) => Box::new(floquet_farm::ShmFarm::for_system(
+            o,
+            text,
+            sys,
+            &setup.integration,
+        )?),
+    };
+    let n = sys.states();
+    let options = AnalysisOptions {
+        setup: *setup,
+        start: start.map(|s| (s[..n].to_vec(), s[n..].to_vec())),
+    };
+    let names = sys.state_names();
+    let pair = |names: Vec<String>, v: &[f64]| names.into_iter().zip(v.iter().copied()).collect();
+    let base = |trim: &floquet_shared::shooting::TrimSolution, converged, error| PointResult {
+        value,
+        converged,
+        iterations: trim.history.len(),
+        s: trim.s.clone(),
+        controls: pair(sys.control_names(), trim.controls()),
+        outputs: pair(sys.trim_integrand_names(), &trim.trim_outputs),
+        names: names.clone(),
+        modes: Vec::new(),
+        error,
+    };
+    match analyze(sys, f.as_mut(), &options, &mut NoObserver) {
+        Ok(an) => {
+            let mut r = base(&an.trim, true, None);
+            r.modes = an
+                .modes
+                .iter()
+                .zip(&an.labels)
+                .map(|(m, l)| PointMode {
+                    damping: m.damping,
+                    frequency: m.frequency,
+                    multiplier: m.multiplier,
+                    label: l.clone(),
+                    vector: m.vector.clone(),
+                })
+                .collect();
+            Ok(r)
+        }
+        Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => {
+            let d = diagnose(sys, &solution, &reason);
+            let msg = format!("{reason}; {}", d.summary().replace('\n', " "));
+            Ok(base(&solution, false, Some(msg)))
+        }
+        Err(AnalysisError::Stability { error, trim }) => Ok(base(
+            &trim,
+            true,
+            Some(format!("trimmed, but no modes: {error}")),
+        )),
+        Err(AnalysisError::Shooting(ShootingError::Farm(FarmError::NonFinite(c)))) => {
+            Ok(PointResult {
+                value,
+                converged: false,
+                iterations: 0,
+                s: Vec::new(),
+                controls: Vec::new(),
+                outputs: Vec::new(),
+                names,
+                modes: Vec::new(),
+                error: Some(format!("the integration became non-finite: {c}")),
+            })
+        }
+        Err(e) => Err(Failure {
+            code: crate::exit::analysis_code(&e),
+            message: e.to_string(),
+        }),
+    }
+}
+
+fn track_label(tracks: &[Track], id: usize) -> String {
+    tracks[id]
+        .label
+        .clone()
+        .unwrap_or_else(|| format!("mode {id}"))
+}
+
+fn report_human(
+    case: &str,
+    key: &str,
+    results: &[(PointResult, Vec<Tracked>)],
+    tracks: &[Track],
+) -> Result<(), Failure> {
+    outln!("sweep of {case} over {key}: {} points", results.len());
+    outln!(
+        "{:>12}  {:>5}  {}",
+        key.rsplit('.').next().unwrap_or(key),
+        "its",
+        "least-damped modes (track: label damping @ frequency per rev)"
+    );
+    for (r, t) in results {
+        if let Some(e) = &r.error {
+            let what = if r.converged { "no modes" } else { "no trim" };
+            outln!("{:>12}  {:>5}  {what}: {e}", r.value, r.iterations);
+            continue;
+        }
+        let mut ms: Vec<&Tracked> = t.iter().collect();
+        ms.sort_by(|a, b| b.damping.total_cmp(&a.damping));
+        let shown: Vec<String> = ms
+            .iter()
+            .take(3)
+            .map(|m| {
+                format!(
+                    "{}: {} {:+.5} @ {:.4}",
+                    m.track,
+                    track_label(tracks, m.track),
+                    m.damping,
+                    m.frequency.abs()
+                )
+            })
+            .collect();
+        outln!("{:>12}  {:>5}  {}", r.value, r.iterations, shown.join("; "));
+    }
+    let unstable: Vec<&Track> = tracks
+        .iter()
+        .filter(|t| !t.crossings.is_empty() || !t.unstable_between.is_empty())
+        .collect();
+    if unstable.is_empty() {
+        outln!("no track changes the sign of its damping over the sweep");
+    }
+    for t in unstable {
+        let iv: Vec<String> = t
+            .unstable_between
+            .iter()
+            .map(|[a, b]| format!("{a:.6}..{b:.6}"))
+            .collect();
+        let cr: Vec<String> = t.crossings.iter().map(|c| format!("{c:.6}")).collect();
+        outln!(
+            "track {} ({}): damping crosses zero at {key} = {}; unstable over {}",
+            t.id,
+            track_label(tracks, t.id),
+            if cr.is_empty() {
+                "-".into()
+            } else {
+                cr.join(", ")
+            },
+            if iv.is_empty() {
+                "-".into()
+            } else {
+                iv.join(", ")
+            }
+        );
+    }
+    Ok(())
+}
+
+fn json(
+    case: &str,
+    key: &str,
+    results: &[(PointResult, Vec<Tracked>)],
+    tracks: &[Track],
+) -> serde_json::Value {
+    let points: Vec<serde_json::Value> = results
+        .iter()
+        .map(|(r, t)| {
+            let map = |v: &[(String, f64)]| -> serde_json::Map<String, serde_json::Value> {
+                v.iter()
+                    .map(|(k, x)| (k.clone(), serde_json::json!(x)))
+                    .collect()
+            };
+            serde_json::json!({
+                "value": r.value,
+                "converged": r.converged,
+                "iterations": r.iterations,
+                "error": r.error,
+                "controls": map(&r.controls),
+                "outputs": map(&r.outputs),
+                "modes": t.iter().map(|m| serde_json::json!({
+                    "track": m.track,
+                    "label": m.label,
+                    "damping": m.damping,
+                    "frequency": m.frequency,
+                    "multiplier": [m.multiplier.re, m.multiplier.im],
+                    "mac": m.mac,
+                })).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    serde_json::json!({
+        "case": case,
+        "parameter": {"key": key, "values": results.iter().map(|(r, _)| r.value).collect::<Vec<_>>()},
+        "points": points,
+        "tracks": tracks.iter().map(|t| serde_json::json!({
+            "track": t.id,
+            "label": t.label,
+            "crossings": t.crossings,
+            "unstable_between": t.unstable_between,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+fn csv(results: &[(PointResult, Vec<Tracked>)], tracks: &[Track]) -> String {
+    let mut s = String::from(
+        "value,converged,track,track_label,label,damping,frequency,multiplier_re,multiplier_im,mac\n",
+    );
+    let q = |x: &str| format!("\"{}\"", x.replace('"', "\"\""));
+    for (r, t) in results {
+        if t.is_empty() {
+            s.push_str(&format!("{},{},,,,,,,,\n", r.value, r.converged));
+        }
+        for m in t {
+            s.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{}\n",
+                r.value,
+                r.converged,
+                m.track,
+                q(&track_label(tracks, m.track)),
+                q(m.label.as_deref().unwrap_or("")),
+                m.damping,
+                m.frequency,
+                m.multiplier.re,
+                m.multiplier.im,
+                m.mac.map_or(String::new(), |x| x.to_string())
+            ));
+        }
+    }
+    s
+}
+
+/// Tracks drawn with a legend entry (the least damped); the others are drawn light.
+const LABELLED_TRACKS: usize = 10;
+
+fn plot(
+    case: &str,
+    key: &str,
+    results: &[(PointResult, Vec<Tracked>)],
+    tracks: &[Track],
+) -> Result<String, String> {
+    use plotters::prelude::*;
+    let e = |x: plotters::drawing::DrawingAreaErrorKind<std::io::Error>| x.to_string();
+    let values: Vec<f64> = results.iter().map(|(r, _)| r.value).collect();
+    let (x0, x1) = values
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
+            (a.0.min(v), a.1.max(v))
+        });
+    let pts: Vec<&(usize, f64, f64)> = tracks.iter().flat_map(|t| &t.points).collect();
+    if pts.is_empty() {
+        return Err("no converged point to plot".into());
+    }
+    let (d0, d1) = pts
+        .iter()
+        .fold((0.0f64, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
+    let f1 = pts.iter().fold(0.0f64, |a, p| a.max(p.2.abs()));
+    let px = 0.03 * (x1 - x0).max(1e-9);
+    let mut order: Vec<usize> = (0..tracks.len()).collect();
+    let top = |t: &Track| {
+        t.points
+            .iter()
+            .map(|p| p.1)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    order.sort_by(|&a, &b| top(&tracks[b]).total_cmp(&top(&tracks[a])));
+    let labelled: Vec<usize> = order.iter().copied().take(LABELLED_TRACKS).collect();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 760)).into_drawing_area();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root
+            .titled(&format!("{case}: modes against {key}"), ("sans-serif", 18))
+            .map_err(e)?;
+        let (upper, lower) = root.split_vertically(380);
+        let values_of = |t: &Track| -> Vec<(f64, f64, f64)> {
+            t.points
+                .iter()
+                .map(|&(i, d, f)| (values[i], d, f.abs()))
+                .collect()
+        };
+        let pd = 0.05 * (d1 - d0).max(1e-6);
+        let mut c = ChartBuilder::on(&upper)
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0 - px..x1 + px, d0 - pd..d1 + pd)
+            .map_err(e)?;
+        c.configure_mesh()
+            .x_desc(key)
+            .y_desc("damping per rev")
+            .draw()
+            .map_err(e)?;
+        // The unstable region, shaded, and the zero line.
+        if d1 > 0.0 {
+            c.draw_series(std::iter::once(Rectangle::new(
+                [(x0 - px, 0.0), (x1 + px, d1 + pd)],
+                RGBColor(255, 220, 220).filled(),
+            )))
+            .map_err(e)?;
+        }
+        c.draw_series(LineSeries::new([(x0 - px, 0.0), (x1 + px, 0.0)], BLACK))
+            .map_err(e)?;
+        let mut f = ChartBuilder::on(&lower)
+            .margin(10)
+            .x_label_area_size(36)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0 - px..x1 + px, 0.0..f1 * 1.05 + 1e-6)
+            .map_err(e)?;
+        f.configure_mesh()
+            .x_desc(key)
+            .y_desc("frequency per rev")
+            .draw()
+            .map_err(e)?;
+        for &id in order.iter().rev() {
+            let t = &tracks[id];
+            let v = values_of(t);
+            let k = labelled.iter().position(|&l| l == id);
+            let color = match k {
+                Some(k) => Palette99::pick(k).to_rgba(),
+                None => RGBColor(200, 200, 200).to_rgba(),
+            };
+            let width = if k.is_some() { 2 } else { 1 };
+            let style = ShapeStyle {
+                color,
+                filled: false,
+                stroke_width: width,
+            };
+            let s = c
+                .draw_series(LineSeries::new(v.iter().map(|p| (p.0, p.1)), style))
+                .map_err(e)?;
+            if k.is_some() {
+                let name = format!("{} {}", id, track_label(tracks, id));
+                s.label(name)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], style));
+            }
+            c.draw_series(v.iter().map(|p| Circle::new((p.0, p.1), 2, style.filled())))
+                .map_err(e)?;
+            f.draw_series(LineSeries::new(v.iter().map(|p| (p.0, p.2)), style))
+                .map_err(e)?;
+            f.draw_series(v.iter().map(|p| Circle::new((p.0, p.2), 2, style.filled())))
+                .map_err(e)?;
+        }
+        c.configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e)?;
+        root.present().map_err(e)?;
+    }
+    Ok(svg)
+}

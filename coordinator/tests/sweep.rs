@@ -1,0 +1,213 @@
+//! `floquet sweep` and the failed-trim diagnosis, black-box: a short sweep farmed to two
+//! workers with every output, bad sweep input, and a case with no trim.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn floquet(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_floquet"))
+        .args(args)
+        .output()
+        .expect("run floquet")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn temp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("floquet-sweep-{}-{name}", std::process::id()))
+}
+
+fn case_path(name: &str) -> String {
+    format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The flap-only rotor with classical loads and frozen inflow: at μ = 0.4 it cannot
+/// balance its drag (the example).
+const NO_TRIM: &str = "kind = \"rotor\"\nname = \"no-trim\"\n[rotor]\nblades = 3\nelements = 6\nblade_model = \"flap\"\naerodynamics = \"classical\"\ninflow = \"frozen\"\n[flight]\nadvance_ratio = 0.4\nweight_coefficient = 0.00375\nflat_plate_area = 0.01\n[blade]\nlock_number = 5.0\nflap_frequency = 1.0\nsolidity = 0.05\nlift_slope = 6.28\nprofile_drag = 0.0079\n[integration]\nmethod = \"rk4\"\nsteps_per_rev = 360\n";
+
+#[test]
+fn a_short_sweep_with_two_workers_writes_every_output() {
+    let (json, csv, svg) = (temp("s.json"), temp("s.csv"), temp("s.svg"));
+    let case = case_path("flap-classical-mu03.toml");
+    let o = floquet(&[
+        "sweep",
+        &case,
+        "--set",
+        "flight.advance_ratio=0.1:0.3:0.1",
+        "--workers",
+        "2",
+        "--json",
+        json.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(
+        out.contains("flight.advance_ratio") && out.contains("flap collective"),
+        "{out}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["parameter"]["key"], "flight.advance_ratio");
+    assert_eq!(v["parameter"]["values"], serde_json::json!([0.1, 0.2, 0.3]));
+    let points = v["points"].as_array().unwrap();
+    assert_eq!(points.len(), 3);
+    for p in points {
+        assert_eq!(p["converged"], true);
+        assert!(p["controls"]["collective"].is_number());
+        assert!(p["outputs"]["thrust_coefficient"].is_number());
+        let modes = p["modes"].as_array().unwrap();
+        assert_eq!(
+            modes.len(),
+            3,
+            "one member of each conjugate pair: {modes:?}"
+        );
+        for m in modes {
+            assert!(
+                m["track"].is_number() && m["damping"].is_number() && m["multiplier"].is_array()
+            );
+        }
+    }
+    // Later points carry the MAC with the previous one; tracks keep their labels.
+    assert!(points[1]["modes"][0]["mac"].as_f64().unwrap() > 0.99);
+    let tracks = v["tracks"].as_array().unwrap();
+    assert_eq!(tracks.len(), 3);
+    for t in tracks {
+        assert!(t["label"].as_str().unwrap().starts_with("flap "), "{t}");
+        assert_eq!(t["unstable_between"], serde_json::json!([]));
+    }
+    let c = std::fs::read_to_string(&csv).unwrap();
+    assert!(c.starts_with("value,converged,track,track_label,label,damping,frequency"));
+    assert_eq!(c.lines().count(), 1 + 3 * 3);
+    let s = std::fs::read_to_string(&svg).unwrap();
+    assert!(s.contains("<svg") && s.contains("damping per rev") && s.contains("frequency per rev"));
+    for p in [json, csv, svg] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+#[test]
+fn bad_sweep_input_exits_2_naming_it() {
+    let case = case_path("flap-classical-mu03.toml");
+    for (set, needle) in [
+        ("flight.nonesuch=0:1:0.5", "nonesuch"),
+        ("flight.advance_ratio=a:b:c", "expected a number"),
+        ("flight.advance_ratio=0.3:0.1:0.1", "does not lead"),
+        ("flight.advance_ratio=0:0.3:0", "STEP 0"),
+        ("flight.advance_ratio=0.5:1.5:0.5", "flight.advance_ratio"),
+        ("flight.advance_ratio", "KEY=START:STOP:STEP"),
+        ("rotor.aerodynamics=1,2", "not a numeric key"),
+        ("elastic.lag_stiffness=0.1,0.2", "[elastic]"),
+    ] {
+        let o = floquet(&["sweep", &case, "--set", set, "--workers", "0"]);
+        let (out, err) = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{set}: {out}\n{err}");
+        assert!(err.contains(needle), "{set}: missing `{needle}` in {err}");
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn no_trim_exits_3_with_a_diagnosis_and_a_sweep_recovers_after_it() {
+    let case = temp("no-trim.toml");
+    std::fs::write(&case, NO_TRIM).unwrap();
+    let json = temp("nt.json");
+    let o = floquet(&[
+        "analyze",
+        case.to_str().unwrap(),
+        "--workers",
+        "0",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(3), "{out}\n{err}");
+    assert!(
+        err.contains("propulsive_force") && err.contains("no trim near"),
+        "{err}"
+    );
+    assert!(
+        err.contains("flat_plate_area") && err.contains("free the inflow"),
+        "{err}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let d = &v["trim"]["diagnosis"];
+    assert_eq!(d["kind"], "stagnated");
+    assert_eq!(d["components"][0]["name"], "propulsive_force");
+    assert!(d["smallest_singular_value"].as_f64().unwrap() > 0.0);
+    // A sweep through the point: reported, and the next point trims again.
+    let sj = temp("nts.json");
+    let o = floquet(&[
+        "sweep",
+        case.to_str().unwrap(),
+        "--set",
+        "flight.advance_ratio=0.3,0.4,0.25",
+        "--workers",
+        "0",
+        "--json",
+        sj.to_str().unwrap(),
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{out}\n{err}");
+    assert!(out.contains("no trim"), "{out}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&sj).unwrap()).unwrap();
+    let conv: Vec<bool> = v["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["converged"].as_bool().unwrap())
+        .collect();
+    assert_eq!(conv, vec![true, false, true]);
+    assert!(v["points"][1]["error"]
+        .as_str()
+        .unwrap()
+        .contains("propulsive_force"));
+    for p in [case, json, sj] {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// `analyze --start` takes a previous report's trim: from the converged trim of the same
+/// case one iteration suffices; a report of another case is refused naming the key.
+#[test]
+fn analyze_starts_from_a_previous_trim() {
+    let json = temp("start.json");
+    let case = case_path("paper-q3-e5-h1.toml");
+    let o = floquet(&[
+        "analyze",
+        &case,
+        "--workers",
+        "0",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let o = floquet(&[
+        "analyze",
+        &case,
+        "--workers",
+        "0",
+        "--start",
+        json.to_str().unwrap(),
+    ]);
+    let (out, err) = text(&o);
+    assert!(out.contains("converged after 1 iterations"), "{out}\n{err}");
+    let o = floquet(&["analyze", "mathieu", "--start", json.to_str().unwrap()]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("trim.initial_state") && err.contains("expected 2 values"),
+        "{err}"
+    );
+    let _ = std::fs::remove_file(json);
+}

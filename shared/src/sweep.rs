@@ -1,0 +1,453 @@
+//! Mode tracking across a parameter sweep: modes of consecutive points are matched by the
+//! modal assurance criterion of their eigenvectors, MAC(a, b) = |aᴴb|² / (|a|²|b|²), with
+//! frequency and damping as a tie-breaker, by an optimal (minimum-cost) assignment rather
+//! than greedily, so two closely spaced modes cannot swap. Each track keeps one id; its
+//! label is the majority label of its points; a change of sign of its damping is a
+//! crossing located by linear interpolation in the parameter.
+//!
+//! Eigenvectors of different points are compared on the states the two points share by
+//! name (a sweep over the wake harmonics changes the wake states, not the blade ones).
+
+use faer::c64;
+use std::collections::HashMap;
+
+/// MAC of two vectors (0 when either is zero).
+pub fn mac(a: &[c64], b: &[c64]) -> f64 {
+    let mut ab = c64::new(0.0, 0.0);
+    let (mut aa, mut bb) = (0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        ab += x.conj() * y;
+        aa += x.norm_sqr();
+        bb += y.norm_sqr();
+    }
+    if aa == 0.0 || bb == 0.0 {
+        0.0
+    } else {
+        ab.norm_sqr() / (aa * bb)
+    }
+}
+
+/// Minimum-cost assignment of rows to distinct columns (rows ≤ columns): `out[i]` is row
+/// i's column. The Hungarian method with potentials, O(rows² · columns).
+pub fn assignment(cost: &[Vec<f64>]) -> Vec<usize> {
+    let n = cost.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let m = cost[0].len();
+    assert!(n <= m, "assignment needs rows ≤ columns");
+    // 1-based arrays of the classical formulation; column 0 is a virtual start.
+    let (mut u, mut v) = (vec![0.0; n + 1], vec![0.0; m + 1]);
+    let mut owner = vec![0usize; m + 1];
+    let mut way = vec![0usize; m + 1];
+    for i in 1..=n {
+        owner[0] = i;
+        let mut j0 = 0;
+        let mut minv = vec![f64::INFINITY; m + 1];
+        let mut used = vec![false; m + 1];
+        loop {
+            used[j0] = true;
+            let i0 = owner[j0];
+            let mut delta = f64::INFINITY;
+            let mut j1 = 0;
+            for j in 1..=m {
+                if !used[j] {
+                    let cur = cost[i0 - 1][j - 1] - u[i0] - v[j];
+                    if cur < minv[j] {
+                        minv[j] = cur;
+                        way[j] = j0;
+                    }
+                    if minv[j] < delta {
+                        delta = minv[j];
+                        j1 = j;
+                    }
+                }
+            }
+            for j in 0..=m {
+                if used[j] {
+                    u[owner[j]] += delta;
+                    v[j] -= delta;
+                } else {
+                    minv[j] -= delta;
+                }
+            }
+            j0 = j1;
+            if owner[j0] == 0 {
+                break;
+            }
+        }
+        loop {
+            let j1 = way[j0];
+            owner[j0] = owner[j1];
+            j0 = j1;
+            if j0 == 0 {
+                break;
+            }
+        }
+    }
+    let mut out = vec![0; n];
+    for j in 1..=m {
+        if owner[j] > 0 {
+            out[owner[j] - 1] = j - 1;
+        }
+    }
+    out
+}
+
+/// One mode of one sweep point, as the tracker sees it.
+#[derive(Clone, Debug)]
+pub struct PointMode {
+    pub damping: f64,
+    /// Per rev (the theory's own frequency).
+    pub frequency: f64,
+    pub multiplier: c64,
+    pub label: Option<String>,
+    pub vector: Vec<c64>,
+}
+
+/// A mode placed on a track.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tracked {
+    pub track: usize,
+    pub damping: f64,
+    pub frequency: f64,
+    pub multiplier: c64,
+    pub label: Option<String>,
+    /// MAC with the track's mode at the previous point (None at a track's first point).
+    pub mac: Option<f64>,
+}
+
+/// A track across the sweep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    pub id: usize,
+    /// The majority label of its points.
+    pub label: Option<String>,
+    /// (sweep point index, damping, frequency) of every point on the track.
+    pub points: Vec<(usize, f64, f64)>,
+    /// Parameter values where the damping changes sign (linear interpolation).
+    pub crossings: Vec<f64>,
+    /// Parameter intervals with positive damping (unstable), as [from, to].
+    pub unstable_between: Vec<[f64; 2]>,
+}
+
+/// Follows modes from point to point (see the module docs).
+#[derive(Default)]
+pub struct Tracker {
+    /// The previous point: (track, mode, state names).
+    last: Option<(Vec<usize>, Vec<PointMode>, Vec<String>)>,
+    labels: Vec<Vec<Option<String>>>,
+    points: Vec<Vec<(usize, f64, f64)>>,
+    values: Vec<f64>,
+}
+
+/// Weight of the frequency and damping distance against 1 − MAC in the assignment cost.
+const TIE_BREAK: f64 = 0.05;
+
+impl Tracker {
+    pub fn new() -> Tracker {
+        Tracker::default()
+    }
+
+    /// Places the modes of the point at parameter `value` (state names `names`) on tracks.
+    /// Only one member of each complex-conjugate pair is tracked (Im z ≥ 0): the other
+    /// carries the same damping and the opposite frequency.
+    pub fn push(&mut self, value: f64, names: &[String], modes: &[PointMode]) -> Vec<Tracked> {
+        let point = self.values.len();
+        self.values.push(value);
+        let modes: Vec<PointMode> = modes
+            .iter()
+            .filter(|m| m.multiplier.im >= 0.0)
+            .cloned()
+            .collect();
+        let mut tracks = vec![usize::MAX; modes.len()];
+        let mut macs = vec![None; modes.len()];
+        if let Some((prev_tracks, prev, prev_names)) = &self.last {
+            // The shared states by name.
+            let here: HashMap<&str, usize> = names
+                .iter()
+                .enumerate()
+                .map(|(i, s)| (s.as_str(), i))
+                .collect();
+            let common: Vec<(usize, usize)> = prev_names
+                .iter()
+                .enumerate()
+                .filter_map(|(i, s)| here.get(s.as_str()).map(|&j| (i, j)))
+                .collect();
+            let pick = |v: &[c64], first: bool| -> Vec<c64> {
+                common
+                    .iter()
+                    .map(|&(i, j)| v[if first { i } else { j }])
+                    .collect()
+            };
+            let a: Vec<Vec<c64>> = prev.iter().map(|m| pick(&m.vector, true)).collect();
+            let b: Vec<Vec<c64>> = modes.iter().map(|m| pick(&m.vector, false)).collect();
+            let (rows, cols, transposed) = if a.len() <= b.len() {
+                (a.len(), b.len(), false)
+            } else {
+                (b.len(), a.len(), true)
+            };
+            let mut cost = vec![vec![0.0; cols]; rows];
+            let mut macm = vec![vec![0.0; cols]; rows];
+            for (r, row) in cost.iter_mut().enumerate() {
+                for (c, x) in row.iter_mut().enumerate() {
+                    let (i, j) = if transposed { (c, r) } else { (r, c) };
+                    let mc = mac(&a[i], &b[j]);
+                    let (p, q) = (&prev[i], &modes[j]);
+                    let df = (p.frequency - q.frequency).abs() / (1.0 + p.frequency.abs());
+                    let dd = (p.damping - q.damping).abs() / (0.01 + p.damping.abs());
+                    *x = (1.0 - mc) + TIE_BREAK * (df.min(1.0) + dd.min(1.0));
+                    macm[r][c] = mc;
+                }
+            }
+            for (r, c) in assignment(&cost).into_iter().enumerate() {
+                let (i, j) = if transposed { (c, r) } else { (r, c) };
+                tracks[j] = prev_tracks[i];
+                macs[j] = Some(macm[r][c]);
+            }
+        }
+        for t in tracks.iter_mut() {
+            if *t == usize::MAX {
+                *t = self.labels.len();
+                self.labels.push(Vec::new());
+                self.points.push(Vec::new());
+            }
+        }
+        let out: Vec<Tracked> = modes
+            .iter()
+            .zip(&tracks)
+            .zip(&macs)
+            .map(|((m, &t), &mc)| {
+                self.labels[t].push(m.label.clone());
+                self.points[t].push((point, m.damping, m.frequency));
+                Tracked {
+                    track: t,
+                    damping: m.damping,
+                    frequency: m.frequency,
+                    multiplier: m.multiplier,
+                    label: m.label.clone(),
+                    mac: mc,
+                }
+            })
+            .collect();
+        self.last = Some((tracks, modes, names.to_vec()));
+        out
+    }
+
+    /// The parameter values pushed so far (the converged points).
+    pub fn values(&self) -> &[f64] {
+        &self.values
+    }
+
+    /// The tracks so far, with majority labels and damping crossings.
+    pub fn tracks(&self) -> Vec<Track> {
+        (0..self.labels.len())
+            .map(|id| {
+                let mut count: HashMap<&Option<String>, usize> = HashMap::new();
+                for l in &self.labels[id] {
+                    *count.entry(l).or_default() += 1;
+                }
+                // Majority; ties go to the label seen first.
+                let mut best: Option<(&Option<String>, usize)> = None;
+                for l in &self.labels[id] {
+                    let c = count[l];
+                    if best.is_none_or(|(_, bc)| c > bc) {
+                        best = Some((l, c));
+                    }
+                }
+                let pts = self.points[id].clone();
+                let mut crossings = Vec::new();
+                let mut unstable = Vec::new();
+                let mut open: Option<f64> = None;
+                for (k, &(pi, d, _)) in pts.iter().enumerate() {
+                    let x = self.values[pi];
+                    if k == 0 {
+                        if d > 0.0 {
+                            open = Some(x);
+                        }
+                        continue;
+                    }
+                    let (pj, dp, _) = pts[k - 1];
+                    let xp = self.values[pj];
+                    if (dp > 0.0) != (d > 0.0) {
+                        let xc = xp + (x - xp) * dp / (dp - d);
+                        crossings.push(xc);
+                        if d > 0.0 {
+                            open = Some(xc);
+                        } else if let Some(a) = open.take() {
+                            unstable.push([a, xc]);
+                        }
+                    }
+                }
+                if let (Some(a), Some(&(pi, _, _))) = (open, pts.last()) {
+                    unstable.push([a, self.values[pi]]);
+                }
+                Track {
+                    id,
+                    label: best.and_then(|(l, _)| l.clone()),
+                    points: pts,
+                    crossings,
+                    unstable_between: unstable,
+                }
+            })
+            .collect()
+    }
+}
+
+/// The start of the next point's Newton iteration from the trims before it: the last
+/// trim, or the secant through the last two (in the parameter) when both exist.
+pub fn extrapolate(history: &[(f64, Vec<f64>)], value: f64) -> Option<Vec<f64>> {
+    match history {
+        [] => None,
+        [.., (_, s)] if history.len() == 1 => Some(s.clone()),
+        [.., (v0, s0), (v1, s1)] => {
+            if s0.len() != s1.len() || v1 == v0 {
+                return Some(s1.clone());
+            }
+            let t = (value - v1) / (v1 - v0);
+            Some(s1.iter().zip(s0).map(|(b, a)| b + t * (b - a)).collect())
+        }
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn assignment_is_optimal_not_greedy() {
+        // Greedy takes (0, 0) = 1 and must then pay 100; the optimum pays 2 + 2.
+        let cost = vec![vec![1.0, 2.0], vec![2.0, 100.0]];
+        assert_eq!(assignment(&cost), vec![1, 0]);
+        // Against brute force on random 5 × 6 problems.
+        let mut seed = 7u64;
+        let mut rand = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..50 {
+            let cost: Vec<Vec<f64>> = (0..5).map(|_| (0..6).map(|_| rand()).collect()).collect();
+            let a = assignment(&cost);
+            let got: f64 = a.iter().enumerate().map(|(i, &j)| cost[i][j]).sum();
+            let mut best = f64::INFINITY;
+            let mut perm = vec![0usize; 5];
+            fn rec(
+                k: usize,
+                used: &mut [bool],
+                perm: &mut [usize],
+                c: &[Vec<f64>],
+                best: &mut f64,
+            ) {
+                if k == perm.len() {
+                    let s: f64 = perm.iter().enumerate().map(|(i, &j)| c[i][j]).sum();
+                    *best = best.min(s);
+                    return;
+                }
+                for j in 0..used.len() {
+                    if !used[j] {
+                        used[j] = true;
+                        perm[k] = j;
+                        rec(k + 1, used, perm, c, best);
+                        used[j] = false;
+                    }
+                }
+            }
+            rec(0, &mut [false; 6], &mut perm, &cost, &mut best);
+            assert!((got - best).abs() < 1e-12, "{got} vs {best}");
+        }
+    }
+
+    #[test]
+    fn mac_of_parallel_and_orthogonal_vectors() {
+        let a = [c64::new(1.0, 0.0), c64::new(0.0, 2.0)];
+        let b = [c64::new(0.0, 3.0), c64::new(-6.0, 0.0)];
+        assert!((mac(&a, &b) - 1.0).abs() < 1e-15);
+        let c = [c64::new(0.0, 2.0), c64::new(1.0, 0.0)];
+        assert!(mac(&a, &c) < 1e-15);
+    }
+
+    #[test]
+    fn crossings_are_interpolated() {
+        let mut t = Tracker::new();
+        let names = vec!["x".to_string()];
+        for (v, d) in [(0.0, -0.2), (1.0, 0.2), (2.0, 0.1), (3.0, -0.1)] {
+            t.push(
+                v,
+                &names,
+                &[PointMode {
+                    damping: d,
+                    frequency: 1.0,
+                    multiplier: c64::new(0.5, 0.5),
+                    label: Some("m".into()),
+                    vector: vec![c64::new(1.0, 0.0)],
+                }],
+            );
+        }
+        let tr = t.tracks();
+        assert_eq!(tr.len(), 1);
+        assert_eq!(tr[0].crossings, vec![0.5, 2.5]);
+        assert_eq!(tr[0].unstable_between, vec![[0.5, 2.5]]);
+    }
+}
+
+#[cfg(test)]
+mod crossing {
+    use super::*;
+
+    /// Two undamped-alike oscillators, one at 1/rev and one swept through it (equal
+    /// damping, no coupling): the tracks follow the eigenvectors through the crossing, so
+    /// the fixed oscillator keeps its track while the frequency order changes.
+    #[test]
+    fn tracks_follow_eigenvectors_through_a_frequency_crossing() {
+        let mut t = Tracker::new();
+        let names: Vec<String> = ["x1", "x2", "v1", "v2"].map(String::from).to_vec();
+        let mut fixed_track = None;
+        for w2 in [0.8, 0.9, 0.97, 0.995, 1.005, 1.03, 1.1, 1.2] {
+            let c = 0.02;
+            let a = faer::mat![
+                [0.0, 0.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+                [-1.0, 0.0, -c, 0.0],
+                [0.0, -w2 * w2, 0.0, -c],
+            ];
+            let evd = a.eigen().unwrap();
+            let s = evd.S().column_vector();
+            let u = evd.U();
+            let modes: Vec<PointMode> = (0..4)
+                .map(|k| {
+                    let z = s[k];
+                    let mult = (z * 2.0 * std::f64::consts::PI).exp();
+                    PointMode {
+                        damping: z.re,
+                        frequency: z.im,
+                        // The multiplier's sign of Im decides which pair member is tracked;
+                        // use the exponent's own sign here.
+                        multiplier: c64::new(mult.re, z.im),
+                        label: None,
+                        vector: (0..4).map(|i| u[(i, k)]).collect(),
+                    }
+                })
+                .collect();
+            let placed = t.push(w2, &names, &modes);
+            assert_eq!(placed.len(), 2, "one member per conjugate pair");
+            // The mode of oscillator 1: its x1 component dominates.
+            let one = modes
+                .iter()
+                .filter(|m| m.frequency > 0.0)
+                .position(|m| m.vector[0].norm() > m.vector[1].norm())
+                .unwrap();
+            let id = placed[one].track;
+            assert!((placed[one].frequency - (1.0 - c * c / 4.0).sqrt()).abs() < 1e-9);
+            match fixed_track {
+                None => fixed_track = Some(id),
+                Some(f) => assert_eq!(id, f, "at ω2 = {w2} the fixed oscillator changed track"),
+            }
+            if let Some(m) = placed[one].mac {
+                assert!(m > 1.0 - 1e-9, "MAC {m}");
+            }
+        }
+    }
+}
