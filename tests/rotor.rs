@@ -855,7 +855,7 @@ fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
     use floquet_shared::analysis::{analyze, AnalysisOptions};
     use floquet_shared::farm::SequentialFarm;
     use floquet_shared::shooting::NoObserver;
-    use floquet_shared::sweep::{extrapolate, PointMode, Tracker};
+    use floquet_shared::sweep::{extrapolate, shape, PointMode, Tracker};
     let base = case_file("flap-classical-mu03.toml");
     let mut tracker = Tracker::new();
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
@@ -899,19 +899,25 @@ fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
             e < 1e-9,
             "μ = {mu}: multipliers differ from the flapping equation by {e:e}"
         );
+        let names = sys.state_names();
+        let mut shape_names = Vec::new();
         let modes: Vec<PointMode> = an
             .modes
             .iter()
             .zip(&an.labels)
-            .map(|(m, l)| PointMode {
-                damping: m.damping,
-                frequency: m.frequency,
-                multiplier: m.multiplier,
-                label: l.clone(),
-                vector: m.vector.clone(),
+            .map(|(m, l)| {
+                let (sn, v) = shape(&sys, &names, &m.vector);
+                shape_names = sn;
+                PointMode {
+                    damping: m.damping,
+                    frequency: m.frequency,
+                    multiplier: m.multiplier,
+                    label: l.clone(),
+                    vector: v,
+                }
             })
             .collect();
-        let placed = tracker.push(mu, &sys.state_names(), &modes);
+        let placed = tracker.push(mu, &shape_names, &modes);
         let c: Vec<_> = placed
             .iter()
             .filter(|m| m.label.as_deref() == Some("flap collective"))

@@ -7,9 +7,32 @@
 //!
 //! Eigenvectors of different points are compared on the states the two points share by
 //! name (a sweep over the wake harmonics changes the wake states, not the blade ones).
+//! Which states those are is the caller's choice; [`shape`] gives a system's frequency
+//! states (a rotor's blade displacements) weighted as the system weighs them - on all
+//! states a rotor's ONERA components, 30-50 times the displacements in a blade mode and
+//! quick to change with stall, would decide the match.
 
 use faer::c64;
 use std::collections::HashMap;
+
+/// The part of an eigenvector tracking compares, with its state names: the system's
+/// frequency states, each component times its `frequency_state_weight`.
+pub fn shape<S: crate::system::PeriodicSystem>(
+    system: &S,
+    names: &[String],
+    vector: &[c64],
+) -> (Vec<String>, Vec<c64>) {
+    system
+        .frequency_states()
+        .into_iter()
+        .map(|i| {
+            (
+                names[i].clone(),
+                vector[i] * system.frequency_state_weight(i),
+            )
+        })
+        .unzip()
+}
 
 /// MAC of two vectors (0 when either is zero).
 pub fn mac(a: &[c64], b: &[c64]) -> f64 {
@@ -150,14 +173,16 @@ impl Tracker {
     }
 
     /// Places the modes of the point at parameter `value` (state names `names`) on tracks.
-    /// Only one member of each complex-conjugate pair is tracked (Im z ≥ 0): the other
-    /// carries the same damping and the opposite frequency.
+    /// Only one member of each complex-conjugate pair is tracked, the one with frequency
+    /// ≥ 0: the other carries the same damping and the opposite frequency. Which member
+    /// that is may change between points (a frequency through a multiple of Q/2), so the
+    /// vectors are compared up to conjugation, max(MAC(a, b), MAC(a, b̄)).
     pub fn push(&mut self, value: f64, names: &[String], modes: &[PointMode]) -> Vec<Tracked> {
         let point = self.values.len();
         self.values.push(value);
         let modes: Vec<PointMode> = modes
             .iter()
-            .filter(|m| m.multiplier.im >= 0.0)
+            .filter(|m| m.frequency > 0.0 || (m.frequency == 0.0 && m.multiplier.im >= 0.0))
             .cloned()
             .collect();
         let mut tracks = vec![usize::MAX; modes.len()];
@@ -192,7 +217,8 @@ impl Tracker {
             for (r, row) in cost.iter_mut().enumerate() {
                 for (c, x) in row.iter_mut().enumerate() {
                     let (i, j) = if transposed { (c, r) } else { (r, c) };
-                    let mc = mac(&a[i], &b[j]);
+                    let bc: Vec<c64> = b[j].iter().map(|z| z.conj()).collect();
+                    let mc = mac(&a[i], &b[j]).max(mac(&a[i], &bc));
                     let (p, q) = (&prev[i], &modes[j]);
                     let df = (p.frequency - q.frequency).abs() / (1.0 + p.frequency.abs());
                     let dd = (p.damping - q.damping).abs() / (0.01 + p.damping.abs());
