@@ -846,28 +846,32 @@ fn the_block_wake_solve_equals_the_per_column_solve() {
     }
 }
 
-/// A sweep of the classical flap-only rotor over μ = 0 … 0.35 (each point started from the
-/// secant through the two trims before it): every point's multipliers equal those of the
-/// flapping equation (10.1) integrated here, and the collective flap mode keeps one track
-/// and its label at every point.
-#[test]
-fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
+/// Trim and modes of `case` at each advance ratio, each point started from the secant
+/// through the trims before it, the modes placed on tracks; with every point's analysis.
+fn sweep_mu(
+    case: &str,
+    mus: &[f64],
+    steps: usize,
+) -> (
+    Vec<(f64, floquet_shared::analysis::Analysis)>,
+    Vec<Vec<floquet_shared::sweep::Tracked>>,
+    Vec<floquet_shared::sweep::Track>,
+) {
     use floquet_shared::analysis::{analyze, AnalysisOptions};
     use floquet_shared::farm::SequentialFarm;
     use floquet_shared::shooting::NoObserver;
     use floquet_shared::sweep::{extrapolate, shape, PointMode, Tracker};
-    let base = case_file("flap-classical-mu03.toml");
+    let base = case_file(case);
     let mut tracker = Tracker::new();
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut collective = None;
-    for k in 0..=7 {
-        let mu = 0.05 * k as f64;
+    let (mut analyses, mut placed) = (Vec::new(), Vec::new());
+    for &mu in mus {
         let sys = rotor(&base.replace("advance_ratio = 0.3", &format!("advance_ratio = {mu}")));
         let n = sys.states();
         let start = extrapolate(&history[history.len().saturating_sub(2)..], mu)
             .map(|s| (s[..n].to_vec(), s[n..].to_vec()));
         let options = AnalysisOptions {
-            setup: setup(Theory::Fast, Method::Rk4, 3600),
+            setup: setup(Theory::Fast, Method::Rk4, steps),
             start,
         };
         let an = analyze(
@@ -878,27 +882,6 @@ fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
         )
         .unwrap();
         history.push((mu, an.trim.s.clone()));
-        let ode = Flapping {
-            gamma: 5.0,
-            p: 1.15,
-            mu,
-        };
-        let mut ftm = Mat::<f64>::zeros(2, 2);
-        for j in 0..2 {
-            let mut y = vec![0.0; 2];
-            y[j] = 1.0;
-            reference_solve(&ode, &mut y, 2.0 * PI);
-            ftm[(0, j)] = y[0];
-            ftm[(1, j)] = y[1];
-        }
-        let reference = eigenpairs(ftm.as_ref()).unwrap().values;
-        let z: Vec<c64> = an.modes.iter().map(|m| m.multiplier).collect();
-        let repeated: Vec<c64> = (0..3).flat_map(|_| reference.iter().copied()).collect();
-        let e = match_sets(&z, &repeated);
-        assert!(
-            e < 1e-9,
-            "μ = {mu}: multipliers differ from the flapping equation by {e:e}"
-        );
         let names = sys.state_names();
         let mut shape_names = Vec::new();
         let modes: Vec<PointMode> = an
@@ -917,7 +900,42 @@ fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
                 }
             })
             .collect();
-        let placed = tracker.push(mu, &shape_names, &modes);
+        placed.push(tracker.push(mu, &shape_names, &modes));
+        analyses.push((mu, an));
+    }
+    (analyses, placed, tracker.tracks())
+}
+
+/// A sweep of the classical flap-only rotor over μ = 0 … 0.35: every point's multipliers
+/// equal those of the flapping equation (10.1) integrated here, and the collective flap
+/// mode keeps one track and its label at every point.
+#[test]
+fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
+    let mus: Vec<f64> = (0..=7).map(|k| 0.05 * k as f64).collect();
+    let (analyses, placed, tracks) = sweep_mu("flap-classical-mu03.toml", &mus, 3600);
+    let mut collective = None;
+    for ((mu, an), placed) in analyses.iter().zip(&placed) {
+        let ode = Flapping {
+            gamma: 5.0,
+            p: 1.15,
+            mu: *mu,
+        };
+        let mut ftm = Mat::<f64>::zeros(2, 2);
+        for j in 0..2 {
+            let mut y = vec![0.0; 2];
+            y[j] = 1.0;
+            reference_solve(&ode, &mut y, 2.0 * PI);
+            ftm[(0, j)] = y[0];
+            ftm[(1, j)] = y[1];
+        }
+        let reference = eigenpairs(ftm.as_ref()).unwrap().values;
+        let z: Vec<c64> = an.modes.iter().map(|m| m.multiplier).collect();
+        let repeated: Vec<c64> = (0..3).flat_map(|_| reference.iter().copied()).collect();
+        let e = match_sets(&z, &repeated);
+        assert!(
+            e < 1e-9,
+            "μ = {mu}: multipliers differ from the flapping equation by {e:e}"
+        );
         let c: Vec<_> = placed
             .iter()
             .filter(|m| m.label.as_deref() == Some("flap collective"))
@@ -931,9 +949,31 @@ fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
             ),
         }
     }
-    let tracks = tracker.tracks();
     let t = &tracks[collective.unwrap()];
     assert_eq!(t.label.as_deref(), Some("flap collective"));
     assert_eq!(t.points.len(), 8);
     assert!(t.crossings.is_empty());
+}
+
+/// The M = 94 ONERA + Peters-He rotor across the onset of stall (μ = 0.15 … 0.25): the
+/// three lag modes keep their tracks and labels at every point. (Compared on all states,
+/// the ONERA components decided the match and the tracks swapped at μ = 0.2.)
+#[test]
+fn sweep_keeps_the_m94_lag_tracks_through_stall_onset() {
+    let (_, placed, tracks) = sweep_mu("paper-q3-e5-h1.toml", &[0.15, 0.2, 0.25], 360);
+    for name in ["lag collective", "lag progressive", "lag regressive"] {
+        let ids: Vec<usize> = placed
+            .iter()
+            .map(|p| {
+                let v: Vec<_> = p
+                    .iter()
+                    .filter(|m| m.label.as_deref() == Some(name))
+                    .collect();
+                assert_eq!(v.len(), 1, "{name}: {p:?}");
+                v[0].track
+            })
+            .collect();
+        assert!(ids.iter().all(|&i| i == ids[0]), "{name} tracks {ids:?}");
+        assert_eq!(tracks[ids[0]].label.as_deref(), Some(name));
+    }
 }
