@@ -846,17 +846,16 @@ fn the_block_wake_solve_equals_the_per_column_solve() {
     }
 }
 
-/// Trim and modes of `case` at each advance ratio, each point started from the secant
-/// through the trims before it, the modes placed on tracks; with every point's analysis.
-fn sweep_mu(
-    case: &str,
-    mus: &[f64],
-    steps: usize,
-) -> (
+/// Every point's analysis, every point's tracked modes, and the tracks.
+type Swept = (
     Vec<(f64, floquet_shared::analysis::Analysis)>,
     Vec<Vec<floquet_shared::sweep::Tracked>>,
     Vec<floquet_shared::sweep::Track>,
-) {
+);
+
+/// Trim and modes of `case` at each advance ratio, each point started from the secant
+/// through the trims before it, the modes placed on tracks.
+fn sweep_mu(case: &str, mus: &[f64], steps: usize) -> Swept {
     use floquet_shared::analysis::{analyze, AnalysisOptions};
     use floquet_shared::farm::SequentialFarm;
     use floquet_shared::shooting::NoObserver;
