@@ -7,7 +7,7 @@ use floquet_shared::case::{parse_case, CaseSystem};
 use floquet_shared::faer::{c64, Mat};
 use floquet_shared::integrate::Method;
 use floquet_shared::models::linear::{Harmonic, LinearSystem};
-use floquet_shared::permutation::BladeShift;
+use floquet_shared::permutation::{BladeShift, Ratio};
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;
 use floquet_tests::*;
@@ -29,12 +29,12 @@ fn flapping(gamma: f64, p: f64, mu: f64) -> LinearSystem {
         m([[0.0, 1.0], [-p * p, -g]]),
         vec![
             Harmonic {
-                k: 1,
+                k: Ratio::int(1),
                 cos: m([[0.0, 0.0], [-g * 4.0 / 3.0 * mu, 0.0]]),
                 sin: m([[0.0, 0.0], [0.0, -g * 4.0 / 3.0 * mu]]),
             },
             Harmonic {
-                k: 2,
+                k: Ratio::int(2),
                 cos: m([[0.0; 2]; 2]),
                 sin: m([[0.0, 0.0], [-g * mu * mu, 0.0]]),
             },

@@ -250,7 +250,7 @@ fn models_validate_their_own_parameters_like_the_case_loader() {
     )
     .unwrap_err();
     let h = |c: f64, s: f64| floquet_shared::models::linear::Harmonic {
-        k: 1,
+        k: floquet_shared::permutation::Ratio::int(1),
         cos: faer::Mat::from_fn(1, 1, |_, _| c),
         sin: faer::Mat::from_fn(1, 1, |_, _| s),
     };

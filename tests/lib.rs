@@ -9,7 +9,7 @@ use floquet_shared::integrate::{
 };
 use floquet_shared::models::linear::{Harmonic, LinearSystem};
 use floquet_shared::ode::BlockOde;
-use floquet_shared::permutation::BladeShift;
+use floquet_shared::permutation::{BladeShift, Ratio};
 use floquet_shared::shooting::{solve_trim, NewtonConfig, ShootingSetup, Theory, TrimSolution};
 use floquet_shared::stability::Mode;
 use floquet_shared::system::PeriodicSystem;
@@ -122,8 +122,8 @@ pub fn random_symmetric_linear(
         })
         .collect();
     let mut g0 = vec![0.0; n];
-    let mut gf: Vec<(u32, Vec<f64>, Vec<f64>)> = (1..=kmax)
-        .map(|k| (k, vec![0.0; n], vec![0.0; n]))
+    let mut gf: Vec<(Ratio, Vec<f64>, Vec<f64>)> = (1..=kmax)
+        .map(|k| (Ratio::int(k as i64), vec![0.0; n], vec![0.0; n]))
         .collect();
     for b in 0..q {
         let theta = 2.0 * PI * b as f64 / q as f64;
@@ -144,7 +144,7 @@ pub fn random_symmetric_linear(
     }
     let harmonics = (1..=kmax as usize)
         .map(|k| Harmonic {
-            k: k as u32,
+            k: Ratio::int(k as i64),
             cos: hc[k].clone(),
             sin: hs[k].clone(),
         })

@@ -198,8 +198,9 @@ fn steps_per_rev_must_be_a_multiple_of_the_blades() {
     .unwrap_err();
     assert_eq!(
         err.to_string(),
-        "steps per rev: expected a positive multiple of the 3 blades (fast and classical runs \
-         share one step size), found 100"
+        "steps per rev: expected a positive multiple of 3 (the blade count, or with several \
+         rotors the denominator of ΔT/2π: fast and classical runs share one step size), found \
+         100"
     );
     assert!(matches!(
         err,

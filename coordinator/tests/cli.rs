@@ -223,7 +223,7 @@ fn bad_input_exits_2_with_a_clear_message() {
     );
     assert_input_error(
         &floquet(&["analyze", "--steps-per-rev", "100"]),
-        &["--steps-per-rev", "multiple of the 3 blades"],
+        &["--steps-per-rev", "multiple of 3 (the blade count"],
     );
     assert_input_error(&floquet(&["analyze", "--rtol", "2"]), &["--rtol"]);
     assert_input_error(&floquet(&["analyze", "--theory", "slow"]), &["slow"]);

@@ -334,7 +334,8 @@ impl std::fmt::Display for StopReason {
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum SetupError {
-    /// Fixed-step methods: steps per rev must be a positive multiple of Q.
+    /// Fixed-step methods: steps per rev must be a positive multiple of Q (with several
+    /// rotors, of the denominator of ΔT/2π).
     StepsPerRev { steps_per_rev: usize, blades: usize },
     /// The start point has the wrong length.
     StartLength {
@@ -352,8 +353,9 @@ impl std::fmt::Display for SetupError {
                 blades,
             } => write!(
                 f,
-                "steps per rev: expected a positive multiple of the {blades} blades (fast and \
-                 classical runs share one step size), found {steps_per_rev}"
+                "steps per rev: expected a positive multiple of {blades} (the blade count, or \
+                 with several rotors the denominator of ΔT/2π: fast and classical runs share \
+                 one step size), found {steps_per_rev}"
             ),
             SetupError::StartLength {
                 what,
@@ -402,20 +404,25 @@ struct Interval<'a, S: PeriodicSystem> {
 impl<'a, S: PeriodicSystem> Interval<'a, S> {
     fn new(system: &'a S, setup: ShootingSetup) -> Result<Self, ShootingError> {
         let n = system.states();
-        let (shift, q) = match setup.theory {
-            Theory::Fast => (system.symmetry().clone(), system.symmetry().blades()),
-            Theory::Classical => (BladeShift::identity(n), 1),
+        let sym = system.symmetry();
+        // The shooting interval, ΔT (fast) or T_c (classical), as a fraction of 2π.
+        let (shift, revs) = match setup.theory {
+            Theory::Fast => (sym.clone(), sym.interval_revs()),
+            Theory::Classical => (BladeShift::identity(n), sym.period_revs()),
         };
         let spr = setup.integration.steps_per_rev;
+        let q = sym.step_multiple();
         if spr == 0 || !spr.is_multiple_of(q) {
             return Err(ShootingError::Setup(SetupError::StepsPerRev {
                 steps_per_rev: spr,
                 blades: q,
             }));
         }
-        let t_end = 2.0 * PI / q as f64;
+        // 2π·p/q in this order: 2π/Q exactly as for one rotor.
+        let t_end = 2.0 * PI * revs.num as f64 / revs.den as f64;
+        let steps = spr / revs.den as usize * revs.num as usize;
         let fixed =
-            (!setup.integration.method.is_adaptive()).then(|| Grid::uniform(0.0, t_end, spr / q));
+            (!setup.integration.method.is_adaptive()).then(|| Grid::uniform(0.0, t_end, steps));
         Ok(Interval {
             system,
             shift,

@@ -95,6 +95,9 @@ pub struct Mode {
     pub residual_bound: f64,
     /// State index of the dominant component used to resolve j.
     pub dominant_state: usize,
+    /// With several rotors: the rotor whose blades hold the dominant component (None for a
+    /// shared state, and always None for one rotor).
+    pub rotor: Option<usize>,
     /// The right eigenvector (unit 2-norm).
     pub vector: Vec<c64>,
     /// The cluster of near-equal eigenvalues z̄ this one belongs to (None if isolated):
@@ -120,13 +123,25 @@ pub struct FrameFrequency {
 /// within a factor 2, phase within a quarter of the spacing), as in a symmetric blade mode.
 /// Moved here from the rotor's labels, where it was checked against the fast theory's p on
 /// the M = 94 and Q = 4 rotors.
+///
+/// With several rotors p is read within the rotor whose blades hold `d`.
 fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64, bool) {
-    let q = blades.blades() as i64;
-    let nb = blades.states_per_blade();
-    if q < 2 || nb == 0 || d >= q as usize * nb {
+    let Some(rotor) = blades.rotor_of(d) else {
+        let q = blades
+            .rotor_blocks()
+            .iter()
+            .map(|b| b.blades)
+            .max()
+            .unwrap_or(1);
+        return (0, q >= 2);
+    };
+    let b = &blades.rotor_blocks()[rotor];
+    let q = b.blades as i64;
+    let nb = b.states_per_blade;
+    if q < 2 || nb == 0 {
         return (0, q >= 2);
     }
-    let loc = d % nb;
+    let loc = b.offset + (d - b.offset) % nb;
     if x[loc].norm() == 0.0 {
         return (0, true);
     }
@@ -146,7 +161,9 @@ fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64
     (if 2 * k > q { k - q } else { k }, nominal)
 }
 
-/// Modes of the EFTM `f` of a system with symmetry order `q` (1 for the classical FTM).
+/// Modes of the EFTM `f` over the shooting interval T = 2π·`revs` (ΔT for the fast theory,
+/// T_c for the classical one), whose multipliers over the common period are the
+/// eigenvalues to the power `power` (K, or 1 for the classical FTM).
 ///
 /// `a0` is A(0) = ∂F/∂x on the periodic orbit at ψ = 0, `candidates` the states allowed as
 /// dominant components when resolving the frequency's integer multiple, each with the weight
@@ -155,7 +172,8 @@ fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64
 /// inter-blade phase index p is read off the eigenvector. Sorted least damped first.
 pub fn floquet_modes(
     f: MatRef<'_, f64>,
-    q: usize,
+    revs: crate::permutation::Ratio,
+    power: usize,
     a0: MatRef<'_, f64>,
     candidates: &[(usize, f64)],
     blades: &BladeShift,
@@ -163,7 +181,10 @@ pub fn floquet_modes(
     let n = f.nrows();
     let ep = eigenpairs(f).map_err(StabilityError::Eigen)?;
     let bound = residual_bound(f);
-    let qf = q as f64;
+    // 2π/T per rev (Q for one rotor's ΔT = 2π/Q), formed exactly from the fraction.
+    let qf = revs.den as f64 / revs.num as f64;
+    let fast = power > 1;
+    let multirotor = blades.rotor_blocks().len() > 1;
     let mut modes = Vec::with_capacity(n);
     for k in 0..n {
         let z = ep.values[k];
@@ -199,25 +220,29 @@ pub fn floquet_modes(
             }
         }
         let mut multiplier = c64::new(1.0, 0.0);
-        for _ in 0..q {
+        for _ in 0..power {
             multiplier *= z;
         }
         let frequency = principal + harmonic as f64 * qf;
         let (phase_index, nominal) = blade_phase_index(&x, d, blades, rot);
         // Shared (nonrotating) states as large as half the largest frequency state (the
         // wake of a rotor): the blades only follow, and p says little about the mode.
-        let in_blades = blades.blades() * blades.states_per_blade();
+        let in_blades = blades.blade_states();
         let shared_max = x[in_blades.min(n)..]
             .iter()
             .map(|v| v.norm())
             .fold(0.0, f64::max);
-        let nominal = nominal || (blades.blades() > 1 && shared_max >= 0.5 * x[d].norm());
+        let rotor = blades.rotor_of(d);
+        let q_here = rotor.map_or(1, |r| blades.rotor_blocks()[r].blades);
+        // With rotors at different speeds the frames of one rotor are not the other's: the
+        // split is nominal.
+        let nominal = nominal || multirotor || (q_here > 1 && shared_max >= 0.5 * x[d].norm());
         // The theory's frequency is in the nonrotating (multiblade) frame for the fast
         // EFTM and in the rotating (blade) frame for the classical FTM; the other frame
         // differs by p, on the member with positive frequency (the conjugate mirrors it).
         let sign = if frequency < 0.0 { -1.0 } else { 1.0 };
         let p = sign * phase_index as f64;
-        let (rotating, nonrotating) = if q > 1 {
+        let (rotating, nonrotating) = if fast {
             (frequency - p, frequency)
         } else {
             (frequency, frequency + p)
@@ -225,7 +250,7 @@ pub fn floquet_modes(
         // The fast theory can check p: the rotating frequency it implies must be the one the
         // derivative rule estimates (Im ρ), within half a harmonic.
         let nominal =
-            nominal || (q > 1 && rot.is_finite() && (rotating - sign * rot.abs()).abs() > 0.5);
+            nominal || (fast && rot.is_finite() && (rotating - sign * rot.abs()).abs() > 0.5);
         modes.push(Mode {
             eigenvalue: z,
             multiplier,
@@ -244,6 +269,7 @@ pub fn floquet_modes(
             residual,
             residual_bound: bound / z.norm().max(f64::MIN_POSITIVE),
             dominant_state: d,
+            rotor: if multirotor { rotor } else { None },
             vector: x,
             cluster: ep.clusters[k].clone(),
         });
@@ -297,17 +323,22 @@ pub fn trim_modes<S: crate::system::PeriodicSystem>(
     if !trim.converged {
         return Err(StabilityError::NotConverged);
     }
-    let (f, order) = match trim.theory {
+    let sym = system.symmetry();
+    let (f, revs, power) = match trim.theory {
         Theory::Fast => (
-            eftm(trim.phi11().as_ref(), system.symmetry()),
-            system.symmetry().blades(),
+            eftm(trim.phi11().as_ref(), sym),
+            sym.interval_revs(),
+            sym.order(),
         ),
-        Theory::Classical => (trim.phi11(), 1),
+        Theory::Classical => (trim.phi11(), sym.period_revs(), 1),
     };
+    // The order reported: Q (fast) or 1 (classical) for one rotor, K = T_c/ΔT with several.
+    let order = power;
     let a0 = crate::linearize::state_jacobian(system, 0.0, trim.initial_state(), trim.controls());
     let modes = floquet_modes(
         f.as_ref(),
-        order,
+        revs,
+        power,
         a0.as_ref(),
         &system
             .frequency_states()
@@ -380,6 +411,7 @@ mod tests {
         let m = faer::mat![[a, b], [0.0, d]];
         let modes = floquet_modes(
             m.as_ref(),
+            crate::permutation::Ratio::int(1),
             1,
             Mat::<f64>::zeros(2, 2).as_ref(),
             &[(0, 1.0), (1, 1.0)],
@@ -399,6 +431,7 @@ mod tests {
         let s = faer::mat![[2.0, 1.0], [1.0, 3.0]];
         let modes = floquet_modes(
             s.as_ref(),
+            crate::permutation::Ratio::int(1),
             1,
             Mat::<f64>::zeros(2, 2).as_ref(),
             &[(0, 1.0), (1, 1.0)],

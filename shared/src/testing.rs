@@ -13,7 +13,6 @@ use crate::columns::{ColumnBatch, IntegrationPlan, CHUNK_WIDTH};
 use crate::farm::{Farm, FarmError, SequentialFarm};
 use crate::system::PeriodicSystem;
 use faer::{MatMut, MatRef};
-use std::f64::consts::PI;
 
 /// The part of a contract that failed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -173,7 +172,7 @@ pub fn check_system<S: PeriodicSystem>(system: &S) -> Result<SystemReport, Contr
         xs.extend(x0.iter().map(|v| v + amp * pat.next() * v.abs().max(1.0)));
         cs.extend(c0.iter().map(|v| v + amp * pat.next() * v.abs().max(1.0)));
     }
-    let dt = 2.0 * PI / sym.blades() as f64;
+    let dt = sym.fast_interval();
     let mut report = SystemReport::default();
     for &t in &[0.0, 0.37, 1.9, 4.4] {
         let (f, h) = eval(system, t, &xs, &cs, w);

@@ -65,7 +65,7 @@ pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
         }
     }
     let finest = accuracy::level_config(&case.integration, a.levels - 1);
-    check_integration(&finest, case.blades()).map_err(|(k, m)| {
+    check_integration(&finest, case.symmetry().step_multiple()).map_err(|(k, m)| {
         Failure::input(format!(
             "--levels {}: the finest level's {k} is out of range: {m}",
             a.levels

@@ -249,7 +249,7 @@ pub fn check_fixed_step(case: &Case) -> Result<(), Failure> {
     let h = 2.0 * std::f64::consts::PI / spr as f64;
     let hl = h * radius;
     // The smallest multiple of Q with h|λ| ≤ 1.
-    let q = case.blades();
+    let q = case.symmetry().step_multiple();
     let need = ((2.0 * std::f64::consts::PI * radius).ceil() as usize).div_ceil(q) * q;
     if hl > 2.78 {
         return Err(Failure::input(format!(
@@ -297,7 +297,7 @@ pub fn load_with_integration(
     if let Some(r) = atol {
         case.integration.atol = r;
     }
-    check_integration(&case.integration, case.blades())
+    check_integration(&case.integration, case.symmetry().step_multiple())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
     refuse_ignored_tolerances(&case, rtol, atol)?;
     Ok((case, text))

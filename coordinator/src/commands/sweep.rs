@@ -224,7 +224,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         if let Some(s) = a.steps_per_rev {
             case.integration.steps_per_rev = s;
         }
-        check_integration(&case.integration, case.blades())
+        check_integration(&case.integration, case.symmetry().step_multiple())
             .map_err(|(k, m)| Failure::input(format!("{label}: {k}: {m}")))?;
         check_size(&case, false)?;
         points.push((v.as_f64(), case, t));

@@ -2,7 +2,7 @@
 
 use super::{Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml};
 use crate::models::linear::{Harmonic, LinearSystem};
-use crate::permutation::BladeShift;
+use crate::permutation::{BladeShift, Ratio};
 use faer::Mat;
 use serde::Deserialize;
 
@@ -20,11 +20,29 @@ struct LinearToml {
     newton: Option<NewtonToml>,
 }
 
+/// `[symmetry]`: one rotor (`blades`, `states_per_blade`) or several (`[[symmetry.rotor]]`).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SymmetryToml {
+    blades: Option<i64>,
+    states_per_blade: Option<i64>,
+    rotor: Option<Vec<RotorToml>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RotorToml {
     blades: i64,
     states_per_blade: i64,
+    speed: Option<RatioToml>,
+}
+
+/// A whole number, or a fraction written "p/q".
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RatioToml {
+    Int(i64),
+    Text(String),
 }
 
 #[derive(Deserialize)]
@@ -38,7 +56,7 @@ struct MatrixToml {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct MatrixHarmonicToml {
-    k: i64,
+    k: RatioToml,
     cos: Option<Vec<Vec<f64>>>,
     sin: Option<Vec<Vec<f64>>>,
 }
@@ -54,7 +72,7 @@ struct ForcingToml {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ForcingHarmonicToml {
-    k: i64,
+    k: RatioToml,
     cos: Option<Vec<f64>>,
     sin: Option<Vec<f64>>,
 }
@@ -70,30 +88,13 @@ pub(super) fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     let n = t.states as usize;
     let shift = match &t.symmetry {
         None => BladeShift::identity(n),
-        Some(s) => {
-            if !(1..=1000).contains(&s.blades) {
-                return Err(cx.err(
-                    "symmetry.blades",
-                    format!("expected Q ≥ 1, found {}", s.blades),
-                ));
-            }
-            if s.states_per_blade < 0 || (s.blades * s.states_per_blade) as usize > n {
-                return Err(cx.err(
-                    "symmetry.states_per_blade",
-                    format!(
-                        "expected blades × states_per_blade ≤ states ({n}), found {} × {}",
-                        s.blades, s.states_per_blade
-                    ),
-                ));
-            }
-            BladeShift::new(s.blades as usize, s.states_per_blade as usize, n)
-        }
+        Some(s) => symmetry(cx, s, n)?,
     };
     let a0 = cx.matrix("matrix.a0", &t.matrix.a0, n)?;
     let mut harmonics = Vec::new();
     for (i, h) in t.matrix.harmonic.iter().enumerate() {
         let key = format!("matrix.harmonic[{i}]");
-        let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
+        let k = ratio(cx, &format!("{key}.k"), &h.k)?;
         if h.cos.is_none() && h.sin.is_none() {
             return Err(cx.err(
                 key,
@@ -119,7 +120,7 @@ pub(super) fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         }
         for (i, h) in f.harmonic.iter().enumerate() {
             let key = format!("forcing.harmonic[{i}]");
-            let k = cx.harmonic_k(&format!("{key}.k"), h.k)?;
+            let k = ratio(cx, &format!("{key}.k"), &h.k)?;
             if h.cos.is_none() && h.sin.is_none() {
                 return Err(cx.err(
                     key,
@@ -138,7 +139,7 @@ pub(super) fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         }
     }
     let name = cx.name(t.name.clone(), "linear")?;
-    let q = shift.blades();
+    let q = shift.step_multiple();
     let sys = LinearSystem::try_new(name.clone(), a0, harmonics, g0, forcing, shift)
         .map_err(|e| cx.param(e))?;
     Ok(Case {
@@ -148,4 +149,85 @@ pub(super) fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Linear(sys),
     })
+}
+
+/// A harmonic number or a speed: a whole number, or "p/q" (0 < |value| ≤ 10000, q ≤ 1000).
+fn ratio(cx: &Ctx, key: &str, v: &RatioToml) -> Result<Ratio, CaseError> {
+    let r = match v {
+        RatioToml::Int(i) => Some(Ratio::int(*i)),
+        RatioToml::Text(s) => Ratio::parse(s),
+    };
+    let shown = match v {
+        RatioToml::Int(i) => i.to_string(),
+        RatioToml::Text(s) => format!("\"{s}\""),
+    };
+    match r {
+        Some(r) if r.num != 0 && r.value().abs() <= 10_000.0 && r.den <= 1000 => Ok(r),
+        _ => Err(cx.err(
+            key,
+            format!("expected a nonzero whole number or a fraction \"p/q\" (|p/q| ≤ 10000, q ≤ 1000), found {shown}"),
+        )),
+    }
+}
+
+/// The `[symmetry]` section: the one-rotor form or `[[symmetry.rotor]]` tables.
+fn symmetry(cx: &Ctx, s: &SymmetryToml, n: usize) -> Result<BladeShift, CaseError> {
+    let mut rotors = Vec::new();
+    match (&s.rotor, s.blades, s.states_per_blade) {
+        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
+            return Err(cx.err(
+                "symmetry",
+                "give either `blades` and `states_per_blade` (one rotor) or `[[symmetry.rotor]]` tables, not both",
+            ))
+        }
+        (Some(list), None, None) => {
+            if list.is_empty() || list.len() > 16 {
+                return Err(cx.err("symmetry.rotor", "expected 1 to 16 rotors"));
+            }
+            for (i, r) in list.iter().enumerate() {
+                let key = format!("symmetry.rotor[{i}]");
+                if !(1..=1000).contains(&r.blades) {
+                    return Err(cx.err(
+                        &format!("{key}.blades"),
+                        format!("expected Q ≥ 1, found {}", r.blades),
+                    ));
+                }
+                if !(0..=100_000).contains(&r.states_per_blade) {
+                    return Err(cx.err(
+                        &format!("{key}.states_per_blade"),
+                        format!("expected a whole number ≥ 0, found {}", r.states_per_blade),
+                    ));
+                }
+                let speed = match &r.speed {
+                    None => Ratio::int(1),
+                    Some(v) => ratio(cx, &format!("{key}.speed"), v)?,
+                };
+                rotors.push((r.blades as usize, r.states_per_blade as usize, speed));
+            }
+        }
+        (None, Some(b), Some(nb)) => {
+            if !(1..=1000).contains(&b) {
+                return Err(cx.err("symmetry.blades", format!("expected Q ≥ 1, found {b}")));
+            }
+            if nb < 0 || (b * nb) as usize > n {
+                return Err(cx.err(
+                    "symmetry.states_per_blade",
+                    format!(
+                        "expected blades × states_per_blade ≤ states ({n}), found {b} × {nb}"
+                    ),
+                ));
+            }
+            rotors.push((b as usize, nb as usize, Ratio::int(1)));
+        }
+        (None, None, _) => {
+            return Err(cx.err(
+                "symmetry.blades",
+                "missing; give `blades` and `states_per_blade`, or `[[symmetry.rotor]]` tables",
+            ))
+        }
+        (None, Some(_), None) => {
+            return Err(cx.err("symmetry.states_per_blade", "missing (with `blades`)"))
+        }
+    }
+    BladeShift::rotors(&rotors, n).map_err(|e| cx.err("symmetry", e.to_string()))
 }

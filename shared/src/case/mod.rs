@@ -193,14 +193,6 @@ impl Ctx<'_> {
         Ok(Mat::from_fn(n, n, |i, j| rows[i][j]))
     }
 
-    fn harmonic_k(&self, key: &str, k: i64) -> Result<u32, CaseError> {
-        if (1..=10_000).contains(&k) {
-            Ok(k as u32)
-        } else {
-            Err(self.err(key, format!("expected a harmonic number k ≥ 1, found {k}")))
-        }
-    }
-
     /// The case's `name` (printed in every report): printable text, at most 120 characters.
     fn name(&self, name: Option<String>, default: &str) -> Result<String, CaseError> {
         let Some(n) = name else {

@@ -111,7 +111,7 @@ fn out_of_range_values_are_refused() {
     );
     let s = err("kind = \"duffing\"\n[duffing]\nblades = 3\n[integration]\nsteps_per_rev = 100\n");
     assert!(
-        s.contains("`integration.steps_per_rev`") && s.contains("multiple of the 3"),
+        s.contains("`integration.steps_per_rev`") && s.contains("multiple of 3"),
         "{s}"
     );
     let s = err("kind = \"duffing\"\n[duffing]\nlag = -1.0\n");

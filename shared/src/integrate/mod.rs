@@ -112,14 +112,16 @@ impl Default for IntegrationConfig {
 }
 
 impl IntegrationConfig {
-    /// The fixed step density must be a positive multiple of the symmetry order `q`, so the
-    /// fast (ΔT) and classical (2π) runs take the same step.
+    /// The fixed step density must be a positive multiple of `q` (the blade count Q; with
+    /// several rotors the denominator of ΔT/2π), so the fast (ΔT) and classical (T_c) runs
+    /// take the same step.
     pub fn check_steps(&self, q: usize) -> Result<(), String> {
         let spr = self.steps_per_rev;
         if spr == 0 || !spr.is_multiple_of(q) {
             return Err(format!(
-                "expected a positive multiple of the {q} blades (fast and classical runs \
-                 share one step size), found {spr}"
+                "expected a positive multiple of {q} (the blade count, or with several rotors \
+                 the denominator of ΔT/2π: fast and classical runs share one step size), found \
+                 {spr}"
             ));
         }
         Ok(())

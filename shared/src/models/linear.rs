@@ -3,16 +3,16 @@
 //! "trim" is the periodic forced response, found by the same shooting method.
 
 use crate::models::{check, compact, ParamError, MAX_COEFFICIENT};
-use crate::permutation::BladeShift;
+use crate::permutation::{BladeShift, Ratio};
 use crate::system::PeriodicSystem;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
-use std::f64::consts::PI;
 
-/// One harmonic `k ≥ 1` of A(ψ) (or, with `n × 1` matrices, of G(ψ)).
+/// One harmonic of A(ψ): cos kψ, sin kψ with k > 0 a whole or (with several rotors)
+/// rational multiple of ψ.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Harmonic {
-    pub k: u32,
+    pub k: Ratio,
     pub cos: Mat<f64>,
     pub sin: Mat<f64>,
 }
@@ -23,7 +23,7 @@ pub struct LinearSystem {
     a0: Mat<f64>,
     harmonics: Vec<Harmonic>,
     g0: Vec<f64>,
-    forcing: Vec<(u32, Vec<f64>, Vec<f64>)>,
+    forcing: Vec<(Ratio, Vec<f64>, Vec<f64>)>,
     shift: BladeShift,
 }
 
@@ -49,7 +49,7 @@ impl LinearSystem {
         a0: Mat<f64>,
         harmonics: Vec<Harmonic>,
         g0: Vec<f64>,
-        forcing: Vec<(u32, Vec<f64>, Vec<f64>)>,
+        forcing: Vec<(Ratio, Vec<f64>, Vec<f64>)>,
         shift: BladeShift,
     ) -> Result<LinearSystem, ParamError> {
         let n = a0.nrows();
@@ -96,17 +96,44 @@ impl LinearSystem {
                 None => Ok(()),
             }
         };
-        let twice = |key: String, k: u32| {
+        let twice = |key: String, k: Ratio| {
             check::err(
                 &key,
-                format!("harmonic k = {k} is given twice; expected each k once (add the terms)"),
+                format!(
+                    "harmonic k = {} is given twice; expected each k once (add the terms)",
+                    k.text()
+                ),
             )
+        };
+        // Every harmonic must repeat over the common period: k T_c/2π whole.
+        let periodic = |key: String, k: Ratio| -> Result<(), ParamError> {
+            let turns = k.mul(shift.period_revs());
+            if k.num <= 0 {
+                return Err(check::err(
+                    &key,
+                    format!("expected k > 0, found {}", k.text()),
+                ));
+            }
+            if !turns.is_integer() {
+                return Err(check::err(
+                    &key,
+                    format!(
+                        "harmonic k = {} is not periodic over the common period T_c = 2π·{}: \
+                         expected k T_c/2π whole, found {}",
+                        k.text(),
+                        shift.period_revs().text(),
+                        turns.text()
+                    ),
+                ));
+            }
+            Ok(())
         };
         matrix("matrix.a0", &a0)?;
         for (i, h) in harmonics.iter().enumerate() {
             if harmonics[..i].iter().any(|o| o.k == h.k) {
                 return Err(twice(format!("matrix.harmonic[{i}].k"), h.k));
             }
+            periodic(format!("matrix.harmonic[{i}].k"), h.k)?;
             matrix(&format!("matrix.harmonic[{i}].cos"), &h.cos)?;
             matrix(&format!("matrix.harmonic[{i}].sin"), &h.sin)?;
         }
@@ -115,6 +142,7 @@ impl LinearSystem {
             if forcing[..i].iter().any(|o| o.0 == *k) {
                 return Err(twice(format!("forcing.harmonic[{i}].k"), *k));
             }
+            periodic(format!("forcing.harmonic[{i}].k"), *k)?;
             vector(&format!("forcing.harmonic[{i}].cos"), c)?;
             vector(&format!("forcing.harmonic[{i}].sin"), s)?;
         }
@@ -136,7 +164,7 @@ impl LinearSystem {
             shift,
         };
         let q = sys.shift.blades();
-        if q > 1 {
+        if sys.shift.is_single() && q > 1 {
             let defect = sys.symmetry_defect();
             if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
                 return Err(check::err(
@@ -145,6 +173,20 @@ impl LinearSystem {
                         "the declared {q}-fold blade symmetry does not hold: A(ψ+2π/{q}) differs \
                          from P A(ψ) Pᵀ (or G(ψ+2π/{q}) from P G(ψ)) by {defect:.3e} relative to \
                          the largest coefficient; expected at most {SYMMETRY_TOLERANCE:e}"
+                    ),
+                ));
+            }
+        } else if !sys.shift.is_single() {
+            let defect = sys.symmetry_defect();
+            if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
+                return Err(check::err(
+                    "symmetry",
+                    format!(
+                        "the declared rotor symmetry does not hold: A(ψ+ΔT) differs from \
+                         P A(ψ) Pᵀ (or G(ψ+ΔT) from P G(ψ)), ΔT = 2π·{}, by {defect:.3e} \
+                         relative to the largest coefficient; expected at most \
+                         {SYMMETRY_TOLERANCE:e}",
+                        sys.shift.interval_revs().text()
                     ),
                 ));
             }
@@ -159,7 +201,7 @@ impl LinearSystem {
         a0: Mat<f64>,
         harmonics: Vec<Harmonic>,
         g0: Vec<f64>,
-        forcing: Vec<(u32, Vec<f64>, Vec<f64>)>,
+        forcing: Vec<(Ratio, Vec<f64>, Vec<f64>)>,
         shift: BladeShift,
     ) -> LinearSystem {
         LinearSystem::try_new(name, a0, harmonics, g0, forcing, shift)
@@ -185,7 +227,7 @@ impl LinearSystem {
     pub fn a_into(&self, t: f64, mut out: MatMut<'_, f64>) {
         out.copy_from(&self.a0);
         for h in &self.harmonics {
-            let (s, c) = (h.k as f64 * t).sin_cos();
+            let (s, c) = (h.k.value() * t).sin_cos();
             let n = self.a0.nrows();
             for j in 0..n {
                 for i in 0..n {
@@ -205,7 +247,7 @@ impl LinearSystem {
     pub fn g_at(&self, t: f64) -> Vec<f64> {
         let mut g = self.g0.clone();
         for (k, c, s) in &self.forcing {
-            let (sn, cs) = (*k as f64 * t).sin_cos();
+            let (sn, cs) = (k.value() * t).sin_cos();
             for i in 0..g.len() {
                 g[i] += cs * c[i] + sn * s[i];
             }
@@ -213,22 +255,22 @@ impl LinearSystem {
         g
     }
 
-    /// ∫₀^{2π} trace A(ψ) dψ = 2π trace A0 (harmonics integrate to zero), so that
-    /// det φ(2π) = exp(2π trace A0) (Liouville).
+    /// ∫₀^{T_c} trace A(ψ) dψ = T_c trace A0 (harmonics integrate to zero over the common
+    /// period T_c, 2π for one rotor), so that det φ(T_c) = exp(T_c trace A0) (Liouville).
     pub fn trace_integral(&self) -> f64 {
-        2.0 * PI * (0..self.a0.nrows()).map(|i| self.a0[(i, i)]).sum::<f64>()
+        self.shift.period() * (0..self.a0.nrows()).map(|i| self.a0[(i, i)]).sum::<f64>()
     }
 
     /// max over sample azimuths of |A(ψ+ΔT) − P A(ψ) Pᵀ| and |G(ψ+ΔT) − P G(ψ)|, relative
     /// to the largest coefficient: 0 (to round-off) when the declared symmetry holds.
     pub fn symmetry_defect(&self) -> f64 {
-        let q = self.shift.blades();
         let n = self.a0.nrows();
-        let dt = 2.0 * PI / q as f64;
+        let dt = self.shift.fast_interval();
+        let period = self.shift.period();
         let mut scale: f64 = 1e-300;
         let mut worst: f64 = 0.0;
         for i in 0..64 {
-            let t = 2.0 * PI * (i as f64 + 0.37) / 64.0;
+            let t = period * (i as f64 + 0.37) / 64.0;
             let a = self.a_at(t);
             let b = self.a_at(t + dt);
             let g = self.g_at(t);
