@@ -66,7 +66,7 @@ impl Ratio {
     }
 
     /// self · other, reduced.
-    pub fn mul(self, o: Ratio) -> Ratio {
+    pub fn times(self, o: Ratio) -> Ratio {
         Ratio::new(self.num * o.num, self.den * o.den).expect("nonzero denominators")
     }
 
@@ -222,7 +222,7 @@ impl BladeShift {
         let blocks = rotors
             .iter()
             .map(|&(q, n, s)| {
-                let k = s.mul(interval).mul(Ratio::int(q as i64));
+                let k = s.times(interval).times(Ratio::int(q as i64));
                 debug_assert!(k.is_integer());
                 let b = RotorBlock {
                     offset,

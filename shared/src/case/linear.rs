@@ -188,13 +188,13 @@ fn symmetry(cx: &Ctx, s: &SymmetryToml, n: usize) -> Result<BladeShift, CaseErro
                 let key = format!("symmetry.rotor[{i}]");
                 if !(1..=1000).contains(&r.blades) {
                     return Err(cx.err(
-                        &format!("{key}.blades"),
+                        format!("{key}.blades"),
                         format!("expected Q ≥ 1, found {}", r.blades),
                     ));
                 }
                 if !(0..=100_000).contains(&r.states_per_blade) {
                     return Err(cx.err(
-                        &format!("{key}.states_per_blade"),
+                        format!("{key}.states_per_blade"),
                         format!("expected a whole number ≥ 0, found {}", r.states_per_blade),
                     ));
                 }

@@ -107,7 +107,7 @@ impl LinearSystem {
         };
         // Every harmonic must repeat over the common period: k T_c/2π whole.
         let periodic = |key: String, k: Ratio| -> Result<(), ParamError> {
-            let turns = k.mul(shift.period_revs());
+            let turns = k.times(shift.period_revs());
             if k.num <= 0 {
                 return Err(check::err(
                     &key,
