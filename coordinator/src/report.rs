@@ -18,6 +18,9 @@ pub struct Report {
     pub states: usize,
     pub controls: usize,
     pub order: usize,
+    /// Several rotors only: T_c, ΔT, K and the rotors ([`symmetry_json`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub symmetry: Option<serde_json::Value>,
     pub integration: IntegrationReport,
     pub newton: NewtonReport,
     pub trim: TrimReport,
@@ -32,7 +35,7 @@ pub struct IntegrationReport {
     pub steps_per_rev: usize,
     pub rtol: f64,
     pub atol: f64,
-    /// Shooting interval T (2π/Q fast, 2π classical).
+    /// Shooting interval T (2π/Q fast, 2π classical; ΔT and T_c with several rotors).
     pub interval: f64,
     /// Steps of the final grid across T (`steps` and `grid_steps` are the same number).
     pub steps: usize,
@@ -113,6 +116,9 @@ pub struct ModeReport {
     /// Im ρ of the frequency rule (rotating-frame frequency estimate).
     pub rotating_frequency: f64,
     pub phase_index: i64,
+    /// With several rotors: the rotor (1-based) whose blades hold the dominant component.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rotor: Option<usize>,
     pub label: Option<String>,
     /// The cluster of near-equal EFTM eigenvalues the mode belongs to, if any.
     pub cluster: Option<ClusterReport>,
@@ -222,6 +228,7 @@ pub fn build(
                 dominant_state: names.states[m.dominant_state].clone(),
                 rotating_frequency: m.rotating_frequency,
                 phase_index: m.phase_index,
+                rotor: m.rotor.map(|r| r + 1),
                 label: a.labels.get(i).cloned().flatten(),
                 frame_frequency: FrameReport {
                     rotating: m.frame_frequency.rotating,
@@ -245,6 +252,7 @@ pub fn build(
         states: n,
         controls: c,
         order: n + c,
+        symmetry: (!case.symmetry().is_single()).then(|| symmetry_json(case.symmetry())),
         integration: IntegrationReport {
             method: setup.integration.method.name().to_string(),
             steps_per_rev: setup.integration.steps_per_rev,
@@ -555,4 +563,27 @@ pub fn human(report: &Report) -> String {
         );
     }
     s
+}
+
+/// The symmetry as JSON: T_c and ΔT (as fractions of 2π and in radians), K = T_c/ΔT, and
+/// each rotor's blades, states per blade, speed, blade shift k_r over ΔT and state range.
+pub fn symmetry_json(sym: &floquet_shared::permutation::BladeShift) -> serde_json::Value {
+    let rotors: Vec<serde_json::Value> = sym
+        .rotor_blocks()
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            serde_json::json!({"rotor": i + 1, "blades": b.blades,
+                "states_per_blade": b.states_per_blade, "speed": b.speed.text(),
+                "shift": b.shift, "states": [b.range().start, b.range().end]})
+        })
+        .collect();
+    serde_json::json!({
+        "period_revs": sym.period_revs().text(),
+        "period": sym.period(),
+        "fast_interval_revs": sym.interval_revs().text(),
+        "fast_interval": sym.fast_interval(),
+        "order": sym.order(),
+        "rotors": rotors,
+    })
 }

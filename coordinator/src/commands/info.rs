@@ -31,7 +31,7 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
         "blade_states": nb,
         "wake_states": sym.shared_states(),
         "first_blade_state_names": names[..nb].to_vec(),
-        "shared_state_names": names[sym.blades() * nb..].to_vec(),
+        "shared_state_names": names[sym.blade_states()..].to_vec(),
         "control_names": controls,
         "trim_outputs": outputs,
         "integration": {
@@ -39,6 +39,7 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
             "steps_per_rev": case.integration.steps_per_rev,
         },
     });
+    info["symmetry"] = report::symmetry_json(sym);
     if let Some(f) = &blade_frequencies {
         info["blade_frequencies"] = f
             .iter()
@@ -58,15 +59,43 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
             case.controls(),
             case.states() + case.controls()
         );
-        outln!(
-            "layout        {} blades × {} states, then {} shared (wake) states",
-            sym.blades(),
-            nb,
-            sym.shared_states()
-        );
+        if sym.is_single() {
+            outln!(
+                "layout        {} blades × {} states, then {} shared (wake) states",
+                sym.blades(),
+                nb,
+                sym.shared_states()
+            );
+        } else {
+            outln!(
+                "layout        {} rotors (below), then {} shared states",
+                sym.rotor_blocks().len(),
+                sym.shared_states()
+            );
+        }
         outln!("blade 1       {}", names[..nb].join(", "));
+        if !sym.is_single() {
+            outln!(
+                "symmetry      T_c = 2π·{} (the common period), ΔT = 2π·{} (the fast interval), K = T_c/ΔT = {}",
+                sym.period_revs().text(),
+                sym.interval_revs().text(),
+                sym.order()
+            );
+            for (i, b) in sym.rotor_blocks().iter().enumerate() {
+                outln!(
+                    "rotor {}       {} blades × {} states (states {}..{}), speed {}, k = {} blade places per ΔT",
+                    i + 1,
+                    b.blades,
+                    b.states_per_blade,
+                    b.range().start,
+                    b.range().end,
+                    b.speed.text(),
+                    b.shift
+                );
+            }
+        }
         if sym.shared_states() > 0 {
-            let shared = &names[sym.blades() * nb..];
+            let shared = &names[sym.blade_states()..];
             let shown: Vec<&str> = shared.iter().take(12).map(|s| s.as_str()).collect();
             let more = if shared.len() > 12 {
                 format!(", … ({} in all)", shared.len())

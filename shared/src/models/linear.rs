@@ -347,6 +347,19 @@ impl PeriodicSystem for LinearSystem {
     }
 
     fn state_names(&self) -> Vec<String> {
+        if !self.shift.is_single() {
+            return (0..self.a0.nrows())
+                .map(|i| match self.shift.rotor_of(i) {
+                    Some(r) => {
+                        let b = &self.shift.rotor_blocks()[r];
+                        let local = i - b.offset;
+                        let nb = b.states_per_blade.max(1);
+                        format!("rotor{}.blade{}.x{}", r + 1, local / nb + 1, local % nb + 1)
+                    }
+                    None => format!("shared.x{}", i - self.shift.blade_states() + 1),
+                })
+                .collect();
+        }
         let nb = self.shift.states_per_blade();
         let q = self.shift.blades();
         (0..self.a0.nrows())
@@ -364,5 +377,40 @@ impl PeriodicSystem for LinearSystem {
 
     fn control_names(&self) -> Vec<String> {
         vec![]
+    }
+
+    /// With several rotors: which rotor's blades dominate the eigenvector (the largest
+    /// blade-state component; "shared" when a shared state is larger), with the
+    /// inter-blade phase index read within that rotor.
+    fn mode_label(
+        &self,
+        v: &[faer::c64],
+        phase_index: Option<i64>,
+        _rotating_frequency: f64,
+    ) -> Option<String> {
+        if self.shift.is_single() {
+            return None;
+        }
+        let (mut best, mut at) = (0.0, 0);
+        for (i, z) in v.iter().enumerate() {
+            if z.norm() > best {
+                best = z.norm();
+                at = i;
+            }
+        }
+        let Some(r) = self.shift.rotor_of(at) else {
+            return Some("shared".into());
+        };
+        let q = self.shift.rotor_blocks()[r].blades as i64;
+        let p = phase_index.unwrap_or(0);
+        let kind = match p {
+            _ if q == 1 => String::new(),
+            0 => " collective".into(),
+            1 => " progressive".into(),
+            -1 => " regressive".into(),
+            _ if q % 2 == 0 && p.abs() == q / 2 => " differential".into(),
+            _ => format!(" p={p}"),
+        };
+        Some(format!("rotor {}{kind}", r + 1))
     }
 }
