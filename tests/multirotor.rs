@@ -147,29 +147,43 @@ fn rational_speed_ratio() {
     check(sym, 13, 1500);
 }
 
-/// Two uncoupled rotors (two random single-rotor systems side by side, both at speed 1):
-/// the multipliers are the union of each system's own.
+/// Two uncoupled rotors: the shipped hill-ring-q3 case (Q = 3, two states per blade and
+/// a shared state) and a random single-rotor system, side by side at speed 1 (rotor-major
+/// blades, both shared states last): the multipliers are the union of each system's own.
 #[test]
 fn two_uncoupled_rotors_give_the_union_of_their_multipliers() {
-    let (a, b) = (
-        random_symmetric_linear(21, 3, 2, 0, 2),
-        random_symmetric_linear(22, 3, 2, 0, 2),
-    );
-    let (na, nb) = (a.states(), b.states());
-    let n = na + nb;
-    let block = |x: &Mat<f64>, y: &Mat<f64>| {
-        Mat::from_fn(n, n, |i, j| {
-            if i < na && j < na {
-                x[(i, j)]
-            } else if i >= na && j >= na {
-                y[(i - na, j - na)]
-            } else {
-                0.0
-            }
-        })
+    let text = std::fs::read_to_string(format!(
+        "{}/../cases/hill-ring-q3.toml",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .unwrap();
+    let CaseSystem::Linear(a) = parse_case(&text, "hill-ring-q3").unwrap().system else {
+        panic!("linear")
     };
-    // Rebuild A(ψ) from samples: both systems have harmonics 1 and 2 only, so A0, C_k, S_k
-    // follow from A at five azimuths by the discrete Fourier sums.
+    let b = random_symmetric_linear(22, 3, 2, 1, 2);
+    let (a, b) = (a.unforced(), b.unforced());
+    let (na, nb) = (a.states(), b.states());
+    let (ba, bb) = (a.symmetry().blade_states(), b.symmetry().blade_states());
+    let n = na + nb;
+    // Old index of each system → new index.
+    let map_a = |i: usize| if i < ba { i } else { ba + bb + (i - ba) };
+    let map_b = |i: usize| if i < bb { ba + i } else { ba + bb + (na - ba) + (i - bb) };
+    let block = |x: &Mat<f64>, y: &Mat<f64>| {
+        let mut m = Mat::<f64>::zeros(n, n);
+        for i in 0..na {
+            for j in 0..na {
+                m[(map_a(i), map_a(j))] = x[(i, j)];
+            }
+        }
+        for i in 0..nb {
+            for j in 0..nb {
+                m[(map_b(i), map_b(j))] = y[(i, j)];
+            }
+        }
+        m
+    };
+    // Both systems have harmonics 1 and 2 only, so A0, C_k, S_k follow from 16 samples of
+    // A(ψ) by the discrete Fourier sums.
     let fourier = |s: &LinearSystem| -> Vec<Mat<f64>> {
         let m = 16;
         let ns = s.states();
@@ -187,6 +201,15 @@ fn two_uncoupled_rotors_give_the_union_of_their_multipliers() {
         out
     };
     let (fa, fb) = (fourier(&a), fourier(&b));
+    // The samples reproduce each system (no harmonic above 2).
+    let t = 0.77;
+    let mut rebuilt = fa[0].clone();
+    for k in 1..=2 {
+        let (sk, ck) = (k as f64 * t).sin_cos();
+        rebuilt += &fa[2 * k - 1] * floquet_shared::faer::Scale(ck)
+            + &fa[2 * k] * floquet_shared::faer::Scale(sk);
+    }
+    assert!((rebuilt - a.a_at(t)).norm_max() < 1e-13);
     let harmonics = (1..=2)
         .map(|k| Harmonic {
             k: Ratio::int(k as i64),
@@ -204,19 +227,9 @@ fn two_uncoupled_rotors_give_the_union_of_their_multipliers() {
         sym,
     );
     let s = setup(Theory::Fast, Method::Rk4, 1800);
-    let z: Vec<c64> = modes(&both, &trim(&both, &s))
-        .iter()
-        .map(|m| m.multiplier)
-        .collect();
-    let mut union: Vec<c64> = modes(&a.unforced(), &trim(&a.unforced(), &s))
-        .iter()
-        .map(|m| m.multiplier)
-        .collect();
-    union.extend(
-        modes(&b.unforced(), &trim(&b.unforced(), &s))
-            .iter()
-            .map(|m| m.multiplier),
-    );
+    let z: Vec<c64> = modes(&both, &trim(&both, &s)).iter().map(|m| m.multiplier).collect();
+    let mut union: Vec<c64> = modes(&a, &trim(&a, &s)).iter().map(|m| m.multiplier).collect();
+    union.extend(modes(&b, &trim(&b, &s)).iter().map(|m| m.multiplier));
     let e = match_sets(&z, &union);
     assert!(e < 1e-9, "multipliers differ from the union by {e:e}");
 }
