@@ -2,30 +2,14 @@
 //! messages for bad input.
 
 use std::path::PathBuf;
+mod common;
+use common::{case_path, floquet, text};
 use std::process::{Command, Output};
-
-fn floquet(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_floquet"))
-        .args(args)
-        .output()
-        .expect("run floquet")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
 
 fn temp(name: &str, contents: &str) -> PathBuf {
     let p = std::env::temp_dir().join(format!("floquet-cli-{}-{name}", std::process::id()));
     std::fs::write(&p, contents).unwrap();
     p
-}
-
-fn case_path(name: &str) -> String {
-    format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]

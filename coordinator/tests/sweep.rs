@@ -2,28 +2,11 @@
 //! workers with every output, bad sweep input, and a case with no trim.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn floquet(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_floquet"))
-        .args(args)
-        .output()
-        .expect("run floquet")
-}
-
-fn text(o: &Output) -> (String, String) {
-    (
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+mod common;
+use common::{case_path, floquet, text};
 
 fn temp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("floquet-sweep-{}-{name}", std::process::id()))
-}
-
-fn case_path(name: &str) -> String {
-    format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))
 }
 
 /// The flap-only rotor with classical loads and frozen inflow: at μ = 0.4 it cannot
