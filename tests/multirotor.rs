@@ -167,7 +167,13 @@ fn two_uncoupled_rotors_give_the_union_of_their_multipliers() {
     let n = na + nb;
     // Old index of each system → new index.
     let map_a = |i: usize| if i < ba { i } else { ba + bb + (i - ba) };
-    let map_b = |i: usize| if i < bb { ba + i } else { ba + bb + (na - ba) + (i - bb) };
+    let map_b = |i: usize| {
+        if i < bb {
+            ba + i
+        } else {
+            ba + bb + (na - ba) + (i - bb)
+        }
+    };
     let block = |x: &Mat<f64>, y: &Mat<f64>| {
         let mut m = Mat::<f64>::zeros(n, n);
         for i in 0..na {
@@ -227,8 +233,14 @@ fn two_uncoupled_rotors_give_the_union_of_their_multipliers() {
         sym,
     );
     let s = setup(Theory::Fast, Method::Rk4, 1800);
-    let z: Vec<c64> = modes(&both, &trim(&both, &s)).iter().map(|m| m.multiplier).collect();
-    let mut union: Vec<c64> = modes(&a, &trim(&a, &s)).iter().map(|m| m.multiplier).collect();
+    let z: Vec<c64> = modes(&both, &trim(&both, &s))
+        .iter()
+        .map(|m| m.multiplier)
+        .collect();
+    let mut union: Vec<c64> = modes(&a, &trim(&a, &s))
+        .iter()
+        .map(|m| m.multiplier)
+        .collect();
     union.extend(modes(&b, &trim(&b, &s)).iter().map(|m| m.multiplier));
     let e = match_sets(&z, &union);
     assert!(e < 1e-9, "multipliers differ from the union by {e:e}");

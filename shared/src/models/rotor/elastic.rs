@@ -234,6 +234,23 @@ pub struct ElasticBlade {
     stations: Vec<Station>,
 }
 
+/// (sin y, cos y): by their Taylor series through y¹⁰ when |y| ≤ 1/4 (the remainder is
+/// below 2e-16), else by the library.
+#[inline]
+fn small_sin_cos(y: f64) -> (f64, f64) {
+    if y.abs() > 0.25 {
+        return y.sin_cos();
+    }
+    let y2 = y * y;
+    let s = y
+        * (1.0
+            - y2 / 6.0
+                * (1.0 - y2 / 20.0 * (1.0 - y2 / 42.0 * (1.0 - y2 / 72.0 * (1.0 - y2 / 110.0)))));
+    let c = 1.0
+        - y2 / 2.0 * (1.0 - y2 / 12.0 * (1.0 - y2 / 30.0 * (1.0 - y2 / 56.0 * (1.0 - y2 / 90.0))));
+    (s, c)
+}
+
 /// Gauss points used for the structural integrals: the integrands are products of up to
 /// three mode functions oscillating like sin β_max ξ; 16 per mode plus 32 makes every
 /// tensor exact to round-off for the mode counts allowed (tested against twice as many).
@@ -628,6 +645,13 @@ impl Rotor {
         let (th0, th1c, th1s) = b.pitch;
         let theta_c = th0 + th1c * cp + th1s * sp;
         let theta_dd = -th1c * cp - th1s * sp;
+        // sin 2θ, cos 2θ of the control pitch, turned per station by the twist (table) and
+        // by the elastic part 2(φ − kinematic twist) (small: a series): no sine per station.
+        let twice_c = if self.onera {
+            (2.0 * theta_c).sin_cos()
+        } else {
+            (0.0, 1.0)
+        };
         let x = b.x;
         let (qw, qv, qt) = (&x[..nf], &x[nf..nf + nl], &x[nf + nl..nq]);
         let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nf + nl]);
@@ -684,11 +708,18 @@ impl Rotor {
             let theta = theta_c + p.twist * (st.x - 0.75) + phi - kin;
             let so = ons + 5 * k;
             let (f3, fl) = if self.onera {
+                let (st_, ct_) = self.twist_trig[k];
+                let (s1, c1) = (
+                    twice_c.0 * ct_ + twice_c.1 * st_,
+                    twice_c.1 * ct_ - twice_c.0 * st_,
+                );
+                let (se, ce) = small_sin_cos(2.0 * (phi - kin));
+                let twice_theta = (s1 * ce + c1 * se, c1 * ce - s1 * se);
                 self.section(
                     ut,
                     up,
                     theta,
-                    (2.0 * theta).sin_cos(),
+                    twice_theta,
                     &x[so..so + 5],
                     &mut o.dx[so..so + 5],
                 )
@@ -741,3 +772,20 @@ impl Rotor {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod series {
+    /// The series against the library over [−1/4, 1/4].
+    #[test]
+    fn small_sin_cos_is_the_sine_to_round_off() {
+        for i in -1000..=1000 {
+            let y = 0.25 * i as f64 / 1000.0;
+            let (s, c) = super::small_sin_cos(y);
+            let (ls, lc) = y.sin_cos();
+            assert!(
+                (s - ls).abs() <= 4e-17 && (c - lc).abs() <= 2.3e-16,
+                "{y}: {s} {ls} {c} {lc}"
+            );
+        }
+    }
+}
