@@ -10,7 +10,7 @@
 // The tensor contractions are written with the indices of the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::{gauss_legendre, BladeIn, BladeOut, Rotor};
+use super::{gauss_legendre, small_sin_cos, BladeIn, BladeOut, Rotor};
 use crate::models::{check, ParamError};
 
 /// Largest number of Galerkin modes of each kind (the quadrature below is sized for it).
@@ -232,23 +232,6 @@ pub struct ElasticBlade {
     pub mv: Vec<f64>,
     pub mt: Vec<f64>,
     stations: Vec<Station>,
-}
-
-/// (sin y, cos y): by their Taylor series through y¹⁰ when |y| ≤ 1/4 (the remainder is
-/// below 2e-16), else by the library.
-#[inline]
-fn small_sin_cos(y: f64) -> (f64, f64) {
-    if y.abs() > 0.25 {
-        return y.sin_cos();
-    }
-    let y2 = y * y;
-    let s = y
-        * (1.0
-            - y2 / 6.0
-                * (1.0 - y2 / 20.0 * (1.0 - y2 / 42.0 * (1.0 - y2 / 72.0 * (1.0 - y2 / 110.0)))));
-    let c = 1.0
-        - y2 / 2.0 * (1.0 - y2 / 12.0 * (1.0 - y2 / 30.0 * (1.0 - y2 / 56.0 * (1.0 - y2 / 90.0))));
-    (s, c)
 }
 
 /// Gauss points used for the structural integrals: the integrands are products of up to
@@ -772,20 +755,3 @@ impl Rotor {
 
 #[cfg(test)]
 mod tests;
-
-#[cfg(test)]
-mod series {
-    /// The series against the library over [−1/4, 1/4].
-    #[test]
-    fn small_sin_cos_is_the_sine_to_round_off() {
-        for i in -1000..=1000 {
-            let y = 0.25 * i as f64 / 1000.0;
-            let (s, c) = super::small_sin_cos(y);
-            let (ls, lc) = y.sin_cos();
-            assert!(
-                (s - ls).abs() <= 4e-17 && (c - lc).abs() <= 2.3e-16,
-                "{y}: {s} {ls} {c} {lc}"
-            );
-        }
-    }
-}

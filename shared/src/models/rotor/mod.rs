@@ -157,6 +157,23 @@ impl Default for RotorParams {
     }
 }
 
+/// (sin y, cos y): by their Taylor series through y¹⁰ when |y| ≤ 1/4 (the remainder is
+/// below 2e-16), else by the library.
+#[inline]
+pub(crate) fn small_sin_cos(y: f64) -> (f64, f64) {
+    if y.abs() > 0.25 {
+        return y.sin_cos();
+    }
+    let y2 = y * y;
+    let s = y
+        * (1.0
+            - y2 / 6.0
+                * (1.0 - y2 / 20.0 * (1.0 - y2 / 42.0 * (1.0 - y2 / 72.0 * (1.0 - y2 / 110.0)))));
+    let c = 1.0
+        - y2 / 2.0 * (1.0 - y2 / 12.0 * (1.0 - y2 / 30.0 * (1.0 - y2 / 56.0 * (1.0 - y2 / 90.0))));
+    (s, c)
+}
+
 /// Gauss-Legendre nodes and weights on [−1, 1] (Newton on Pₙ; exact to round-off).
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0; n];
@@ -1177,3 +1194,20 @@ impl PeriodicSystem for Rotor {
 
 #[cfg(test)]
 mod tests;
+
+#[cfg(test)]
+mod series {
+    /// The series against the library over [−1/4, 1/4].
+    #[test]
+    fn small_sin_cos_is_the_sine_to_round_off() {
+        for i in -1000..=1000 {
+            let y = 0.25 * i as f64 / 1000.0;
+            let (s, c) = super::small_sin_cos(y);
+            let (ls, lc) = y.sin_cos();
+            assert!(
+                (s - ls).abs() <= 4e-17 && (c - lc).abs() <= 2.3e-16,
+                "{y}: {s} {ls} {c} {lc}"
+            );
+        }
+    }
+}
