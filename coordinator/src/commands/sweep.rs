@@ -35,6 +35,10 @@ pub struct SweepArgs {
     pub plot: Option<PathBuf>,
     #[arg(long, short)]
     pub quiet: bool,
+    /// Run points whose estimated memory exceeds the limit (8 GiB or 60 % of the available
+    /// memory).
+    #[arg(long)]
+    pub allow_large: bool,
 }
 
 /// A `--set` value as the case file should hold it.
@@ -226,7 +230,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         }
         check_integration(&case.integration, case.symmetry().step_multiple())
             .map_err(|(k, m)| Failure::input(format!("{label}: {k}: {m}")))?;
-        check_size(&case, false)?;
+        check_size(&case, a.allow_large)?;
         points.push((v.as_f64(), case, t));
     }
     let _ = base_case;
