@@ -23,6 +23,9 @@ pub struct Airfoil {
     pub e2: f64,
     /// cos 2αss, of the stall angle set by `new` (the shortcut of `attached_lift`).
     cos_twice_stall: f64,
+    /// sin 2αss and sin² αss, the static polar's constants above stall.
+    sin_twice_stall: f64,
+    sin_stall_sq: f64,
 }
 
 impl Airfoil {
@@ -43,6 +46,8 @@ impl Airfoil {
             r2: 0.10,
             e2: -0.60,
             cos_twice_stall: (2.0 * stall_angle).cos(),
+            sin_twice_stall: (2.0 * stall_angle).sin(),
+            sin_stall_sq: stall_angle.sin().powi(2),
         }
     }
 
@@ -63,8 +68,14 @@ impl Airfoil {
         if a <= self.stall_angle {
             return 0.5 * self.lift_slope * (2.0 * ab).sin();
         }
-        let s2 = (2.0 * self.stall_angle).sin();
-        let v = self.k_fp * (2.0 * a).sin()
+        self.stall_lift(ab, (2.0 * a).sin())
+    }
+
+    /// c_ls above stall from the folded angle ᾱ and sin 2|ᾱ|.
+    fn stall_lift(&self, ab: f64, sin_twice_a: f64) -> f64 {
+        let a = ab.abs();
+        let s2 = self.sin_twice_stall;
+        let v = self.k_fp * sin_twice_a
             + (0.5 * self.lift_slope * s2 - self.k_fp * s2)
                 * (-(a - self.stall_angle) / self.stall_decay).exp();
         ab.signum() * v
@@ -81,7 +92,7 @@ impl Airfoil {
         if a <= self.stall_angle {
             0.0
         } else {
-            self.k_d * (a.sin().powi(2) - self.stall_angle.sin().powi(2))
+            self.k_d * (a.sin().powi(2) - self.sin_stall_sq)
         }
     }
 
@@ -96,11 +107,18 @@ impl Airfoil {
         // cl_lin, delta_cl and delta_cd with one fold and one sine: below stall the static
         // polar is the linear one, so Δc_l = Δc_d = 0 exactly.
         let ab = Self::fold(alpha);
-        let cll = 0.5 * self.lift_slope * (2.0 * ab).sin();
+        let s2ab = (2.0 * ab).sin();
+        let cll = 0.5 * self.lift_slope * s2ab;
         let (dcl, dcd) = if ab.abs() <= self.stall_angle {
             (0.0, 0.0)
         } else {
-            (cll - self.cl_static(alpha), self.delta_cd(alpha))
+            // sin 2|ᾱ| = |sin 2ᾱ| (the sine is odd), so the static polar needs no sine of
+            // its own.
+            let a = ab.abs();
+            (
+                cll - self.stall_lift(ab, s2ab.abs()),
+                self.k_d * (a.sin().powi(2) - self.sin_stall_sq),
+            )
         };
         self.onera_rates(cll, dcl, dcd, omega, s, ds)
     }
@@ -181,5 +199,30 @@ mod tests {
         }
         assert!(seen.0 > 500 && seen.1 > 500, "{seen:?}");
         assert_eq!(air.attached_lift((0.0, 1.0), 0.0, 0.0), None);
+    }
+
+    /// The ONERA stall path's shared sine gives the static polar's values bit for bit
+    /// (sin 2|ᾱ| = |sin 2ᾱ| exactly: the library's sine is odd), over both signs, reversed
+    /// flow and deep stall.
+    #[test]
+    fn onera_stall_parts_are_the_static_polar() {
+        let air = Airfoil::new(6.28, 0.0079);
+        let s = [0.1, -0.2, 0.05, 0.01, -0.03];
+        for i in -4000..=4000 {
+            let alpha = 3.2 * i as f64 / 4000.0;
+            let ab = Airfoil::fold(alpha);
+            assert_eq!((2.0 * ab.abs()).sin(), (2.0 * ab).sin().abs(), "{alpha}");
+            let mut ds = [0.0; 5];
+            let mut expect = [0.0; 5];
+            air.onera(alpha, 1.3, &s, &mut ds);
+            let cll = air.cl_lin(alpha);
+            let (dcl, dcd) = if ab.abs() <= air.stall_angle {
+                (0.0, 0.0)
+            } else {
+                (cll - air.cl_static(alpha), air.delta_cd(alpha))
+            };
+            air.onera_rates(cll, dcl, dcd, 1.3, &s, &mut expect);
+            assert_eq!(ds, expect, "{alpha}");
+        }
     }
 }

@@ -275,8 +275,10 @@ pub struct RotorWorkspace {
     tau: Mat<f64>,
     /// (sin mψ, cos mψ) of one blade, m ≤ Mh.
     trig: Vec<(f64, f64)>,
-    /// λ_f = μ tan α_s of every column.
+    /// λ_f = μ tan α_s of every column, and the α_s it was formed from (a column's controls
+    /// are constant through an integration: the tangent is formed once).
     lambda_f: Vec<f64>,
+    alpha_s: Vec<f64>,
     /// (ψ_q, sin ψ_q, cos ψ_q) of every blade at the current azimuth.
     azimuth: Vec<(f64, f64, f64)>,
     /// Peters-He: skew X, mean-flow parameters (V_T, V) and gain solutions of every column.
@@ -784,6 +786,7 @@ impl PeriodicSystem for Rotor {
             azimuth: vec![(0.0, 0.0, 0.0); self.p.blades],
             skew: vec![0.0; width],
             lambda_f: vec![0.0; width],
+            alpha_s: vec![f64::NAN; width],
             flow: vec![(0.0, 0.0); width],
             yc: Mat::zeros(nc, width),
             ys: Mat::zeros(ns, width),
@@ -846,8 +849,12 @@ impl PeriodicSystem for Rotor {
                 .try_as_col_major_mut()
                 .expect("contiguous")
                 .as_slice_mut();
-            let lambda_f = mu * c[(3, j)].tan();
-            ws.lambda_f[j] = lambda_f;
+            let alpha_s = c[(3, j)];
+            if alpha_s.to_bits() != ws.alpha_s[j].to_bits() || !alpha_s.is_finite() {
+                ws.lambda_f[j] = mu * alpha_s.tan();
+                ws.alpha_s[j] = alpha_s;
+            }
+            let lambda_f = ws.lambda_f[j];
             let lam = ws
                 .lam
                 .as_mut()
