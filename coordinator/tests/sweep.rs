@@ -194,3 +194,47 @@ fn analyze_starts_from_a_previous_trim() {
     );
     let _ = std::fs::remove_file(json);
 }
+
+/// A two-rotor case: `info --json` and `analyze --json` carry T_c, ΔT, K and the rotors,
+/// and every mode names its rotor.
+#[test]
+fn a_two_rotor_case_reports_its_symmetry() {
+    let case = case_path("main-and-tail.toml");
+    let o = floquet(&["info", &case, "--json"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let s = &v["symmetry"];
+    assert_eq!(s["period_revs"], "1");
+    assert_eq!(s["fast_interval_revs"], "1/2");
+    assert_eq!(s["order"], 2);
+    assert_eq!(s["rotors"][1]["speed"], "5");
+    assert_eq!(s["rotors"][1]["shift"], 5);
+    assert_eq!(s["rotors"][1]["states"], serde_json::json!([4, 6]));
+    let json = temp("mt.json");
+    let o = floquet(&[
+        "analyze",
+        &case,
+        "--workers",
+        "0",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(v["symmetry"]["order"], 2);
+    let modes = v["stability"]["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 6);
+    // Rotor 1's blades are damped at −0.1, rotor 2's at −0.2 (uncoupled): each mode says so.
+    for m in modes {
+        let d = m["damping"].as_f64().unwrap();
+        let r = m["rotor"].as_u64().unwrap();
+        assert!((d - if r == 1 { -0.1 } else { -0.2 }).abs() < 1e-9, "{m}");
+        assert!(m["label"]
+            .as_str()
+            .unwrap()
+            .starts_with(&format!("rotor {r}")));
+    }
+    let _ = std::fs::remove_file(json);
+}
