@@ -238,3 +238,23 @@ fn a_two_rotor_case_reports_its_symmetry() {
     }
     let _ = std::fs::remove_file(json);
 }
+
+/// `orders --elastic` takes three mode counts; anything else exits 2 naming the flag.
+#[test]
+fn orders_elastic_takes_three_mode_counts() {
+    let o = floquet(&[
+        "orders",
+        "--elastic",
+        "2,2",
+        "--elements",
+        "5",
+        "--harmonics",
+        "1",
+    ]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--elastic") && err.contains("FLAP,LAG,TORSION"),
+        "{err}"
+    );
+}
