@@ -34,6 +34,19 @@ pub struct ElasticParams {
     pub structural_coupling: f64,
     /// β_p (rad).
     pub precone: f64,
+    /// The Galerkin functions of flap and lag (not a case key: `Linear` is the
+    /// rigid-rotation limit the tests compare with the rigid blade).
+    pub basis: GalerkinBasis,
+}
+
+/// Which functions the flap and lag bending are expanded in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GalerkinBasis {
+    /// The nonrotating clamped-free beam modes (§2): the model.
+    Cantilever,
+    /// One linear function W = V = (x − e)/ℓ per kind: a rigid rotation about the clamp, the
+    /// model document's rigid-blade limit (E6); at most one flap and one lag mode.
+    Linear,
 }
 
 impl Default for ElasticParams {
@@ -49,14 +62,20 @@ impl Default for ElasticParams {
             mass_radius_of_gyration: 0.025,
             structural_coupling: 0.0,
             precone: 0.0,
+            basis: GalerkinBasis::Cantilever,
         }
     }
 }
 
 impl ElasticParams {
     pub fn validate(&self) -> Result<(), ParamError> {
-        check::count("elastic.flap_modes", self.flap_modes, 1, MAX_MODES)?;
-        check::count("elastic.lag_modes", self.lag_modes, 0, MAX_MODES)?;
+        let most = if self.basis == GalerkinBasis::Linear {
+            1
+        } else {
+            MAX_MODES
+        };
+        check::count("elastic.flap_modes", self.flap_modes, 1, most)?;
+        check::count("elastic.lag_modes", self.lag_modes, 0, most)?;
         check::count("elastic.torsion_modes", self.torsion_modes, 0, MAX_MODES)?;
         check::within(
             "elastic.flap_stiffness",
@@ -253,12 +272,18 @@ impl ElasticBlade {
         let (nf, nl, nt) = (p.flap_modes, p.lag_modes, p.torsion_modes);
         let len = 1.0 - clamp;
         let bending: Vec<CantileverMode> = (1..=nf.max(nl)).map(CantileverMode::new).collect();
+        let linear = p.basis == GalerkinBasis::Linear;
         let values = |xr: f64| -> ModeValues {
             let xi = (xr - clamp) / len;
             let mut m = ModeValues::default();
             for (i, mode) in bending.iter().enumerate() {
-                let [f, d, dd, int] = mode.eval(xi);
-                let total = mode.eval(1.0)[3];
+                // (φ, φ′, φ″, ∫₀^ξ φ) in ξ.
+                let [f, d, dd, int] = if linear {
+                    [xi, 1.0, 0.0, 0.5 * xi * xi]
+                } else {
+                    mode.eval(xi)
+                };
+                let total = if linear { 0.5 } else { mode.eval(1.0)[3] };
                 if i < nf {
                     m.w.push(f);
                     m.wd.push(d / len);
@@ -481,8 +506,8 @@ impl ElasticBlade {
         for l in 0..nl {
             let mut s = 0.0;
             for m in 0..nl {
-                // −M^v q_v: the in-plane centrifugal softening (M^v = ℓδ).
-                let soft = if l == m { self.length } else { 0.0 };
+                // −M^v q_v: the in-plane centrifugal softening (M^v diagonal).
+                let soft = if l == m { self.mass(nf + l) } else { 0.0 };
                 s += (self.ktv[l * nl + m] - soft + dvv * self.bv[l * nl + m]) * qv[m];
             }
             for i in 0..nf {
@@ -606,10 +631,13 @@ impl ElasticBlade {
         (fp[i] - fm[i]) / 2e-3
     }
 
-    /// The diagonal of the mass matrix per generalized coordinate: ℓ (flap, lag), k_m² ℓ/2
-    /// (torsion).
+    /// The diagonal of the mass matrix per generalized coordinate: ℓ (flap, lag; ℓ/3 for
+    /// the linear basis), k_m² ℓ/2 (torsion).
     pub fn mass(&self, i: usize) -> f64 {
-        if i < self.nf + self.nl {
+        if self.params.basis == GalerkinBasis::Linear && i < self.nf + self.nl {
+            // ∫ ξ² dx = ℓ/3 (the beam modes' ℓ holds for their normalization only).
+            self.length / 3.0
+        } else if i < self.nf + self.nl {
             self.length
         } else {
             self.params.mass_radius_of_gyration.powi(2) * 0.5 * self.length

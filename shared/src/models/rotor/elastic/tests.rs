@@ -658,3 +658,57 @@ fn rotating_beam_limits() {
     }
     assert!(last[0] - 1.0 < 0.01, "16 modes: {}", last[0]);
 }
+
+/// E6, the rigid limit: with one linear function per kind (W = V = x, a rigid rotation
+/// about the root, no bending stiffness, no torsion), quasi-steady loads in forward flight,
+/// the elastic right-hand side equals the rigid flap-lag blade's (exact kinematics, P_β = 1,
+/// ω_ζ = 0; q_w = β, q_v = −ζ) up to the third order the second-order ordering drops: the
+/// difference falls eightfold when the amplitudes, pitch and inflow are halved.
+#[test]
+fn rigid_limit_e6() {
+    let base = |blade: BladeModel, lambda: f64| RotorParams {
+        blades: 1,
+        elements: 6,
+        blade_model: blade,
+        aerodynamics: Aerodynamics::QsLinear,
+        inflow: Inflow::Frozen,
+        frozen_inflow: Some(lambda),
+        kinematics: crate::models::rotor::Kinematics::Exact,
+        advance_ratio: 0.3,
+        flap_frequency: 1.0,
+        lag_frequency: 1e-9,
+        profile_drag: 0.0,
+        elastic: ElasticParams {
+            flap_modes: 1,
+            lag_modes: 1,
+            torsion_modes: 0,
+            basis: GalerkinBasis::Linear,
+            ..ElasticParams::default()
+        },
+        ..RotorParams::default()
+    };
+    let diff = |eps: f64| -> [f64; 2] {
+        let rigid = Rotor::new(base(BladeModel::FlapLag, eps));
+        let elastic = Rotor::new(base(BladeModel::Elastic, eps));
+        let (beta, beta_d, zeta, zeta_d) = (1.5 * eps, 0.4 * eps, -0.8 * eps, 0.3 * eps);
+        let c = [2.0 * eps, 0.7 * eps, -0.9 * eps, 0.0];
+        let mut worst = [0.0f64; 2];
+        for t in [0.0, 0.9, 2.3, 4.1] {
+            let (r, _) = rhs(&rigid, t, &[beta, beta_d, zeta, zeta_d], &c);
+            let (e, _) = rhs(&elastic, t, &[beta, -zeta, beta_d, -zeta_d], &c);
+            worst[0] = worst[0].max((e[2] - r[1]).abs());
+            worst[1] = worst[1].max((-e[3] - r[3]).abs());
+        }
+        worst
+    };
+    let (a, b) = (diff(0.02), diff(0.01));
+    for k in 0..2 {
+        let ratio = a[k] / b[k];
+        assert!(
+            (7.0..9.0).contains(&ratio),
+            "equation {k}: differences {} and {}, ratio {ratio}",
+            a[k],
+            b[k]
+        );
+    }
+}
