@@ -2,24 +2,12 @@
 //! document's forward-flight trim and modes (E8), fast against classical Floquet theory,
 //! ONERA dynamic stall with a Peters-He wake on the elastic blade, and the case keys.
 
-use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_shared::case::parse_case;
 use floquet_shared::faer::c64;
 use floquet_shared::integrate::Method;
-use floquet_shared::models::rotor::Rotor;
 use floquet_shared::shooting::Theory;
 use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;
-
-fn rotor(text: &str) -> Rotor {
-    match parse_case(text, "test").unwrap().system {
-        CaseSystem::Rotor(r) => r,
-        _ => panic!("rotor case expected"),
-    }
-}
-
-fn case_file(name: &str) -> String {
-    std::fs::read_to_string(format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
-}
 
 /// E8: Q = 3, 2 + 2 + 1 modes, QS-linear, dynamic uniform inflow, μ = 0.3, RK4 at 120
 /// steps per ΔT: the document's trim (printed to 1e-5 deg) and least-damped exponents

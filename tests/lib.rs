@@ -280,3 +280,19 @@ pub fn reference_ftm(sys: &LinearSystem) -> Mat<f64> {
     }
     phi
 }
+
+/// The rotor of a rotor case's text.
+pub fn rotor(text: &str) -> floquet_shared::models::rotor::Rotor {
+    match floquet_shared::case::parse_case(text, "test")
+        .unwrap()
+        .system
+    {
+        floquet_shared::case::CaseSystem::Rotor(r) => r,
+        _ => panic!("rotor case expected"),
+    }
+}
+
+/// A shipped case file's text.
+pub fn case_file(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}

@@ -4,7 +4,7 @@
 // The paper's lift slope is 6.28 per rad, not 2π.
 #![allow(clippy::approx_constant)]
 
-use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_shared::case::parse_case;
 use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
 use floquet_shared::integrate::{integrate_on_grid, Method, Stages};
 use floquet_shared::models::rotor::airfoil::Airfoil;
@@ -15,17 +15,6 @@ use floquet_shared::stability::eigenpairs;
 use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;
 use std::f64::consts::PI;
-
-fn rotor(text: &str) -> Rotor {
-    match parse_case(text, "test").unwrap().system {
-        CaseSystem::Rotor(r) => r,
-        _ => panic!("rotor case expected"),
-    }
-}
-
-fn case_file(name: &str) -> String {
-    std::fs::read_to_string(format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
-}
 
 fn deg(x: f64) -> f64 {
     x.to_degrees()
@@ -164,16 +153,12 @@ impl BlockOde for Flapping {
     }
 }
 
-/// Oracle 3: classical aerodynamics, flap only, frozen inflow, μ = 0.3: the model's
-/// full-period multipliers equal those of (10.1) (each blade contributes the same pair).
-#[test]
-fn forward_flight_classical_flapping_oracle() {
-    let sys = rotor(&case_file("flap-classical-mu03.toml"));
-    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+/// The full-period multipliers of (10.1) at γ = 5, P = 1.15 and advance ratio `mu`.
+fn flapping_multipliers(mu: f64) -> Vec<c64> {
     let ode = Flapping {
         gamma: 5.0,
         p: 1.15,
-        mu: 0.3,
+        mu,
     };
     let mut ftm = Mat::<f64>::zeros(2, 2);
     for j in 0..2 {
@@ -183,7 +168,16 @@ fn forward_flight_classical_flapping_oracle() {
         ftm[(0, j)] = y[0];
         ftm[(1, j)] = y[1];
     }
-    let reference = eigenpairs(ftm.as_ref()).unwrap().values;
+    eigenpairs(ftm.as_ref()).unwrap().values
+}
+
+/// Oracle 3: classical aerodynamics, flap only, frozen inflow, μ = 0.3: the model's
+/// full-period multipliers equal those of (10.1) (each blade contributes the same pair).
+#[test]
+fn forward_flight_classical_flapping_oracle() {
+    let sys = rotor(&case_file("flap-classical-mu03.toml"));
+    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 3600));
+    let reference = flapping_multipliers(0.3);
     // The spec's printed value.
     for z in &reference {
         assert!(
@@ -859,7 +853,7 @@ fn sweep_mu(case: &str, mus: &[f64], steps: usize) -> Swept {
     use floquet_shared::analysis::{analyze, AnalysisOptions};
     use floquet_shared::farm::SequentialFarm;
     use floquet_shared::shooting::NoObserver;
-    use floquet_shared::sweep::{extrapolate, shape, PointMode, Tracker};
+    use floquet_shared::sweep::{extrapolate, point_modes, Tracker};
     let base = case_file(case);
     let mut tracker = Tracker::new();
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
@@ -881,24 +875,7 @@ fn sweep_mu(case: &str, mus: &[f64], steps: usize) -> Swept {
         )
         .unwrap();
         history.push((mu, an.trim.s.clone()));
-        let names = sys.state_names();
-        let mut shape_names = Vec::new();
-        let modes: Vec<PointMode> = an
-            .modes
-            .iter()
-            .zip(&an.labels)
-            .map(|(m, l)| {
-                let (sn, v) = shape(&sys, &names, &m.vector);
-                shape_names = sn;
-                PointMode {
-                    damping: m.damping,
-                    frequency: m.frequency,
-                    multiplier: m.multiplier,
-                    label: l.clone(),
-                    vector: v,
-                }
-            })
-            .collect();
+        let (shape_names, modes) = point_modes(&sys, &an);
         placed.push(tracker.push(mu, &shape_names, &modes));
         analyses.push((mu, an));
     }
@@ -914,20 +891,7 @@ fn sweep_over_advance_ratio_tracks_the_flapping_modes() {
     let (analyses, placed, tracks) = sweep_mu("flap-classical-mu03.toml", &mus, 3600);
     let mut collective = None;
     for ((mu, an), placed) in analyses.iter().zip(&placed) {
-        let ode = Flapping {
-            gamma: 5.0,
-            p: 1.15,
-            mu: *mu,
-        };
-        let mut ftm = Mat::<f64>::zeros(2, 2);
-        for j in 0..2 {
-            let mut y = vec![0.0; 2];
-            y[j] = 1.0;
-            reference_solve(&ode, &mut y, 2.0 * PI);
-            ftm[(0, j)] = y[0];
-            ftm[(1, j)] = y[1];
-        }
-        let reference = eigenpairs(ftm.as_ref()).unwrap().values;
+        let reference = flapping_multipliers(*mu);
         let z: Vec<c64> = an.modes.iter().map(|m| m.multiplier).collect();
         let repeated: Vec<c64> = (0..3).flat_map(|_| reference.iter().copied()).collect();
         let e = match_sets(&z, &repeated);

@@ -34,6 +34,33 @@ pub fn shape<S: crate::system::PeriodicSystem>(
         .unzip()
 }
 
+/// The modes of an analysis as the tracker takes them, with the names of the states they
+/// are compared on ([`shape`]).
+pub fn point_modes<S: crate::system::PeriodicSystem>(
+    system: &S,
+    analysis: &crate::analysis::Analysis,
+) -> (Vec<String>, Vec<PointMode>) {
+    let names = system.state_names();
+    let shape_names = system
+        .frequency_states()
+        .into_iter()
+        .map(|i| names[i].clone())
+        .collect();
+    let modes = analysis
+        .modes
+        .iter()
+        .zip(&analysis.labels)
+        .map(|(m, l)| PointMode {
+            damping: m.damping,
+            frequency: m.frequency,
+            multiplier: m.multiplier,
+            label: l.clone(),
+            vector: shape(system, &names, &m.vector).1,
+        })
+        .collect();
+    (shape_names, modes)
+}
+
 /// MAC of two vectors (0 when either is zero).
 pub fn mac(a: &[c64], b: &[c64]) -> f64 {
     let mut ab = c64::new(0.0, 0.0);

@@ -7,7 +7,7 @@ use floquet_shared::analysis::{analyze, AnalysisError, AnalysisOptions};
 use floquet_shared::diagnosis::diagnose;
 use floquet_shared::farm::FarmError;
 use floquet_shared::shooting::{NoObserver, ShootingError};
-use floquet_shared::sweep::{extrapolate, shape, PointMode, Track, Tracked, Tracker};
+use floquet_shared::sweep::{extrapolate, point_modes, PointMode, Track, Tracked, Tracker};
 
 #[derive(clap::Args)]
 pub struct SweepArgs {
@@ -326,24 +326,7 @@ fn run_point<S: PeriodicSystem>(
     match analyze(sys, f.as_mut(), &options, &mut NoObserver) {
         Ok(an) => {
             let mut r = base(&an.trim, true, None);
-            let mut shape_names = Vec::new();
-            r.modes = an
-                .modes
-                .iter()
-                .zip(&an.labels)
-                .map(|(m, l)| {
-                    let (sn, v) = shape(sys, &names, &m.vector);
-                    shape_names = sn;
-                    PointMode {
-                        damping: m.damping,
-                        frequency: m.frequency,
-                        multiplier: m.multiplier,
-                        label: l.clone(),
-                        vector: v,
-                    }
-                })
-                .collect();
-            r.names = shape_names;
+            (r.names, r.modes) = point_modes(sys, &an);
             Ok(r)
         }
         Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => {
