@@ -89,6 +89,7 @@ fn bad_sweep_input_exits_2_naming_it() {
         ("flight.advance_ratio", "KEY=START:STOP:STEP"),
         ("rotor.aerodynamics=1,2", "not a numeric key"),
         ("elastic.lag_stiffness=0.1,0.2", "[elastic]"),
+        ("rotor.elements=5:6:0.5", "takes whole numbers, found 5.5"),
     ] {
         let o = floquet(&["sweep", &case, "--set", set, "--workers", "0"]);
         let (out, err) = text(&o);

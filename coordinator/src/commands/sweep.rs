@@ -166,9 +166,16 @@ fn with_key(text: &str, key: &str, v: Value) -> Result<String, String> {
             return Err(format!("{key} is not a numeric key (it holds {old})"));
         }
     }
-    // A float key given a whole number stays a float where the file had one.
+    // A float key given a whole number stays a float where the file had one; a whole-number
+    // key takes whole values only.
     let val = match (t.get(last), v) {
         (Some(toml::Value::Float(_)), Value::Int(i)) => toml::Value::Float(i as f64),
+        (Some(toml::Value::Integer(_)), Value::Float(f)) if f.fract() == 0.0 && f.abs() < 1e15 => {
+            toml::Value::Integer(f as i64)
+        }
+        (Some(toml::Value::Integer(_)), Value::Float(f)) => {
+            return Err(format!("{key} takes whole numbers, found {f}"))
+        }
         _ => v.toml(),
     };
     t.insert(last.to_string(), val);
