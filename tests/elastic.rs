@@ -16,7 +16,7 @@ use floquet_tests::*;
 fn forward_flight_trim_and_modes_e8() {
     let sys = rotor(&case_file("elastic-q3-e5.toml"));
     assert_eq!(sys.states() + 4, 35);
-    let sol = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
+    let (sol, _) = fast_against_classical(&sys, Method::Rk4, 360, 1e-9, 1e-8);
     let c: Vec<f64> = sol.controls().iter().map(|x| x.to_degrees()).collect();
     for (got, want, name) in [
         (c[0], 9.34892, "θ0"),
@@ -54,13 +54,6 @@ fn forward_flight_trim_and_modes_e8() {
             "no mode with damping {d}"
         );
     }
-    let cl = trim(&sys, &setup(Theory::Classical, Method::Rk4, 360));
-    let d = rel_diff(&sol.s, &cl.s);
-    assert!(d < 1e-9, "fast and classical trims differ by {d:e}");
-    let zf: Vec<c64> = m.iter().map(|m| m.multiplier).collect();
-    let zc: Vec<c64> = modes(&sys, &cl).iter().map(|m| m.eigenvalue).collect();
-    let e = match_sets(&zf, &zc);
-    assert!(e < 1e-8, "multipliers differ by {e:e}");
 }
 
 /// Every aerodynamics and inflow option runs on the elastic blade: ONERA dynamic stall
@@ -79,14 +72,7 @@ fn onera_and_peters_he_on_the_elastic_blade() {
         .replace("structural_coupling = 0.0", "structural_coupling = 0.6");
     let sys = rotor(&text);
     assert_eq!(sys.states_per_blade(), 10 + 25);
-    let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
-    let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, 360));
-    let d = rel_diff(&f.s, &c.s);
-    assert!(d < 1e-9, "trim differs by {d:e}");
-    let zf: Vec<c64> = modes(&sys, &f).iter().map(|m| m.multiplier).collect();
-    let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
-    let e = match_sets(&zf, &zc);
-    assert!(e < 1e-8, "multipliers differ by {e:e}");
+    fast_against_classical(&sys, Method::Rk4, 360, 1e-9, 1e-8);
     for aero in ["qs-linear-pi", "qs-static", "classical"] {
         for inflow in ["pitt-peters", "frozen"] {
             let t = case_file("elastic-q3-e5.toml")

@@ -10,22 +10,7 @@ use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;
 
 fn compare<S: PeriodicSystem>(sys: &S, method: Method, trim_tol: f64, mult_tol: f64) {
-    let fast = trim(sys, &setup(Theory::Fast, method, 360));
-    let classical = trim(sys, &setup(Theory::Classical, method, 360));
-    assert!(fast.converged && classical.converged);
-    let d = rel_diff(&fast.s, &classical.s);
-    assert!(d < trim_tol, "trim differs by {d:e} (relative)");
-    let zf: Vec<c64> = modes(sys, &fast).iter().map(|m| m.multiplier).collect();
-    let zc: Vec<c64> = modes(sys, &classical)
-        .iter()
-        .map(|m| m.eigenvalue)
-        .collect();
-    let e = match_sets(&zf, &zc);
-    eprintln!("trim difference {d:.2e}, multiplier difference {e:.2e}");
-    assert!(e < mult_tol, "multipliers differ by {e:e}");
-    // The fast run integrates Q-fold less per column.
-    let q = sys.symmetry().blades();
-    assert_eq!(fast.grid_steps * q, classical.grid_steps);
+    fast_against_classical(sys, method, 360, trim_tol, mult_tol);
 }
 
 #[test]

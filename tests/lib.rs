@@ -265,7 +265,8 @@ impl BlockOde for Direct<'_> {
     }
 }
 
-/// φ(2π) by DP45 with its own adaptive grid per column at rtol 1e-13.
+/// φ(T_c) (the common period: 2π for one rotor) by DP45 with its own adaptive grid per
+/// column at rtol 1e-13.
 pub fn reference_ftm(sys: &LinearSystem) -> Mat<f64> {
     let n = sys.states();
     let ode = Direct { sys, forced: false };
@@ -273,7 +274,7 @@ pub fn reference_ftm(sys: &LinearSystem) -> Mat<f64> {
     for j in 0..n {
         let mut y = vec![0.0; n];
         y[j] = 1.0;
-        reference_solve(&ode, &mut y, 2.0 * PI);
+        reference_solve(&ode, &mut y, sys.symmetry().period());
         for i in 0..n {
             phi[(i, j)] = y[i];
         }
@@ -295,4 +296,35 @@ pub fn rotor(text: &str) -> floquet_shared::models::rotor::Rotor {
 /// A shipped case file's text.
 pub fn case_file(name: &str) -> String {
     std::fs::read_to_string(format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// Fast theory (over ΔT, with the blade shift) against the classical theory (over T_c) on
+/// `sys` at `steps` per rev: both converge, the trims agree to `trim_tol` (relative), the
+/// multipliers eig(EFTM)^K = eig(FTM) to `mult_tol`, and the fast run integrates K-fold
+/// fewer steps per column. Returns (fast, classical).
+pub fn fast_against_classical<S: PeriodicSystem>(
+    sys: &S,
+    method: Method,
+    steps: usize,
+    trim_tol: f64,
+    mult_tol: f64,
+) -> (TrimSolution, TrimSolution) {
+    let fast = trim(sys, &setup(Theory::Fast, method, steps));
+    let classical = trim(sys, &setup(Theory::Classical, method, steps));
+    assert!(fast.converged && classical.converged);
+    let d = rel_diff(&fast.s, &classical.s);
+    assert!(d < trim_tol, "trim differs by {d:e} (relative)");
+    let zf: Vec<c64> = modes(sys, &fast).iter().map(|m| m.multiplier).collect();
+    let zc: Vec<c64> = modes(sys, &classical)
+        .iter()
+        .map(|m| m.eigenvalue)
+        .collect();
+    let e = match_sets(&zf, &zc);
+    eprintln!("trim difference {d:.2e}, multiplier difference {e:.2e}");
+    assert!(e < mult_tol, "multipliers differ by {e:e}");
+    assert_eq!(
+        fast.grid_steps * sys.symmetry().order(),
+        classical.grid_steps
+    );
+    (fast, classical)
 }

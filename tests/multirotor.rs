@@ -84,22 +84,6 @@ fn symmetric_by_averaging(seed: u64, sym: &BladeShift, harmonics: i64) -> Linear
     )
 }
 
-/// Multipliers over T_c by a direct integration of x' = A(ψ) x from the unit vectors.
-fn direct_multipliers(sys: &LinearSystem, tc: f64) -> Vec<c64> {
-    let n = sys.states();
-    let ode = Direct { sys, forced: false };
-    let mut phi = Mat::<f64>::zeros(n, n);
-    for j in 0..n {
-        let mut y = vec![0.0; n];
-        y[j] = 1.0;
-        reference_solve(&ode, &mut y, tc);
-        for i in 0..n {
-            phi[(i, j)] = y[i];
-        }
-    }
-    eigenpairs(phi.as_ref()).unwrap().values
-}
-
 fn check(sym: BladeShift, seed: u64, steps: usize) {
     let sys = symmetric_by_averaging(seed, &sym, 3);
     assert!(
@@ -107,17 +91,12 @@ fn check(sym: BladeShift, seed: u64, steps: usize) {
         "defect {}",
         sys.symmetry_defect()
     );
-    let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, steps));
-    let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, steps));
+    // Fast over ΔT and classical over T_c, with K-fold fewer steps for the fast run.
+    let (f, _) = fast_against_classical(&sys, Method::Rk4, steps, 1e-9, 1e-9);
     let zf: Vec<c64> = modes(&sys, &f).iter().map(|m| m.multiplier).collect();
-    let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
-    let e = match_sets(&zf, &zc);
-    assert!(e < 1e-9, "fast and classical multipliers differ by {e:e}");
-    let zd = direct_multipliers(&sys, sym.period());
+    let zd = eigenpairs(reference_ftm(&sys).as_ref()).unwrap().values;
     let e = match_sets(&zf, &zd);
     assert!(e < 1e-8, "fast and direct multipliers differ by {e:e}");
-    // Fast shoots over ΔT: K times fewer steps.
-    assert_eq!(f.grid_steps * sym.order(), c.grid_steps);
 }
 
 /// Main rotor Q = 4 with a tail rotor Q = 2 at speed 5 (k = 2, 5; K = 2), one shared state.

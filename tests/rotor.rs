@@ -94,14 +94,7 @@ fn baseline_m94_matches_the_prototype_and_trims_exactly() {
 #[test]
 fn fast_and_classical_agree_on_the_m94_rotor() {
     let sys = rotor(&case_file("paper-q3-e5-h1.toml"));
-    let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
-    let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, 360));
-    let d = rel_diff(&f.s, &c.s);
-    assert!(d < 1e-9, "trim differs by {d:e}");
-    let zf: Vec<c64> = modes(&sys, &f).iter().map(|m| m.multiplier).collect();
-    let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
-    let e = match_sets(&zf, &zc);
-    assert!(e < 1e-8, "multipliers differ by {e:e}");
+    fast_against_classical(&sys, Method::Rk4, 360, 1e-9, 1e-8);
 }
 
 /// Oracle 1: hover, flap only, QS-linear, frozen λ = 0, c_d0 = 0: exponents

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 mod common;
-use common::{case_path, floquet, text};
+use common::{case_path, floquet, read_json, text};
 use std::process::{Command, Output};
 
 fn temp(name: &str, contents: &str) -> PathBuf {
@@ -38,7 +38,7 @@ fn json_has_the_documented_fields() {
         "--quiet",
     ]);
     assert!(o.status.success(), "{:?}", text(&o));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let v = read_json(&j);
     assert_eq!(v["case"], "duffing-ring");
     assert_eq!(v["theory"], "fast");
     // The default farm: one worker per core.
@@ -121,7 +121,7 @@ fn adaptive_json_reports_grid_passes() {
     assert!(o.status.success(), "{out}\n{err}");
     // A linear case without a method runs DOP853, and says what it did.
     assert!(out.contains("integration: dop853 at rtol 1e-10"), "{out}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let v = read_json(&j);
     let _ = std::fs::remove_file(&j);
     let i = &v["integration"];
     assert_eq!(i["method"], "dop853");
@@ -239,7 +239,7 @@ fn non_convergence_exits_3_with_history() {
         "{out}"
     );
     assert!(!out.contains("\nTrim controls"), "{out}");
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let v = read_json(&j);
     assert_eq!(v["trim"]["converged"], false);
     assert_eq!(v["trim"]["history"].as_array().unwrap().len(), 2);
     assert!(v["stability"].is_null());
@@ -294,7 +294,7 @@ fn accuracy_report_estimates_cover_the_true_error() {
         out.contains("48 steps/rev") && out.contains("192 steps/rev"),
         "{out}"
     );
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let v = read_json(&j);
     let _ = std::fs::remove_file(&j);
     let levels = v["levels"].as_array().unwrap();
     assert_eq!(levels.len(), 3);

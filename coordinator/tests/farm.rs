@@ -2,6 +2,8 @@
 //! worker count, a SIGKILLed or hung worker loses no work, interrupts and killed
 //! coordinators leave no shared memory behind.
 
+mod common;
+use common::{case_path, read_json};
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -14,14 +16,12 @@ fn tmp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("floquet-farm-{}-{name}", std::process::id()))
 }
 
-fn case_path(name: &str) -> String {
-    format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))
+/// The JSON result without the parts that legitimately differ between runs.
+fn result_json(path: &std::path::Path) -> serde_json::Value {
+    strip(read_json(path))
 }
 
-/// The JSON result without the parts that legitimately differ between runs.
-fn result_json(path: &PathBuf) -> serde_json::Value {
-    let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+fn strip(mut v: serde_json::Value) -> serde_json::Value {
     let o = v.as_object_mut().unwrap();
     o.remove("timing");
     o.remove("workers");
@@ -29,19 +29,8 @@ fn result_json(path: &PathBuf) -> serde_json::Value {
 }
 
 fn run_json(args: &[&str], tag: &str) -> (Output, serde_json::Value) {
-    let j = tmp(&format!("{tag}.json"));
-    let mut a = args.to_vec();
-    let js = j.to_str().unwrap().to_string();
-    a.extend_from_slice(&["--json", &js, "--quiet"]);
-    let o = Command::new(bin()).args(&a).output().unwrap();
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let v = result_json(&j);
-    let _ = std::fs::remove_file(j);
-    (o, v)
+    let (o, v) = common::run_json(args, tag);
+    (o, strip(v))
 }
 
 /// Files of farm prefixes `fq_r<pid>-…` still on disk.
@@ -277,8 +266,7 @@ fn a_killed_worker_loses_no_work() {
         "{err}"
     );
     assert!(t.elapsed() < Duration::from_secs(60));
-    let full: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    let full: serde_json::Value = read_json(&j);
     assert_eq!(full["timing"]["workers_lost"], 1);
     assert_eq!(
         result_json(&j),

@@ -2,29 +2,10 @@
 //! their numbers is checked (S_p = t_1/t_p, E_p = S_p/p ≤ 1.05, the fit reproduces the
 //! points, ratios positive), never that the machine was fast.
 
-use std::process::Command;
+mod common;
 
 fn floquet(args: &[&str]) -> serde_json::Value {
-    let j = std::env::temp_dir().join(format!(
-        "floquet-scaling-{}-{}.json",
-        std::process::id(),
-        args[0]
-    ));
-    let mut a = args.to_vec();
-    let js = j.to_str().unwrap().to_string();
-    a.extend_from_slice(&["--json", &js, "--quiet"]);
-    let o = Command::new(env!("CARGO_BIN_EXE_floquet"))
-        .args(&a)
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let v = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
-    let _ = std::fs::remove_file(j);
-    v
+    common::run_json(args, &format!("scaling-{}", args[0])).1
 }
 
 #[test]

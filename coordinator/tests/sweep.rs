@@ -1,13 +1,8 @@
 //! `floquet sweep` and the failed-trim diagnosis, black-box: a short sweep farmed to two
 //! workers with every output, bad sweep input, and a case with no trim.
 
-use std::path::PathBuf;
 mod common;
-use common::{case_path, floquet, text};
-
-fn temp(name: &str) -> PathBuf {
-    std::env::temp_dir().join(format!("floquet-sweep-{}-{name}", std::process::id()))
-}
+use common::{case_path, floquet, read_json, run_json, temp, text};
 
 /// The flap-only rotor with classical loads and frozen inflow: at μ = 0.4 it cannot
 /// balance its drag (the example).
@@ -37,8 +32,7 @@ fn a_short_sweep_with_two_workers_writes_every_output() {
         out.contains("flight.advance_ratio") && out.contains("flap collective"),
         "{out}"
     );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v = read_json(&json);
     assert_eq!(v["parameter"]["key"], "flight.advance_ratio");
     assert_eq!(v["parameter"]["values"], serde_json::json!([0.1, 0.2, 0.3]));
     let points = v["points"].as_array().unwrap();
@@ -122,8 +116,7 @@ fn no_trim_exits_3_with_a_diagnosis_and_a_sweep_recovers_after_it() {
         err.contains("flat_plate_area") && err.contains("free the inflow"),
         "{err}"
     );
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let v = read_json(&json);
     let d = &v["trim"]["diagnosis"];
     assert_eq!(d["kind"], "stagnated");
     assert_eq!(d["components"][0]["name"], "propulsive_force");
@@ -143,8 +136,7 @@ fn no_trim_exits_3_with_a_diagnosis_and_a_sweep_recovers_after_it() {
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
     assert!(out.contains("no trim"), "{out}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&sj).unwrap()).unwrap();
+    let v = read_json(&sj);
     let conv: Vec<bool> = v["points"]
         .as_array()
         .unwrap()
@@ -212,18 +204,7 @@ fn a_two_rotor_case_reports_its_symmetry() {
     assert_eq!(s["rotors"][1]["speed"], "5");
     assert_eq!(s["rotors"][1]["shift"], 5);
     assert_eq!(s["rotors"][1]["states"], serde_json::json!([4, 6]));
-    let json = temp("mt.json");
-    let o = floquet(&[
-        "analyze",
-        &case,
-        "--workers",
-        "0",
-        "--json",
-        json.to_str().unwrap(),
-    ]);
-    assert!(o.status.success());
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (_, v) = run_json(&["analyze", &case, "--workers", "0"], "two-rotors");
     assert_eq!(v["symmetry"]["order"], 2);
     let modes = v["stability"]["modes"].as_array().unwrap();
     assert_eq!(modes.len(), 6);
@@ -237,7 +218,6 @@ fn a_two_rotor_case_reports_its_symmetry() {
             .unwrap()
             .starts_with(&format!("rotor {r}")));
     }
-    let _ = std::fs::remove_file(json);
 }
 
 /// `orders --elastic` takes three mode counts; anything else exits 2 naming the flag.

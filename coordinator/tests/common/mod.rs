@@ -1,4 +1,6 @@
 //! What the black-box test files share: running the real binary and reading its output.
+// Each test file is its own crate and uses a part of this.
+#![allow(dead_code)]
 
 use std::process::{Command, Output};
 
@@ -18,4 +20,30 @@ pub fn text(o: &Output) -> (String, String) {
 
 pub fn case_path(name: &str) -> String {
     format!("{}/../cases/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn temp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("floquet-test-{}-{name}", std::process::id()))
+}
+
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Runs `floquet ARGS --json TMP --quiet`, requires success, and returns the output and
+/// the JSON written (`tag` names the temporary file).
+pub fn run_json(args: &[&str], tag: &str) -> (Output, serde_json::Value) {
+    let j = temp(&format!("{tag}.json"));
+    let js = j.to_str().unwrap().to_string();
+    let mut a = args.to_vec();
+    a.extend_from_slice(&["--json", &js, "--quiet"]);
+    let o = floquet(&a);
+    assert!(
+        o.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = read_json(&j);
+    let _ = std::fs::remove_file(j);
+    (o, v)
 }

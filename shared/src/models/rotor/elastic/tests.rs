@@ -2,9 +2,9 @@
 //! methods written here.
 
 use super::*;
+use crate::models::rotor::tests::eval as rhs;
 use crate::models::rotor::{Aerodynamics, BladeModel, Inflow, RotorParams, Stations};
 use crate::system::PeriodicSystem;
-use faer::{MatMut, MatRef};
 
 fn e9_params() -> RotorParams {
     RotorParams {
@@ -27,23 +27,6 @@ fn e9_params() -> RotorParams {
         },
         ..RotorParams::default()
     }
-}
-
-/// One right-hand side at (t, x, c): (dx, h).
-fn rhs(rotor: &Rotor, t: f64, x: &[f64], c: &[f64]) -> (Vec<f64>, Vec<f64>) {
-    let n = rotor.states();
-    let mut dx = vec![0.0; n];
-    let mut h = vec![0.0; rotor.trim_integrands()];
-    let mut ws = rotor.workspace(1);
-    rotor.rhs_block(
-        t,
-        MatRef::from_column_major_slice(x, n, 1),
-        MatRef::from_column_major_slice(c, 4, 1),
-        MatMut::from_column_major_slice_mut(&mut dx, n, 1),
-        MatMut::from_column_major_slice_mut(&mut h, 5, 1),
-        &mut ws,
-    );
-    (dx, h)
 }
 
 /// E9, the golden right-hand side: precone, half structural coupling, a clamp offset,
