@@ -446,10 +446,14 @@ impl ElasticBlade {
 
     /// D̄ and D̄′ of Eq. (3.6) at control pitch θ: (D̄_ww, D̄_vv, D̄_wv, D̄′_ww, D̄′_vv, D̄′_wv).
     pub fn stiffness_factors(&self, theta: f64) -> [f64; 6] {
+        self.factors(theta, (2.0 * theta).sin_cos())
+    }
+
+    /// [`ElasticBlade::stiffness_factors`] with (sin 2θ, cos 2θ) given.
+    fn factors(&self, theta: f64, (s2, c2): (f64, f64)) -> [f64; 6] {
         let p = &self.params;
         let (rs, delta) = (p.structural_coupling, p.lag_stiffness - p.flap_stiffness);
         let (s, c) = theta.sin_cos();
-        let (s2, c2) = (2.0 * theta).sin_cos();
         [
             p.flap_stiffness + rs * delta * s * s,
             p.lag_stiffness - rs * delta * s * s,
@@ -472,9 +476,23 @@ impl ElasticBlade {
         r: &[f64],
         out: &mut [f64],
     ) {
+        self.forces(theta, (2.0 * theta).sin_cos(), theta_dd, q, r, out)
+    }
+
+    /// [`ElasticBlade::structural_forces`] with (sin 2θ, cos 2θ) given (the blade's
+    /// right-hand side forms them once for this and its sections).
+    fn forces(
+        &self,
+        theta: f64,
+        twice: (f64, f64),
+        theta_dd: f64,
+        q: &[f64],
+        r: &[f64],
+        out: &mut [f64],
+    ) {
         let (nf, nl, nt) = (self.nf, self.nl, self.nt);
         let p = &self.params;
-        let [dww, dvv, dwv, pww, pvv, pwv] = self.stiffness_factors(theta);
+        let [dww, dvv, dwv, pww, pvv, pwv] = self.factors(theta, twice);
         let bp = p.precone;
         let (qw, qv, qt) = (&q[..nf], &q[nf..nf + nl], &q[nf + nl..nf + nl + nt]);
         let (rw, rv) = (&r[..nf], &r[nf..nf + nl]);
@@ -538,7 +556,7 @@ impl ElasticBlade {
         }
         // Torsion (E3), row k.
         let km2 = p.mass_radius_of_gyration.powi(2);
-        let (s2, c2) = (2.0 * theta).sin_cos();
+        let (s2, c2) = twice;
         for k in 0..nt {
             let mut s = km2 * self.bt[k] * (theta_dd + 0.5 * s2);
             for m in 0..nt {
@@ -656,13 +674,10 @@ impl Rotor {
         let (th0, th1c, th1s) = b.pitch;
         let theta_c = th0 + th1c * cp + th1s * sp;
         let theta_dd = -th1c * cp - th1s * sp;
-        // sin 2θ, cos 2θ of the control pitch, turned per station by the twist (table) and
-        // by the elastic part 2(φ − kinematic twist) (small: a series): no sine per station.
-        let twice_c = if self.onera {
-            (2.0 * theta_c).sin_cos()
-        } else {
-            (0.0, 1.0)
-        };
+        // sin 2θ, cos 2θ of the control pitch, once per blade: for the structural stiffness
+        // factors and, turned per station by the twist (table) and by the elastic part
+        // 2(φ − kinematic twist) (small: a series), for ONERA's attached lift.
+        let twice_c = (2.0 * theta_c).sin_cos();
         let x = b.x;
         let (qw, qv, qt) = (&x[..nf], &x[nf..nf + nl], &x[nf + nl..nq]);
         let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nf + nl]);
@@ -766,7 +781,14 @@ impl Rotor {
         // Structural equations: M q̈ = (γ/3a) Q^A − (everything else).
         let kappa = p.lock_number / (3.0 * p.lift_slope);
         let mut lhs = [0.0; 3 * MAX_MODES];
-        el.structural_forces(theta_c, theta_dd, &x[..nq], &x[nq..2 * nq], &mut lhs);
+        el.forces(
+            theta_c,
+            twice_c,
+            theta_dd,
+            &x[..nq],
+            &x[nq..2 * nq],
+            &mut lhs,
+        );
         for i in 0..nq {
             o.dx[i] = x[nq + i];
             let qa = if i < nf {

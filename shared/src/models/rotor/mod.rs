@@ -276,7 +276,8 @@ pub struct RotorWorkspace {
     /// (sin mψ, cos mψ) of one blade, m ≤ Mh.
     trig: Vec<(f64, f64)>,
     /// λ_f = μ tan α_s of every column, and the α_s it was formed from (a column's controls
-    /// are constant through an integration: the tangent is formed once).
+    /// are constant through an integration: the tangent, and a frozen inflow, are formed
+    /// once).
     lambda_f: Vec<f64>,
     alpha_s: Vec<f64>,
     /// (ψ_q, sin ψ_q, cos ψ_q) of every blade at the current azimuth.
@@ -850,7 +851,8 @@ impl PeriodicSystem for Rotor {
                 .expect("contiguous")
                 .as_slice_mut();
             let alpha_s = c[(3, j)];
-            if alpha_s.to_bits() != ws.alpha_s[j].to_bits() || !alpha_s.is_finite() {
+            let changed = alpha_s.to_bits() != ws.alpha_s[j].to_bits() || !alpha_s.is_finite();
+            if changed {
                 ws.lambda_f[j] = mu * alpha_s.tan();
                 ws.alpha_s[j] = alpha_s;
             }
@@ -862,7 +864,10 @@ impl PeriodicSystem for Rotor {
                 .try_as_col_major_mut()
                 .expect("contiguous")
                 .as_slice_mut();
-            if p.inflow == Inflow::Frozen {
+            // Frozen inflow depends on the column's controls only (its momentum-theory
+            // Newton iteration runs again only when they change); the other inflows wrote
+            // this column above.
+            if p.inflow == Inflow::Frozen && changed {
                 lam.fill(self.frozen_lambda(lambda_f));
             }
             let fz = ws
