@@ -287,11 +287,6 @@ impl Tracker {
         out
     }
 
-    /// The parameter values pushed so far (the converged points).
-    pub fn values(&self) -> &[f64] {
-        &self.values
-    }
-
     /// The tracks so far, with majority labels and damping crossings.
     pub fn tracks(&self) -> Vec<Track> {
         (0..self.labels.len())

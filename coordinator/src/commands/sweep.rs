@@ -204,9 +204,9 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             ("--plot", a.plot.as_ref()),
         ],
     )?;
-    let (base_case, base_text) = load_case(Some(&a.case))?;
+    // The case is checked here; every point's text is derived from its text.
+    let (_, mut text) = load_case(Some(&a.case))?;
     let mut swept: Option<(String, Vec<Value>)> = None;
-    let mut text = base_text.clone();
     for spec in &a.set {
         let (key, vals) = parse_set(spec)?;
         if vals.len() == 1 && !spec.contains(':') {
@@ -240,7 +240,6 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         check_size(&case, a.allow_large)?;
         points.push((v.as_f64(), case, t));
     }
-    let _ = base_case;
     iceoryx_log(false);
     let workers = a.workers.unwrap_or_else(report::cores);
     let pb = scaling::progress(points.len() as u64, a.quiet);

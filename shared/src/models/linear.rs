@@ -164,32 +164,31 @@ impl LinearSystem {
             shift,
         };
         let q = sys.shift.blades();
-        if sys.shift.is_single() && q > 1 {
-            let defect = sys.symmetry_defect();
-            if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
-                return Err(check::err(
-                    "symmetry",
-                    format!(
-                        "the declared {q}-fold blade symmetry does not hold: A(ψ+2π/{q}) differs \
-                         from P A(ψ) Pᵀ (or G(ψ+2π/{q}) from P G(ψ)) by {defect:.3e} relative to \
-                         the largest coefficient; expected at most {SYMMETRY_TOLERANCE:e}"
-                    ),
-                ));
-            }
-        } else if !sys.shift.is_single() {
-            let defect = sys.symmetry_defect();
-            if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
-                return Err(check::err(
-                    "symmetry",
-                    format!(
-                        "the declared rotor symmetry does not hold: A(ψ+ΔT) differs from \
-                         P A(ψ) Pᵀ (or G(ψ+ΔT) from P G(ψ)), ΔT = 2π·{}, by {defect:.3e} \
-                         relative to the largest coefficient; expected at most \
-                         {SYMMETRY_TOLERANCE:e}",
-                        sys.shift.interval_revs().text()
-                    ),
-                ));
-            }
+        let single = sys.shift.is_single();
+        // One rotor of one blade has no symmetry to check.
+        if single && q == 1 {
+            return Ok(sys);
+        }
+        let defect = sys.symmetry_defect();
+        if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
+            let (what, dt) = if single {
+                (format!("{q}-fold blade"), format!("2π/{q}"))
+            } else {
+                ("rotor".to_string(), "ΔT".to_string())
+            };
+            let interval = if single {
+                String::new()
+            } else {
+                format!(", ΔT = 2π·{},", sys.shift.interval_revs().text())
+            };
+            return Err(check::err(
+                "symmetry",
+                format!(
+                    "the declared {what} symmetry does not hold: A(ψ+{dt}) differs from \
+                     P A(ψ) Pᵀ (or G(ψ+{dt}) from P G(ψ)){interval} by {defect:.3e} relative \
+                     to the largest coefficient; expected at most {SYMMETRY_TOLERANCE:e}"
+                ),
+            ));
         }
         Ok(sys)
     }

@@ -588,19 +588,8 @@ impl ElasticBlade {
     /// differences, exact here because the forces are at most quadratic in q.
     pub fn vacuum_frequencies(&self, theta: f64) -> Vec<(f64, &'static str)> {
         let nq = self.coordinates();
-        let zero = vec![0.0; nq];
-        let (mut fp, mut fm) = (vec![0.0; nq], vec![0.0; nq]);
-        let mut k = faer::Mat::<f64>::zeros(nq, nq);
-        for j in 0..nq {
-            let mut q = zero.clone();
-            q[j] = 1e-3;
-            self.structural_forces(theta, 0.0, &q, &zero, &mut fp);
-            q[j] = -1e-3;
-            self.structural_forces(theta, 0.0, &q, &zero, &mut fm);
-            for i in 0..nq {
-                k[(i, j)] = (fp[i] - fm[i]) / 2e-3;
-            }
-        }
+        let cols: Vec<Vec<f64>> = (0..nq).map(|j| self.stiffness_column(theta, j)).collect();
+        let k = faer::Mat::<f64>::from_fn(nq, nq, |i, j| cols[j][i]);
         // M^(-1/2) K M^(-1/2), symmetrized against round-off.
         let s = faer::Mat::<f64>::from_fn(nq, nq, |i, j| {
             0.5 * (k[(i, j)] + k[(j, i)]) / (self.mass(i) * self.mass(j)).sqrt()
@@ -638,15 +627,21 @@ impl ElasticBlade {
     /// The diagonal of the vacuum stiffness at θ = 0 per generalized coordinate (its strain
     /// energy per unit amplitude squared, ×2).
     pub fn stiffness(&self, i: usize) -> f64 {
+        self.stiffness_column(0.0, i)[i]
+    }
+
+    /// Column j of the vacuum stiffness at pitch θ about the undeformed blade, by central
+    /// differences (exact: the structural forces are at most quadratic in q).
+    fn stiffness_column(&self, theta: f64, j: usize) -> Vec<f64> {
         let nq = self.coordinates();
         let zero = vec![0.0; nq];
         let (mut fp, mut fm) = (vec![0.0; nq], vec![0.0; nq]);
         let mut q = zero.clone();
-        q[i] = 1e-3;
-        self.structural_forces(0.0, 0.0, &q, &zero, &mut fp);
-        q[i] = -1e-3;
-        self.structural_forces(0.0, 0.0, &q, &zero, &mut fm);
-        (fp[i] - fm[i]) / 2e-3
+        q[j] = 1e-3;
+        self.structural_forces(theta, 0.0, &q, &zero, &mut fp);
+        q[j] = -1e-3;
+        self.structural_forces(theta, 0.0, &q, &zero, &mut fm);
+        fp.iter().zip(&fm).map(|(a, b)| (a - b) / 2e-3).collect()
     }
 
     /// The diagonal of the mass matrix per generalized coordinate: ℓ (flap, lag; ℓ/3 for

@@ -552,11 +552,6 @@ impl Rotor {
         )
     }
 
-    /// The elastic blade's Galerkin tensors and station tables (None for a rigid blade).
-    pub fn elastic_blade(&self) -> Option<&ElasticBlade> {
-        self.elastic.as_ref()
-    }
-
     pub fn params(&self) -> &RotorParams {
         &self.p
     }
