@@ -55,8 +55,13 @@ pub struct NewtonReport {
     pub tolerance: f64,
     pub perturbation: f64,
     pub max_iterations: usize,
-    /// "full" (a forward-difference Jacobian every iteration) or "broyden".
+    /// "full" (a fresh Jacobian every iteration) or "broyden".
     pub jacobian: &'static str,
+    /// Where the Jacobians came from: "exact" (variational equations) or
+    /// "finite-difference"; `derivatives_note` says why exact ones were not available.
+    pub derivatives: &'static str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub derivatives_note: Option<String>,
 }
 
 #[derive(Serialize)]
@@ -163,6 +168,8 @@ pub struct TimingReport {
     /// Spawning the workers until all were ready.
     pub farm_startup_s: f64,
     pub integrations: usize,
+    /// Of those, tangent directions (exact derivatives).
+    pub tangent_integrations: usize,
 }
 
 #[derive(Serialize)]
@@ -270,6 +277,8 @@ pub fn build(
             perturbation: setup.newton.perturbation,
             max_iterations: setup.newton.max_iterations,
             jacobian: setup.newton.jacobian.name(),
+            derivatives: trim.derivatives.name(),
+            derivatives_note: trim.derivatives_note.clone(),
         },
         trim: TrimReport {
             converged: trim.converged,
@@ -305,6 +314,7 @@ pub fn build(
             workers_lost: stats.workers_lost,
             farm_startup_s: stats.startup_s,
             integrations: trim.integrations,
+            tangent_integrations: trim.tangent_integrations,
         },
         machine: MachineReport { cores: cores() },
     }
@@ -548,10 +558,33 @@ pub fn human(report: &Report) -> String {
             t.scaled_jacobian_condition.unwrap_or(f64::NAN)
         );
     }
+    let nw = &report.newton;
+    match (&nw.derivatives_note, nw.derivatives) {
+        (Some(why), _) => {
+            let _ = writeln!(
+                s,
+                "Derivatives: finite differences (exact ones are not available: {why})"
+            );
+        }
+        (None, "exact") => {
+            let _ = writeln!(
+                s,
+                "Derivatives: exact (variational equations beside each point, no difference step)"
+            );
+        }
+        (None, _) => {
+            let _ = writeln!(s, "Derivatives: finite differences (as asked)");
+        }
+    }
     let tm = &report.timing;
+    let tangents = if tm.tangent_integrations > 0 {
+        format!(" ({} of them tangent directions)", tm.tangent_integrations)
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         s,
-        "Timing: wall {:.3} s = integration {:.3} s + serial {:.3} s (stability {:.3} s); {} column integrations",
+        "Timing: wall {:.3} s = integration {:.3} s + serial {:.3} s (stability {:.3} s); {} column integrations{tangents}",
         tm.wall_s, tm.integrate_s, tm.serial_s, tm.stability_s, tm.integrations
     );
     if report.workers > 0 {

@@ -7,7 +7,7 @@
 //! | service | pattern | payload | direction |
 //! |---|---|---|---|
 //! | `case` | publish-subscribe, history 1 | `[u8]` TOML text + [`CaseHeader`] | coordinator → all workers |
-//! | `task/<pid>` | publish-subscribe | `[f64]`: grid times, then the chunk's columns + [`TaskHeader`] | coordinator → one worker |
+//! | `task/<pid>` | publish-subscribe | `[f64]`: grid times, then (tangent chunks) the point, then the chunk's columns + [`TaskHeader`] | coordinator → one worker |
 //! | `results` | publish-subscribe | `[f64]`: the chunk's results + [`ResultHeader`] | workers → coordinator |
 //! | `wake/coordinator`, `wake/<pid>` | event | - | wake-ups, so nobody busy-spins |
 //!
@@ -39,7 +39,7 @@ pub struct CaseHeader {
     /// Columns per batch row (N + c) and result rows (N + K), for sizing the ports.
     pub rows: u64,
     pub result_rows: u64,
-    /// Largest task payload (grid + columns) the coordinator will send.
+    /// Largest task payload (grid + point + columns) the coordinator will send.
     pub max_task_len: u64,
 }
 
@@ -54,6 +54,9 @@ pub enum TaskKind {
     /// Benchmark task: return the columns unchanged (transport + touching the data, no
     /// integration).
     Echo = 2,
+    /// Integrate the chunk's directions through the variational equations at the point
+    /// that follows the grid in the payload (grid, point, directions).
+    Tangent = 3,
 }
 
 /// What a result sample carries (`ResultHeader::kind` on the wire).
@@ -77,10 +80,15 @@ pub struct UnknownKind(pub u32);
 impl TryFrom<u32> for TaskKind {
     type Error = UnknownKind;
     fn try_from(v: u32) -> Result<Self, UnknownKind> {
-        [TaskKind::Chunk, TaskKind::Shutdown, TaskKind::Echo]
-            .into_iter()
-            .find(|k| *k as u32 == v)
-            .ok_or(UnknownKind(v))
+        [
+            TaskKind::Chunk,
+            TaskKind::Shutdown,
+            TaskKind::Echo,
+            TaskKind::Tangent,
+        ]
+        .into_iter()
+        .find(|k| *k as u32 == v)
+        .ok_or(UnknownKind(v))
     }
 }
 
@@ -401,7 +409,12 @@ mod tests {
     /// Every message kind survives the wire (as u32 and back); other values are refused.
     #[test]
     fn message_kinds_round_trip_and_unknown_ones_are_refused() {
-        for k in [TaskKind::Chunk, TaskKind::Shutdown, TaskKind::Echo] {
+        for k in [
+            TaskKind::Chunk,
+            TaskKind::Shutdown,
+            TaskKind::Echo,
+            TaskKind::Tangent,
+        ] {
             assert_eq!(TaskKind::try_from(k as u32), Ok(k));
         }
         for k in [

@@ -191,7 +191,7 @@ impl ShmFarm {
             .map_err(|e| t(format!("results subscriber: {e:?}")))?;
         let wake_svc = msg::wake_service(&node, None).map_err(t)?;
         let listener = msg::listener(&wake_svc).map_err(t)?;
-        let max_task_len = max_grid_len + CHUNK_WIDTH * rows;
+        let max_task_len = max_grid_len + (1 + CHUNK_WIDTH) * rows;
         let header = CaseHeader {
             session,
             hash: msg::fnv1a(case_text.as_bytes()),
@@ -511,12 +511,22 @@ impl ShmFarm {
                 };
                 let r = batch.chunk_range(chunk);
                 let cols = &batch.data[r.start * rows..r.end * rows];
+                // A tangent chunk carries its point between the grid and the directions.
+                let point: &[f64] = batch.base.as_deref().unwrap_or(&[]);
+                let head = gl + point.len();
                 let sample = w
                     .tasks
-                    .loan_slice_uninit(gl + cols.len())
+                    .loan_slice_uninit(head + cols.len())
                     .map_err(|e| t(format!("task loan: {e:?}")))?;
-                let mut sample =
-                    sample.write_from_fn(|i| if i < gl { times[i] } else { cols[i - gl] });
+                let mut sample = sample.write_from_fn(|i| {
+                    if i < gl {
+                        times[i]
+                    } else if i < head {
+                        point[i - gl]
+                    } else {
+                        cols[i - head]
+                    }
+                });
                 *sample.user_header_mut() = TaskHeader {
                     session: self.session,
                     batch: self.batch,
@@ -646,7 +656,11 @@ impl Farm for ShmFarm {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
     ) -> Result<ColumnResults, FarmError> {
-        self.run_batch(plan, batch, msg::TaskKind::Chunk)
+        let kind = match batch.base {
+            Some(_) => msg::TaskKind::Tangent,
+            None => msg::TaskKind::Chunk,
+        };
+        self.run_batch(plan, batch, kind)
     }
 
     fn workers(&self) -> usize {

@@ -36,11 +36,16 @@ pub struct IntegrationPlan {
 }
 
 /// A batch of columns, column-major `rows × count` with `rows = N + c`.
+///
+/// With `base` set the columns are **directions** (ṡ) at the point `base`, and each result
+/// is the derivative of the column's result along its direction (the variational
+/// equations integrated beside the point: [`integrate_tangent_chunk`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ColumnBatch {
     pub rows: usize,
     pub count: usize,
     pub data: Vec<f64>,
+    pub base: Option<Vec<f64>>,
 }
 
 impl ColumnBatch {
@@ -50,7 +55,20 @@ impl ColumnBatch {
             rows * count,
             "batch data does not match its shape"
         );
-        ColumnBatch { rows, count, data }
+        ColumnBatch {
+            rows,
+            count,
+            data,
+            base: None,
+        }
+    }
+
+    /// A batch of directions at the point `base` (its results are derivatives).
+    pub fn tangents(base: Vec<f64>, count: usize, data: Vec<f64>) -> ColumnBatch {
+        let rows = base.len();
+        let mut b = ColumnBatch::new(rows, count, data);
+        b.base = Some(base);
+        b
     }
 
     pub fn column(&self, j: usize) -> &[f64] {
@@ -135,10 +153,41 @@ impl<S: PeriodicSystem> BlockOde for ShootingOde<'_, S> {
     }
 }
 
+/// The variational ODE of one tangent chunk: column 0 is the shooting ODE of the point,
+/// columns 1..=L its directional derivatives, `[ẋ; q̇]' = [∂F ẋ + ∂F/∂c ċ; ∂h ẋ + ∂h/∂c ċ]`.
+/// Integrated by the same Runge-Kutta steps as the point, so the result is the exact
+/// derivative of the discrete shooting map (no difference quotient, no ε).
+pub struct TangentOde<'a, S: PeriodicSystem> {
+    pub system: &'a S,
+    /// `controls × (1 + L)`: the point's controls, then each direction's ċ.
+    pub controls: &'a [f64],
+}
+
+impl<S: PeriodicSystem> BlockOde for TangentOde<'_, S> {
+    type Workspace = S::Workspace;
+
+    fn dim(&self) -> usize {
+        self.system.states() + self.system.trim_integrands()
+    }
+
+    fn workspace(&self, width: usize) -> S::Workspace {
+        self.system.workspace(width)
+    }
+
+    fn rhs(&self, t: f64, y: MatRef<'_, f64>, dy: MatMut<'_, f64>, ws: &mut S::Workspace) {
+        let n = self.system.states();
+        let c = MatRef::from_column_major_slice(self.controls, self.system.controls(), y.ncols());
+        let (dx, h) = dy.split_at_row_mut(n);
+        self.system.tangent_block(t, y.subrows(0, n), c, dx, h, ws);
+    }
+}
+
 /// Reusable buffers for integrating chunks of one system.
 pub struct ChunkWorkspace<S: PeriodicSystem> {
     wide: Buffers<S>,
     narrow: Option<Buffers<S>>,
+    /// Width 1 + CHUNK_WIDTH: a point and its chunk of directions.
+    tangent: Option<Buffers<S>>,
 }
 
 struct Buffers<S: PeriodicSystem> {
@@ -165,6 +214,7 @@ impl<S: PeriodicSystem> ChunkWorkspace<S> {
         ChunkWorkspace {
             wide: Buffers::new(system, CHUNK_WIDTH),
             narrow: None,
+            tangent: None,
         }
     }
 }
@@ -234,6 +284,106 @@ pub fn integrate_chunk<S: PeriodicSystem>(
     Ok(())
 }
 
+/// Integrates the `count ≤ CHUNK_WIDTH` directions `dirs` (column-major `(N + c) × count`,
+/// the first with batch index `first`) at the point `base` through their variational
+/// equations, writing the derivatives of the results, `(N + K) × count`, to `out`. The point
+/// is integrated with them as column 0 of a block of 1 + CHUNK_WIDTH (unused lanes are
+/// zero directions), so the arithmetic is the same whoever integrates the chunk.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_tangent_chunk<S: PeriodicSystem>(
+    system: &S,
+    plan: &IntegrationPlan,
+    base: &[f64],
+    dirs: &[f64],
+    first: usize,
+    cw: &mut ChunkWorkspace<S>,
+    out: &mut [f64],
+) -> Result<(), ColumnError> {
+    let width = 1 + CHUNK_WIDTH;
+    let cw = cw
+        .tangent
+        .get_or_insert_with(|| Buffers::new(system, width));
+    let n = system.states();
+    let nc = system.controls();
+    let k = system.trim_integrands();
+    let rows = n + nc;
+    let dim = n + k;
+    assert_eq!(
+        base.len(),
+        rows,
+        "tangent point rows do not match the system"
+    );
+    assert_eq!(dirs.len() % rows, 0, "chunk rows do not match the system");
+    let count = dirs.len() / rows;
+    assert!(
+        (1..=CHUNK_WIDTH).contains(&count),
+        "chunk of {count} directions"
+    );
+    for j in 0..width {
+        let y = &mut cw.y[j * dim..(j + 1) * dim];
+        let ctl = &mut cw.controls[j * nc..(j + 1) * nc];
+        y[n..].fill(0.0);
+        if j == 0 {
+            y[..n].copy_from_slice(&base[..n]);
+            ctl.copy_from_slice(&base[n..]);
+        } else if j <= count {
+            let src = &dirs[(j - 1) * rows..j * rows];
+            y[..n].copy_from_slice(&src[..n]);
+            ctl.copy_from_slice(&src[n..]);
+        } else {
+            y[..n].fill(0.0);
+            ctl.fill(0.0);
+        }
+    }
+    let ode = TangentOde {
+        system,
+        controls: &cw.controls,
+    };
+    integrate_on_grid(
+        &ode,
+        plan.method,
+        &plan.grid,
+        &mut cw.y,
+        width,
+        &mut cw.ws,
+        &mut cw.stages,
+    )
+    .map_err(|e| ColumnError {
+        // The point itself (lane 0) failing is reported as the chunk's first direction.
+        column: first + e.column.saturating_sub(1).min(count - 1),
+        row: e.row,
+        step: e.step,
+        t: e.t,
+    })?;
+    let span = plan.grid.end() - plan.grid.start();
+    for j in 0..count {
+        let y = &cw.y[(j + 1) * dim..(j + 2) * dim];
+        let o = &mut out[j * dim..(j + 1) * dim];
+        o[..n].copy_from_slice(&y[..n]);
+        for (oq, q) in o[n..].iter_mut().zip(&y[n..]) {
+            *oq = q / span;
+        }
+    }
+    Ok(())
+}
+
+/// One chunk of a batch, values or tangents as the batch says.
+pub fn integrate_batch_chunk<S: PeriodicSystem>(
+    system: &S,
+    plan: &IntegrationPlan,
+    batch: &ColumnBatch,
+    chunk: usize,
+    cw: &mut ChunkWorkspace<S>,
+    out: &mut [f64],
+) -> Result<(), ColumnError> {
+    let r = batch.chunk_range(chunk);
+    let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
+    match &batch.base {
+        Some(base) => integrate_tangent_chunk(system, plan, base, s, r.start, cw, out),
+        None => integrate_chunk(system, plan, s, r.start, chunk_width(batch.count), cw, out),
+    }
+}
+
 /// Integrates a whole batch in-process, chunk by chunk (the sequential reference).
 pub fn integrate_batch<S: PeriodicSystem>(
     system: &S,
@@ -245,9 +395,8 @@ pub fn integrate_batch<S: PeriodicSystem>(
     let mut data = vec![0.0; dim * batch.count];
     for ch in 0..batch.chunks() {
         let r = batch.chunk_range(ch);
-        let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
         let out = &mut data[r.start * dim..r.end * dim];
-        integrate_chunk(system, plan, s, r.start, chunk_width(batch.count), cw, out)?;
+        integrate_batch_chunk(system, plan, batch, ch, cw, out)?;
     }
     Ok(ColumnResults {
         rows: dim,

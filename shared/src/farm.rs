@@ -6,7 +6,7 @@
 //! batch with non-finite columns reports the lowest-numbered failing chunk's error.
 
 use crate::columns::{
-    chunk_width, integrate_batch, integrate_chunk, ChunkWorkspace, ColumnBatch, ColumnError,
+    integrate_batch, integrate_batch_chunk, ChunkWorkspace, ColumnBatch, ColumnError,
     ColumnResults, IntegrationPlan,
 };
 use crate::system::PeriodicSystem;
@@ -144,6 +144,13 @@ fn check_rows<S: PeriodicSystem>(system: &S, batch: &ColumnBatch) -> Result<(), 
             batch.rows
         )));
     }
+    if batch.base.is_some() {
+        if let Some(why) = system.tangent_unsupported() {
+            return Err(FarmError::Mismatch(format!(
+                "a batch of tangent directions for a system without tangents ({why})"
+            )));
+        }
+    }
     Ok(())
 }
 
@@ -182,7 +189,6 @@ impl<S: PeriodicSystem> Farm for ThreadFarm<'_, S> {
         let system = self.system;
         let dim = system.states() + system.trim_integrands();
         let nchunks = batch.chunks();
-        let width = chunk_width(batch.count);
         let mut data = vec![0.0; dim * batch.count];
         // Output slices of each chunk, taken by whichever thread claims the chunk.
         let mut outs: Vec<Option<&mut [f64]>> = Vec::with_capacity(nchunks);
@@ -211,9 +217,7 @@ impl<S: PeriodicSystem> Farm for ThreadFarm<'_, S> {
                     let out = outs.lock().expect("no thread panics holding it")[ch]
                         .take()
                         .expect("each chunk is claimed once");
-                    let r = batch.chunk_range(ch);
-                    let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
-                    if let Err(e) = integrate_chunk(system, plan, s, r.start, width, cw, out) {
+                    if let Err(e) = integrate_batch_chunk(system, plan, batch, ch, cw, out) {
                         failed_at.fetch_min(ch, Ordering::SeqCst);
                         failures
                             .lock()

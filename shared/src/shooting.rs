@@ -74,6 +74,30 @@ pub struct NewtonConfig {
     pub central_perturbation: f64,
     /// How the Newton Jacobian is kept up to date between iterations.
     pub jacobian: JacobianUpdate,
+    /// Where Jacobians come from: the variational equations (exact) or differences.
+    pub derivatives: Derivatives,
+}
+
+/// How a Jacobian of the shooting map is computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Derivatives {
+    /// The variational equations integrated beside the point (`PeriodicSystem::tangent_block`):
+    /// the exact derivative of the discrete shooting map, M directions per Jacobian and no
+    /// difference step. Systems without a tangent model fall back to `FiniteDifference`
+    /// (the solution says so).
+    Exact,
+    /// The paper's difference quotients: forward in Newton (Eq. 26), forward or central for
+    /// stability (`stability_jacobian`).
+    FiniteDifference,
+}
+
+impl Derivatives {
+    pub fn name(self) -> &'static str {
+        match self {
+            Derivatives::Exact => "exact",
+            Derivatives::FiniteDifference => "finite-difference",
+        }
+    }
 }
 
 /// The Jacobian of each Newton iteration.
@@ -126,6 +150,7 @@ impl Default for NewtonConfig {
             central_perturbation: 1e-5,
             // 30-50 % fewer column integrations on every shipped case (README, "Newton").
             jacobian: JacobianUpdate::Broyden,
+            derivatives: Derivatives::Exact,
         }
     }
 }
@@ -206,10 +231,17 @@ pub struct TrimSolution {
     /// Row and column scales (powers of two) of the Newton solve: `diag(r) J diag(c)`.
     pub row_scale: Vec<f64>,
     pub col_scale: Vec<f64>,
-    /// Forward-difference steps εᵢ actually applied.
+    /// Forward-difference steps εᵢ actually applied (zeros for an exact Φ).
     pub perturbations: Vec<f64>,
-    /// Real (unpadded) column integrations done.
+    /// Where `phi` and the Newton Jacobians came from, and, when exact derivatives were
+    /// asked for but the system has none, why not.
+    pub derivatives: Derivatives,
+    pub derivatives_note: Option<String>,
+    /// Real (unpadded) column integrations done, points and directions alike.
     pub integrations: usize,
+    /// Of those, tangent directions (integrated through the variational equations, each
+    /// chunk of them beside its point).
+    pub tangent_integrations: usize,
     /// Shooting interval T.
     pub interval: f64,
     /// Steps of the last grid.
@@ -399,6 +431,8 @@ struct Interval<'a, S: PeriodicSystem> {
     t_end: f64,
     setup: ShootingSetup,
     fixed: Option<Grid>,
+    /// The derivatives in use: the setup's, unless the system has no tangents.
+    exact: bool,
 }
 
 impl<'a, S: PeriodicSystem> Interval<'a, S> {
@@ -423,12 +457,15 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
         let steps = spr / revs.den as usize * revs.num as usize;
         let fixed =
             (!setup.integration.method.is_adaptive()).then(|| Grid::uniform(0.0, t_end, steps));
+        let exact = setup.newton.derivatives == Derivatives::Exact
+            && system.tangent_unsupported().is_none();
         Ok(Interval {
             system,
             shift,
             t_end,
             setup,
             fixed,
+            exact,
         })
     }
 
@@ -513,7 +550,9 @@ struct TimedFarm<'f> {
     farm: &'f mut dyn Farm,
     seconds: f64,
     integrations: usize,
-    /// Column right-hand sides (real columns, padding not counted).
+    tangent_integrations: usize,
+    /// Column right-hand sides (real columns, padding not counted; a tangent direction
+    /// counts as one).
     rhs_evaluations: usize,
 }
 
@@ -523,6 +562,9 @@ impl TimedFarm<'_> {
         let r = self.farm.integrate(plan, b);
         self.seconds += t.elapsed().as_secs_f64();
         self.integrations += b.count;
+        if b.base.is_some() {
+            self.tangent_integrations += b.count;
+        }
         self.rhs_evaluations += b.count * plan.grid.steps() * plan.method.stages();
         r
     }
@@ -644,6 +686,76 @@ impl<S: PeriodicSystem> Interval<'_, S> {
         })
     }
 
+    /// Φ exactly, from the variational equations: the M unit directions eᵢ at s in one
+    /// tangent batch. Column i is [∂x(T)/∂sᵢ; ∂δ/∂sᵢ], the trim rows by the chain rule
+    /// through the system's `trim_error_tangent` at the point's mean integrands `means`.
+    fn tangent(
+        &self,
+        farm: &mut TimedFarm,
+        s: &[f64],
+        means: &[f64],
+        plan: &IntegrationPlan,
+    ) -> Result<Linearization, ShootingError> {
+        let m = s.len();
+        let n = self.system.states();
+        let mut data = vec![0.0; m * m];
+        for i in 0..m {
+            data[i * m + i] = 1.0;
+        }
+        let batch = ColumnBatch::tangents(s.to_vec(), m, data);
+        let res = farm.run(plan, &batch).map_err(ShootingError::Farm)?;
+        let mut phi = Mat::<f64>::zeros(m, m);
+        let mut dc = vec![0.0; m - n];
+        let mut dd = vec![0.0; m - n];
+        for i in 0..m {
+            let y = res.column(i);
+            for r in 0..n {
+                phi[(r, i)] = y[r];
+            }
+            dc.fill(0.0);
+            if i >= n {
+                dc[i - n] = 1.0;
+            }
+            self.system
+                .trim_error_tangent(means, &s[n..], &y[n..], &dc, &mut dd);
+            for (r, v) in dd.iter().enumerate() {
+                phi[(n + r, i)] = *v;
+            }
+        }
+        Ok(Linearization {
+            phi,
+            eps: vec![0.0; m],
+        })
+    }
+
+    /// E(s), Φ and the mean integrands at s for a Newton step: exact (one column for E
+    /// unless `known` has it, then the tangent batch) or by forward differences.
+    fn linearize(
+        &self,
+        farm: &mut TimedFarm,
+        s: &[f64],
+        plan: &IntegrationPlan,
+        known: Option<(Vec<f64>, Vec<f64>)>,
+    ) -> Result<(Vec<f64>, Linearization, Vec<f64>), ShootingError> {
+        if !self.exact {
+            return self.forward(farm, s, plan);
+        }
+        let (e, means) = match known {
+            Some(k) => k,
+            None => trial_residual(self, farm, plan, s)?,
+        };
+        if !norm(&e).is_finite() {
+            let m = s.len();
+            let lin = Linearization {
+                phi: Mat::zeros(m, m),
+                eps: vec![0.0; m],
+            };
+            return Ok((e, lin, means));
+        }
+        let lin = self.tangent(farm, s, &means, plan)?;
+        Ok((e, lin, means))
+    }
+
     /// J = Φ − [P 0; 0 0] (Eq. 26) and its power-of-two equilibration.
     fn jacobian(&self, phi: &Mat<f64>) -> (Mat<f64>, Vec<f64>, Vec<f64>) {
         let n = self.system.states();
@@ -754,7 +866,17 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             row_scale,
             col_scale,
             perturbations: lin.eps,
+            derivatives: if self.iv.exact {
+                Derivatives::Exact
+            } else {
+                Derivatives::FiniteDifference
+            },
+            derivatives_note: match self.iv.setup.newton.derivatives {
+                Derivatives::Exact => self.iv.system.tangent_unsupported(),
+                Derivatives::FiniteDifference => None,
+            },
             integrations: self.farm.integrations,
+            tangent_integrations: self.farm.tangent_integrations,
             interval: self.iv.t_end,
             grid_steps: self.grid_steps,
             grid_passes: self.pass + 1,
@@ -835,8 +957,8 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                     self.iv.broyden_update(&mut lin.phi, &s_old, &s, &e_old, &e);
                     (e, lin, means, JacobianUpdate::Broyden)
                 }
-                _ => {
-                    let (e, lin, means) = self.iv.forward(&mut self.farm, &s, plan)?;
+                (_, now) => {
+                    let (e, lin, means) = self.iv.linearize(&mut self.farm, &s, plan, now)?;
                     (e, lin, means, JacobianUpdate::Full)
                 }
             };
@@ -1036,6 +1158,7 @@ pub fn solve_trim<S: PeriodicSystem>(
             farm,
             seconds: 0.0,
             integrations: 0,
+            tangent_integrations: 0,
             rhs_evaluations: 0,
         },
         history: Vec::new(),
@@ -1065,7 +1188,10 @@ pub fn solve_trim<S: PeriodicSystem>(
         if run.pass + 1 >= MAX_GRID_PASSES {
             let lin = match conv.lin {
                 Some(l) => l,
-                None => run.iv.forward(&mut run.farm, &conv.s, &plan)?.1,
+                None => {
+                    let known = Some((conv.e.clone(), conv.means.clone()));
+                    run.iv.linearize(&mut run.farm, &conv.s, &plan, known)?.1
+                }
             };
             let reason = StopReason::GridNotSettled {
                 passes: MAX_GRID_PASSES,
@@ -1079,10 +1205,15 @@ pub fn solve_trim<S: PeriodicSystem>(
         s = conv.s;
         plan = run.plan_at(&anchor)?;
     };
-    let lin = match (setup.newton.stability_jacobian, conv.lin) {
-        (StabilityJacobian::Central, _) => run.iv.central(&mut run.farm, &conv.s, &plan)?,
-        (StabilityJacobian::Forward, Some(l)) => l,
-        (StabilityJacobian::Forward, None) => run.iv.forward(&mut run.farm, &conv.s, &plan)?.1,
+    let lin = match (run.iv.exact, setup.newton.stability_jacobian, conv.lin) {
+        // Exact derivatives: the Jacobian at the converged point itself.
+        (true, _, Some(l)) => l,
+        (true, _, None) => run.iv.tangent(&mut run.farm, &conv.s, &conv.means, &plan)?,
+        (false, StabilityJacobian::Central, _) => run.iv.central(&mut run.farm, &conv.s, &plan)?,
+        (false, StabilityJacobian::Forward, Some(l)) => l,
+        (false, StabilityJacobian::Forward, None) => {
+            run.iv.forward(&mut run.farm, &conv.s, &plan)?.1
+        }
     };
     Ok(run.finish(conv.s, conv.e, conv.rnorm, conv.means, true, lin))
 }

@@ -43,6 +43,46 @@ pub trait PeriodicSystem: Send + Sync {
     /// δ = f(mean integrands, c), length `controls()`. `means` has length K.
     fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]);
 
+    /// Why this system has no tangent (variational) right-hand side, or None when
+    /// [`PeriodicSystem::tangent_block`] and [`PeriodicSystem::trim_error_tangent`] are
+    /// implemented. The shooting falls back to finite differences and reports the reason.
+    fn tangent_unsupported(&self) -> Option<String> {
+        Some("the system has no tangent right-hand side".into())
+    }
+
+    /// The variational equations on a block of `1 + L` columns: column 0 of `x`, `c` is a
+    /// point (x, c) and gets `dx[:, 0] = F`, `h[:, 0] = h` exactly as [`rhs_block`] would give
+    /// at width 1 up to round-off; every other column k is a direction (ẋ_k, ċ_k) and gets the
+    /// directional derivatives `dx[:, k] = ∂F/∂x ẋ_k + ∂F/∂c ċ_k` and `h[:, k]` likewise.
+    /// Called only where [`tangent_unsupported`] is None, with a workspace of width `1 + L`.
+    ///
+    /// [`rhs_block`]: PeriodicSystem::rhs_block
+    /// [`tangent_unsupported`]: PeriodicSystem::tangent_unsupported
+    fn tangent_block(
+        &self,
+        _t: f64,
+        _x: MatRef<'_, f64>,
+        _c: MatRef<'_, f64>,
+        _dx: MatMut<'_, f64>,
+        _h: MatMut<'_, f64>,
+        _ws: &mut Self::Workspace,
+    ) {
+        unreachable!("tangent_block of a system whose tangent_unsupported() is Some")
+    }
+
+    /// The directional derivative of [`PeriodicSystem::trim_error`] at (means, c) along
+    /// (dmeans, dc), into `ddelta`. Called only where `tangent_unsupported()` is None.
+    fn trim_error_tangent(
+        &self,
+        _means: &[f64],
+        _c: &[f64],
+        _dmeans: &[f64],
+        _dc: &[f64],
+        _ddelta: &mut [f64],
+    ) {
+        unreachable!("trim_error_tangent of a system whose tangent_unsupported() is Some")
+    }
+
     /// A starting point for Newton: (x(0), c).
     fn initial_guess(&self) -> (Vec<f64>, Vec<f64>);
 

@@ -8,7 +8,9 @@
 use floquet_farm::messages::{self as msg, ResultHeader};
 use floquet_farm::pid_alive;
 use floquet_shared::case::parse_case;
-use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan};
+use floquet_shared::columns::{
+    integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, IntegrationPlan,
+};
 use floquet_shared::integrate::{Grid, Method};
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::with_system;
@@ -338,10 +340,19 @@ impl Session<'_> {
                     let _ = self.coord_notifier.notify();
                     continue;
                 }
+                // A tangent chunk's point sits between the grid and the directions.
+                let point_len = if kind == msg::TaskKind::Tangent {
+                    rows
+                } else {
+                    0
+                };
+                let tangents_ok =
+                    kind != msg::TaskKind::Tangent || sys.tangent_unsupported().is_none();
                 let layout_ok = h.rows as usize == rows
                     && gl >= 2
+                    && tangents_ok
                     && (1..=floquet_shared::columns::CHUNK_WIDTH).contains(&cnt)
-                    && payload.len() == gl + cnt * rows
+                    && payload.len() == gl + point_len + cnt * rows
                     && Method::from_wire_code(h.method).is_some()
                     && (h.width == 1 || h.width as usize == floquet_shared::columns::CHUNK_WIDTH)
                     && cnt <= h.width as usize;
@@ -383,15 +394,27 @@ impl Session<'_> {
                     .loan_slice(cnt * dim)
                     .map_err(|x| WorkerError(format!("result loan: {x:?}")))?;
                 let t0 = Instant::now();
-                let r = integrate_chunk(
-                    sys,
-                    &plan,
-                    &payload[gl..],
-                    h.first_column as usize,
-                    h.width as usize,
-                    &mut cw,
-                    out.payload_mut(),
-                );
+                let r = if kind == msg::TaskKind::Tangent {
+                    integrate_tangent_chunk(
+                        sys,
+                        &plan,
+                        &payload[gl..gl + rows],
+                        &payload[gl + rows..],
+                        h.first_column as usize,
+                        &mut cw,
+                        out.payload_mut(),
+                    )
+                } else {
+                    integrate_chunk(
+                        sys,
+                        &plan,
+                        &payload[gl..],
+                        h.first_column as usize,
+                        h.width as usize,
+                        &mut cw,
+                        out.payload_mut(),
+                    )
+                };
                 let busy = t0.elapsed().as_nanos() as u64;
                 drop(sample); // release the coordinator's columns before publishing
                 let mut rh = ResultHeader {

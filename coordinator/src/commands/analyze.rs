@@ -53,6 +53,10 @@ pub struct AnalyzeArgs {
     /// Newton Jacobian between iterations (overrides the case's [newton] jacobian).
     #[arg(long, value_enum)]
     pub jacobian: Option<JacobianArg>,
+    /// Jacobians from the variational equations or by differences (overrides the case's
+    /// [newton] derivatives).
+    #[arg(long, value_enum)]
+    pub derivatives: Option<DerivativesArg>,
     /// Write the results as JSON to this file.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
@@ -150,6 +154,9 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let mut newton = case.newton;
     if let Some(j) = a.jacobian {
         newton.jacobian = j.update();
+    }
+    if let Some(d) = a.derivatives {
+        newton.derivatives = d.derivatives();
     }
     let setup = ShootingSetup {
         theory: a.theory.theory(),

@@ -49,6 +49,25 @@ impl JacobianArg {
     }
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+pub enum DerivativesArg {
+    /// The variational equations: exact Jacobians, M directions each.
+    Exact,
+    /// The paper's difference quotients (forward in Newton, central for stability).
+    FiniteDifference,
+}
+
+impl DerivativesArg {
+    pub fn derivatives(self) -> floquet_shared::shooting::Derivatives {
+        match self {
+            DerivativesArg::Exact => floquet_shared::shooting::Derivatives::Exact,
+            DerivativesArg::FiniteDifference => {
+                floquet_shared::shooting::Derivatives::FiniteDifference
+            }
+        }
+    }
+}
+
 impl TheoryArg {
     pub fn theory(self) -> Theory {
         match self {
@@ -137,6 +156,7 @@ pub fn facts_line(f: &serde_json::Value) -> String {
 pub fn bench_setup(case: &Case, theory: Theory) -> ShootingSetup {
     let mut newton = case.newton;
     newton.jacobian = floquet_shared::shooting::JacobianUpdate::Full;
+    newton.derivatives = floquet_shared::shooting::Derivatives::FiniteDifference;
     ShootingSetup {
         theory,
         integration: case.integration,

@@ -9,7 +9,7 @@ use crate::models::duffing::DuffingRing;
 use crate::models::linear::LinearSystem;
 use crate::models::rotor::{Rotor, RotorParams};
 use crate::permutation::BladeShift;
-use crate::shooting::{JacobianUpdate, NewtonConfig, StabilityJacobian};
+use crate::shooting::{Derivatives, JacobianUpdate, NewtonConfig, StabilityJacobian};
 use crate::system::PeriodicSystem;
 use faer::Mat;
 use serde::Deserialize;
@@ -119,6 +119,7 @@ struct NewtonToml {
     stability_jacobian: Option<String>,
     central_perturbation: Option<f64>,
     jacobian: Option<String>,
+    derivatives: Option<String>,
 }
 
 mod duffing;
@@ -290,6 +291,16 @@ impl Ctx<'_> {
                     ("broyden", JacobianUpdate::Broyden),
                 ],
                 c.jacobian,
+            )?;
+            c.derivatives = choice(
+                self,
+                "newton.derivatives",
+                &t.derivatives,
+                &[
+                    ("exact", Derivatives::Exact),
+                    ("finite-difference", Derivatives::FiniteDifference),
+                ],
+                c.derivatives,
             )?;
             if let Some(v) = t.stability_jacobian {
                 c.stability_jacobian = match v.as_str() {

@@ -164,6 +164,66 @@ impl PeriodicSystem for DuffingRing {
         }
     }
 
+    fn tangent_unsupported(&self) -> Option<String> {
+        None
+    }
+
+    /// The point as in `rhs_block`; a direction by the derivative of every term (the cubic
+    /// gives 3u²u̇, the rest is linear).
+    fn tangent_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        mut h: MatMut<'_, f64>,
+        ws: &mut (),
+    ) {
+        let (n, k) = (x.nrows(), h.nrows());
+        self.rhs_block(
+            t,
+            x.subcols(0, 1),
+            c.subcols(0, 1),
+            dx.as_mut().subcols_mut(0, 1),
+            h.as_mut().subcols_mut(0, 1),
+            ws,
+        );
+        let p = &self.p;
+        let q = p.blades;
+        let w_idx = 2 * q;
+        let qf = q as f64;
+        debug_assert_eq!((n, k), (2 * q + 1, 2));
+        for j in 1..x.ncols() {
+            let w = x[(w_idx, j)];
+            let (mut mean, mut sine) = (0.0, 0.0);
+            for b in 0..q {
+                let psi = t + 2.0 * PI * b as f64 / qf;
+                let (s, co) = psi.sin_cos();
+                let u0 = x[(2 * b, 0)];
+                let u = x[(2 * b, j)];
+                let v = x[(2 * b + 1, j)];
+                let up = x[(2 * ((b + 1) % q), j)];
+                let um = x[(2 * ((b + q - 1) % q), j)];
+                let acc = c[(0, j)] + c[(1, j)] * s - p.coupling * w + p.ring * (up - 2.0 * u + um)
+                    - 2.0 * p.damping * p.omega * v
+                    - p.omega * p.omega * (1.0 + p.modulation * co) * u
+                    - 3.0 * p.cubic * u0 * u0 * u;
+                dx[(2 * b, j)] = v;
+                dx[(2 * b + 1, j)] = acc;
+                mean += u;
+                sine += u * s;
+            }
+            dx[(w_idx, j)] = (-w + mean / qf) / p.lag;
+            h[(0, j)] = mean / qf;
+            h[(1, j)] = 2.0 * sine / qf;
+        }
+    }
+
+    fn trim_error_tangent(&self, _: &[f64], _: &[f64], dm: &[f64], _: &[f64], dd: &mut [f64]) {
+        dd[0] = dm[0];
+        dd[1] = dm[1];
+    }
+
     fn trim_error(&self, means: &[f64], _c: &[f64], delta: &mut [f64]) {
         delta[0] = means[0] - self.p.targets[0];
         delta[1] = means[1] - self.p.targets[1];

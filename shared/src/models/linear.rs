@@ -341,6 +341,32 @@ impl PeriodicSystem for LinearSystem {
 
     fn trim_error(&self, _means: &[f64], _c: &[f64], _delta: &mut [f64]) {}
 
+    fn tangent_unsupported(&self) -> Option<String> {
+        None
+    }
+
+    /// x' = A(ψ) x + G(ψ): the point gets the forcing, a direction only A(ψ) ẋ.
+    fn tangent_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        _c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        _h: MatMut<'_, f64>,
+        ws: &mut LinearWorkspace,
+    ) {
+        if ws.t.to_bits() != t.to_bits() {
+            self.a_into(t, ws.a.as_mut());
+            ws.t = t;
+        }
+        matmul(dx.as_mut(), Accum::Replace, ws.a.as_ref(), x, 1.0, Par::Seq);
+        for (i, gi) in self.g_at(t).iter().enumerate() {
+            dx[(i, 0)] += gi;
+        }
+    }
+
+    fn trim_error_tangent(&self, _: &[f64], _: &[f64], _: &[f64], _: &[f64], _: &mut [f64]) {}
+
     fn initial_guess(&self) -> (Vec<f64>, Vec<f64>) {
         (vec![0.0; self.a0.nrows()], vec![])
     }
