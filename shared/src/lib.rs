@@ -15,6 +15,7 @@ pub mod analysis;
 pub mod case;
 pub mod columns;
 pub mod diagnosis;
+pub mod dual;
 pub mod eigen;
 pub mod farm;
 pub mod integrate;

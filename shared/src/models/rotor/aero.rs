@@ -3,6 +3,7 @@
 //! pitch to the normal and in-plane loads, with the ONERA rates when that model is on.
 
 use super::{Aerodynamics, Rotor};
+use crate::dual::Real;
 use std::f64::consts::PI;
 
 impl Rotor {
@@ -10,48 +11,51 @@ impl Rotor {
     /// `twice_theta` = (sin 2θ, cos 2θ) (read by ONERA's attached-flow shortcut only);
     /// `s`, `ds` are the station's five ONERA states and their rates (empty otherwise).
     #[inline(always)]
-    pub(super) fn section(
+    pub(super) fn section<D: Real>(
         &self,
-        ut: f64,
-        up: f64,
-        theta: f64,
-        twice_theta: (f64, f64),
-        s: &[f64],
-        ds: &mut [f64],
-    ) -> (f64, f64) {
+        ut: D,
+        up: D,
+        theta: D,
+        twice_theta: (D, D),
+        s: &[D],
+        ds: &mut [D],
+    ) -> (D, D) {
         let p = &self.p;
         let a = p.lift_slope;
         if p.aerodynamics == Aerodynamics::Classical {
             return (
-                0.5 * a * (ut * ut * theta - ut * up),
-                0.5 * (a * (ut * up * theta - up * up) + p.profile_drag * ut * ut),
+                (ut * ut * theta - ut * up) * (0.5 * a),
+                ((ut * up * theta - up * up) * a + ut * p.profile_drag * ut) * 0.5,
             );
         }
         let u = (ut * ut + up * up).sqrt();
         let alpha = || theta - up.atan2(ut);
         let (cl, cd) = match p.aerodynamics {
             Aerodynamics::QsLinear => {
-                let at = if ut != 0.0 {
+                let at = if ut.re() != 0.0 {
                     theta - (up / ut).atan()
                 } else {
-                    theta - up.signum() * PI / 2.0
+                    theta - up.re().signum() * PI / 2.0
                 };
-                (a * at, p.profile_drag)
+                (at * a, D::c(p.profile_drag))
             }
-            Aerodynamics::QsLinearPi => (self.air.cl_lin(alpha()), p.profile_drag),
+            Aerodynamics::QsLinearPi => (self.air.cl_lin(alpha()), D::c(p.profile_drag)),
             Aerodynamics::QsStatic => {
                 let alpha = alpha();
                 (self.air.cl_static(alpha), self.air.cd_static(alpha))
             }
             Aerodynamics::Onera => {
                 let st = [s[0], s[1], s[2], s[3], s[4]];
-                let mut rates = [0.0; 5];
+                let mut rates = [D::c(0.0); 5];
                 // sin 2α and cos 2α from θ and the inflow angle φ, whose (cos φ, sin φ) =
                 // (U_T, U_P)/U: no atan2 or sine in attached flow (cos 2α ≥ cos 2αss), the
                 // usual path above stall.
                 let omega = u * self.inv_b_hat;
                 let r = match self.air.attached_lift(twice_theta, ut, up) {
-                    Some(cll) => self.air.onera_rates(cll, 0.0, 0.0, omega, &st, &mut rates),
+                    Some(cll) => {
+                        let z = D::c(0.0);
+                        self.air.onera_rates(cll, z, z, omega, &st, &mut rates)
+                    }
                     None => self.air.onera(alpha(), omega, &st, &mut rates),
                 };
                 ds[..5].copy_from_slice(&rates);
@@ -59,6 +63,6 @@ impl Rotor {
             }
             Aerodynamics::Classical => unreachable!(),
         };
-        (0.5 * u * (cl * ut - cd * up), 0.5 * u * (cl * up + cd * ut))
+        (u * 0.5 * (cl * ut - cd * up), u * 0.5 * (cl * up + cd * ut))
     }
 }

@@ -1,6 +1,7 @@
 //! Section aerodynamics (rotor-model spec §5): the static NACA-0012-like polar (5.1) and
 //! the ONERA EDLin dynamic-stall coefficients (5.2), in rotor time.
 
+use crate::dual::Real;
 use std::f64::consts::PI;
 
 /// Static polar and ONERA constants (spec defaults).
@@ -56,68 +57,74 @@ impl Airfoil {
         (alpha + PI / 2.0).rem_euclid(PI) - PI / 2.0
     }
 
+    /// The fold of a [`Real`]: its value folded, its derivatives unchanged (slope 1).
+    #[inline(always)]
+    fn fold_r<D: Real>(alpha: D) -> D {
+        alpha.shift_to(Self::fold(alpha.re()))
+    }
+
     /// c_l,lin = (a/2) sin 2ᾱ.
-    pub fn cl_lin(&self, alpha: f64) -> f64 {
-        0.5 * self.lift_slope * (2.0 * Self::fold(alpha)).sin()
+    pub fn cl_lin<D: Real>(&self, alpha: D) -> D {
+        (Self::fold_r(alpha) * 2.0).sin() * (0.5 * self.lift_slope)
     }
 
     /// Static lift c_ls.
-    pub fn cl_static(&self, alpha: f64) -> f64 {
-        let ab = Self::fold(alpha);
+    pub fn cl_static<D: Real>(&self, alpha: D) -> D {
+        let ab = Self::fold_r(alpha);
         let a = ab.abs();
-        if a <= self.stall_angle {
-            return 0.5 * self.lift_slope * (2.0 * ab).sin();
+        if a.re() <= self.stall_angle {
+            return (ab * 2.0).sin() * (0.5 * self.lift_slope);
         }
-        self.stall_lift(ab, (2.0 * a).sin())
+        self.stall_lift(ab, (a * 2.0).sin())
     }
 
     /// c_ls above stall from the folded angle ᾱ and sin 2|ᾱ|.
-    fn stall_lift(&self, ab: f64, sin_twice_a: f64) -> f64 {
+    fn stall_lift<D: Real>(&self, ab: D, sin_twice_a: D) -> D {
         let a = ab.abs();
         let s2 = self.sin_twice_stall;
-        let v = self.k_fp * sin_twice_a
-            + (0.5 * self.lift_slope * s2 - self.k_fp * s2)
-                * (-(a - self.stall_angle) / self.stall_decay).exp();
-        ab.signum() * v
+        let v = sin_twice_a * self.k_fp
+            + ((-(a - self.stall_angle)) / self.stall_decay).exp()
+                * (0.5 * self.lift_slope * s2 - self.k_fp * s2);
+        v * ab.re().signum()
     }
 
     /// Δc_l = c_l,lin − c_ls.
-    pub fn delta_cl(&self, alpha: f64) -> f64 {
+    pub fn delta_cl<D: Real>(&self, alpha: D) -> D {
         self.cl_lin(alpha) - self.cl_static(alpha)
     }
 
     /// Δc_d: zero below stall, k_D (sin²A − sin²αss) above.
-    pub fn delta_cd(&self, alpha: f64) -> f64 {
-        let a = Self::fold(alpha).abs();
-        if a <= self.stall_angle {
-            0.0
+    pub fn delta_cd<D: Real>(&self, alpha: D) -> D {
+        let a = Self::fold_r(alpha).abs();
+        if a.re() <= self.stall_angle {
+            D::c(0.0)
         } else {
-            self.k_d * (a.sin().powi(2) - self.sin_stall_sq)
+            (a.sin().powi(2) - self.sin_stall_sq) * self.k_d
         }
     }
 
     /// Static drag c_ds = c_d0 + Δc_d.
-    pub fn cd_static(&self, alpha: f64) -> f64 {
-        self.profile_drag + self.delta_cd(alpha)
+    pub fn cd_static<D: Real>(&self, alpha: D) -> D {
+        self.delta_cd(alpha) + self.profile_drag
     }
 
     /// ONERA rates (5.5)-(5.8) in rotor time for one element, ω = U/b̂; returns c_l, c_d
     /// and writes the five derivatives.
-    pub fn onera(&self, alpha: f64, omega: f64, s: &[f64], ds: &mut [f64]) -> (f64, f64) {
+    pub fn onera<D: Real>(&self, alpha: D, omega: D, s: &[D], ds: &mut [D]) -> (D, D) {
         // cl_lin, delta_cl and delta_cd with one fold and one sine: below stall the static
         // polar is the linear one, so Δc_l = Δc_d = 0 exactly.
-        let ab = Self::fold(alpha);
-        let s2ab = (2.0 * ab).sin();
-        let cll = 0.5 * self.lift_slope * s2ab;
-        let (dcl, dcd) = if ab.abs() <= self.stall_angle {
-            (0.0, 0.0)
+        let ab = Self::fold_r(alpha);
+        let s2ab = (ab * 2.0).sin();
+        let cll = s2ab * (0.5 * self.lift_slope);
+        let (dcl, dcd) = if ab.re().abs() <= self.stall_angle {
+            (D::c(0.0), D::c(0.0))
         } else {
             // sin 2|ᾱ| = |sin 2ᾱ| (the sine is odd), so the static polar needs no sine of
             // its own.
             let a = ab.abs();
             (
                 cll - self.stall_lift(ab, s2ab.abs()),
-                self.k_d * (a.sin().powi(2) - self.sin_stall_sq),
+                (a.sin().powi(2) - self.sin_stall_sq) * self.k_d,
             )
         };
         self.onera_rates(cll, dcl, dcd, omega, s, ds)
@@ -127,40 +134,40 @@ impl Airfoil {
     /// stall (|ᾱ| ≤ αss), else None; from (sin 2θ, cos 2θ) and the inflow angle's
     /// (cos φ, sin φ) = (U_T, U_P)/U without atan2 or a sine: sin 2α = sin 2θ cos 2φ −
     /// cos 2θ sin 2φ, and |ᾱ| ≤ αss exactly when cos 2α ≥ cos 2αss (2ᾱ ∈ [−π, π)).
-    pub fn attached_lift(&self, twice_theta: (f64, f64), ut: f64, up: f64) -> Option<f64> {
+    pub fn attached_lift<D: Real>(&self, twice_theta: (D, D), ut: D, up: D) -> Option<D> {
         let (s2t, c2t) = twice_theta;
         let u2 = ut * ut + up * up;
-        if u2 <= 0.0 {
+        if u2.re() <= 0.0 {
             return None;
         }
-        let inv = 1.0 / u2;
-        let (c2f, s2f) = ((ut * ut - up * up) * inv, 2.0 * ut * up * inv);
+        let inv = u2.rdiv(1.0);
+        let (c2f, s2f) = ((ut * ut - up * up) * inv, ut * 2.0 * up * inv);
         let (s2a, c2a) = (s2t * c2f - c2t * s2f, c2t * c2f + s2t * s2f);
-        (c2a >= self.cos_twice_stall).then_some(0.5 * self.lift_slope * s2a)
+        (c2a.re() >= self.cos_twice_stall).then_some(s2a * (0.5 * self.lift_slope))
     }
 
     /// The ONERA rates from c_l,lin, Δc_l and Δc_d (see [`Airfoil::onera`]).
-    pub fn onera_rates(
+    pub fn onera_rates<D: Real>(
         &self,
-        cll: f64,
-        dcl: f64,
-        dcd: f64,
-        omega: f64,
-        s: &[f64],
-        ds: &mut [f64],
-    ) -> (f64, f64) {
+        cll: D,
+        dcl: D,
+        dcd: D,
+        omega: D,
+        s: &[D],
+        ds: &mut [D],
+    ) -> (D, D) {
         let (x1, y1, y2h, d1, d2) = (s[0], s[1], s[2], s[3], s[4]);
         let dcl2 = dcl * dcl;
-        let a_l = self.a0 + self.a2 * dcl2;
-        let sr = self.r0 + self.r2 * dcl2;
+        let a_l = dcl2 * self.a2 + self.a0;
+        let sr = dcl2 * self.r2 + self.r0;
         let r_l = sr * sr;
-        let e3 = self.e2 / 3.0 * dcl2 * dcl;
-        ds[0] = omega * self.lambda_l * ((1.0 - self.alpha_l) * cll - x1);
+        let e3 = dcl2 * (self.e2 / 3.0) * dcl;
+        ds[0] = (omega * self.lambda_l) * (cll * (1.0 - self.alpha_l) - x1);
         ds[1] = omega * (y2h - e3);
-        ds[2] = omega * (-a_l * (y2h - e3) - r_l * (y1 + dcl));
+        ds[2] = omega * ((-a_l) * (y2h - e3) - r_l * (y1 + dcl));
         ds[3] = omega * d2;
-        ds[4] = omega * (-a_l * d2 - r_l * (d1 - dcd));
-        (x1 + self.alpha_l * cll + y1, self.profile_drag + d1)
+        ds[4] = omega * ((-a_l) * d2 - r_l * (d1 - dcd));
+        (x1 + cll * self.alpha_l + y1, d1 + self.profile_drag)
     }
 }
 

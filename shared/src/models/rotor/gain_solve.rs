@@ -62,6 +62,21 @@ impl GainStructure {
         }
     }
 
+    /// The block factors' derivatives f′_ab(X) = k1 X^(k1−1) + σ k2 X^(k2−1) into `f`.
+    fn factor_slopes(&self, x: f64, pw: &mut [f64], f: &mut [f64]) {
+        self.powers(x, pw);
+        let slope = |k: u16| {
+            if k == 0 {
+                0.0
+            } else {
+                k as f64 * pw[k as usize - 1]
+            }
+        };
+        for (o, &(k1, k2, s)) in f.iter_mut().zip(&self.factor) {
+            *o = slope(k1) + s * slope(k2);
+        }
+    }
+
     /// L = Γ ∘ F for block factors `f`.
     fn fill(&self, f: &[f64], mut out: MatMut<'_, f64>) {
         let nb = self.blocks.len();
@@ -203,6 +218,58 @@ impl GainSolver {
         self.x_ref = x_ref;
         st.factors(x_ref, &mut self.pw, &mut self.f_ref);
         self.reference.factor(st, &self.f_ref, &mut self.stack);
+    }
+
+    /// The tangent of the gain solve for a point and its directions (column 0 of `a` and
+    /// `y` the point, columns 1.. the directions ȧ_k, with skew derivatives `x_dot[k]`):
+    /// y₀ = L(X)⁻¹ a₀ and ẏ_k = L(X)⁻¹ (ȧ_k − Ẋ_k L′(X) y₀), all with one factorization at
+    /// the point's X (L′ = Γ ∘ F′, the same block structure). The solver must have been
+    /// made for the block's width.
+    pub fn solve_tangent(
+        &mut self,
+        st: &GainStructure,
+        x: f64,
+        x_dot: &[f64],
+        a: MatRef<'_, f64>,
+        mut y: MatMut<'_, f64>,
+    ) {
+        let n = st.len();
+        let w = a.ncols();
+        debug_assert_eq!(w, self.y0.ncols());
+        debug_assert_eq!(x_dot.len() + 1, w);
+        if n == 0 {
+            return;
+        }
+        self.factor(st, x);
+        y.copy_from(a);
+        self.reference.solve(y.as_mut(), &mut self.stack);
+        // g = L′(X) y₀ by blocks: T = Γ[:, b] y₀_b, g_rows(a) += f′_ab T_rows(a).
+        let nb = st.blocks.len();
+        st.factor_slopes(x, &mut self.pw, &mut self.f_col);
+        self.d.fill(0.0);
+        for (b, cols) in st.blocks.iter().enumerate() {
+            matmul(
+                self.t.as_mut().subcols_mut(0, 1),
+                Accum::Replace,
+                st.gamma.subcols(cols.start, cols.len()),
+                y.as_ref().subrows(cols.start, cols.len()).subcols(0, 1),
+                1.0,
+                Par::Seq,
+            );
+            for (ra, rows) in st.blocks.iter().enumerate() {
+                let sc = self.f_col[ra + nb * b];
+                for i in rows.clone() {
+                    self.d[(i, 0)] += sc * self.t[(i, 0)];
+                }
+            }
+        }
+        self.reference
+            .solve(self.d.as_mut().subcols_mut(0, 1), &mut self.stack);
+        for (k, &xd) in x_dot.iter().enumerate() {
+            for i in 0..n {
+                y[(i, k + 1)] -= xd * self.d[(i, 0)];
+            }
+        }
     }
 
     /// As [`GainSolver::solve`] against the reference last factored.

@@ -16,6 +16,8 @@ pub mod gain_solve;
 mod rigid;
 pub mod wake;
 
+use crate::columns::CHUNK_WIDTH;
+use crate::dual::{Dual, Real};
 use crate::models::{check, ParamError};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
@@ -215,23 +217,24 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
 
 /// What the blade loop hands one blade: its azimuth, the column's controls and free-stream
 /// inflow, the induced inflow at its stations, and its slices of the column.
-struct BladeIn<'a> {
+/// `D` is `f64`, or a [`Dual`] for the tangent right-hand side.
+struct BladeIn<'a, D = f64> {
     /// (sin ψ_q, cos ψ_q).
     pub azimuth: (f64, f64),
     /// (θ0, θ1c, θ1s).
-    pub pitch: (f64, f64, f64),
-    pub lambda_f: f64,
+    pub pitch: (D, D, D),
+    pub lambda_f: D,
     /// λ_i at each station (undeformed position, §6.1).
-    pub inflow: &'a [f64],
-    pub x: &'a [f64],
+    pub inflow: &'a [D],
+    pub x: &'a [D],
 }
 
 /// What one blade returns: its rates, the disk-normal element forces w_k F_Z that force
 /// the wake, and its contribution to the five rotor loads.
-struct BladeOut<'a> {
-    pub dx: &'a mut [f64],
-    pub fz: &'a mut [f64],
-    pub loads: &'a mut [f64; 5],
+struct BladeOut<'a, D = f64> {
+    pub dx: &'a mut [D],
+    pub fz: &'a mut [D],
+    pub loads: &'a mut [D; 5],
 }
 
 /// The rotor as a [`PeriodicSystem`].
@@ -293,7 +296,17 @@ pub struct RotorWorkspace {
     gain_s: Option<GainSolver>,
     gain_c1: Option<GainSolver>,
     gain_s1: Option<GainSolver>,
+    /// The tangent right-hand side's one blade (states, rates) and stations (inflow,
+    /// element forces) with their directional derivatives, and the skew's.
+    t_x: Vec<Lanes>,
+    t_dx: Vec<Lanes>,
+    t_inflow: Vec<Lanes>,
+    t_fz: Vec<Lanes>,
+    skew_dot: Vec<f64>,
 }
+
+/// A number with the directional derivatives of one tangent chunk.
+type Lanes = Dual<CHUNK_WIDTH>;
 
 /// Instantaneous rotor loads (C_T, C_H, C_Y, C_l, C_m).
 pub const LOAD_NAMES: [&str; 5] = [
@@ -630,13 +643,69 @@ impl Rotor {
 
     /// Mean inflow, mass-flow parameters and skew for one column (spec 6.6):
     /// (λm, V_T, V, X).
-    fn mass_flow(&self, lambda_f: f64, lambda_m: f64) -> (f64, f64, f64, f64) {
+    fn mass_flow<D: Real>(&self, lambda_f: D, lambda_m: D) -> (D, D, D, D) {
         let mu = self.p.advance_ratio;
         let lam = lambda_f + lambda_m;
-        let vt = (mu * mu + lam * lam).sqrt().max(1e-10);
-        let v = (mu * mu + lam * (lam + lambda_m)) / vt;
-        let x = mu / (vt + lam).max(1e-10);
+        let vt = (lam * lam + mu * mu).sqrt().max_c(1e-10);
+        let v = (lam * (lam + lambda_m) + mu * mu) / vt;
+        let x = (vt + lam).max_c(1e-10).rdiv(mu);
         (lambda_m, vt, v, x)
+    }
+
+    /// Dynamic uniform inflow (spec 6.3): λ0′ = (3π/8)(C_T − 2 V_T λ0).
+    fn dynamic_uniform_rate<D: Real>(&self, lambda_f: D, l0: D, tau0: D) -> D {
+        let sq = self.p.solidity / self.p.blades as f64;
+        let (_, vt, _, _) = self.mass_flow(lambda_f, l0);
+        let ct = tau0 * sq;
+        (ct - vt * 2.0 * l0) * 3.0 * PI / 8.0
+    }
+
+    /// Pitt-Peters (spec 6.2): M λ′ = f − V L(X)⁻¹ λ for the three states.
+    fn pitt_peters_rates<D: Real>(&self, lambda_f: D, l: [D; 3], tau: [D; 3]) -> [D; 3] {
+        let sq = self.p.solidity / self.p.blades as f64;
+        let (_, vt, v, xx) = self.mass_flow(lambda_f, l[0]);
+        let k = xx * (15.0 * PI / 64.0);
+        // L = [[1/2, 0, −k], [0, 2(1 + X²), 0], [k, 0, 2(1 − X²)]]: the sine row
+        // decouples and the 2 × 2 rest has det = (1 − X²) + k² > 0.
+        let (d11, d22) = ((xx * xx + 1.0) * 2.0, (xx * xx).rsub(1.0) * 2.0);
+        let det = d22 * 0.5 + k * k;
+        let y = [
+            (d22 * l[0] + k * l[2]) / det,
+            l[1] / d11,
+            (l[2] * 0.5 - k * l[0]) / det,
+        ];
+        let m = [8.0 / (3.0 * PI), 16.0 / (45.0 * PI), 16.0 / (45.0 * PI)];
+        let vh = [vt, v, v];
+        std::array::from_fn(|i| (tau[i] * sq - vh[i] * y[i]) / m[i])
+    }
+
+    /// The Peters-He wake equation of state i from its forcing τ_i, the mass-flow
+    /// parameters (V_T, V) and its gain solution y_i (spec 6.6).
+    fn peters_he_rate<D: Real>(&self, i: usize, tau: D, flow: (D, D), y: D) -> D {
+        let ph = self.ph.as_ref().expect("Peters-He states");
+        let st = &ph.states[i];
+        let sq = self.p.solidity / self.p.blades as f64;
+        let scale = if st.m == 0 { 0.5 * sq } else { sq };
+        let tau = tau * scale;
+        let vh = if st.m == 0 && st.n == 1 {
+            flow.0
+        } else {
+            flow.1
+        };
+        (tau * 0.5 - vh * y) / ph.apparent_mass[i]
+    }
+
+    /// d/dλ_f of [`Rotor::frozen_lambda`]: zero for a given λ, else the implicit derivative
+    /// of momentum theory 2λ V_T − C_w = 0, V_T = √(μ² + (λ_f + λ)²).
+    pub fn frozen_lambda_slope(&self, lambda_f: f64) -> f64 {
+        if self.p.frozen_inflow.is_some() {
+            return 0.0;
+        }
+        let l = self.frozen_lambda(lambda_f);
+        let mu = self.p.advance_ratio;
+        let vt = (mu * mu + (lambda_f + l).powi(2)).sqrt();
+        let cross = 2.0 * l * (lambda_f + l) / vt;
+        -cross / (2.0 * vt + cross)
     }
 
     /// The Peters-He gain solves of every column of the block (spec 6.4-6.6): y = L(X)⁻¹ α
@@ -727,23 +796,47 @@ impl Rotor {
 
     /// The Peters-He wake equations of column j from the gain solutions (spec 6.6).
     fn peters_he_column(&self, j: usize, dx: &mut MatMut<'_, f64>, ws: &RotorWorkspace) {
-        let p = &self.p;
         let ph = self.ph.as_ref().expect("Peters-He states");
         let nc = ph.cos_count;
-        let wake0 = p.blades * self.nb;
-        let sq = p.solidity / p.blades as f64;
-        let (vt, v) = ws.flow[j];
-        for (i, st) in ph.states.iter().enumerate() {
-            let scale = if st.m == 0 { 0.5 * sq } else { sq };
-            let tau = scale * ws.tau[(i, j)];
-            let vh = if st.m == 0 && st.n == 1 { vt } else { v };
+        let wake0 = self.p.blades * self.nb;
+        for i in 0..ph.len() {
             let y = if i < nc {
                 ws.yc[(i, j)]
             } else {
                 ws.ys[(i - nc, j)]
             };
-            dx[(wake0 + i, j)] = (0.5 * tau - vh * y) / ph.apparent_mass[i];
+            dx[(wake0 + i, j)] = self.peters_he_rate(i, ws.tau[(i, j)], ws.flow[j], y);
         }
+    }
+
+    /// Blade azimuths and their sines and cosines at t: the same for every column.
+    fn set_azimuths(&self, t: f64, ws: &mut RotorWorkspace) {
+        let qf = self.p.blades as f64;
+        for (b, az) in ws.azimuth.iter_mut().enumerate() {
+            let psi = t + 2.0 * PI * b as f64 / qf;
+            let (sp, cp) = psi.sin_cos();
+            *az = (psi, sp, cp);
+        }
+    }
+
+    /// Induced inflow at every station of every blade, all columns: λ_i = S(ψ) X_w.
+    fn station_inflow(&self, t: f64, x: MatRef<'_, f64>, ws: &mut RotorWorkspace) {
+        if self.nw == 0 {
+            return;
+        }
+        if ws.s_t.to_bits() != t.to_bits() {
+            self.basis(&mut ws.s, &mut ws.trig, &ws.azimuth);
+            ws.s_t = t;
+        }
+        let wake0 = self.p.blades * self.nb;
+        matmul(
+            ws.lam.as_mut().subcols_mut(0, x.ncols()),
+            Accum::Replace,
+            ws.s.as_ref(),
+            x.subrows(wake0, self.nw),
+            1.0,
+            Par::Seq,
+        );
     }
 }
 
@@ -796,6 +889,11 @@ impl PeriodicSystem for Rotor {
                 .map(|ph| GainSolver::new(&ph.gain_s, width)),
             gain_c1: self.ph.as_ref().map(|ph| GainSolver::new(&ph.gain_c, 1)),
             gain_s1: self.ph.as_ref().map(|ph| GainSolver::new(&ph.gain_s, 1)),
+            t_x: vec![Lanes::c(0.0); self.nb],
+            t_dx: vec![Lanes::c(0.0); self.nb],
+            t_inflow: vec![Lanes::c(0.0); self.p.elements],
+            t_fz: vec![Lanes::c(0.0); self.p.elements],
+            skew_dot: vec![0.0; CHUNK_WIDTH],
         }
     }
 
@@ -810,32 +908,11 @@ impl PeriodicSystem for Rotor {
     ) {
         let p = &self.p;
         let (q, e) = (p.blades, p.elements);
-        let qf = q as f64;
         let width = x.ncols();
         let wake0 = q * self.nb;
         let mu = p.advance_ratio;
-        let sq = p.solidity / qf;
-        // Blade azimuths and their sines and cosines: the same for every column.
-        for (b, az) in ws.azimuth.iter_mut().enumerate() {
-            let psi = t + 2.0 * PI * b as f64 / qf;
-            let (sp, cp) = psi.sin_cos();
-            *az = (psi, sp, cp);
-        }
-        // Induced inflow at every station of every blade, all columns: λ_i = S(ψ) X_w.
-        if self.nw > 0 {
-            if ws.s_t.to_bits() != t.to_bits() {
-                self.basis(&mut ws.s, &mut ws.trig, &ws.azimuth);
-                ws.s_t = t;
-            }
-            matmul(
-                ws.lam.as_mut().subcols_mut(0, width),
-                Accum::Replace,
-                ws.s.as_ref(),
-                x.subrows(wake0, self.nw),
-                1.0,
-                Par::Seq,
-            );
-        }
+        self.set_azimuths(t, ws);
+        self.station_inflow(t, x, ws);
         for j in 0..width {
             // Column j of the block as slices (faer columns are contiguous).
             let xj = x.col(j).try_as_col_major().expect("contiguous").as_slice();
@@ -916,35 +993,209 @@ impl PeriodicSystem for Rotor {
             let lambda_f = ws.lambda_f[j];
             match p.inflow {
                 Inflow::DynamicUniform => {
-                    let l0 = x[(wake0, j)];
-                    let (_, vt, _, _) = self.mass_flow(lambda_f, l0);
-                    let ct = sq * ws.tau[(0, j)];
-                    dx[(wake0, j)] = (ct - 2.0 * vt * l0) * 3.0 * PI / 8.0;
+                    dx[(wake0, j)] =
+                        self.dynamic_uniform_rate(lambda_f, x[(wake0, j)], ws.tau[(0, j)]);
                 }
                 Inflow::PittPeters => {
-                    let l = [x[(wake0, j)], x[(wake0 + 1, j)], x[(wake0 + 2, j)]];
-                    let (_, vt, v, xx) = self.mass_flow(lambda_f, l[0]);
-                    let k = 15.0 * PI / 64.0 * xx;
-                    // L = [[1/2, 0, −k], [0, 2(1 + X²), 0], [k, 0, 2(1 − X²)]]: the sine row
-                    // decouples and the 2 × 2 rest has det = (1 − X²) + k² > 0.
-                    let (d11, d22) = (2.0 * (1.0 + xx * xx), 2.0 * (1.0 - xx * xx));
-                    let det = 0.5 * d22 + k * k;
-                    let y = [
-                        (d22 * l[0] + k * l[2]) / det,
-                        l[1] / d11,
-                        (0.5 * l[2] - k * l[0]) / det,
-                    ];
-                    let m = [8.0 / (3.0 * PI), 16.0 / (45.0 * PI), 16.0 / (45.0 * PI)];
-                    let vh = [vt, v, v];
-                    for i in 0..3 {
-                        let f = sq * ws.tau[(i, j)];
-                        dx[(wake0 + i, j)] = (f - vh[i] * y[i]) / m[i];
+                    let l = std::array::from_fn(|i| x[(wake0 + i, j)]);
+                    let tau = std::array::from_fn(|i| ws.tau[(i, j)]);
+                    let r = self.pitt_peters_rates(lambda_f, l, tau);
+                    for (i, ri) in r.into_iter().enumerate() {
+                        dx[(wake0 + i, j)] = ri;
                     }
                 }
                 Inflow::PetersHe => self.peters_he_column(j, &mut dx, ws),
                 Inflow::Frozen => {}
             }
         }
+    }
+
+    fn tangent_unsupported(&self) -> Option<String> {
+        if self.elastic.is_some() {
+            return Some("the elastic blade has no tangent model yet".into());
+        }
+        if self.p.inflow == Inflow::PetersHe && self.p.mean_inflow == MeanInflow::Momentum {
+            return Some("the momentum mean inflow's fixed point has no tangent model yet".into());
+        }
+        None
+    }
+
+    /// The rigid-blade rotor's variational equations: the blade loop, sections and inflow
+    /// models run once on [`Dual`] numbers carrying the chunk's directions; the parts that
+    /// are linear in the states (λ_i = S(ψ) X_w, τ = Sᵀ f_Z) are the same products over the
+    /// block's 1 + L columns; the Peters-He gain solve is differentiated with one
+    /// factorization at the point's skew (`GainSolver::solve_tangent`).
+    fn tangent_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        mut h: MatMut<'_, f64>,
+        ws: &mut RotorWorkspace,
+    ) {
+        const L: usize = CHUNK_WIDTH;
+        assert_eq!(
+            x.ncols(),
+            1 + L,
+            "a tangent block is a point and {L} directions"
+        );
+        let p = &self.p;
+        let (q, e) = (p.blades, p.elements);
+        let wake0 = q * self.nb;
+        let lane = |m: MatRef<'_, f64>, i: usize| -> Lanes {
+            Lanes::new(m[(i, 0)], std::array::from_fn(|k| m[(i, k + 1)]))
+        };
+        let put = |m: &mut MatMut<'_, f64>, i: usize, v: Lanes| {
+            m[(i, 0)] = v.re;
+            for (k, d) in v.eps.into_iter().enumerate() {
+                m[(i, k + 1)] = d;
+            }
+        };
+        self.set_azimuths(t, ws);
+        self.station_inflow(t, x, ws);
+        let lambda_f = lane(c, 3).tan() * p.advance_ratio;
+        if p.inflow == Inflow::Frozen {
+            let (l0, slope) = (
+                self.frozen_lambda(lambda_f.re),
+                self.frozen_lambda_slope(lambda_f.re),
+            );
+            let mut lam = ws.lam.as_mut();
+            for row in 0..q * e {
+                put(
+                    &mut lam,
+                    row,
+                    Lanes::new(l0, lambda_f.eps.map(|d| slope * d)),
+                );
+            }
+        }
+        let pitch = (lane(c, 0), lane(c, 1), lane(c, 2));
+        let mut loads = [Lanes::c(0.0); 5];
+        for b in 0..q {
+            let o = b * self.nb;
+            for (i, v) in ws.t_x.iter_mut().enumerate() {
+                *v = lane(x, o + i);
+            }
+            for (k, v) in ws.t_inflow.iter_mut().enumerate() {
+                *v = lane(ws.lam.as_ref(), b * e + k);
+            }
+            let (_, sp, cp) = ws.azimuth[b];
+            self.rigid_blade(
+                BladeIn {
+                    azimuth: (sp, cp),
+                    pitch,
+                    lambda_f,
+                    inflow: &ws.t_inflow,
+                    x: &ws.t_x,
+                },
+                BladeOut {
+                    dx: &mut ws.t_dx,
+                    fz: &mut ws.t_fz,
+                    loads: &mut loads,
+                },
+            );
+            for (i, v) in ws.t_dx.iter().enumerate() {
+                put(&mut dx, o + i, *v);
+            }
+            let mut fz = ws.fz.as_mut();
+            for (k, v) in ws.t_fz.iter().enumerate() {
+                put(&mut fz, b * e + k, *v);
+            }
+        }
+        for (i, v) in loads.into_iter().enumerate() {
+            put(&mut h, i, v);
+        }
+        if self.nw == 0 {
+            return;
+        }
+        matmul(
+            ws.tau.as_mut(),
+            Accum::Replace,
+            ws.s.as_ref().transpose(),
+            ws.fz.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        let tau = ws.tau.as_ref();
+        match p.inflow {
+            Inflow::DynamicUniform => {
+                let r = self.dynamic_uniform_rate(lambda_f, lane(x, wake0), lane(tau, 0));
+                put(&mut dx, wake0, r);
+            }
+            Inflow::PittPeters => {
+                let l = std::array::from_fn(|i| lane(x, wake0 + i));
+                let tv = std::array::from_fn(|i| lane(tau, i));
+                for (i, r) in self
+                    .pitt_peters_rates(lambda_f, l, tv)
+                    .into_iter()
+                    .enumerate()
+                {
+                    put(&mut dx, wake0 + i, r);
+                }
+            }
+            Inflow::PetersHe => {
+                let ph = self.ph.as_ref().expect("Peters-He states");
+                let nc = ph.cos_count;
+                let lm = lane(x, wake0) * 3f64.sqrt();
+                let (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
+                ws.skew_dot.copy_from_slice(&xx.eps);
+                let xs = x.subrows(wake0, self.nw);
+                ws.gain_c.as_mut().expect("Peters-He solver").solve_tangent(
+                    &ph.gain_c,
+                    xx.re,
+                    &ws.skew_dot,
+                    xs.subrows(0, nc),
+                    ws.yc.as_mut(),
+                );
+                ws.gain_s.as_mut().expect("Peters-He solver").solve_tangent(
+                    &ph.gain_s,
+                    xx.re,
+                    &ws.skew_dot,
+                    xs.subrows(nc, ph.len() - nc),
+                    ws.ys.as_mut(),
+                );
+                for i in 0..ph.len() {
+                    let y = if i < nc {
+                        lane(ws.yc.as_ref(), i)
+                    } else {
+                        lane(ws.ys.as_ref(), i - nc)
+                    };
+                    let r = self.peters_he_rate(i, lane(tau, i), (vt, v), y);
+                    put(&mut dx, wake0 + i, r);
+                }
+            }
+            Inflow::Frozen => {}
+        }
+    }
+
+    fn trim_error_tangent(
+        &self,
+        means: &[f64],
+        c: &[f64],
+        dmeans: &[f64],
+        dc: &[f64],
+        ddelta: &mut [f64],
+    ) {
+        let p = &self.p;
+        let (ct, ch) = (means[0], means[1]);
+        let (dct, dch, dcl, dcm) = (dmeans[0], dmeans[1], dmeans[3], dmeans[4]);
+        let (a_s, da) = (c[3], dc[3]);
+        let mu = p.advance_ratio;
+        match p.trim_form {
+            TrimForm::Exact => {
+                let (sa, ca) = a_s.sin_cos();
+                // d/dα_s of ½ (μ/cos α_s)² f = f μ² sin α_s / cos³ α_s.
+                let dcdp = p.flat_plate_area * mu * mu * sa / ca.powi(3);
+                ddelta[0] = dct * ca + dch * sa + (-ct * sa + ch * ca) * da;
+                ddelta[1] = dct * sa - dch * ca + (ct * ca + ch * sa) * da - dcdp * da;
+            }
+            TrimForm::SmallAngle => {
+                ddelta[0] = dct;
+                ddelta[1] = p.weight_coefficient * da - dch;
+            }
+        }
+        ddelta[2] = dcl;
+        ddelta[3] = dcm;
     }
 
     fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]) {

@@ -3,10 +3,12 @@
 //! the hub loads from four element sums per blade.
 
 use super::{BladeIn, BladeOut, Rotor};
+use crate::dual::Real;
 
 impl Rotor {
-    /// One rigid blade's right-hand side.
-    pub(super) fn rigid_blade(&self, b: BladeIn<'_>, o: BladeOut<'_>) {
+    /// One rigid blade's right-hand side, in `f64` or (the tangent right-hand side) with
+    /// directional derivatives: the same operations in the same order either way.
+    pub(super) fn rigid_blade<D: Real>(&self, b: BladeIn<'_, D>, o: BladeOut<'_, D>) {
         let p = &self.p;
         let mu = p.advance_ratio;
         let (ga, a) = (p.lock_number, p.lift_slope);
@@ -17,9 +19,14 @@ impl Rotor {
         let (xj, dxj) = (b.x, o.dx);
         let beta = xj[0];
         let beta_d = xj[1];
-        let (zeta, zeta_d) = if self.lag { (xj[2], xj[3]) } else { (0.0, 0.0) };
+        let (zeta, zeta_d) = if self.lag {
+            (xj[2], xj[3])
+        } else {
+            (D::c(0.0), D::c(0.0))
+        };
+        let one = D::c(1.0);
         let (sb, cb, sz, cz) = if small {
-            (beta, 1.0, zeta, 1.0)
+            (beta, one, zeta, one)
         } else {
             let ((sb, cb), (sz, cz)) = (beta.sin_cos(), zeta.sin_cos());
             (sb, cb, sz, cz)
@@ -27,20 +34,21 @@ impl Rotor {
         let theta_r = th0 + th1c * cp + th1s * sp;
         // sin 2θ, cos 2θ at the root pitch (ONERA's attached-flow lift).
         let (s2r, c2r) = if self.onera {
-            (2.0 * theta_r).sin_cos()
+            (theta_r * 2.0).sin_cos()
         } else {
-            (0.0, 1.0)
+            (D::c(0.0), one)
         };
         // sin(ψ − ζ), cos(ψ − ζ) by the difference formulas (exact kinematics), once for
         // the blade's elements.
         let pz = if small {
-            (0.0, 0.0)
+            (D::c(0.0), D::c(0.0))
         } else {
-            (sp * cz - cp * sz, cp * cz + sp * sz)
+            (cz * sp - sz * cp, cz * cp + sz * sp)
         };
         // Σ_k w_k f3, Σ w_k f_L, Σ w_k ρ f3, Σ w_k ρ f_L: the blade's generalized forces and
         // hub loads are linear in them with per-blade coefficients.
-        let (mut s_f3, mut s_fl, mut s_rf3, mut s_rfl) = (0.0, 0.0, 0.0, 0.0);
+        let zero = D::c(0.0);
+        let (mut s_f3, mut s_fl, mut s_rf3, mut s_rfl) = (zero, zero, zero, zero);
         let el0 = if self.lag { 4 } else { 2 };
         for k in 0..p.elements {
             let (rho, wk, rk) = (self.rho[k], self.w[k], self.r[k]);
@@ -48,14 +56,14 @@ impl Rotor {
             let theta = theta_r + p.twist * (rk - 0.75);
             let (ut, up) = if small {
                 (
-                    rk - rho * zeta_d + mu * (sp - zeta * cp),
-                    lam + rho * beta_d + mu * beta * cp,
+                    (zeta_d * rho).rsub(rk) + (zeta * cp).rsub(sp) * mu,
+                    lam + beta_d * rho + beta * mu * cp,
                 )
             } else {
                 let (s_pz, c_pz) = pz;
                 (
-                    rho * cb * (1.0 - zeta_d) + p.hinge_offset * cz + mu * s_pz,
-                    lam * cb + mu * sb * c_pz + rho * beta_d + p.hinge_offset * sb * sz,
+                    cb * rho * zeta_d.rsub(1.0) + cz * p.hinge_offset + s_pz * mu,
+                    lam * cb + sb * mu * c_pz + beta_d * rho + sb * p.hinge_offset * sz,
                 )
             };
             let (f3, fl) = if self.onera {
@@ -72,46 +80,46 @@ impl Rotor {
                     &mut dxj[so..so + 5],
                 )
             } else {
-                self.section(ut, up, theta, (0.0, 1.0), &[], &mut [])
+                self.section(ut, up, theta, (zero, one), &[], &mut [])
             };
-            s_f3 += wk * f3;
-            s_fl += wk * fl;
-            s_rf3 += wk * rho * f3;
-            s_rfl += wk * rho * fl;
-            o.fz[k] = wk * f3 * cb;
+            s_f3 += f3 * wk;
+            s_fl += fl * wk;
+            s_rf3 += f3 * (wk * rho);
+            s_rfl += fl * (wk * rho);
+            o.fz[k] = f3 * wk * cb;
         }
-        let qb = ga / a * s_rf3;
-        let qz = ga / a * cb * s_rfl;
+        let qb = s_rf3 * (ga / a);
+        let qz = cb * (ga / a) * s_rfl;
         // Element forces and positions, rotating frame → hub (§7.1), summed over the
         // elements: with F = (−f_L sζ − f3 sβ cζ, −f_L cζ + f3 sβ sζ, f3 cβ) and
         // r = (e + ρ cβ cζ, −ρ cβ sζ, ρ sβ) rotated by ψ, every sum is one of the four above
         // times blade constants (C = cos(ψ − ζ), D = −sin(ψ − ζ)).
         let (cc, dd) = (sz * sp + cz * cp, sz * cp - cz * sp);
         let e0 = p.hinge_offset;
-        let fx = -sz * s_fl - sb * cz * s_f3;
-        let fy = -cz * s_fl + sb * sz * s_f3;
+        let fx = (-sz) * s_fl - sb * cz * s_f3;
+        let fy = (-cz) * s_fl + sb * sz * s_f3;
         let loads = o.loads;
-        loads[0] += sq * cb * s_f3;
-        loads[1] += sq * (fx * cp - fy * sp);
-        loads[2] += sq * (fx * sp + fy * cp);
-        let mx = cb * (e0 * sp * s_f3 - cb * dd * s_rf3) - sb * (-cc * s_rfl + sb * dd * s_rf3);
-        let my = sb * (-dd * s_rfl - sb * cc * s_rf3) - cb * (e0 * cp * s_f3 + cb * cc * s_rf3);
-        loads[3] -= sq * mx;
-        loads[4] += sq * my;
+        loads[0] += cb * sq * s_f3;
+        loads[1] += (fx * cp - fy * sp) * sq;
+        loads[2] += (fx * sp + fy * cp) * sq;
+        let mx = cb * (s_f3 * (e0 * sp) - cb * dd * s_rf3) - sb * ((-cc) * s_rfl + sb * dd * s_rf3);
+        let my = sb * ((-dd) * s_rfl - sb * cc * s_rf3) - cb * (s_f3 * (e0 * cp) + cb * cc * s_rf3);
+        loads[3] -= mx * sq;
+        loads[4] += my * sq;
         // Blade equations (3.1)-(3.2), solved for β″ and ζ″.
         dxj[0] = beta_d;
         let (sbcb, cb2) = if small {
-            (beta, 1.0)
+            (beta, one)
         } else {
             (sb * cb, cb * cb)
         };
-        dxj[1] = qb - sbcb * (1.0 - zeta_d).powi(2) - self.eps_s * sb * cz - self.k_beta * beta;
+        dxj[1] = qb - sbcb * zeta_d.rsub(1.0).powi(2) - sb * self.eps_s * cz - beta * self.k_beta;
         if self.lag {
             dxj[2] = zeta_d;
             dxj[3] = (qz
-                - 2.0 * sbcb * beta_d * (1.0 - zeta_d)
-                - self.eps_s * cb * sz
-                - self.k_zeta * zeta)
+                - sbcb * 2.0 * beta_d * zeta_d.rsub(1.0)
+                - cb * self.eps_s * sz
+                - zeta * self.k_zeta)
                 / cb2;
         }
     }
