@@ -45,7 +45,69 @@ fn every_shipped_system_keeps_the_contract() {
         // trigonometric round-off; the rotor's too.
         assert!(r.symmetry_defect < 1e-11, "{path}: {r:?}");
         assert!(r.integrand_defect < 1e-11, "{path}: {r:?}");
+        // Every shipped system but the elastic rotors has a tangent right-hand side.
+        assert_eq!(
+            r.tangent_defect.is_some(),
+            !path.contains("elastic"),
+            "{path}: {r:?}"
+        );
+        // Measured ≤ 5e-10: the difference quotient's own error.
+        assert!(r.tangent_defect.is_none_or(|d| d < 1e-8), "{path}: {r:?}");
     }
+}
+
+/// The rotor's tangent right-hand side against central differences for every
+/// aerodynamics, inflow model, kinematics, blade model and trim form it supports, at a
+/// point with reversed flow and stalled sections (μ = 0.45, a large collective).
+#[test]
+fn every_rotor_variant_has_the_derivative_of_its_right_hand_side() {
+    use floquet_shared::models::rotor::*;
+    let mut seen = 0;
+    for aero in [
+        Aerodynamics::Onera,
+        Aerodynamics::QsLinear,
+        Aerodynamics::QsLinearPi,
+        Aerodynamics::QsStatic,
+        Aerodynamics::Classical,
+    ] {
+        for inflow in [
+            Inflow::PetersHe,
+            Inflow::PittPeters,
+            Inflow::DynamicUniform,
+            Inflow::Frozen,
+        ] {
+            for (model, kin) in [
+                (BladeModel::FlapLag, Kinematics::Exact),
+                (BladeModel::Flap, Kinematics::SmallAngle),
+            ] {
+                let small = aero == Aerodynamics::Classical;
+                let p = RotorParams {
+                    aerodynamics: aero,
+                    inflow,
+                    wake_harmonics: if inflow == Inflow::PetersHe { 3 } else { 0 },
+                    blade_model: model,
+                    kinematics: if small { Kinematics::SmallAngle } else { kin },
+                    advance_ratio: 0.45,
+                    hinge_offset: 0.05,
+                    twist: -0.1,
+                    frozen_inflow: (seen % 2 == 0).then_some(0.04),
+                    trim_form: if seen % 3 == 0 {
+                        TrimForm::SmallAngle
+                    } else {
+                        TrimForm::Exact
+                    },
+                    ..RotorParams::default()
+                };
+                let Ok(rotor) = Rotor::try_new(p.clone()) else {
+                    continue;
+                };
+                let r = check_system(&rotor).unwrap_or_else(|v| panic!("{p:?}: {v}"));
+                assert!(r.tangent_defect.unwrap() < 1e-8, "{p:?}: {r:?}");
+                seen += 1;
+            }
+        }
+    }
+    assert!(seen >= 30, "{seen} variants");
 }
 
 /// A Duffing ring with one thing wrong, to show each check can fail.
@@ -64,6 +126,9 @@ enum Flaw {
     Names,
     /// A trim integrand that depends on ψ with period 2π, not 2π/Q.
     Integrand,
+    /// The tangent misses the cubic stiffness's derivative 3κu²u̇ (a linearization about
+    /// u = 0 instead of the point).
+    Tangent,
 }
 
 impl PeriodicSystem for Broken {
@@ -98,9 +163,35 @@ impl PeriodicSystem for Broken {
                 Flaw::Asymmetric => dx[(1, j)] -= 0.01 * x[(0, j)],
                 Flaw::Leaky => dx[(0, j)] += 1e-3 * x[(0, 0)],
                 Flaw::Integrand => h[(0, j)] += 0.1 * t.sin(),
-                Flaw::Names => {}
+                Flaw::Names | Flaw::Tangent => {}
             }
         }
+    }
+    fn tangent_unsupported(&self) -> Option<String> {
+        None
+    }
+    fn tangent_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        h: MatMut<'_, f64>,
+        ws: &mut Self::Workspace,
+    ) {
+        self.inner.tangent_block(t, x, c, dx.as_mut(), h, ws);
+        if matches!(self.flaw, Flaw::Tangent) {
+            let cubic = DuffingParams::default().cubic;
+            for j in 1..x.ncols() {
+                for b in 0..3 {
+                    let u0 = x[(2 * b, 0)];
+                    dx[(2 * b + 1, j)] += 3.0 * cubic * u0 * u0 * x[(2 * b, j)];
+                }
+            }
+        }
+    }
+    fn trim_error_tangent(&self, m: &[f64], c: &[f64], dm: &[f64], dc: &[f64], dd: &mut [f64]) {
+        self.inner.trim_error_tangent(m, c, dm, dc, dd)
     }
     fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]) {
         self.inner.trim_error(means, c, delta)
@@ -127,6 +218,7 @@ fn broken_systems_are_caught() {
         (Flaw::Leaky, Contract::ColumnIndependence),
         (Flaw::Names, Contract::Layout),
         (Flaw::Integrand, Contract::TrimIntegrandInvariance),
+        (Flaw::Tangent, Contract::Tangent),
     ] {
         let sys = Broken {
             inner: DuffingRing::new(DuffingParams::default()),

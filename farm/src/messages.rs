@@ -425,7 +425,7 @@ mod tests {
         ] {
             assert_eq!(ResultKind::try_from(k as u32), Ok(k));
         }
-        assert_eq!(TaskKind::try_from(3), Err(UnknownKind(3)));
+        assert_eq!(TaskKind::try_from(4), Err(UnknownKind(4)));
         assert_eq!(ResultKind::try_from(u32::MAX), Err(UnknownKind(u32::MAX)));
     }
 }

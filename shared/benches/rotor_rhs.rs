@@ -8,6 +8,8 @@
 //! - `rhs_vs_harmonics/Mh`: the same at Q = 4, E = 10 for Mh = 1 … 19;
 //! - `chunk_over_dt/M`: one chunk integrated across ΔT = 2π/Q with RK4 at the shipped
 //!   cases' steps (what a worker does per task);
+//! - `rotor_tangent_block/M`, `tangent_chunk_over_dt/M`: the same for a tangent chunk
+//!   (the point and CHUNK_WIDTH directions of an exact Jacobian);
 //! - `faer_matmul/n`: this machine's rate for faer's dense product (n × n times n × 8 and
 //!   n × n × n, sequential), the reference the GFLOP/s above compare with.
 //!
@@ -17,7 +19,9 @@ use criterion::measurement::WallTime;
 use criterion::{
     criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
 };
-use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH};
+use floquet_shared::columns::{
+    integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH,
+};
 use floquet_shared::faer::linalg::matmul::matmul;
 use floquet_shared::faer::{Accum, Mat, MatMut, MatRef, Par};
 use floquet_shared::integrate::{Grid, Method};
@@ -167,6 +171,122 @@ fn chunk_over_dt(c: &mut Criterion) {
     g.finish();
 }
 
+/// Estimated flops of one tangent right-hand side (point + L = CHUNK_WIDTH directions) in
+/// the steady state of a batch: the two wake products over 1 + L columns, per gain matrix
+/// the solve of 1 + L columns, L′y₀ and its solve (4n²) with the factorization cached, and
+/// the dual blade loop at ~150 operations per element, each costing 1 + 2L flops.
+fn tangent_flops(r: &Rotor) -> u64 {
+    let p = r.params();
+    let qe = p.blades * p.elements;
+    let nw = r.wake_states();
+    let w = 1 + CHUNK_WIDTH;
+    let (mut nc, mut ns) = (0, 0);
+    for m in 0..=p.wake_harmonics {
+        let k = (p.wake_harmonics - m) / 2 + 1;
+        nc += k;
+        if m > 0 {
+            ns += k;
+        }
+    }
+    if nw == 0 {
+        (nc, ns) = (0, 0);
+    }
+    let gain = |n: usize| 2 * n * n * w + 4 * n * n;
+    (4 * qe * nw * w + gain(nc) + gain(ns) + 150 * qe * (1 + 2 * CHUNK_WIDTH)) as u64
+}
+
+/// The tangent chunk of `r`: its point (column 0 of [`chunk`]) and CHUNK_WIDTH unit
+/// directions, states first, then the controls (as in a Jacobian batch).
+fn tangent_chunk(r: &Rotor) -> (Vec<f64>, Vec<f64>) {
+    let n = r.states();
+    let (x, cc) = chunk(r);
+    let w = 1 + CHUNK_WIDTH;
+    let mut xt = vec![0.0; n * w];
+    let mut ct = vec![0.0; 4 * w];
+    xt[..n].copy_from_slice(&x[..n]);
+    ct[..4].copy_from_slice(&cc[..4]);
+    for j in 1..w {
+        let i = (j * 37) % (n + 4);
+        if i < n {
+            xt[j * n + i] = 1.0;
+        } else {
+            ct[j * 4 + i - n] = 1.0;
+        }
+    }
+    (xt, ct)
+}
+
+/// One tangent right-hand side (the point and CHUNK_WIDTH directions, what an exact
+/// Jacobian integrates) at M = 94, 262, 430, with [`tangent_flops`] as its throughput.
+fn tangent_rhs(c: &mut Criterion) {
+    let mut g = c.benchmark_group("rotor_tangent_block");
+    for (q, e, mh) in SIZES[..3].iter().copied() {
+        let r = rotor(q, e, mh);
+        let n = r.states();
+        let w = 1 + CHUNK_WIDTH;
+        let (x, cc) = tangent_chunk(&r);
+        let mut dx = vec![0.0; n * w];
+        let mut h = vec![0.0; 5 * w];
+        let mut ws = r.workspace(w);
+        let mut t = 0.0;
+        g.throughput(Throughput::Elements(tangent_flops(&r)));
+        g.bench_function(BenchmarkId::new("M", n + 4), |b| {
+            b.iter(|| {
+                t += 1e-3;
+                r.tangent_block(
+                    t,
+                    MatRef::from_column_major_slice(&x, n, w),
+                    MatRef::from_column_major_slice(&cc, 4, w),
+                    MatMut::from_column_major_slice_mut(&mut dx, n, w),
+                    MatMut::from_column_major_slice_mut(&mut h, 5, w),
+                    &mut ws,
+                );
+            })
+        });
+    }
+    g.finish();
+}
+
+/// One tangent chunk integrated across ΔT (a worker's task in an exact Jacobian batch). The
+/// gain factorizations of the point's trajectory are cached per worker
+/// (`gain_solve::FactorCache`), so after the first chunk of a batch every chunk reuses
+/// them: this is the steady state.
+fn tangent_chunk_over_dt(c: &mut Criterion) {
+    let mut g = c.benchmark_group("tangent_chunk_over_dt");
+    g.sample_size(10);
+    for ((q, e, mh), spr) in SIZES[..3].iter().zip([720, 360, 360]) {
+        let r = rotor(*q, *e, *mh);
+        let n = r.states();
+        let w = 1 + CHUNK_WIDTH;
+        let (xt, ct) = tangent_chunk(&r);
+        let col = |j: usize| -> Vec<f64> {
+            xt[j * n..(j + 1) * n]
+                .iter()
+                .chain(&ct[j * 4..(j + 1) * 4])
+                .copied()
+                .collect()
+        };
+        let base = col(0);
+        let dirs: Vec<f64> = (1..w).flat_map(col).collect();
+        let dt = 2.0 * std::f64::consts::PI / *q as f64;
+        let plan = IntegrationPlan {
+            method: Method::Rk4,
+            grid: Grid::uniform(0.0, dt, spr / q),
+        };
+        let mut cw = ChunkWorkspace::new(&r);
+        let mut out = vec![0.0; (n + 5) * CHUNK_WIDTH];
+        g.throughput(Throughput::Elements(
+            tangent_flops(&r) * 4 * (spr / q) as u64,
+        ));
+        g.bench_with_input(BenchmarkId::new("M", n + 4), &n, |b, _| {
+            b.iter(|| {
+                integrate_tangent_chunk(&r, &plan, &base, &dirs, 0, &mut cw, &mut out).unwrap()
+            })
+        });
+    }
+    g.finish();
+}
+
 fn faer_rate(c: &mut Criterion) {
     let mut g = c.benchmark_group("faer_matmul");
     for (n, k) in [(110, CHUNK_WIDTH), (256, 256)] {
@@ -193,6 +313,6 @@ fn faer_rate(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = rhs, rhs_vs_harmonics, chunk_over_dt, faer_rate
+    targets = rhs, rhs_vs_harmonics, chunk_over_dt, tangent_rhs, tangent_chunk_over_dt, faer_rate
 }
 criterion_main!(benches);

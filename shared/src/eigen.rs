@@ -283,25 +283,23 @@ fn orthonormal(x: &Mat<c64>) -> Mat<c64> {
     x.qr().compute_thin_Q()
 }
 
-/// Block inverse iteration on A (or Aᵀ) shifted near `centre`, from the columns of `start`:
-/// an orthonormal basis of the invariant subspace of the eigenvalues nearest the shift.
+/// The shift of a repair near `centre`: off the eigenvalue by a few hundred ulps of ‖A‖,
+/// so the factorization of A − σI exists; the near-singularity is what makes inverse
+/// iteration converge in a step or two.
+fn shift(a: MatRef<'_, f64>, centre: c64) -> c64 {
+    centre + c64::new(1e-13, 7e-14) * a.norm_l2().max(f64::MIN_POSITIVE)
+}
+
+/// Block inverse iteration on A (or Aᵀ) with `lu` = the factorization of A − σI (its
+/// transpose solves serve Aᵀ), from the columns of `start`: an orthonormal basis of the
+/// invariant subspace of the eigenvalues nearest the shift.
 fn subspace(
     a: MatRef<'_, f64>,
+    lu: &faer::linalg::solvers::PartialPivLu<c64>,
     transpose: bool,
-    centre: c64,
     start: &Mat<c64>,
 ) -> Result<Mat<c64>, EigenError> {
     let n = a.nrows();
-    let scale = a.norm_l2().max(f64::MIN_POSITIVE);
-    // Off the eigenvalue by a few hundred ulps of ‖A‖, so the factorization exists; the
-    // near-singularity is what makes inverse iteration converge in a step or two.
-    let sigma = centre + c64::new(1e-13, 7e-14) * scale;
-    let shifted = Mat::<c64>::from_fn(n, n, |i, j| {
-        let v = if transpose { a[(j, i)] } else { a[(i, j)] };
-        let d = if i == j { sigma } else { c64::new(0.0, 0.0) };
-        c64::new(v, 0.0) - d
-    });
-    let lu = shifted.partial_piv_lu();
     // Start: the vectors faer gave (they lie mostly in the right subspace) plus a fixed
     // spread over all components, so a degenerate start still has full rank.
     let mut x = Mat::<c64>::from_fn(n, start.ncols(), |i, j| {
@@ -313,13 +311,24 @@ fn subspace(
     // H = Qᴴ A Q. A cluster whose members spread over a fraction of the distance to the
     // next eigenvalue converges by that fraction per step, so a few steps may not do.
     let bound = residual_bound(a) * (start.ncols() as f64).sqrt();
-    // A Q (or Aᵀ Q) as one faer product: the shifted matrix plus σ I is A itself.
-    let a_op = Mat::<c64>::from_fn(n, n, |i, j| {
-        c64::new(if transpose { a[(j, i)] } else { a[(i, j)] }, 0.0)
-    });
-    let op = |q: &Mat<c64>| &a_op * q;
+    // A Q (or Aᵀ Q) for complex Q as two real products (real and imaginary parts).
+    let op = |q: &Mat<c64>| {
+        let k = q.ncols();
+        let re = Mat::<f64>::from_fn(n, k, |i, j| q[(i, j)].re);
+        let im = Mat::<f64>::from_fn(n, k, |i, j| q[(i, j)].im);
+        let (ar, ai) = if transpose {
+            (a.transpose() * &re, a.transpose() * &im)
+        } else {
+            (a * &re, a * &im)
+        };
+        Mat::<c64>::from_fn(n, k, |i, j| c64::new(ar[(i, j)], ai[(i, j)]))
+    };
     for step in 0..MAX_INVERSE_STEPS {
-        let y = lu.solve(&x);
+        let y = if transpose {
+            lu.solve_transpose(&x)
+        } else {
+            lu.solve(&x)
+        };
         if !y.is_all_finite() {
             return Err(EigenError::InverseIterationOverflow);
         }
@@ -351,8 +360,16 @@ fn repair(
     let centre = g.iter().map(|&i| ep.values[i]).sum::<c64>() / k as f64;
     let start_r = Mat::<c64>::from_fn(n, k, |i, j| ep.right[(i, g[j])]);
     let start_l = Mat::<c64>::from_fn(n, k, |i, j| ep.left[(i, g[j])]);
-    let q = subspace(a, false, centre, &start_r)?;
-    let p = subspace(a, true, centre, &start_l)?;
+    // One factorization of A − σI: its solves give the right subspace, its transpose
+    // solves the left one.
+    let sigma = shift(a, centre);
+    let lu = Mat::<c64>::from_fn(n, n, |i, j| {
+        let d = if i == j { sigma } else { c64::new(0.0, 0.0) };
+        c64::new(a[(i, j)], 0.0) - d
+    })
+    .partial_piv_lu();
+    let q = subspace(a, &lu, false, &start_r)?;
+    let p = subspace(a, &lu, true, &start_l)?;
     // Rayleigh-Ritz in the right subspace: H = Qᴴ A Q.
     let a_c = Mat::<c64>::from_fn(n, n, |i, j| c64::new(a[(i, j)], 0.0));
     let aq = &a_c * &q;

@@ -4,7 +4,9 @@
 //! - [`check_system`]: what fast Floquet theory and the column farm rely on from a
 //!   [`PeriodicSystem`] (names and lengths, finite right-hand side, the blade symmetry of F
 //!   and the invariance of the trim integrands under the blade shift, columns of a block
-//!   independent of each other, the same answer at block width 1 and `CHUNK_WIDTH`).
+//!   independent of each other, the same answer at block width 1 and `CHUNK_WIDTH`, and,
+//!   where the system has one, a tangent right-hand side that is the derivative of the
+//!   right-hand side).
 //! - [`check_farm`]: a [`Farm`] returns, for the same batch, bit-for-bit what
 //!   [`SequentialFarm`] returns, for every batch shape (one column, a padded last chunk,
 //!   several chunks), and reports non-finite columns exactly as it does.
@@ -32,6 +34,10 @@ pub enum Contract {
     BlockWidth,
     /// A farm returned other results, or another error, than the sequential farm.
     FarmResults,
+    /// `tangent_block`'s point column is the right-hand side, its directions the
+    /// directional derivatives (against central differences of `rhs_block`), and
+    /// `trim_error_tangent` the derivative of `trim_error`.
+    Tangent,
 }
 
 /// A contract check that failed: which, and what was seen.
@@ -62,7 +68,15 @@ pub struct SystemReport {
     pub integrand_defect: f64,
     /// Largest relative difference between width 1 and width `CHUNK_WIDTH`.
     pub width_defect: f64,
+    /// Largest ‖tangent − difference quotient‖∞ / max(‖difference quotient‖∞, 1e-12) of a
+    /// direction (F and h), and of the trim error's derivative; None without tangents.
+    pub tangent_defect: Option<f64>,
 }
+
+/// Tolerance of the tangent check: Richardson-extrapolated central differences (relative
+/// steps 2e-6 and 1e-6) are good to about 1e-9 on the shipped models; a wrong or missing
+/// derivative term shows at O(1).
+pub const TANGENT_TOLERANCE: f64 = 1e-6;
 
 /// Relative tolerance of the symmetry and block-width checks: far above the round-off of a
 /// trigonometric model evaluated at ψ and ψ + ΔT, far below any modelling error.
@@ -249,7 +263,140 @@ pub fn check_system<S: PeriodicSystem>(system: &S) -> Result<SystemReport, Contr
             }
         }
     }
+    if system.tangent_unsupported().is_none() {
+        report.tangent_defect = Some(check_tangent(system, &xs[n..2 * n], &cs[nc..2 * nc])?);
+    }
     Ok(report)
+}
+
+/// The tangent contract at the point (x, c): `CHUNK_WIDTH` pseudo-random directions scaled
+/// by max(|v|, 1), at four azimuths, against central differences of `rhs_block` at width 1,
+/// and the trim error's derivative against central differences of `trim_error`.
+fn check_tangent<S: PeriodicSystem>(
+    system: &S,
+    x: &[f64],
+    c: &[f64],
+) -> Result<f64, ContractViolation> {
+    let (n, nc, k) = (system.states(), system.controls(), system.trim_integrands());
+    let l = CHUNK_WIDTH;
+    let w = 1 + l;
+    let mut pat = Pattern(0xA409_3822_299F_31D0);
+    let mut xb = x.to_vec();
+    let mut cb = c.to_vec();
+    for _ in 0..l {
+        xb.extend(x.iter().map(|v| pat.next() * v.abs().max(1.0)));
+        cb.extend(c.iter().map(|v| pat.next() * v.abs().max(1.0)));
+    }
+    let mut ws = system.workspace(w);
+    let mut worst = 0.0f64;
+    let fail = |d: String| Err(violation(Contract::Tangent, d));
+    for &t in &[0.0, 0.37, 1.9, 4.4] {
+        let mut dx = vec![0.0; n * w];
+        let mut h = vec![0.0; k * w];
+        system.tangent_block(
+            t,
+            MatRef::from_column_major_slice(&xb, n, w),
+            MatRef::from_column_major_slice(&cb, nc, w),
+            MatMut::from_column_major_slice_mut(&mut dx, n, w),
+            MatMut::from_column_major_slice_mut(&mut h, k, w),
+            &mut ws,
+        );
+        let (f0, h0) = eval(system, t, x, c, 1);
+        let d0 = rel_diff(&f0, &dx[..n]).max(rel_diff(&h0, &h[..k]));
+        if d0 > CONTRACT_TOLERANCE {
+            return fail(format!(
+                "psi = {t}: the point column of tangent_block differs from rhs_block by {d0:.3e}"
+            ));
+        }
+        for j in 1..w {
+            // Central differences at steps 2δ and δ, Richardson-extrapolated: error
+            // O(δ⁴) (the ONERA states' third derivatives are large enough that a plain
+            // central difference at δ = 1e-6 is off by 1e-6 on the largest model).
+            let central = |step: f64| -> Vec<f64> {
+                let at = |sign: f64| {
+                    let xp: Vec<f64> = (0..n).map(|i| x[i] + sign * step * xb[j * n + i]).collect();
+                    let cp: Vec<f64> = (0..nc)
+                        .map(|i| c[i] + sign * step * cb[j * nc + i])
+                        .collect();
+                    eval(system, t, &xp, &cp, 1)
+                };
+                let ((fp, hp), (fm, hm)) = (at(1.0), at(-1.0));
+                fp.iter()
+                    .zip(&fm)
+                    .chain(hp.iter().zip(&hm))
+                    .map(|(a, b)| (a - b) / (2.0 * step))
+                    .collect()
+            };
+            let (coarse, fine) = (central(2e-6), central(1e-6));
+            let fd: Vec<f64> = coarse
+                .iter()
+                .zip(&fine)
+                .map(|(a, b)| (4.0 * b - a) / 3.0)
+                .collect();
+            let tan: Vec<f64> = dx[j * n..(j + 1) * n]
+                .iter()
+                .chain(&h[j * k..(j + 1) * k])
+                .copied()
+                .collect();
+            let scale = max_abs(&fd).max(1e-12);
+            let (row, err) = tan
+                .iter()
+                .zip(&fd)
+                .map(|(a, b)| (a - b).abs())
+                .enumerate()
+                .fold((0, 0.0), |m, (i, e)| if e > m.1 { (i, e) } else { m });
+            let d = err / scale;
+            worst = worst.max(d);
+            if d > TANGENT_TOLERANCE {
+                let name = if row < n {
+                    system.state_names().get(row).cloned().unwrap_or_default()
+                } else {
+                    format!("trim integrand {}", row - n + 1)
+                };
+                return fail(format!(
+                    "psi = {t}, direction {j}: the tangent differs from central differences                      by {d:.3e} (relative), most in row {row} ({name}): {} against {}",
+                    tan[row], fd[row]
+                ));
+            }
+        }
+    }
+    // The trim error's derivative, at the point's integrands.
+    let (_, means) = eval(system, 0.37, x, c, 1);
+    for j in 1..w {
+        let dm: Vec<f64> = means
+            .iter()
+            .map(|m| pat.next() * m.abs().max(1.0))
+            .collect();
+        let dc = &cb[j * nc..(j + 1) * nc];
+        let mut dd = vec![0.0; nc];
+        system.trim_error_tangent(&means, c, &dm, dc, &mut dd);
+        let step = 1e-6;
+        let at = |sign: f64| {
+            let m: Vec<f64> = means
+                .iter()
+                .zip(&dm)
+                .map(|(a, b)| a + sign * step * b)
+                .collect();
+            let cc: Vec<f64> = c.iter().zip(dc).map(|(a, b)| a + sign * step * b).collect();
+            let mut e = vec![0.0; nc];
+            system.trim_error(&m, &cc, &mut e);
+            e
+        };
+        let (ep, em) = (at(1.0), at(-1.0));
+        let fd: Vec<f64> = ep
+            .iter()
+            .zip(&em)
+            .map(|(a, b)| (a - b) / (2.0 * step))
+            .collect();
+        let d = rel_diff(&fd, &dd) * max_abs(&fd).max(1.0) / max_abs(&fd).max(1e-12);
+        worst = worst.max(d);
+        if d > TANGENT_TOLERANCE {
+            return fail(format!(
+                "direction {j}: trim_error_tangent differs from central differences by {d:.3e}"
+            ));
+        }
+    }
+    Ok(worst)
 }
 
 /// Columns near the system's initial guess: column j perturbed by 1e-3 (relative) in a
@@ -272,7 +419,9 @@ pub fn sample_batch<S: PeriodicSystem>(system: &S, count: usize) -> ColumnBatch 
 
 /// The farm conformance suite: `farm` must return for each batch bit-for-bit what
 /// [`SequentialFarm`] returns (batches of 1, `CHUNK_WIDTH` - 1, `CHUNK_WIDTH`,
-/// `CHUNK_WIDTH` + 1 and 3 `CHUNK_WIDTH` + 5 columns, one of them twice), the same
+/// `CHUNK_WIDTH` + 1 and 3 `CHUNK_WIDTH` + 5 columns, one of them twice, and tangent
+/// batches of 1, `CHUNK_WIDTH` + 3 and 3 `CHUNK_WIDTH` directions where the system has a
+/// tangent model), the same
 /// `FarmError::NonFinite` for batches with non-finite columns (in one chunk; in two chunks,
 /// where the lower one is reported; a one-column batch), and keep working afterwards.
 /// Returns the number of batches compared.
@@ -305,6 +454,20 @@ pub fn check_farm<S: PeriodicSystem>(
     batches.push(poison(2 * w, &[(w + 3, 1e300), (2 * w - 1, f64::NAN)]));
     batches.push(sample_batch(system, 2 * w + 3));
     let poisoned = 6..9;
+    // Tangent batches (the variational equations at a point), where the system has them:
+    // one direction, a padded last chunk, several chunks.
+    if system.tangent_unsupported().is_none() {
+        for count in [1, w + 3, 3 * w] {
+            let point = sample_batch(system, 2).column(1).to_vec();
+            let dirs = sample_batch(system, count + 1);
+            let data: Vec<f64> = dirs.data[rows..]
+                .iter()
+                .zip(point.iter().cycle())
+                .map(|(d, p)| d - p)
+                .collect();
+            batches.push(ColumnBatch::tangents(point, count, data));
+        }
+    }
     for (i, b) in batches.iter().enumerate() {
         let want = reference.integrate(plan, b);
         if poisoned.contains(&i) && want.is_ok() {

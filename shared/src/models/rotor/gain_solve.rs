@@ -148,6 +148,62 @@ impl Factored {
     }
 }
 
+/// Factorizations of L(X) by the bits of X, for the tangent batches: every chunk of one
+/// batch integrates the same point, so a worker meets the same sequence of skews chunk
+/// after chunk, and a factorization is computed once per stage per worker instead of once
+/// per stage per chunk. A cached factorization is the one recomputation would give, bit for
+/// bit, so the cache changes the speed only. First in, first out beyond `capacity`.
+struct FactorCache {
+    index: std::collections::HashMap<u64, usize>,
+    store: Vec<(u64, Factored)>,
+    next: usize,
+    capacity: usize,
+}
+
+/// Memory the factorization cache of one gain matrix may hold.
+const CACHE_BYTES: usize = 64 << 20;
+
+impl FactorCache {
+    fn new(n: usize) -> FactorCache {
+        FactorCache {
+            index: Default::default(),
+            store: Vec::new(),
+            next: 0,
+            capacity: (CACHE_BYTES / (8 * n * n).max(1)).max(4),
+        }
+    }
+
+    /// The factorization of L(x), computed (with `f`, `pw` and `stack` as scratch) when it
+    /// is not held.
+    fn get(
+        &mut self,
+        st: &GainStructure,
+        x: f64,
+        pw: &mut [f64],
+        f: &mut [f64],
+        stack: &mut MemBuffer,
+    ) -> &Factored {
+        let key = x.to_bits();
+        if let Some(&i) = self.index.get(&key) {
+            return &self.store[i].1;
+        }
+        let i = if self.store.len() < self.capacity {
+            self.store.push((key, Factored::new(st.len())));
+            self.store.len() - 1
+        } else {
+            let i = self.next;
+            self.next = (self.next + 1) % self.capacity;
+            self.index.remove(&self.store[i].0);
+            self.store[i].0 = key;
+            i
+        };
+        st.factors(x, pw, f);
+        self.store[i].1.factor(st, f, stack);
+        self.index.insert(key, i);
+        &self.store[i].1
+    }
+}
+
 /// Most fixed-point iterations before a column is factored on its own.
 const MAX_ITERATIONS: usize = 16;
 
@@ -170,6 +226,7 @@ pub struct GainSolver {
     x_ref: f64,
     /// Columns factored on their own so far.
     pub own_factorizations: u64,
+    cache: Option<FactorCache>,
 }
 
 impl GainSolver {
@@ -194,6 +251,7 @@ impl GainSolver {
             last_change: vec![0.0; width],
             x_ref: f64::NAN,
             own_factorizations: 0,
+            cache: None,
         }
     }
 
@@ -240,9 +298,10 @@ impl GainSolver {
         if n == 0 {
             return;
         }
-        self.factor(st, x);
+        let cache = self.cache.get_or_insert_with(|| FactorCache::new(n));
+        let lu = cache.get(st, x, &mut self.pw, &mut self.f_col, &mut self.stack);
         y.copy_from(a);
-        self.reference.solve(y.as_mut(), &mut self.stack);
+        lu.solve(y.as_mut(), &mut self.stack);
         // g = L′(X) y₀ by blocks: T = Γ[:, b] y₀_b, g_rows(a) += f′_ab T_rows(a).
         let nb = st.blocks.len();
         st.factor_slopes(x, &mut self.pw, &mut self.f_col);
@@ -263,8 +322,7 @@ impl GainSolver {
                 }
             }
         }
-        self.reference
-            .solve(self.d.as_mut().subcols_mut(0, 1), &mut self.stack);
+        lu.solve(self.d.as_mut().subcols_mut(0, 1), &mut self.stack);
         for (k, &xd) in x_dot.iter().enumerate() {
             for i in 0..n {
                 y[(i, k + 1)] -= xd * self.d[(i, 0)];
