@@ -308,6 +308,73 @@ pub struct RotorWorkspace {
 /// A number with the directional derivatives of one tangent chunk.
 type Lanes = Dual<CHUNK_WIDTH>;
 
+/// The tangent right-hand side's blade loop: every blade on [`Lanes`], writing the rates,
+/// the element forces (into `ws.fz`) and the loads of the point and its directions. Compiled
+/// for the SIMD extensions below and chosen at run time (a [`Lanes`] is one AVX-512
+/// register of derivatives); Rust never contracts a·b + c into a fused multiply-add, so
+/// every version gives the same bits.
+#[multiversion::multiversion(targets(
+    "x86_64+avx512f+avx2+fma",
+    "x86_64+avx2+fma",
+    "aarch64+neon"
+))]
+fn tangent_blades(
+    rotor: &Rotor,
+    x: MatRef<'_, f64>,
+    c: MatRef<'_, f64>,
+    lambda_f: Lanes,
+    mut dx: MatMut<'_, f64>,
+    mut h: MatMut<'_, f64>,
+    ws: &mut RotorWorkspace,
+) {
+    let lane = |m: MatRef<'_, f64>, i: usize| -> Lanes {
+        Lanes::new(m[(i, 0)], std::array::from_fn(|k| m[(i, k + 1)]))
+    };
+    let put = |m: &mut MatMut<'_, f64>, i: usize, v: Lanes| {
+        m[(i, 0)] = v.re;
+        for (k, d) in v.eps.into_iter().enumerate() {
+            m[(i, k + 1)] = d;
+        }
+    };
+    let (q, e) = (rotor.p.blades, rotor.p.elements);
+    let pitch = (lane(c, 0), lane(c, 1), lane(c, 2));
+    let mut loads = [Lanes::c(0.0); 5];
+    for b in 0..q {
+        let o = b * rotor.nb;
+        for (i, v) in ws.t_x.iter_mut().enumerate() {
+            *v = lane(x, o + i);
+        }
+        for (k, v) in ws.t_inflow.iter_mut().enumerate() {
+            *v = lane(ws.lam.as_ref(), b * e + k);
+        }
+        let (_, sp, cp) = ws.azimuth[b];
+        rotor.rigid_blade(
+            BladeIn {
+                azimuth: (sp, cp),
+                pitch,
+                lambda_f,
+                inflow: &ws.t_inflow,
+                x: &ws.t_x,
+            },
+            BladeOut {
+                dx: &mut ws.t_dx,
+                fz: &mut ws.t_fz,
+                loads: &mut loads,
+            },
+        );
+        for (i, v) in ws.t_dx.iter().enumerate() {
+            put(&mut dx, o + i, *v);
+        }
+        let mut fz = ws.fz.as_mut();
+        for (k, v) in ws.t_fz.iter().enumerate() {
+            put(&mut fz, b * e + k, *v);
+        }
+    }
+    for (i, v) in loads.into_iter().enumerate() {
+        put(&mut h, i, v);
+    }
+}
+
 /// Instantaneous rotor loads (C_T, C_H, C_Y, C_l, C_m).
 pub const LOAD_NAMES: [&str; 5] = [
     "thrust_coefficient",
@@ -1069,42 +1136,7 @@ impl PeriodicSystem for Rotor {
                 );
             }
         }
-        let pitch = (lane(c, 0), lane(c, 1), lane(c, 2));
-        let mut loads = [Lanes::c(0.0); 5];
-        for b in 0..q {
-            let o = b * self.nb;
-            for (i, v) in ws.t_x.iter_mut().enumerate() {
-                *v = lane(x, o + i);
-            }
-            for (k, v) in ws.t_inflow.iter_mut().enumerate() {
-                *v = lane(ws.lam.as_ref(), b * e + k);
-            }
-            let (_, sp, cp) = ws.azimuth[b];
-            self.rigid_blade(
-                BladeIn {
-                    azimuth: (sp, cp),
-                    pitch,
-                    lambda_f,
-                    inflow: &ws.t_inflow,
-                    x: &ws.t_x,
-                },
-                BladeOut {
-                    dx: &mut ws.t_dx,
-                    fz: &mut ws.t_fz,
-                    loads: &mut loads,
-                },
-            );
-            for (i, v) in ws.t_dx.iter().enumerate() {
-                put(&mut dx, o + i, *v);
-            }
-            let mut fz = ws.fz.as_mut();
-            for (k, v) in ws.t_fz.iter().enumerate() {
-                put(&mut fz, b * e + k, *v);
-            }
-        }
-        for (i, v) in loads.into_iter().enumerate() {
-            put(&mut h, i, v);
-        }
+        tangent_blades(self, x, c, lambda_f, dx.as_mut(), h.as_mut(), ws);
         if self.nw == 0 {
             return;
         }

@@ -8,6 +8,7 @@ use crate::dual::Real;
 impl Rotor {
     /// One rigid blade's right-hand side, in `f64` or (the tangent right-hand side) with
     /// directional derivatives: the same operations in the same order either way.
+    #[inline(always)]
     pub(super) fn rigid_blade<D: Real>(&self, b: BladeIn<'_, D>, o: BladeOut<'_, D>) {
         let p = &self.p;
         let mu = p.advance_ratio;
