@@ -10,8 +10,9 @@
 //! Richardson-style reduction by the observed ratio ρ = d_{L−2}/d_{L−3} underestimated a
 //! quarter of the mode errors against a DOP853 reference); a coarser level's error as its
 //! distance to the finest plus the finest's error. A quantity whose differences do not
-//! shrink (ρ ≥ 0.9), or whose differences sit within 10x of the finite-difference noise
-//! floor (1e-11 × the eigenvalue condition / |z̄|: heavily damped modes with |z̄| ~ 1e-6),
+//! shrink (ρ ≥ 0.9), or whose differences sit within 10x of the Jacobian's noise floor
+//! (1e-11 for finite differences, 1e-14 for exact derivatives, × the eigenvalue condition /
+//! |z̄|: heavily damped modes with |z̄| ~ 1e-6),
 //! is flagged and left out of the level errors and the target advice. A target is met by the coarsest level whose
 //! estimate is below it, or else by extrapolating the slowest observed ρ beyond the
 //! finest level (reported as such).
@@ -21,7 +22,7 @@ use floquet_shared::analysis::{analyze, AnalysisOptions};
 use floquet_shared::faer::c64;
 use floquet_shared::farm::Farm;
 use floquet_shared::integrate::IntegrationConfig;
-use floquet_shared::shooting::NoObserver;
+use floquet_shared::shooting::{Derivatives, NoObserver};
 use floquet_shared::shooting::ShootingSetup;
 use floquet_shared::system::PeriodicSystem;
 use serde::Serialize;
@@ -120,6 +121,7 @@ pub fn run<S: PeriodicSystem>(
     let mut runs = Vec::new();
     let mut finest_modes = Vec::new();
     let mut order = 1;
+    let mut exact = false;
     for k in 0..levels {
         let ic = level_config(&setup.integration, k);
         let label = level_label(&ic);
@@ -136,6 +138,7 @@ pub fn run<S: PeriodicSystem>(
         let an = analyze(sys, farm, &options, &mut NoObserver)
             .map_err(|e| Failure::from(e).context(&label))?;
         order = an.order;
+        exact = an.trim.derivatives == Derivatives::Exact;
         runs.push(LevelResult {
             label,
             steps_per_rev: ic.steps_per_rev,
@@ -186,12 +189,15 @@ pub fn run<S: PeriodicSystem>(
         );
     }
     let mut estimates: Vec<(f64, Option<f64>)> = series.iter().map(|s| finest_error(s)).collect();
-    // The finite-difference noise floor of a mode: the central-difference Jacobian carries
-    // round-off of about 1e-16/1e-5 = 1e-11, which the eigenvalue condition number
-    // amplifies; damping and frequency see it relative to |z̄|. Differences within 10x of
-    // it are not integration error and cannot shrink.
+    // The noise floor of a mode: the central-difference Jacobian carries round-off of about
+    // 1e-16/1e-5 = 1e-11, the exact one (variational equations) the integration's own
+    // round-off, about 1e-14 (fast and classical multipliers agree to 2e-15-4e-15 on
+    // hill-ring-q3 at rtol ≤ 1e-12); the eigenvalue condition number amplifies it, and
+    // damping and frequency see it relative to |z̄|. Differences within 10x of it are not
+    // integration error and cannot shrink.
+    let jacobian_noise = if exact { 1e-14 } else { 1e-11 };
     for (m, (z, _, _, _, cond)) in finest_modes.iter().enumerate() {
-        let floor = q / (2.0 * PI) * 1e-11 * cond.max(1.0) / z.norm().max(1e-300);
+        let floor = q / (2.0 * PI) * jacobian_noise * cond.max(1.0) / z.norm().max(1e-300);
         for e in &mut estimates[nc_all + 2 * m..nc_all + 2 * m + 2] {
             if e.0 <= 10.0 * floor {
                 e.1 = Some(f64::INFINITY);
