@@ -2,6 +2,7 @@
 //! elastic blade: from the section's tangential and perpendicular air velocities and its
 //! pitch to the normal and in-plane loads, with the ONERA rates when that model is on.
 
+use super::airfoil::Airfoil;
 use super::{Aerodynamics, Rotor};
 use crate::dual::Real;
 use std::f64::consts::PI;
@@ -48,13 +49,17 @@ impl Rotor {
                 let st = [s[0], s[1], s[2], s[3], s[4]];
                 let mut rates = [D::c(0.0); 5];
                 // sin 2α and cos 2α from θ and the inflow angle φ, whose (cos φ, sin φ) =
-                // (U_T, U_P)/U: no atan2 or sine in attached flow (cos 2α ≥ cos 2αss), the
-                // usual path above stall.
+                // (U_T, U_P)/U: no library call in attached flow (cos 2α ≥ cos 2αss), one
+                // atan2 above stall; the angle form only at U = 0.
                 let omega = u * self.inv_b_hat;
-                let r = match self.air.attached_lift(twice_theta, ut, up) {
-                    Some(cll) => {
+                let r = match Airfoil::twice_alpha(twice_theta, ut, up) {
+                    Some((s2a, c2a)) if self.air.is_attached(c2a) => {
                         let z = D::c(0.0);
+                        let cll = s2a * (0.5 * self.air.lift_slope);
                         self.air.onera_rates(cll, z, z, omega, &st, &mut rates)
+                    }
+                    Some(twice_alpha) => {
+                        self.air.onera_stalled(twice_alpha, omega, &st, &mut rates)
                     }
                     None => self.air.onera(alpha(), omega, &st, &mut rates),
                 };

@@ -135,6 +135,15 @@ impl Airfoil {
     /// (cos φ, sin φ) = (U_T, U_P)/U without atan2 or a sine: sin 2α = sin 2θ cos 2φ −
     /// cos 2θ sin 2φ, and |ᾱ| ≤ αss exactly when cos 2α ≥ cos 2αss (2ᾱ ∈ [−π, π)).
     pub fn attached_lift<D: Real>(&self, twice_theta: (D, D), ut: D, up: D) -> Option<D> {
+        let (s2a, c2a) = Self::twice_alpha(twice_theta, ut, up)?;
+        self.is_attached(c2a)
+            .then_some(s2a * (0.5 * self.lift_slope))
+    }
+
+    /// (sin 2α, cos 2α) of α = θ − atan2(U_P, U_T) from (sin 2θ, cos 2θ) and the inflow
+    /// angle's (cos φ, sin φ) = (U_T, U_P)/U, without a library call; None when U = 0.
+    #[inline(always)]
+    pub fn twice_alpha<D: Real>(twice_theta: (D, D), ut: D, up: D) -> Option<(D, D)> {
         let (s2t, c2t) = twice_theta;
         let u2 = ut * ut + up * up;
         if u2.re() <= 0.0 {
@@ -142,8 +151,33 @@ impl Airfoil {
         }
         let inv = u2.rdiv(1.0);
         let (c2f, s2f) = ((ut * ut - up * up) * inv, ut * 2.0 * up * inv);
-        let (s2a, c2a) = (s2t * c2f - c2t * s2f, c2t * c2f + s2t * s2f);
-        (c2a.re() >= self.cos_twice_stall).then_some(s2a * (0.5 * self.lift_slope))
+        Some((s2t * c2f - c2t * s2f, c2t * c2f + s2t * s2f))
+    }
+
+    /// |ᾱ| ≤ αss exactly when cos 2α ≥ cos 2αss (2ᾱ ∈ [−π, π)).
+    #[inline(always)]
+    pub fn is_attached<D: Real>(&self, c2a: D) -> bool {
+        c2a.re() >= self.cos_twice_stall
+    }
+
+    /// [`Airfoil::onera`] above static stall from (sin 2α, cos 2α) instead of α: sin 2ᾱ =
+    /// sin 2α (the fold shifts α by whole π), sin² |ᾱ| = (1 − cos 2α)/2, and
+    /// |ᾱ| = ½ atan2(|sin 2α|, cos 2α) ∈ [0, π/2] with the sign of sin 2α: one library call
+    /// (the atan2) where the angle form needs an atan2, a fold and a sine.
+    pub fn onera_stalled<D: Real>(
+        &self,
+        twice_alpha: (D, D),
+        omega: D,
+        s: &[D],
+        ds: &mut [D],
+    ) -> (D, D) {
+        let (s2a, c2a) = twice_alpha;
+        let cll = s2a * (0.5 * self.lift_slope);
+        let a = s2a.abs().atan2(c2a) * 0.5;
+        let ab = if s2a.re() < 0.0 { -a } else { a };
+        let dcl = cll - self.stall_lift(ab, s2a.abs());
+        let dcd = (c2a.rsub(1.0) * 0.5 - self.sin_stall_sq) * self.k_d;
+        self.onera_rates(cll, dcl, dcd, omega, s, ds)
     }
 
     /// The ONERA rates from c_l,lin, Δc_l and Δc_d (see [`Airfoil::onera`]).
@@ -206,6 +240,46 @@ mod tests {
         }
         assert!(seen.0 > 500 && seen.1 > 500, "{seen:?}");
         assert_eq!(air.attached_lift((0.0, 1.0), 0.0, 0.0), None);
+    }
+
+    /// The stall path from (sin 2α, cos 2α) against the angle form: the same rates to
+    /// round-off of the angle, over both signs, reversed flow and deep stall, and the
+    /// attached test is the angle form's |ᾱ| ≤ αss.
+    #[test]
+    fn the_stall_path_from_twice_alpha_is_the_angle_form() {
+        let air = Airfoil::new(6.28, 0.0079);
+        let s = [0.1, -0.2, 0.05, 0.01, -0.03];
+        let mut stalled = 0;
+        for i in 0..20000 {
+            let f = i as f64;
+            let theta = 0.9 * (0.37 * f).sin();
+            let ut = 1.2 * (0.11 * f).cos();
+            let up = 0.9 * (0.071 * f + 0.3).sin();
+            let alpha = theta - up.atan2(ut);
+            let (s2a, c2a) = Airfoil::twice_alpha((2.0 * theta).sin_cos(), ut, up).unwrap();
+            let attached = Airfoil::fold(alpha).abs() <= air.stall_angle;
+            if air.is_attached(c2a) != attached {
+                // Only at the boundary itself, to round-off.
+                assert!((Airfoil::fold(alpha).abs() - air.stall_angle).abs() < 1e-12);
+                continue;
+            }
+            if attached {
+                continue;
+            }
+            stalled += 1;
+            let (mut d1, mut d2) = ([0.0; 5], [0.0; 5]);
+            let (cl1, cd1) = air.onera(alpha, 1.3, &s, &mut d1);
+            let (cl2, cd2) = air.onera_stalled((s2a, c2a), 1.3, &s, &mut d2);
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-13 * a.abs().max(1.0);
+            assert!(
+                close(cl1, cl2) && close(cd1, cd2),
+                "{i}: {cl1} {cl2} {cd1} {cd2}"
+            );
+            for k in 0..5 {
+                assert!(close(d1[k], d2[k]), "{i} rate {k}: {} {}", d1[k], d2[k]);
+            }
+        }
+        assert!(stalled > 3000, "{stalled}");
     }
 
     /// The ONERA stall path's shared sine gives the static polar's values bit for bit
