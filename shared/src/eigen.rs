@@ -310,7 +310,10 @@ fn subspace(
     // Until the basis spans an invariant subspace to the residual bound: ‖A Q − Q H‖ with
     // H = Qᴴ A Q. A cluster whose members spread over a fraction of the distance to the
     // next eigenvalue converges by that fraction per step, so a few steps may not do.
-    let bound = residual_bound(a) * (start.ncols() as f64).sqrt();
+    // A quarter of the per-vector bound for the whole basis: every vector drawn from it
+    // (Ritz or biorthogonal) then meets the bound itself (a basis stopped at √k × the
+    // bound left members of a 45-fold cluster just above it).
+    let bound = residual_bound(a) / 4.0;
     // A Q (or Aᵀ Q) for complex Q as two real products (real and imaginary parts).
     let op = |q: &Mat<c64>| {
         let k = q.ncols();
@@ -401,11 +404,46 @@ fn repair(
     };
     // Left vectors biorthogonal to the right ones: Y = P (Xᵀ P)⁻¹, so Yᵀ X = I.
     let xtp = x.transpose() * &p;
-    let y = if k == 1 {
+    let mut y = if k == 1 {
         p.clone()
     } else {
         &p * xtp.partial_piv_lu().inverse()
     };
+    // In a large ill-conditioned cluster (k = 45 near-zero ONERA multipliers of the
+    // classical M = 94 FTM, spread 3e-7) (XᵀP)⁻¹ amplifies the subspaces' residuals past
+    // the bound. Then a member takes the left Ritz vector of its own Ritz value instead:
+    // Y_l = P W with Hₗ = Pᴴ Aᵀ P = W Θₗ W⁻¹, paired by the nearest θₗ, whose residual is
+    // the left subspace's.
+    if k > 1 {
+        let over = (0..k).any(|j| abs_residual(a, true, theta[j], &column(&y, j)) > bound);
+        if over {
+            let a_c = Mat::<c64>::from_fn(n, n, |i, j| c64::new(a[(j, i)], 0.0));
+            let hl = p.adjoint() * (&a_c * &p);
+            if let Ok(ritz) = hl.eigen() {
+                let yl = &p * ritz.U();
+                let theta_l: Vec<c64> = (0..k).map(|i| ritz.S()[i]).collect();
+                let mut free: Vec<usize> = (0..k).collect();
+                for (j, t) in theta.iter().enumerate() {
+                    let pos = (0..free.len())
+                        .min_by(|&u, &v| {
+                            (theta_l[free[u]] - t)
+                                .norm()
+                                .total_cmp(&(theta_l[free[v]] - t).norm())
+                        })
+                        .expect("as many left Ritz values as members");
+                    let l = free.remove(pos);
+                    let cand = column(&yl, l);
+                    if abs_residual(a, true, theta[j], &cand)
+                        < abs_residual(a, true, theta[j], &column(&y, j))
+                    {
+                        for i in 0..n {
+                            y[(i, j)] = cand[i];
+                        }
+                    }
+                }
+            }
+        }
+    }
     // Assign Ritz values to the group's members by nearness to the original values.
     let mut free: Vec<usize> = (0..k).collect();
     for &member in g {
