@@ -72,6 +72,10 @@ enum Command {
     /// Benchmark the farm's transport: round trips of one batch (M + 1 columns of M)
     /// against an in-process copy of the same bytes.
     BenchIpc(commands::bench_ipc::BenchIpcArgs),
+    /// The farm conformance suite on a real farm (`--workers N`, or `--farm mpi` under
+    /// mpirun): bit-identical results to the sequential farm for every batch shape.
+    #[command(hide = true)]
+    CheckFarm(commands::check_farm::CheckFarmArgs),
     /// Run a worker process of a farm (what `analyze` spawns; start by hand to attach
     /// a coordinator with `--farm NAME`).
     Worker(floquet_worker::WorkerArgs),
@@ -85,6 +89,26 @@ fn main() -> ExitCode {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = Cli::parse();
+    // Under `mpirun … --farm mpi` every rank runs this command line: ranks ≥ 1 serve as
+    // the farm's workers (and exit when rank 0 is done); rank 0 goes on as the coordinator.
+    let mpi_farm = match &cli.command {
+        Command::Analyze(a) => a.farm.clone(),
+        Command::Compare(a) => a.farm.clone(),
+        Command::Sweep(a) => a.farm.clone(),
+        Command::CheckFarm(a) => a.farm.clone(),
+        _ => None,
+    };
+    match floquet_farm::serve_if_mpi_worker(mpi_farm.as_deref()) {
+        Ok(true) => {
+            floquet_farm::finalize();
+            return ExitCode::SUCCESS;
+        }
+        Ok(false) => {}
+        Err(m) => {
+            eprintln!("error: {m}");
+            return ExitCode::from(exit::INPUT);
+        }
+    }
     let result = match cli.command {
         Command::Analyze(a) => commands::analyze::run_analyze(a),
         Command::Cases => commands::info::list_cases(),
@@ -96,9 +120,12 @@ fn main() -> ExitCode {
         Command::Sweep(a) => commands::sweep::run_sweep(a),
         Command::Accuracy(a) => commands::accuracy::run_accuracy(a),
         Command::BenchIpc(b) => commands::bench_ipc::run_bench_ipc(b),
+        Command::CheckFarm(a) => commands::check_farm::run_check_farm(a),
     };
     // Buffered output reaches the stream here; a full or closed stdout fails like any write.
     let result = result.and_then(|()| std::io::stdout().flush().map_err(exit::stdout_failed));
+    // On rank 0 of an MPI job this releases the workers, on every path.
+    floquet_farm::finalize();
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {

@@ -3,7 +3,7 @@
 //! the same trim + stability as `analyze`; nothing is a timed test.
 
 use crate::exit::Failure;
-use floquet_farm::{FarmOptions, ShmFarm};
+use floquet_farm::FarmOptions;
 use floquet_shared::analysis::{analyze, AnalysisOptions};
 use floquet_shared::case::Case;
 use floquet_shared::farm::{Farm, FarmStats, SequentialFarm};
@@ -57,7 +57,7 @@ fn timed_generic<S: PeriodicSystem>(
 ) -> Result<Timed, Failure> {
     let mut farm: Box<dyn Farm + '_> = match farm_opts {
         None => Box::new(SequentialFarm::new(sys)),
-        Some(o) => Box::new(ShmFarm::for_system(o, text, sys, &setup.integration)?),
+        Some(o) => floquet_farm::for_system(o, text, sys, &setup.integration)?,
     };
     let t0 = Instant::now();
     let options = AnalysisOptions {

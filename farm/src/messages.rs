@@ -150,6 +150,84 @@ pub struct ResultHeader {
     pub t: f64,
 }
 
+/// Words of a [`TaskHeader`] on a word-oriented carrier (the MPI farm).
+pub const TASK_WORDS: usize = 10;
+/// Words of a [`ResultHeader`] on a word-oriented carrier.
+pub const RESULT_WORDS: usize = 12;
+
+/// A task header as words, in field order.
+pub fn task_words(h: &TaskHeader) -> [u64; TASK_WORDS] {
+    [
+        h.session,
+        h.batch,
+        h.kind as u64,
+        h.chunk as u64,
+        h.first_column as u64,
+        h.count as u64,
+        h.rows as u64,
+        h.grid_len as u64,
+        h.method as u64,
+        h.width as u64,
+    ]
+}
+
+/// The task header of `w`, or None when it has the wrong length or a field overflows.
+pub fn task_from_words(w: &[u64]) -> Option<TaskHeader> {
+    let w: &[u64; TASK_WORDS] = w.try_into().ok()?;
+    let n = |i: usize| u32::try_from(w[i]).ok();
+    Some(TaskHeader {
+        session: w[0],
+        batch: w[1],
+        kind: n(2)?,
+        chunk: n(3)?,
+        first_column: n(4)?,
+        count: n(5)?,
+        rows: n(6)?,
+        grid_len: n(7)?,
+        method: n(8)?,
+        width: n(9)?,
+    })
+}
+
+/// A result header as words, in field order (`t` as its bits).
+pub fn result_words(h: &ResultHeader) -> [u64; RESULT_WORDS] {
+    [
+        h.session,
+        h.worker,
+        h.batch,
+        h.busy_ns,
+        h.kind as u64,
+        h.chunk as u64,
+        h.count as u64,
+        h.rows as u64,
+        h.column as u64,
+        h.row as u64,
+        h.step as u64,
+        h.t.to_bits(),
+    ]
+}
+
+/// The result header of `w`, or None when it has the wrong length or a field overflows.
+pub fn result_from_words(w: &[u64]) -> Option<ResultHeader> {
+    let w: &[u64; RESULT_WORDS] = w.try_into().ok()?;
+    let n = |i: usize| u32::try_from(w[i]).ok();
+    Some(ResultHeader {
+        session: w[0],
+        worker: w[1],
+        batch: w[2],
+        busy_ns: w[3],
+        kind: n(4)?,
+        chunk: n(5)?,
+        count: n(6)?,
+        rows: n(7)?,
+        column: n(8)?,
+        row: n(9)?,
+        step: n(10)?,
+        _pad: 0,
+        t: f64::from_bits(w[11]),
+    })
+}
+
 pub type Ipc = ipc::Service;
 pub type CasePublisher = Publisher<Ipc, [u8], CaseHeader>;
 pub type CaseSubscriber = Subscriber<Ipc, [u8], CaseHeader>;
@@ -426,6 +504,34 @@ mod tests {
             assert_eq!(ResultKind::try_from(k as u32), Ok(k));
         }
         assert_eq!(TaskKind::try_from(4), Err(UnknownKind(4)));
+        // The word carrier (MPI) round-trips both headers.
+        let t = TaskHeader {
+            session: 7,
+            batch: 9,
+            kind: TaskKind::Tangent as u32,
+            chunk: 3,
+            first_column: 24,
+            count: 8,
+            rows: 434,
+            grid_len: 91,
+            method: 1,
+            width: 8,
+        };
+        let back = task_from_words(&task_words(&t)).unwrap();
+        assert_eq!(task_words(&back), task_words(&t));
+        assert!(task_from_words(&task_words(&t)[..9]).is_none());
+        let r = ResultHeader {
+            batch: 4,
+            kind: ResultKind::NonFinite as u32,
+            column: 17,
+            t: 1.25,
+            ..Default::default()
+        };
+        let back = result_from_words(&result_words(&r)).unwrap();
+        assert_eq!(result_words(&back), result_words(&r));
+        let mut bad = task_words(&t);
+        bad[3] = u64::MAX;
+        assert!(task_from_words(&bad).is_none());
         assert_eq!(ResultKind::try_from(u32::MAX), Err(UnknownKind(u32::MAX)));
     }
 }

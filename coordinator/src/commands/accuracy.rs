@@ -83,7 +83,7 @@ pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
             Box::new(SequentialFarm::new(sys))
         } else {
             let opts = farm_opts(workers);
-            Box::new(floquet_farm::ShmFarm::for_system(&opts, &text, sys, &finest)?)
+            floquet_farm::for_system(&opts, &text, sys, &finest)?
         };
         accuracy::run(sys, farm.as_mut(), &setup, a.levels, a.target, &mut |l| {
             pb.set_message(l.to_string());

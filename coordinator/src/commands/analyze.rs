@@ -127,6 +127,10 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
              give one of the two",
         ));
     }
+    if a.farm.as_deref() == Some(floquet_farm::MPI_FARM_NAME) {
+        // Under MPI: at least one worker rank (the error is the command line's, exit 2).
+        farm_workers(a.farm.as_deref(), a.workers)?;
+    }
     check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
     let workers = a.workers.unwrap_or_else(report::cores);
@@ -197,12 +201,7 @@ impl Run<'_> {
     fn go<S: PeriodicSystem>(&self, sys: &S) -> Result<(), Failure> {
         let mut farm: Box<dyn Farm + '_> = match &self.farm {
             None => Box::new(SequentialFarm::new(sys)),
-            Some(opts) => Box::new(floquet_farm::ShmFarm::for_system(
-                opts,
-                self.text,
-                sys,
-                &self.setup.integration,
-            )?),
+            Some(opts) => floquet_farm::for_system(opts, self.text, sys, &self.setup.integration)?,
         };
         out!("{}", report::header(self.case, self.setup, farm.workers()));
         let _ = std::io::stdout().flush();

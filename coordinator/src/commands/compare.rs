@@ -13,6 +13,10 @@ pub struct CompareArgs {
     /// Workers of the parallel analyses (default: the available cores).
     #[arg(long)]
     pub workers: Option<usize>,
+    /// `mpi`: the parallel analyses on the MPI farm (run under mpirun; the workers are the
+    /// job's ranks but rank 0).
+    #[arg(long, value_name = "mpi")]
+    pub farm: Option<String>,
     #[arg(long)]
     pub steps_per_rev: Option<usize>,
     #[arg(long, value_name = "FILE")]
@@ -32,7 +36,7 @@ pub fn run_compare(a: CompareArgs) -> Result<(), Failure> {
              ones already run in-process)",
         ));
     }
-    let workers = a.workers.unwrap_or_else(report::cores);
+    let workers = farm_workers(a.farm.as_deref(), a.workers)?;
     let facts = case_facts(&case);
     let pb = scaling::progress(4, a.quiet);
     let mut rows = Vec::new();
@@ -44,7 +48,7 @@ pub fn run_compare(a: CompareArgs) -> Result<(), Failure> {
     ] {
         pb.set_message(name);
         let setup = bench_setup(&case, theory);
-        let farm = (w > 0).then(|| farm_opts(w));
+        let farm = (w > 0).then(|| farm_opts_on(w, a.farm.as_deref()));
         let t = scaling::timed_run(&case, &text, &setup, farm.as_ref())?;
         pb.inc(1);
         rows.push((name, theory, w, t));

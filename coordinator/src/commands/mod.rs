@@ -5,6 +5,7 @@
 pub mod accuracy;
 pub mod analyze;
 pub mod bench_ipc;
+pub mod check_farm;
 pub mod compare;
 pub mod info;
 pub mod orders;
@@ -162,6 +163,39 @@ pub fn bench_setup(case: &Case, theory: Theory) -> ShootingSetup {
         integration: case.integration,
         newton,
     }
+}
+
+/// `--farm` of the commands that farm out whole analyses (compare, sweep): only the MPI
+/// farm (hand-started shared-memory workers attach to `analyze`). Returns the worker count
+/// the farm will have: the job's ranks but rank 0 under MPI, else `workers` or the cores.
+pub fn farm_workers(farm: Option<&str>, workers: Option<usize>) -> Result<usize, Failure> {
+    match farm {
+        None => Ok(workers.unwrap_or_else(report::cores)),
+        Some(f) if f == floquet_farm::MPI_FARM_NAME => {
+            if workers.is_some() {
+                return Err(Failure::input(
+                    "--workers with --farm mpi: the MPI farm's workers are the job's ranks                      but rank 0 (mpirun -n P gives P - 1); give one of the two",
+                ));
+            }
+            let w = floquet_farm::mpi_workers().map_err(Failure::input)?;
+            if w == 0 {
+                return Err(Failure::input(
+                    "--farm mpi needs at least 2 MPI ranks, one coordinator and a worker                      (mpirun -n P with P >= 2)",
+                ));
+            }
+            Ok(w)
+        }
+        Some(f) => Err(Failure::input(format!(
+            "--farm {f}: this command takes only `--farm mpi` (hand-started shared-memory              workers attach to `floquet analyze --farm NAME`)"
+        ))),
+    }
+}
+
+/// The farm options of `workers` workers, on the named farm (`mpi`) when given.
+pub fn farm_opts_on(workers: usize, farm: Option<&str>) -> floquet_farm::FarmOptions {
+    let mut o = farm_opts(workers);
+    o.attach = farm.map(String::from);
+    o
 }
 
 pub fn farm_opts(workers: usize) -> floquet_farm::FarmOptions {

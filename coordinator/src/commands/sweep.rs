@@ -20,6 +20,10 @@ pub struct SweepArgs {
     /// Worker processes (default: the available cores); 0 = in-process.
     #[arg(long)]
     pub workers: Option<usize>,
+    /// `mpi`: every point on the MPI farm (run under mpirun; the workers are the job's
+    /// ranks but rank 0).
+    #[arg(long, value_name = "mpi")]
+    pub farm: Option<String>,
     #[arg(long, value_enum, default_value = "fast")]
     pub theory: TheoryArg,
     /// Fixed-step density per 2π (overrides the case).
@@ -241,7 +245,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         points.push((v.as_f64(), case, t));
     }
     iceoryx_log(false);
-    let workers = a.workers.unwrap_or_else(report::cores);
+    let workers = farm_workers(a.farm.as_deref(), a.workers)?;
     let pb = scaling::progress(points.len() as u64, a.quiet);
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut tracker = Tracker::new();
@@ -260,7 +264,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             .cloned()
             .collect();
         let start = extrapolate(&same[same.len().saturating_sub(2)..], *value);
-        let farm = (workers > 0).then(|| farm_opts(workers));
+        let farm = (workers > 0).then(|| farm_opts_on(workers, a.farm.as_deref()));
         let r = with_system!(case, sys => run_point(sys, t, &setup, farm.as_ref(), start, *value))?;
         pb.inc(1);
         let tracked = if r.converged && r.error.is_none() {
@@ -304,12 +308,7 @@ fn run_point<S: PeriodicSystem>(
 ) -> Result<PointResult, Failure> {
     let mut f: Box<dyn Farm + '_> = match farm {
         None => Box::new(SequentialFarm::new(sys)),
-        Some(o) => Box::new(floquet_farm::ShmFarm::for_system(
-            o,
-            text,
-            sys,
-            &setup.integration,
-        )?),
+        Some(o) => floquet_farm::for_system(o, text, sys, &setup.integration)?,
     };
     let n = sys.states();
     let options = AnalysisOptions {

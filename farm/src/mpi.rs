@@ -1,0 +1,561 @@
+//! The MPI farm (cargo feature `mpi`): the same `Farm` behind the system's MPI (Open MPI or
+//! MPICH, through rsmpi), for runs across machines. Under `mpirun -n P` every rank runs the
+//! same command line; rank 0 is the coordinator and ranks 1 … P − 1 are the workers
+//! ([`serve_if_worker`] turns a worker rank into one before the command does anything
+//! else).
+//!
+//! Protocol (point-to-point on `MPI_COMM_WORLD`; the header layouts are the shared-memory
+//! farm's [`TaskHeader`] and [`ResultHeader`], carried as words by
+//! [`crate::messages::task_words`] and friends):
+//! - a farm's start: rank 0 broadcasts the case's byte length and FNV-1a hash, then its
+//!   TOML text; each worker checks the hash, builds the system and waits for tasks. A job
+//!   may run several farms (a sweep's points, compare's analyses); at its end rank 0
+//!   broadcasts an end marker instead ([`finalize`]).
+//! - a chunk: header (tag [`TAG_TASK`], u64 words), then the grid times ([`TAG_GRID`]),
+//!   for a tangent chunk the point ([`TAG_POINT`]), and the chunk's columns
+//!   ([`TAG_COLUMNS`]), all sent without blocking straight from the batch (no copy).
+//!   Chunks are handed out on demand, at most [`DEPTH`] per worker, the same fixed-width
+//!   chunks by column index as every farm, so the results are bit-identical to the
+//!   in-process run.
+//! - a result: header ([`TAG_RESULT`]), then for an integrated chunk its values
+//!   ([`TAG_RESULT_DATA`]), received straight into the batch's result.
+//! - shutdown: a header of kind `Shutdown` to every worker when the farm is dropped.
+//!
+//! Faults: a rank that dies makes MPI end the whole job (the standard's default error
+//! handler; `mpirun` reports which rank). A rank that holds a chunk longer than the chunk
+//! timeout is hung: the coordinator prints which rank, which chunk and for how long, and
+//! calls `MPI_Abort`, since MPI cannot release a hung rank's pending messages. Nobody
+//! spins: both sides poll with a backoff of 50 µs to 1 ms between probes.
+
+use crate::messages::{
+    fnv1a, result_from_words, result_words, task_from_words, task_words, ResultHeader, ResultKind,
+    TaskHeader, TaskKind, DEPTH, RESULT_WORDS, TASK_WORDS,
+};
+use floquet_shared::columns::{
+    chunk_width, integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, ColumnBatch,
+    ColumnError, ColumnResults, IntegrationPlan,
+};
+use floquet_shared::farm::{Farm, FarmError, FarmStats};
+use floquet_shared::integrate::{Grid, Method};
+use floquet_shared::system::PeriodicSystem;
+use mpi::point_to_point::{Destination, Source};
+use mpi::topology::{Communicator, Rank, SimpleCommunicator};
+use mpi::traits::Root;
+use std::collections::VecDeque;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// The `--farm` name that selects this farm.
+pub const FARM_NAME: &str = crate::MPI_FARM_NAME;
+
+pub const TAG_TASK: i32 = 1;
+pub const TAG_GRID: i32 = 2;
+pub const TAG_POINT: i32 = 3;
+pub const TAG_COLUMNS: i32 = 4;
+pub const TAG_RESULT: i32 = 5;
+pub const TAG_RESULT_DATA: i32 = 6;
+
+/// The exit code `MPI_Abort` ends a hung job with (the coordinator's farm-failure code).
+pub const ABORT_CODE: i32 = 1;
+
+/// MPI is initialized once per process and finalized by [`finalize`].
+static UNIVERSE: Mutex<Option<mpi::environment::Universe>> = Mutex::new(None);
+
+fn world() -> Result<SimpleCommunicator, String> {
+    let mut u = UNIVERSE
+        .lock()
+        .map_err(|_| "MPI state poisoned".to_string())?;
+    if u.is_none() {
+        let universe = mpi::initialize().ok_or_else(|| {
+            "MPI was initialized twice (or finalized) in this process".to_string()
+        })?;
+        *u = Some(universe);
+    }
+    Ok(u.as_ref().expect("set above").world())
+}
+
+/// Ends MPI in this process, if it was started: on rank 0 it first tells the worker ranks
+/// that the job is over (they are waiting for the next case), then `MPI_Finalize`. Call
+/// once at exit, on every path (an error exit too, or the workers would wait).
+pub fn finalize() {
+    let Ok(mut u) = UNIVERSE.lock() else {
+        return;
+    };
+    if let Some(universe) = u.as_ref() {
+        let w = universe.world();
+        if w.rank() == 0 && w.size() > 1 {
+            let mut end = [0u64; 3];
+            w.process_at_rank(0).broadcast_into(&mut end[..]);
+        }
+    }
+    u.take();
+}
+
+/// This process's rank and the number of ranks (starting MPI if needed).
+pub fn rank_and_size() -> Result<(Rank, Rank), String> {
+    let w = world()?;
+    Ok((w.rank(), w.size()))
+}
+
+/// Polling backoff: 50 µs doubling to 1 ms while nothing arrives.
+struct Backoff(Duration);
+
+impl Backoff {
+    fn new() -> Backoff {
+        Backoff(Duration::from_micros(50))
+    }
+    fn idle(&mut self) {
+        std::thread::sleep(self.0);
+        self.0 = (self.0 * 2).min(Duration::from_millis(1));
+    }
+    fn reset(&mut self) {
+        self.0 = Duration::from_micros(50);
+    }
+}
+
+/// On a worker rank (rank ≥ 1): serves the job's farms one after another (each starts
+/// with the case's broadcast and ends with a shutdown task) until rank 0 says the job is
+/// over ([`finalize`] on rank 0), and returns `Ok(true)`; the caller then exits. On rank 0
+/// returns `Ok(false)` at once. A worker that cannot go on (the case does not parse, its
+/// hash does not match) aborts the job with a message.
+pub fn serve_if_worker() -> Result<bool, String> {
+    let w = world()?;
+    if w.rank() == 0 {
+        return Ok(false);
+    }
+    let root = w.process_at_rank(0);
+    let fail = |m: String| -> ! {
+        eprintln!("error: MPI rank {}: {m}", w.rank());
+        w.abort(ABORT_CODE)
+    };
+    loop {
+        // [byte length, FNV-1a hash, 1] before a case; [0, 0, 0] when the job is over.
+        let mut meta = [0u64; 3];
+        root.broadcast_into(&mut meta[..]);
+        if meta[2] == 0 {
+            return Ok(true);
+        }
+        let mut bytes = vec![0u8; meta[0] as usize];
+        root.broadcast_into(&mut bytes[..]);
+        if fnv1a(&bytes) != meta[1] {
+            fail("the case text arrived with another hash than it was sent with".into());
+        }
+        let text =
+            String::from_utf8(bytes).unwrap_or_else(|_| fail("the case text is not UTF-8".into()));
+        let case = floquet_shared::case::parse_case(&text, "<case broadcast by rank 0>")
+            .unwrap_or_else(|e| fail(format!("the case does not parse here: {e}")));
+        floquet_shared::with_system!(case, sys => serve(&w, sys));
+    }
+}
+
+/// The worker loop: one chunk at a time, results straight back.
+fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
+    let root = w.process_at_rank(0);
+    let rows = sys.states() + sys.controls();
+    let dim = sys.states() + sys.trim_integrands();
+    let mut cw = ChunkWorkspace::new(sys);
+    let mut grid_cache: Option<(Vec<f64>, Grid)> = None;
+    let mut backoff = Backoff::new();
+    let fail = |m: String| -> ! {
+        eprintln!("error: MPI rank {}: {m}", w.rank());
+        w.abort(ABORT_CODE)
+    };
+    loop {
+        // Poll for the next task instead of a blocking receive: MPI implementations spin
+        // inside blocking calls, which would take a core from the coordinator's serial work.
+        if root.immediate_probe_with_tag(TAG_TASK).is_none() {
+            backoff.idle();
+            continue;
+        }
+        backoff.reset();
+        let (words, _) = root.receive_vec_with_tag::<u64>(TAG_TASK);
+        let Some(h) = task_from_words(&words) else {
+            fail(format!("a task header of {} words", words.len()));
+        };
+        let kind = match TaskKind::try_from(h.kind) {
+            Ok(k) => k,
+            Err(e) => fail(format!("the unknown task kind {} (another build?)", e.0)),
+        };
+        if kind == TaskKind::Shutdown {
+            return;
+        }
+        let (times, _) = root.receive_vec_with_tag::<f64>(TAG_GRID);
+        let point = if kind == TaskKind::Tangent {
+            root.receive_vec_with_tag::<f64>(TAG_POINT).0
+        } else {
+            Vec::new()
+        };
+        let (cols, _) = root.receive_vec_with_tag::<f64>(TAG_COLUMNS);
+        let cnt = h.count as usize;
+        let layout_ok = h.rows as usize == rows
+            && (1..=floquet_shared::columns::CHUNK_WIDTH).contains(&cnt)
+            && cols.len() == cnt * rows
+            && (kind != TaskKind::Tangent
+                || (point.len() == rows && sys.tangent_unsupported().is_none()))
+            && Method::from_wire_code(h.method).is_some();
+        if !layout_ok {
+            fail(format!(
+                "batch {} chunk {} does not match the case ({} rows for {rows})",
+                h.batch, h.chunk, h.rows
+            ));
+        }
+        let grid = match &grid_cache {
+            Some((t, g)) if *t == times => g.clone(),
+            _ => {
+                let g = Grid::from_times(times.clone())
+                    .unwrap_or_else(|| fail(format!("batch {} has an invalid grid", h.batch)));
+                grid_cache = Some((times, g.clone()));
+                g
+            }
+        };
+        let plan = IntegrationPlan {
+            method: Method::from_wire_code(h.method).expect("checked with the layout"),
+            grid,
+        };
+        let mut out = vec![0.0; cnt * dim];
+        let t0 = Instant::now();
+        let first = h.first_column as usize;
+        let r = if kind == TaskKind::Tangent {
+            integrate_tangent_chunk(sys, &plan, &point, &cols, first, &mut cw, &mut out)
+        } else {
+            integrate_chunk(
+                sys,
+                &plan,
+                &cols,
+                first,
+                h.width as usize,
+                &mut cw,
+                &mut out,
+            )
+        };
+        let mut rh = ResultHeader {
+            session: h.session,
+            worker: w.rank() as u64,
+            batch: h.batch,
+            busy_ns: t0.elapsed().as_nanos() as u64,
+            kind: ResultKind::Ok as u32,
+            chunk: h.chunk,
+            count: cnt as u32,
+            rows: dim as u32,
+            ..Default::default()
+        };
+        if let Err(ce) = &r {
+            rh.kind = ResultKind::NonFinite as u32;
+            rh.column = ce.column as u32;
+            rh.row = ce.row as u32;
+            rh.step = ce.step as u32;
+            rh.t = ce.t;
+        }
+        root.send_with_tag(&result_words(&rh)[..], TAG_RESULT);
+        if r.is_ok() {
+            root.send_with_tag(&out[..], TAG_RESULT_DATA);
+        }
+    }
+}
+
+/// The coordinator's side (rank 0): every other rank is a worker.
+pub struct MpiFarm {
+    world: SimpleCommunicator,
+    rows: usize,
+    result_rows: usize,
+    batch: u64,
+    chunk_timeout: Duration,
+    stats: FarmStats,
+}
+
+impl MpiFarm {
+    /// Broadcasts the case to the worker ranks. Must be called on rank 0 of a job of at
+    /// least 2 ranks, whose other ranks are in [`serve_if_worker`].
+    pub fn for_system<S: PeriodicSystem>(
+        case_text: &str,
+        sys: &S,
+        chunk_timeout: Duration,
+    ) -> Result<MpiFarm, FarmError> {
+        let t0 = Instant::now();
+        let world = world().map_err(FarmError::Startup)?;
+        if world.rank() != 0 {
+            return Err(FarmError::Startup(format!(
+                "the MPI farm's coordinator must be rank 0, not {}",
+                world.rank()
+            )));
+        }
+        if world.size() < 2 {
+            return Err(FarmError::Startup(
+                "--farm mpi needs at least 2 MPI ranks, one coordinator and a worker \
+                 (mpirun -n P with P >= 2)"
+                    .into(),
+            ));
+        }
+        let root = world.process_at_rank(0);
+        let mut meta = [case_text.len() as u64, fnv1a(case_text.as_bytes()), 1];
+        root.broadcast_into(&mut meta[..]);
+        let mut bytes = case_text.as_bytes().to_vec();
+        root.broadcast_into(&mut bytes[..]);
+        let workers = (world.size() - 1) as usize;
+        Ok(MpiFarm {
+            world,
+            rows: sys.states() + sys.controls(),
+            result_rows: sys.states() + sys.trim_integrands(),
+            batch: 0,
+            chunk_timeout,
+            stats: FarmStats {
+                startup_s: t0.elapsed().as_secs_f64(),
+                worker_busy_s: vec![0.0; workers],
+                ..FarmStats::default()
+            },
+        })
+    }
+}
+
+impl Farm for MpiFarm {
+    fn integrate(
+        &mut self,
+        plan: &IntegrationPlan,
+        batch: &ColumnBatch,
+    ) -> Result<ColumnResults, FarmError> {
+        if batch.rows != self.rows {
+            return Err(FarmError::Mismatch(format!(
+                "batch of {} rows for a farm of {}",
+                batch.rows, self.rows
+            )));
+        }
+        self.batch += 1;
+        let (rows, dim) = (self.rows, self.result_rows);
+        let nchunks = batch.chunks();
+        let times = plan.grid.times();
+        let kind = if batch.base.is_some() {
+            TaskKind::Tangent
+        } else {
+            TaskKind::Chunk
+        };
+        // Every chunk's header, made before any send (the sends borrow them).
+        let headers: Vec<[u64; TASK_WORDS]> = (0..nchunks)
+            .map(|k| {
+                let r = batch.chunk_range(k);
+                task_words(&TaskHeader {
+                    session: 0,
+                    batch: self.batch,
+                    kind: kind as u32,
+                    chunk: k as u32,
+                    first_column: r.start as u32,
+                    count: r.len() as u32,
+                    rows: rows as u32,
+                    grid_len: times.len() as u32,
+                    method: plan.method.wire_code(),
+                    width: chunk_width(batch.count) as u32,
+                })
+            })
+            .collect();
+        let workers = (self.world.size() - 1) as usize;
+        let mut pending: VecDeque<usize> = (0..nchunks).collect();
+        let mut outstanding: Vec<Vec<(usize, Instant)>> = vec![Vec::new(); workers];
+        let mut completed = vec![false; nchunks];
+        let mut left = nchunks;
+        let mut data = vec![0.0; dim * batch.count];
+        let mut failures: Vec<(usize, ColumnError)> = Vec::new();
+        let world = &self.world;
+        let stats = &mut self.stats;
+        let timeout = self.chunk_timeout;
+        let mut hung = None;
+        let mut mismatch = None;
+        mpi::request::scope(|scope| {
+            // Headers and values are separate sends (the requests carry their types).
+            let mut requests = Vec::new();
+            let mut value_requests = Vec::new();
+            let mut backoff = Backoff::new();
+            let settled = |completed: &[bool], failures: &[(usize, ColumnError)]| {
+                failures
+                    .iter()
+                    .map(|f| f.0)
+                    .min()
+                    .is_some_and(|low| completed[..low].iter().all(|&c| c))
+            };
+            loop {
+                // Settled: every chunk is in, or the lowest failure is known. Chunks still
+                // in flight are received (and dropped) before the batch returns, so no
+                // result of this batch reaches the next one.
+                let done = left == 0 || settled(&completed, &failures);
+                if done && outstanding.iter().all(|o| o.is_empty()) {
+                    break;
+                }
+                let tp = Instant::now();
+                for _ in 0..DEPTH {
+                    if done {
+                        break;
+                    }
+                    for (k, out) in outstanding.iter_mut().enumerate() {
+                        if out.len() >= DEPTH {
+                            continue;
+                        }
+                        let Some(chunk) = pending.pop_front() else {
+                            break;
+                        };
+                        let dest = world.process_at_rank(k as Rank + 1);
+                        let r = batch.chunk_range(chunk);
+                        let cols = &batch.data[r.start * rows..r.end * rows];
+                        requests.push(dest.immediate_send_with_tag(
+                            scope,
+                            &headers[chunk][..],
+                            TAG_TASK,
+                        ));
+                        value_requests.push(dest.immediate_send_with_tag(scope, times, TAG_GRID));
+                        if let Some(point) = &batch.base {
+                            value_requests.push(dest.immediate_send_with_tag(
+                                scope,
+                                &point[..],
+                                TAG_POINT,
+                            ));
+                        }
+                        value_requests.push(dest.immediate_send_with_tag(scope, cols, TAG_COLUMNS));
+                        out.push((chunk, Instant::now()));
+                        stats.chunks_sent += 1;
+                    }
+                }
+                stats.publish_s += tp.elapsed().as_secs_f64();
+                let tg = Instant::now();
+                let mut arrived = false;
+                while let Some((msg, status)) = world
+                    .any_process()
+                    .immediate_matched_probe_with_tag(TAG_RESULT)
+                {
+                    arrived = true;
+                    let mut words = [0u64; RESULT_WORDS];
+                    msg.matched_receive_into(&mut words[..]);
+                    let src = status.source_rank();
+                    let Some(h) = result_from_words(&words) else {
+                        mismatch = Some(format!("MPI rank {src}: a malformed result header"));
+                        break;
+                    };
+                    let chunk = h.chunk as usize;
+                    let slot = (src - 1) as usize;
+                    if h.batch != self.batch {
+                        // Cannot happen (every batch drains its chunks); refuse rather
+                        // than mix batches.
+                        mismatch = Some(format!(
+                            "MPI rank {src}: a result of batch {} during batch {}",
+                            h.batch, self.batch
+                        ));
+                        break;
+                    }
+                    if let Some(i) = outstanding[slot].iter().position(|o| o.0 == chunk) {
+                        outstanding[slot].remove(i);
+                    }
+                    stats.worker_busy_s[slot] += h.busy_ns as f64 * 1e-9;
+                    if h.kind == ResultKind::NonFinite as u32 {
+                        failures.push((
+                            chunk,
+                            ColumnError {
+                                column: h.column as usize,
+                                row: h.row as usize,
+                                step: h.step as usize,
+                                t: h.t,
+                            },
+                        ));
+                    } else {
+                        let r = batch.chunk_range(chunk);
+                        let target = &mut data[r.start * dim..r.end * dim];
+                        let (values, _) = world
+                            .process_at_rank(src)
+                            .receive_vec_with_tag::<f64>(TAG_RESULT_DATA);
+                        if values.len() != target.len() {
+                            mismatch = Some(format!(
+                                "MPI rank {src}: chunk {chunk} came with {} values for {}",
+                                values.len(),
+                                target.len(),
+                            ));
+                            break;
+                        }
+                        target.copy_from_slice(&values);
+                    }
+                    if chunk < nchunks && !completed[chunk] {
+                        completed[chunk] = true;
+                        left -= 1;
+                    }
+                }
+                stats.gather_s += tg.elapsed().as_secs_f64();
+                if mismatch.is_some() {
+                    break;
+                }
+                requests = requests
+                    .into_iter()
+                    .filter_map(|r| r.test().err())
+                    .collect();
+                value_requests = value_requests
+                    .into_iter()
+                    .filter_map(|r| r.test().err())
+                    .collect();
+                let now = Instant::now();
+                for (k, out) in outstanding.iter().enumerate() {
+                    if let Some(&(chunk, since)) = out.iter().min_by_key(|o| o.1) {
+                        if now.duration_since(since) > timeout {
+                            hung = Some((k + 1, chunk, now.duration_since(since)));
+                        }
+                    }
+                }
+                if hung.is_some() {
+                    // MPI_Abort below, inside the scope: the pending sends are never
+                    // completed and never dropped.
+                    break;
+                }
+                if !arrived {
+                    let tw = Instant::now();
+                    backoff.idle();
+                    stats.wait_s += tw.elapsed().as_secs_f64();
+                } else {
+                    backoff.reset();
+                }
+            }
+            if let Some((rank, chunk, held)) = hung {
+                eprintln!(
+                    "error: MPI rank {rank} has held chunk {chunk} of batch {} for {:.1} s, \
+                     longer than --worker-timeout {:.1} s: it is hung; ending the job \
+                     (MPI_Abort, exit code {ABORT_CODE})",
+                    self.batch,
+                    held.as_secs_f64(),
+                    timeout.as_secs_f64()
+                );
+                world.abort(ABORT_CODE);
+            }
+            // Sends still in flight finish before their buffers go (the scope's rule).
+            for r in requests {
+                r.wait();
+            }
+            for r in value_requests {
+                r.wait();
+            }
+        });
+        if let Some(m) = mismatch {
+            return Err(FarmError::Mismatch(m));
+        }
+        if let Some((_, e)) = failures.into_iter().min_by_key(|f| f.0) {
+            return Err(FarmError::NonFinite(e));
+        }
+        Ok(ColumnResults {
+            rows: dim,
+            count: batch.count,
+            data,
+        })
+    }
+
+    fn workers(&self) -> usize {
+        (self.world.size() - 1) as usize
+    }
+
+    fn stats(&self) -> FarmStats {
+        self.stats.clone()
+    }
+}
+
+impl Drop for MpiFarm {
+    fn drop(&mut self) {
+        let bye = task_words(&TaskHeader {
+            kind: TaskKind::Shutdown as u32,
+            ..Default::default()
+        });
+        for r in 1..self.world.size() {
+            self.world
+                .process_at_rank(r)
+                .send_with_tag(&bye[..], TAG_TASK);
+        }
+    }
+}
