@@ -25,7 +25,8 @@
 //! handler; `mpirun` reports which rank). A rank that holds a chunk longer than the chunk
 //! timeout is hung: the coordinator prints which rank, which chunk and for how long, and
 //! calls `MPI_Abort`, since MPI cannot release a hung rank's pending messages. Nobody
-//! spins: both sides poll with a backoff of 50 µs to 1 ms between probes.
+//! spins inside MPI: the coordinator probes every 20 µs during a batch, an idle worker
+//! backs off from 20 µs to 1 ms (see `Backoff`).
 
 use crate::messages::{
     fnv1a, result_from_words, result_words, task_from_words, task_words, ResultHeader, ResultKind,
@@ -97,19 +98,31 @@ pub fn rank_and_size() -> Result<(Rank, Rank), String> {
     Ok((w.rank(), w.size()))
 }
 
-/// Polling backoff: 50 µs doubling to 1 ms while nothing arrives.
-struct Backoff(Duration);
+/// Polling backoff while nothing arrives: from `min`, doubling to `max`. A transfer above
+/// MPI's eager limit moves only while both sides call into MPI, so the poll interval is
+/// the farm's latency per chunk: the coordinator, which has nothing else to do during a
+/// batch, polls every 20 µs; a worker waiting for work backs off to 1 ms.
+struct Backoff {
+    now: Duration,
+    min: Duration,
+    max: Duration,
+}
 
 impl Backoff {
-    fn new() -> Backoff {
-        Backoff(Duration::from_micros(50))
+    fn new(min_us: u64, max_us: u64) -> Backoff {
+        let min = Duration::from_micros(min_us);
+        Backoff {
+            now: min,
+            min,
+            max: Duration::from_micros(max_us),
+        }
     }
     fn idle(&mut self) {
-        std::thread::sleep(self.0);
-        self.0 = (self.0 * 2).min(Duration::from_millis(1));
+        std::thread::sleep(self.now);
+        self.now = (self.now * 2).min(self.max);
     }
     fn reset(&mut self) {
-        self.0 = Duration::from_micros(50);
+        self.now = self.min;
     }
 }
 
@@ -155,7 +168,7 @@ fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
     let dim = sys.states() + sys.trim_integrands();
     let mut cw = ChunkWorkspace::new(sys);
     let mut grid_cache: Option<(Vec<f64>, Grid)> = None;
-    let mut backoff = Backoff::new();
+    let mut backoff = Backoff::new(20, 1000);
     let fail = |m: String| -> ! {
         eprintln!("error: MPI rank {}: {m}", w.rank());
         w.abort(ABORT_CODE)
@@ -247,10 +260,17 @@ fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
             rh.t = ce.t;
         }
         root.send_with_tag(&result_words(&rh)[..], TAG_RESULT);
-        if r.is_ok() {
-            root.send_with_tag(&out[..], TAG_RESULT_DATA);
-        }
+        // The values follow even for a non-finite chunk: the coordinator has posted their
+        // receive in dispatch order.
+        root.send_with_tag(&out[..], TAG_RESULT_DATA);
     }
+}
+
+/// A message that breaks the protocol (another build, a garbled message): MPI cannot
+/// cancel the receives posted for it, so the job ends with the message.
+fn protocol_error(world: &SimpleCommunicator, m: String) -> ! {
+    eprintln!("error: {m}; ending the job (MPI_Abort, exit code {ABORT_CODE})");
+    world.abort(ABORT_CODE)
 }
 
 /// The coordinator's side (rank 0): every other rank is a worker.
@@ -352,17 +372,24 @@ impl Farm for MpiFarm {
         let mut completed = vec![false; nchunks];
         let mut left = nchunks;
         let mut data = vec![0.0; dim * batch.count];
+        // Each chunk's part of the result, received into directly.
+        let mut targets: Vec<Option<&mut [f64]>> = data
+            .chunks_mut(floquet_shared::columns::CHUNK_WIDTH * dim)
+            .map(Some)
+            .collect();
         let mut failures: Vec<(usize, ColumnError)> = Vec::new();
         let world = &self.world;
         let stats = &mut self.stats;
         let timeout = self.chunk_timeout;
         let mut hung = None;
-        let mut mismatch = None;
         mpi::request::scope(|scope| {
             // Headers and values are separate sends (the requests carry their types).
             let mut requests = Vec::new();
             let mut value_requests = Vec::new();
-            let mut backoff = Backoff::new();
+            // The posted receive of each dispatched chunk's values (MPI matches a rank's
+            // messages of one tag in order, and a worker answers its chunks in order).
+            let mut receives: Vec<Option<_>> = (0..nchunks).map(|_| None).collect();
+            let mut backoff = Backoff::new(20, 20);
             let settled = |completed: &[bool], failures: &[(usize, ColumnError)]| {
                 failures
                     .iter()
@@ -407,6 +434,12 @@ impl Farm for MpiFarm {
                             ));
                         }
                         value_requests.push(dest.immediate_send_with_tag(scope, cols, TAG_COLUMNS));
+                        let target = targets[chunk].take().expect("each chunk is sent once");
+                        receives[chunk] = Some(dest.immediate_receive_into_with_tag(
+                            scope,
+                            target,
+                            TAG_RESULT_DATA,
+                        ));
                         out.push((chunk, Instant::now()));
                         stats.chunks_sent += 1;
                     }
@@ -423,24 +456,35 @@ impl Farm for MpiFarm {
                     msg.matched_receive_into(&mut words[..]);
                     let src = status.source_rank();
                     let Some(h) = result_from_words(&words) else {
-                        mismatch = Some(format!("MPI rank {src}: a malformed result header"));
-                        break;
+                        protocol_error(world, format!("MPI rank {src}: a malformed result header"));
                     };
                     let chunk = h.chunk as usize;
                     let slot = (src - 1) as usize;
                     if h.batch != self.batch {
                         // Cannot happen (every batch drains its chunks); refuse rather
                         // than mix batches.
-                        mismatch = Some(format!(
-                            "MPI rank {src}: a result of batch {} during batch {}",
-                            h.batch, self.batch
-                        ));
-                        break;
+                        protocol_error(
+                            world,
+                            format!(
+                                "MPI rank {src}: a result of batch {} during batch {}",
+                                h.batch, self.batch
+                            ),
+                        );
                     }
                     if let Some(i) = outstanding[slot].iter().position(|o| o.0 == chunk) {
                         outstanding[slot].remove(i);
                     }
                     stats.worker_busy_s[slot] += h.busy_ns as f64 * 1e-9;
+                    if chunk >= nchunks || receives[chunk].is_none() {
+                        protocol_error(
+                            world,
+                            format!(
+                                "MPI rank {src}: a result for chunk {chunk}, which it was not sent"
+                            ),
+                        );
+                    }
+                    // Its values follow the header at once.
+                    receives[chunk].take().expect("checked above").wait();
                     if h.kind == ResultKind::NonFinite as u32 {
                         failures.push((
                             chunk,
@@ -451,21 +495,19 @@ impl Farm for MpiFarm {
                                 t: h.t,
                             },
                         ));
-                    } else {
-                        let r = batch.chunk_range(chunk);
-                        let target = &mut data[r.start * dim..r.end * dim];
-                        let (values, _) = world
-                            .process_at_rank(src)
-                            .receive_vec_with_tag::<f64>(TAG_RESULT_DATA);
-                        if values.len() != target.len() {
-                            mismatch = Some(format!(
-                                "MPI rank {src}: chunk {chunk} came with {} values for {}",
-                                values.len(),
-                                target.len(),
-                            ));
-                            break;
-                        }
-                        target.copy_from_slice(&values);
+                    } else if h.count as usize != batch.chunk_range(chunk).len()
+                        || h.rows as usize != dim
+                    {
+                        protocol_error(
+                            world,
+                            format!(
+                                "MPI rank {src}: chunk {chunk} came as {} columns of {} for {} of \
+                             {dim}",
+                                h.count,
+                                h.rows,
+                                batch.chunk_range(chunk).len()
+                            ),
+                        );
                     }
                     if chunk < nchunks && !completed[chunk] {
                         completed[chunk] = true;
@@ -473,9 +515,6 @@ impl Farm for MpiFarm {
                     }
                 }
                 stats.gather_s += tg.elapsed().as_secs_f64();
-                if mismatch.is_some() {
-                    break;
-                }
                 requests = requests
                     .into_iter()
                     .filter_map(|r| r.test().err())
@@ -524,9 +563,6 @@ impl Farm for MpiFarm {
                 r.wait();
             }
         });
-        if let Some(m) = mismatch {
-            return Err(FarmError::Mismatch(m));
-        }
         if let Some((_, e)) = failures.into_iter().min_by_key(|f| f.0) {
             return Err(FarmError::NonFinite(e));
         }
