@@ -469,6 +469,7 @@ fn blade1_flapping(sys: &Rotor, x0: &[f64], c: &[f64], n: usize) -> Vec<f64> {
     let ode = ShootingOde {
         system: sys,
         controls: c,
+        tangent: false,
     };
     let mut y = x0.to_vec();
     y.extend([0.0; 5]);
@@ -612,6 +613,7 @@ fn mean_aerodynamic_loads_equal_mean_root_loads() {
     let ode = ShootingOde {
         system: &sys,
         controls: &c,
+        tangent: false,
     };
     let mut y = sol.initial_state().to_vec();
     y.extend([0.0; 5]);

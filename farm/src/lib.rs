@@ -77,6 +77,19 @@ pub fn finalize() {
     mpi::finalize();
 }
 
+/// Whether a batch with non-finite chunks can end: every chunk below the lowest failing
+/// one is in, so the error every farm reports (that chunk's) is known.
+pub(crate) fn settled(
+    completed: &[bool],
+    failures: &[(usize, floquet_shared::columns::ColumnError)],
+) -> bool {
+    failures
+        .iter()
+        .map(|f| f.0)
+        .min()
+        .is_some_and(|low| completed[..low].iter().all(|&c| c))
+}
+
 /// Whether process `pid` still runs (Linux: its /proc entry exists).
 pub fn pid_alive(pid: u64) -> bool {
     std::path::Path::new(&format!("/proc/{pid}")).exists()

@@ -390,18 +390,11 @@ impl Farm for MpiFarm {
             // messages of one tag in order, and a worker answers its chunks in order).
             let mut receives: Vec<Option<_>> = (0..nchunks).map(|_| None).collect();
             let mut backoff = Backoff::new(20, 20);
-            let settled = |completed: &[bool], failures: &[(usize, ColumnError)]| {
-                failures
-                    .iter()
-                    .map(|f| f.0)
-                    .min()
-                    .is_some_and(|low| completed[..low].iter().all(|&c| c))
-            };
             loop {
                 // Settled: every chunk is in, or the lowest failure is known. Chunks still
                 // in flight are received (and dropped) before the batch returns, so no
                 // result of this batch reaches the next one.
-                let done = left == 0 || settled(&completed, &failures);
+                let done = left == 0 || crate::settled(&completed, &failures);
                 if done && outstanding.iter().all(|o| o.is_empty()) {
                     break;
                 }

@@ -585,14 +585,7 @@ impl ShmFarm {
         // Non-finite chunks: the batch ends once every chunk below the lowest of them is
         // in, and reports that one, as every farm does.
         let mut failures: Vec<(usize, ColumnError)> = Vec::new();
-        let settled = |completed: &[bool], failures: &[(usize, ColumnError)]| {
-            failures
-                .iter()
-                .map(|f| f.0)
-                .min()
-                .is_some_and(|low| completed[..low].iter().all(|&c| c))
-        };
-        while left > 0 && !settled(&completed, &failures) {
+        while left > 0 && !crate::settled(&completed, &failures) {
             self.check_workers(&mut pending, &completed);
             if self.alive_workers() == 0 {
                 return Err(FarmError::NoWorkers {

@@ -128,10 +128,17 @@ impl std::error::Error for ColumnError {}
 
 /// The shooting ODE for one chunk: `[x; q]' = [F(t, x, c); h(t, x, c)]`, the controls held
 /// constant per column. The quadrature rows `q` feed nothing back.
+///
+/// With `tangent` the block is a tangent chunk and the ODE its variational equations:
+/// column 0 the point, columns 1..=L its directional derivatives,
+/// `[ẋ; q̇]' = [∂F ẋ + ∂F/∂c ċ; ∂h ẋ + ∂h/∂c ċ]` (`PeriodicSystem::tangent_block`). They are
+/// integrated by the same Runge-Kutta steps as the point, so the result is the exact
+/// derivative of the discrete shooting map (no difference quotient, no ε).
 pub struct ShootingOde<'a, S: PeriodicSystem> {
     pub system: &'a S,
-    /// `controls × width`, column-major.
+    /// `controls × width`, column-major (a tangent chunk: the point's, then each ċ).
     pub controls: &'a [f64],
+    pub tangent: bool,
 }
 
 impl<S: PeriodicSystem> BlockOde for ShootingOde<'_, S> {
@@ -149,36 +156,11 @@ impl<S: PeriodicSystem> BlockOde for ShootingOde<'_, S> {
         let n = self.system.states();
         let c = MatRef::from_column_major_slice(self.controls, self.system.controls(), y.ncols());
         let (dx, h) = dy.split_at_row_mut(n);
-        self.system.rhs_block(t, y.subrows(0, n), c, dx, h, ws);
-    }
-}
-
-/// The variational ODE of one tangent chunk: column 0 is the shooting ODE of the point,
-/// columns 1..=L its directional derivatives, `[ẋ; q̇]' = [∂F ẋ + ∂F/∂c ċ; ∂h ẋ + ∂h/∂c ċ]`.
-/// Integrated by the same Runge-Kutta steps as the point, so the result is the exact
-/// derivative of the discrete shooting map (no difference quotient, no ε).
-pub struct TangentOde<'a, S: PeriodicSystem> {
-    pub system: &'a S,
-    /// `controls × (1 + L)`: the point's controls, then each direction's ċ.
-    pub controls: &'a [f64],
-}
-
-impl<S: PeriodicSystem> BlockOde for TangentOde<'_, S> {
-    type Workspace = S::Workspace;
-
-    fn dim(&self) -> usize {
-        self.system.states() + self.system.trim_integrands()
-    }
-
-    fn workspace(&self, width: usize) -> S::Workspace {
-        self.system.workspace(width)
-    }
-
-    fn rhs(&self, t: f64, y: MatRef<'_, f64>, dy: MatMut<'_, f64>, ws: &mut S::Workspace) {
-        let n = self.system.states();
-        let c = MatRef::from_column_major_slice(self.controls, self.system.controls(), y.ncols());
-        let (dx, h) = dy.split_at_row_mut(n);
-        self.system.tangent_block(t, y.subrows(0, n), c, dx, h, ws);
+        if self.tangent {
+            self.system.tangent_block(t, y.subrows(0, n), c, dx, h, ws);
+        } else {
+            self.system.rhs_block(t, y.subrows(0, n), c, dx, h, ws);
+        }
     }
 }
 
@@ -256,6 +238,7 @@ pub fn integrate_chunk<S: PeriodicSystem>(
     let ode = ShootingOde {
         system,
         controls: &cw.controls,
+        tangent: false,
     };
     integrate_on_grid(
         &ode,
@@ -335,9 +318,10 @@ pub fn integrate_tangent_chunk<S: PeriodicSystem>(
             ctl.fill(0.0);
         }
     }
-    let ode = TangentOde {
+    let ode = ShootingOde {
         system,
         controls: &cw.controls,
+        tangent: true,
     };
     integrate_on_grid(
         &ode,

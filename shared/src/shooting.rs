@@ -492,6 +492,7 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
         let ode = ShootingOde {
             system: self.system,
             controls: &controls,
+            tangent: false,
         };
         let ic = self.setup.integration;
         let tol = Tolerances {

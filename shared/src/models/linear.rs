@@ -289,6 +289,18 @@ impl LinearSystem {
     }
 }
 
+impl LinearSystem {
+    /// dx = A(t) x for a block. RK stages revisit the same t (t + h/2 twice): A(t) is
+    /// rebuilt only when t changes.
+    fn apply_a(&self, t: f64, x: MatRef<'_, f64>, dx: MatMut<'_, f64>, ws: &mut LinearWorkspace) {
+        if ws.t.to_bits() != t.to_bits() {
+            self.a_into(t, ws.a.as_mut());
+            ws.t = t;
+        }
+        matmul(dx, Accum::Replace, ws.a.as_ref(), x, 1.0, Par::Seq);
+    }
+}
+
 impl PeriodicSystem for LinearSystem {
     type Workspace = LinearWorkspace;
 
@@ -325,12 +337,7 @@ impl PeriodicSystem for LinearSystem {
         _h: MatMut<'_, f64>,
         ws: &mut LinearWorkspace,
     ) {
-        // RK stages revisit the same t (t + h/2 twice): rebuild A(t) only when t changes.
-        if ws.t.to_bits() != t.to_bits() {
-            self.a_into(t, ws.a.as_mut());
-            ws.t = t;
-        }
-        matmul(dx.as_mut(), Accum::Replace, ws.a.as_ref(), x, 1.0, Par::Seq);
+        self.apply_a(t, x, dx.as_mut(), ws);
         let g = self.g_at(t);
         for j in 0..dx.ncols() {
             for (i, gi) in g.iter().enumerate() {
@@ -355,11 +362,7 @@ impl PeriodicSystem for LinearSystem {
         _h: MatMut<'_, f64>,
         ws: &mut LinearWorkspace,
     ) {
-        if ws.t.to_bits() != t.to_bits() {
-            self.a_into(t, ws.a.as_mut());
-            ws.t = t;
-        }
-        matmul(dx.as_mut(), Accum::Replace, ws.a.as_ref(), x, 1.0, Par::Seq);
+        self.apply_a(t, x, dx.as_mut(), ws);
         for (i, gi) in self.g_at(t).iter().enumerate() {
             dx[(i, 0)] += gi;
         }

@@ -308,6 +308,21 @@ pub struct RotorWorkspace {
 /// A number with the directional derivatives of one tangent chunk.
 type Lanes = Dual<CHUNK_WIDTH>;
 
+/// Row i of a tangent block (column 0 the point, columns 1.. the directions) as one number.
+#[inline(always)]
+fn lane(m: MatRef<'_, f64>, i: usize) -> Lanes {
+    Lanes::new(m[(i, 0)], std::array::from_fn(|k| m[(i, k + 1)]))
+}
+
+/// Writes `v` into row i of a tangent block.
+#[inline(always)]
+fn put(m: &mut MatMut<'_, f64>, i: usize, v: Lanes) {
+    m[(i, 0)] = v.re;
+    for (k, d) in v.eps.into_iter().enumerate() {
+        m[(i, k + 1)] = d;
+    }
+}
+
 /// The tangent right-hand side's blade loop: every blade on [`Lanes`], writing the rates,
 /// the element forces (into `ws.fz`) and the loads of the point and its directions. Compiled
 /// for the SIMD extensions below and chosen at run time (a [`Lanes`] is one AVX-512
@@ -327,15 +342,6 @@ fn tangent_blades(
     mut h: MatMut<'_, f64>,
     ws: &mut RotorWorkspace,
 ) {
-    let lane = |m: MatRef<'_, f64>, i: usize| -> Lanes {
-        Lanes::new(m[(i, 0)], std::array::from_fn(|k| m[(i, k + 1)]))
-    };
-    let put = |m: &mut MatMut<'_, f64>, i: usize, v: Lanes| {
-        m[(i, 0)] = v.re;
-        for (k, d) in v.eps.into_iter().enumerate() {
-            m[(i, k + 1)] = d;
-        }
-    };
     let (q, e) = (rotor.p.blades, rotor.p.elements);
     let pitch = (lane(c, 0), lane(c, 1), lane(c, 2));
     let mut loads = [Lanes::c(0.0); 5];
@@ -1110,15 +1116,6 @@ impl PeriodicSystem for Rotor {
         let p = &self.p;
         let (q, e) = (p.blades, p.elements);
         let wake0 = q * self.nb;
-        let lane = |m: MatRef<'_, f64>, i: usize| -> Lanes {
-            Lanes::new(m[(i, 0)], std::array::from_fn(|k| m[(i, k + 1)]))
-        };
-        let put = |m: &mut MatMut<'_, f64>, i: usize, v: Lanes| {
-            m[(i, 0)] = v.re;
-            for (k, d) in v.eps.into_iter().enumerate() {
-                m[(i, k + 1)] = d;
-            }
-        };
         self.set_azimuths(t, ws);
         self.station_inflow(t, x, ws);
         let lambda_f = lane(c, 3).tan() * p.advance_ratio;
