@@ -45,12 +45,9 @@ fn every_shipped_system_keeps_the_contract() {
         // trigonometric round-off; the rotor's too.
         assert!(r.symmetry_defect < 1e-11, "{path}: {r:?}");
         assert!(r.integrand_defect < 1e-11, "{path}: {r:?}");
-        // Every shipped system but the elastic rotors has a tangent right-hand side.
-        assert_eq!(
-            r.tangent_defect.is_some(),
-            !path.contains("elastic"),
-            "{path}: {r:?}"
-        );
+        // Every shipped system has a tangent right-hand side.
+        assert!(r.tangent_defect.is_some(), "{path}: {r:?}");
+        println!("{path}: tangent defect {:?}", r.tangent_defect);
         // Measured ≤ 5e-10: the difference quotient's own error.
         assert!(r.tangent_defect.is_none_or(|d| d < 1e-8), "{path}: {r:?}");
     }

@@ -89,8 +89,9 @@ fn the_exact_jacobian_is_the_limit_of_central_differences() {
 
 /// Exact and finite-difference Jacobians give the same trim (to the Newton tolerance's
 /// effect) and the same multipliers (to the central difference's error, about 1e-10 of the
-/// spectral radius), on a linear multirotor, the Duffing ring, the hover rotor and the
-/// paper's M = 94 rotor with ONERA stall and Peters-He inflow; the exact run integrates
+/// spectral radius), on a linear multirotor, the Duffing ring, the hover rotor, the
+/// paper's M = 94 rotor with ONERA stall and Peters-He inflow and the elastic blade's
+/// forward-flight example; the exact run integrates
 /// fewer columns (M directions for the stability Jacobian instead of 2M).
 #[test]
 fn exact_and_finite_difference_runs_agree() {
@@ -99,6 +100,7 @@ fn exact_and_finite_difference_runs_agree() {
         "duffing-ring.toml",
         "hover-flap.toml",
         "paper-q3-e5-h1.toml",
+        "elastic-q3-e5.toml",
     ] {
         let text = case_file(name);
         let case = parse_case(&text, name).unwrap();
@@ -141,17 +143,24 @@ fn broyden_with_exact_jacobians_gives_the_same_modes() {
     assert!(d < 1e-8, "{d:e}");
 }
 
-/// An elastic rotor has no tangent model: exact derivatives fall back to finite
-/// differences, and the solution says so.
+/// The Peters-He momentum mean inflow has no tangent model (its fixed point would need
+/// the implicit derivative): exact derivatives fall back to finite differences, and the
+/// solution says so.
 #[test]
 fn a_system_without_tangents_falls_back_and_says_why() {
-    let sys = rotor(&case_file("elastic-q3-e5.toml"));
+    let text = case_file("paper-q3-e5-h1.toml")
+        .replace("mean_inflow = \"sqrt3\"", "mean_inflow = \"momentum\"");
+    assert!(text.contains("mean_inflow = \"momentum\""));
+    let sys = rotor(&text);
     assert!(sys.tangent_unsupported().is_some());
     let st = setup(Theory::Fast, Method::Rk4, 120);
     let sol = run(&sys, &st, sys.initial_guess());
     assert_eq!(sol.derivatives, Derivatives::FiniteDifference);
     assert!(
-        sol.derivatives_note.as_deref().unwrap().contains("elastic"),
+        sol.derivatives_note
+            .as_deref()
+            .unwrap()
+            .contains("momentum"),
         "{:?}",
         sol.derivatives_note
     );

@@ -40,6 +40,10 @@ pub trait Real:
     /// a / self.
     fn rdiv(self, a: f64) -> Self;
     fn sin_cos(self) -> (Self, Self);
+    /// (sin, cos) by their Taylor series through the 10th power when |value| ≤ 1/4 (the
+    /// remainder is below 2e-16), else by the library: the elastic blade's small angles
+    /// without a library call.
+    fn sin_cos_small(self) -> (Self, Self);
     fn sin(self) -> Self;
     fn sqrt(self) -> Self;
     fn exp(self) -> Self;
@@ -77,6 +81,23 @@ impl Real for f64 {
     #[inline(always)]
     fn sin_cos(self) -> (f64, f64) {
         f64::sin_cos(self)
+    }
+    #[inline]
+    fn sin_cos_small(self) -> (f64, f64) {
+        let y = self;
+        if y.abs() > 0.25 {
+            return y.sin_cos();
+        }
+        let y2 = y * y;
+        let s = y
+            * (1.0
+                - y2 / 6.0
+                    * (1.0
+                        - y2 / 20.0 * (1.0 - y2 / 42.0 * (1.0 - y2 / 72.0 * (1.0 - y2 / 110.0)))));
+        let c = 1.0
+            - y2 / 2.0
+                * (1.0 - y2 / 12.0 * (1.0 - y2 / 30.0 * (1.0 - y2 / 56.0 * (1.0 - y2 / 90.0))));
+        (s, c)
     }
     #[inline(always)]
     fn sin(self) -> f64 {
@@ -301,6 +322,11 @@ impl<const L: usize> Real for Dual<L> {
         (self.chain(s, c), self.chain(c, -s))
     }
     #[inline(always)]
+    fn sin_cos_small(self) -> (Self, Self) {
+        let (s, c) = self.re.sin_cos_small();
+        (self.chain(s, c), self.chain(c, -s))
+    }
+    #[inline(always)]
     fn sin(self) -> Self {
         self.chain(self.re.sin(), self.re.cos())
     }
@@ -391,6 +417,8 @@ mod tests {
             ("sin", |a, _| a.sin_cos().0),
             ("cos", |a, _| a.sin_cos().1),
             ("sin alone", |a, _| a.sin()),
+            ("small sin", |a, _| (a * 0.5).sin_cos_small().0),
+            ("small cos", |a, _| (a * 0.5).sin_cos_small().1),
             ("sqrt", |a, b| (a * a + b).sqrt()),
             ("exp", |a, _| a.exp()),
             ("tan", |a, _| a.tan()),

@@ -10,7 +10,8 @@
 // The tensor contractions are written with the indices of the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::{gauss_legendre, small_sin_cos, BladeIn, BladeOut, Rotor};
+use super::{gauss_legendre, BladeIn, BladeOut, Rotor};
+use crate::dual::Real;
 use crate::models::{check, ParamError};
 
 /// Largest number of Galerkin modes of each kind (the quadrature below is sized for it).
@@ -450,17 +451,17 @@ impl ElasticBlade {
     }
 
     /// [`ElasticBlade::stiffness_factors`] with (sin 2θ, cos 2θ) given.
-    fn factors(&self, theta: f64, (s2, c2): (f64, f64)) -> [f64; 6] {
+    fn factors<D: Real>(&self, theta: D, (s2, c2): (D, D)) -> [D; 6] {
         let p = &self.params;
         let (rs, delta) = (p.structural_coupling, p.lag_stiffness - p.flap_stiffness);
         let (s, c) = theta.sin_cos();
         [
-            p.flap_stiffness + rs * delta * s * s,
-            p.lag_stiffness - rs * delta * s * s,
-            rs * delta * s * c,
-            rs * delta * s2,
-            -rs * delta * s2,
-            delta * ((1.0 - rs) + rs * c2),
+            s * (rs * delta) * s + p.flap_stiffness,
+            (s * (rs * delta) * s).rsub(p.lag_stiffness),
+            s * (rs * delta) * c,
+            s2 * (rs * delta),
+            s2 * (-rs * delta),
+            (c2 * rs + (1.0 - rs)) * delta,
         ]
     }
 
@@ -480,15 +481,17 @@ impl ElasticBlade {
     }
 
     /// [`ElasticBlade::structural_forces`] with (sin 2θ, cos 2θ) given (the blade's
-    /// right-hand side forms them once for this and its sections).
-    fn forces(
+    /// right-hand side forms them once for this and its sections); in `f64` or with
+    /// directional derivatives (the same operations in the same order either way).
+    #[inline(always)]
+    fn forces<D: Real>(
         &self,
-        theta: f64,
-        twice: (f64, f64),
-        theta_dd: f64,
-        q: &[f64],
-        r: &[f64],
-        out: &mut [f64],
+        theta: D,
+        twice: (D, D),
+        theta_dd: D,
+        q: &[D],
+        r: &[D],
+        out: &mut [D],
     ) {
         let (nf, nl, nt) = (self.nf, self.nl, self.nt);
         let p = &self.params;
@@ -496,14 +499,15 @@ impl ElasticBlade {
         let bp = p.precone;
         let (qw, qv, qt) = (&q[..nf], &q[nf..nf + nl], &q[nf + nl..nf + nl + nt]);
         let (rw, rv) = (&r[..nf], &r[nf..nf + nl]);
+        let zero = D::c(0.0);
         // Flap (E1).
         for i in 0..nf {
-            let mut s = bp * self.fw[i];
+            let mut s = D::c(bp * self.fw[i]);
             for m in 0..nf {
-                s += (self.ktw[i * nf + m] + dww * self.bw[i * nf + m]) * qw[m];
+                s += (dww * self.bw[i * nf + m] + self.ktw[i * nf + m]) * qw[m];
             }
             for j in 0..nl {
-                s += dwv * self.bwv[i * nl + j] * qv[j] + 2.0 * bp * self.c[i * nl + j] * rv[j];
+                s += dwv * self.bwv[i * nl + j] * qv[j] + rv[j] * (2.0 * bp * self.c[i * nl + j]);
             }
             for (k, &t) in qt.iter().enumerate() {
                 for m in 0..nf {
@@ -515,21 +519,21 @@ impl ElasticBlade {
             }
             for (j, &rvj) in rv.iter().enumerate() {
                 for m in 0..nf {
-                    s += 2.0 * rvj * self.gw[(j * nf + i) * nf + m] * qw[m];
+                    s += rvj * 2.0 * self.gw[(j * nf + i) * nf + m] * qw[m];
                 }
             }
             out[i] = s;
         }
         // Lag (E2), row l.
         for l in 0..nl {
-            let mut s = 0.0;
+            let mut s = zero;
             for m in 0..nl {
                 // −M^v q_v: the in-plane centrifugal softening (M^v diagonal).
                 let soft = if l == m { self.mass(nf + l) } else { 0.0 };
-                s += (self.ktv[l * nl + m] - soft + dvv * self.bv[l * nl + m]) * qv[m];
+                s += (dvv * self.bv[l * nl + m] + (self.ktv[l * nl + m] - soft)) * qv[m];
             }
             for i in 0..nf {
-                s += dwv * self.bwv[i * nl + l] * qw[i] - 2.0 * bp * self.c[i * nl + l] * rw[i];
+                s += dwv * self.bwv[i * nl + l] * qw[i] - rw[i] * (2.0 * bp * self.c[i * nl + l]);
             }
             for (k, &t) in qt.iter().enumerate() {
                 for i in 0..nf {
@@ -540,7 +544,7 @@ impl ElasticBlade {
                 }
             }
             // Coriolis: −2[q_wᵀ G^w_l ṙ_w + q_vᵀ G^v_l ṙ_v] + 2 Σ_j q̇_v,j (G^v_j q_v)_l.
-            let mut cor = 0.0;
+            let mut cor = zero;
             for i in 0..nf {
                 for m in 0..nf {
                     cor -= qw[i] * self.gw[(l * nf + i) * nf + m] * rw[m];
@@ -552,24 +556,24 @@ impl ElasticBlade {
                     cor += rv[i] * self.gv[(i * nl + l) * nl + m] * qv[m];
                 }
             }
-            out[nf + l] = s + 2.0 * cor;
+            out[nf + l] = s + cor * 2.0;
         }
         // Torsion (E3), row k.
         let km2 = p.mass_radius_of_gyration.powi(2);
         let (s2, c2) = twice;
         for k in 0..nt {
-            let mut s = km2 * self.bt[k] * (theta_dd + 0.5 * s2);
+            let mut s = (theta_dd + s2 * 0.5) * (km2 * self.bt[k]);
             for m in 0..nt {
-                s += p.torsion_stiffness * self.kt[k * nt + m] * qt[m];
+                s += qt[m] * (p.torsion_stiffness * self.kt[k * nt + m]);
             }
-            s += km2 * c2 * 0.5 * self.length * qt[k];
-            let mut quad = 0.0;
+            s += c2 * km2 * 0.5 * self.length * qt[k];
+            let mut quad = zero;
             for i in 0..nf {
                 for m in 0..nf {
                     quad += pww * qw[i] * self.hww[(k * nf + i) * nf + m] * qw[m];
                 }
                 for j in 0..nl {
-                    quad += 2.0 * pwv * qw[i] * self.hwv[(k * nf + i) * nl + j] * qv[j];
+                    quad += pwv * 2.0 * qw[i] * self.hwv[(k * nf + i) * nl + j] * qv[j];
                 }
             }
             for i in 0..nl {
@@ -577,7 +581,7 @@ impl ElasticBlade {
                     quad += pvv * qv[i] * self.hvv[(k * nl + i) * nl + m] * qv[m];
                 }
             }
-            out[nf + nl + k] = s + 0.5 * quad;
+            out[nf + nl + k] = s + quad * 0.5;
         }
     }
 
@@ -660,19 +664,26 @@ impl ElasticBlade {
 
 impl Rotor {
     /// One elastic blade's right-hand side (§9): kinematics per station, the rotor's
-    /// section aerodynamics, generalized forces (6.6), hub loads (§7) and (E1)-(E3).
-    pub(super) fn elastic_blade_rhs(&self, el: &ElasticBlade, b: BladeIn<'_>, o: BladeOut<'_>) {
+    /// section aerodynamics, generalized forces (6.6), hub loads (§7) and (E1)-(E3); in
+    /// `f64` or with directional derivatives (the same operations in the same order).
+    #[inline(always)]
+    pub(super) fn elastic_blade_rhs<D: Real>(
+        &self,
+        el: &ElasticBlade,
+        b: BladeIn<'_, D>,
+        o: BladeOut<'_, D>,
+    ) {
         let p = &self.p;
         let (nf, nl, nt) = (el.nf, el.nl, el.nt);
         let nq = nf + nl + nt;
         let (sp, cp) = b.azimuth;
         let (th0, th1c, th1s) = b.pitch;
         let theta_c = th0 + th1c * cp + th1s * sp;
-        let theta_dd = -th1c * cp - th1s * sp;
+        let theta_dd = (-th1c) * cp - th1s * sp;
         // sin 2θ, cos 2θ of the control pitch, once per blade: for the structural stiffness
         // factors and, turned per station by the twist (table) and by the elastic part
         // 2(φ − kinematic twist) (small: a series), for ONERA's attached lift.
-        let twice_c = (2.0 * theta_c).sin_cos();
+        let twice_c = (theta_c * 2.0).sin_cos();
         let x = b.x;
         let (qw, qv, qt) = (&x[..nf], &x[nf..nf + nl], &x[nf + nl..nq]);
         let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nf + nl]);
@@ -680,45 +691,62 @@ impl Rotor {
         let e0 = el.clamp;
         let mu = p.advance_ratio;
         let sq = p.solidity / p.blades as f64;
-        let mut qaw = [0.0; MAX_MODES];
-        let mut qav = [0.0; MAX_MODES];
-        let mut aw = [0.0; MAX_MODES];
-        let mut av = [0.0; MAX_MODES];
+        let zero = D::c(0.0);
+        let mut qaw = [zero; MAX_MODES];
+        let mut qav = [zero; MAX_MODES];
+        let mut aw = [zero; MAX_MODES];
+        let mut av = [zero; MAX_MODES];
         let ons = 2 * nq;
+        // As `Iterator::sum` of the products, which starts from −0.0.
+        let dot = |a: &[D], b: &[f64]| {
+            let mut s = D::c(-0.0);
+            for (x, y) in a.iter().zip(b) {
+                s += *x * *y;
+            }
+            s
+        };
+        let dot2 = |a: &[D], b: &[D]| {
+            let mut s = D::c(-0.0);
+            for (x, y) in a.iter().zip(b) {
+                s += *x * *y;
+            }
+            s
+        };
         for (k, st) in el.stations.iter().enumerate() {
-            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
             let (w, wd, wdot) = (dot(qw, &st.w), dot(qw, &st.wd), dot(rw, &st.w));
             let (v, vd, vdot) = (dot(qv, &st.v), dot(qv, &st.vd), dot(rv, &st.v));
             let phi = dot(qt, &st.t);
             for i in 0..nf {
-                aw[i] = dot(&st.iw[i * nf..(i + 1) * nf], qw);
+                aw[i] = dot(qw, &st.iw[i * nf..(i + 1) * nf]);
             }
             for j in 0..nl {
-                av[j] = dot(&st.iv[j * nl..(j + 1) * nl], qv);
+                av[j] = dot(qv, &st.iv[j * nl..(j + 1) * nl]);
             }
             // Foreshortening u and its rate (6.1); I^w, I^v are symmetric.
-            let u = -0.5 * (dot(qw, &aw[..nf]) + dot(qv, &av[..nl]));
-            let udot = -(dot(&aw[..nf], rw) + dot(&av[..nl], rv));
-            let mut kin = 0.0;
+            let u = (dot2(qw, &aw[..nf]) + dot2(qv, &av[..nl])) * -0.5;
+            let udot = -(dot2(&aw[..nf], rw) + dot2(&av[..nl], rv));
+            let mut kin = zero;
             for j in 0..nl {
-                kin += qv[j] * dot(&st.j[j * nf..(j + 1) * nf], qw);
+                kin += qv[j] * dot(qw, &st.j[j * nf..(j + 1) * nf]);
             }
             // Position (1.1) and velocity of the elastic axis, rotating components.
-            let xe = st.x - e0 + u;
-            let r = [e0 + xe * cb - w * sb, v, xe * sb + w * cb];
+            let xe = u + (st.x - e0);
+            let r = [xe * cb + e0 - w * sb, v, xe * sb + w * cb];
             let vb = [
                 udot * cb - wdot * sb - r[1],
                 vdot + r[0],
                 udot * sb + wdot * cb,
             ];
             // Section frame (6.2): e2 the chord reference, e3 the blade normal.
-            let n2 = 1.0 / (1.0 + vd * vd).sqrt();
-            let e2b = [-vd * n2, n2, 0.0];
-            let e1x = 1.0 - 0.5 * (vd * vd + wd * wd);
-            let c3 = [-wd, -vd * wd, e1x + vd * vd];
-            let n3 = 1.0 / (c3[0] * c3[0] + c3[1] * c3[1] + c3[2] * c3[2]).sqrt();
+            let n2 = (vd * vd + 1.0).sqrt().rdiv(1.0);
+            let e2b = [(-vd) * n2, n2, zero];
+            let e1x = ((vd * vd + wd * wd) * 0.5).rsub(1.0);
+            let c3 = [-wd, (-vd) * wd, e1x + vd * vd];
+            let n3 = (c3[0] * c3[0] + c3[1] * c3[1] + c3[2] * c3[2])
+                .sqrt()
+                .rdiv(1.0);
             let e3b = [c3[0] * n3, c3[1] * n3, c3[2] * n3];
-            let coned = |a: [f64; 3]| [cb * a[0] - sb * a[2], a[1], sb * a[0] + cb * a[2]];
+            let coned = |a: [D; 3]| [a[0] * cb - a[2] * sb, a[1], a[0] * sb + a[2] * cb];
             let (e2, e3) = (coned(e2b), coned(e3b));
             // Air velocity relative to the section (6.3).
             let lam = b.lambda_f + b.inflow[k];
@@ -734,7 +762,7 @@ impl Rotor {
                     twice_c.0 * ct_ + twice_c.1 * st_,
                     twice_c.1 * ct_ - twice_c.0 * st_,
                 );
-                let (se, ce) = small_sin_cos(2.0 * (phi - kin));
+                let (se, ce) = ((phi - kin) * 2.0).sin_cos_small();
                 let twice_theta = (s1 * ce + c1 * se, c1 * ce - s1 * se);
                 self.section(
                     ut,
@@ -745,7 +773,7 @@ impl Rotor {
                     &mut o.dx[so..so + 5],
                 )
             } else {
-                self.section(ut, up, theta, (0.0, 1.0), &[], &mut [])
+                self.section(ut, up, theta, (zero, D::c(1.0)), &[], &mut [])
             };
             // Section force F = f3 e3 − f_L e2 and the virtual displacements (6.5).
             let f = [
@@ -756,26 +784,26 @@ impl Rotor {
             let wk = self.w[k];
             for i in 0..nf {
                 let du = -aw[i];
-                qaw[i] += wk * (f[0] * (cb * du - sb * st.w[i]) + f[2] * (sb * du + cb * st.w[i]));
+                qaw[i] += (f[0] * (du * cb - sb * st.w[i]) + f[2] * (du * sb + cb * st.w[i])) * wk;
             }
             for j in 0..nl {
                 let du = -av[j];
-                qav[j] += wk * (f[0] * cb * du + f[1] * st.v[j] + f[2] * sb * du);
+                qav[j] += (f[0] * cb * du + f[1] * st.v[j] + f[2] * sb * du) * wk;
             }
-            o.fz[k] = wk * f[2];
+            o.fz[k] = f[2] * wk;
             // Hub frame (rotation by ψ_q) and the rotor coefficients (§7).
             let fh = [f[0] * cp - f[1] * sp, f[0] * sp + f[1] * cp, f[2]];
             let rh = [r[0] * cp - r[1] * sp, r[0] * sp + r[1] * cp, r[2]];
             let s = sq * wk;
-            o.loads[0] += s * fh[2];
-            o.loads[1] += s * fh[0];
-            o.loads[2] += s * fh[1];
-            o.loads[3] -= s * (rh[1] * fh[2] - rh[2] * fh[1]);
-            o.loads[4] += s * (rh[2] * fh[0] - rh[0] * fh[2]);
+            o.loads[0] += fh[2] * s;
+            o.loads[1] += fh[0] * s;
+            o.loads[2] += fh[1] * s;
+            o.loads[3] -= (rh[1] * fh[2] - rh[2] * fh[1]) * s;
+            o.loads[4] += (rh[2] * fh[0] - rh[0] * fh[2]) * s;
         }
         // Structural equations: M q̈ = (γ/3a) Q^A − (everything else).
         let kappa = p.lock_number / (3.0 * p.lift_slope);
-        let mut lhs = [0.0; 3 * MAX_MODES];
+        let mut lhs = [zero; 3 * MAX_MODES];
         el.forces(
             theta_c,
             twice_c,
@@ -791,9 +819,9 @@ impl Rotor {
             } else if i < nf + nl {
                 qav[i - nf]
             } else {
-                0.0
+                zero
             };
-            o.dx[nq + i] = (kappa * qa - lhs[i]) / el.mass(i);
+            o.dx[nq + i] = (qa * kappa - lhs[i]) / el.mass(i);
         }
     }
 }

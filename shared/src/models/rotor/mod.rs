@@ -159,23 +159,6 @@ impl Default for RotorParams {
     }
 }
 
-/// (sin y, cos y): by their Taylor series through y¹⁰ when |y| ≤ 1/4 (the remainder is
-/// below 2e-16), else by the library.
-#[inline]
-pub(crate) fn small_sin_cos(y: f64) -> (f64, f64) {
-    if y.abs() > 0.25 {
-        return y.sin_cos();
-    }
-    let y2 = y * y;
-    let s = y
-        * (1.0
-            - y2 / 6.0
-                * (1.0 - y2 / 20.0 * (1.0 - y2 / 42.0 * (1.0 - y2 / 72.0 * (1.0 - y2 / 110.0)))));
-    let c = 1.0
-        - y2 / 2.0 * (1.0 - y2 / 12.0 * (1.0 - y2 / 30.0 * (1.0 - y2 / 56.0 * (1.0 - y2 / 90.0))));
-    (s, c)
-}
-
 /// Gauss-Legendre nodes and weights on [−1, 1] (Newton on Pₙ; exact to round-off).
 pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0; n];
@@ -354,20 +337,22 @@ fn tangent_blades(
             *v = lane(ws.lam.as_ref(), b * e + k);
         }
         let (_, sp, cp) = ws.azimuth[b];
-        rotor.rigid_blade(
-            BladeIn {
-                azimuth: (sp, cp),
-                pitch,
-                lambda_f,
-                inflow: &ws.t_inflow,
-                x: &ws.t_x,
-            },
-            BladeOut {
-                dx: &mut ws.t_dx,
-                fz: &mut ws.t_fz,
-                loads: &mut loads,
-            },
-        );
+        let input = BladeIn {
+            azimuth: (sp, cp),
+            pitch,
+            lambda_f,
+            inflow: &ws.t_inflow,
+            x: &ws.t_x,
+        };
+        let out = BladeOut {
+            dx: &mut ws.t_dx,
+            fz: &mut ws.t_fz,
+            loads: &mut loads,
+        };
+        match &rotor.elastic {
+            Some(el) => rotor.elastic_blade_rhs(el, input, out),
+            None => rotor.rigid_blade(input, out),
+        }
         for (i, v) in ws.t_dx.iter().enumerate() {
             put(&mut dx, o + i, *v);
         }
@@ -1084,16 +1069,13 @@ impl PeriodicSystem for Rotor {
     }
 
     fn tangent_unsupported(&self) -> Option<String> {
-        if self.elastic.is_some() {
-            return Some("the elastic blade has no tangent model yet".into());
-        }
         if self.p.inflow == Inflow::PetersHe && self.p.mean_inflow == MeanInflow::Momentum {
             return Some("the momentum mean inflow's fixed point has no tangent model yet".into());
         }
         None
     }
 
-    /// The rigid-blade rotor's variational equations: the blade loop, sections and inflow
+    /// The rotor's variational equations: the blade loop (rigid or elastic), sections and inflow
     /// models run once on [`Dual`] numbers carrying the chunk's directions; the parts that
     /// are linear in the states (λ_i = S(ψ) X_w, τ = Sᵀ f_Z) are the same products over the
     /// block's 1 + L columns; the Peters-He gain solve is differentiated with one
@@ -1489,7 +1471,7 @@ mod series {
     fn small_sin_cos_is_the_sine_to_round_off() {
         for i in -1000..=1000 {
             let y = 0.25 * i as f64 / 1000.0;
-            let (s, c) = super::small_sin_cos(y);
+            let (s, c) = crate::dual::Real::sin_cos_small(y);
             let (ls, lc) = y.sin_cos();
             assert!(
                 (s - ls).abs() <= 4e-17 && (c - lc).abs() <= 2.3e-16,
