@@ -39,6 +39,20 @@ fn mpirun(ranks: usize, args: &[&str]) -> Output {
     mpirun_cmd(ranks, args).output().expect("run mpirun")
 }
 
+/// `mpirun -n 3 floquet ARGS --farm mpi --quiet --json TMP`: requires success, returns
+/// the JSON.
+fn mpi_json(args: &[&str]) -> serde_json::Value {
+    let j = temp("mpi-run.json");
+    let mut a = args.to_vec();
+    a.extend_from_slice(&["--farm", "mpi", "--quiet", "--json", j.to_str().unwrap()]);
+    let o = mpirun(3, &a);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{args:?}: {out}{err}");
+    let v = read_json(&j);
+    let _ = std::fs::remove_file(&j);
+    v
+}
+
 /// The JSON of a report without what may differ between farms (timing, worker count).
 fn comparable(mut v: serde_json::Value) -> serde_json::Value {
     if let Some(o) = v.as_object_mut() {
@@ -83,23 +97,7 @@ fn mpi_runs_are_bit_identical_to_in_process() {
         case_path("paper-q3-e5-h1.toml"),
     ] {
         let (_, reference) = run_json(&["analyze", &case, "--workers", "0"], "mpi-ref");
-        let j = temp("mpi-run.json");
-        let o = mpirun(
-            3,
-            &[
-                "analyze",
-                &case,
-                "--farm",
-                "mpi",
-                "--quiet",
-                "--json",
-                j.to_str().unwrap(),
-            ],
-        );
-        let (out, err) = text(&o);
-        assert!(o.status.success(), "{case}: {out}{err}");
-        let got = read_json(&j);
-        let _ = std::fs::remove_file(&j);
+        let got = mpi_json(&["analyze", &case]);
         assert_eq!(got["workers"], 2, "{case}");
         assert!(got["timing"]["chunks_sent"].as_u64().unwrap() > 0);
         assert_eq!(comparable(got), comparable(reference), "{case}");
@@ -116,25 +114,7 @@ fn an_mpi_sweep_equals_the_in_process_sweep() {
     let case = case_path("hover-flap.toml");
     let set = "flight.advance_ratio=0.0:0.2:0.1";
     let (_, reference) = run_json(&["sweep", &case, "--set", set, "--workers", "0"], "mpi-sw");
-    let j = temp("mpi-sweep.json");
-    let o = mpirun(
-        3,
-        &[
-            "sweep",
-            &case,
-            "--set",
-            set,
-            "--farm",
-            "mpi",
-            "--quiet",
-            "--json",
-            j.to_str().unwrap(),
-        ],
-    );
-    let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}{err}");
-    let got = read_json(&j);
-    let _ = std::fs::remove_file(&j);
+    let got = mpi_json(&["sweep", &case, "--set", set]);
     assert_eq!(got["points"], reference["points"]);
     assert_eq!(got["tracks"], reference["tracks"]);
 }

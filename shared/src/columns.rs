@@ -235,10 +235,31 @@ pub fn integrate_chunk<S: PeriodicSystem>(
         y[n..].fill(0.0);
         cw.controls[j * nc..(j + 1) * nc].copy_from_slice(&src[n..]);
     }
+    run_block(system, plan, cw, width, false, first, count, out)
+}
+
+/// Integrates the block in `cw` (its `y` and `controls` filled) across the plan's grid and
+/// writes the `count` result columns from lane `first_lane` on (0, or 1 for a tangent
+/// block whose lane 0 is the point): x(T) and the interval means ∫h / T. A failure names
+/// the batch column `first` + its lane among the results.
+#[allow(clippy::too_many_arguments)]
+fn run_block<S: PeriodicSystem>(
+    system: &S,
+    plan: &IntegrationPlan,
+    cw: &mut Buffers<S>,
+    width: usize,
+    tangent: bool,
+    first: usize,
+    count: usize,
+    out: &mut [f64],
+) -> Result<(), ColumnError> {
+    let n = system.states();
+    let dim = n + system.trim_integrands();
+    let first_lane = usize::from(tangent);
     let ode = ShootingOde {
         system,
         controls: &cw.controls,
-        tangent: false,
+        tangent,
     };
     integrate_on_grid(
         &ode,
@@ -250,14 +271,16 @@ pub fn integrate_chunk<S: PeriodicSystem>(
         &mut cw.stages,
     )
     .map_err(|e| ColumnError {
-        column: first + e.column.min(count - 1),
+        // A tangent block's point (lane 0) failing is reported as its first direction.
+        column: first + e.column.saturating_sub(first_lane).min(count - 1),
         row: e.row,
         step: e.step,
         t: e.t,
     })?;
     let span = plan.grid.end() - plan.grid.start();
     for j in 0..count {
-        let y = &cw.y[j * dim..(j + 1) * dim];
+        let lane = j + first_lane;
+        let y = &cw.y[lane * dim..(lane + 1) * dim];
         let o = &mut out[j * dim..(j + 1) * dim];
         o[..n].copy_from_slice(&y[..n]);
         for (oq, q) in o[n..].iter_mut().zip(&y[n..]) {
@@ -318,37 +341,7 @@ pub fn integrate_tangent_chunk<S: PeriodicSystem>(
             ctl.fill(0.0);
         }
     }
-    let ode = ShootingOde {
-        system,
-        controls: &cw.controls,
-        tangent: true,
-    };
-    integrate_on_grid(
-        &ode,
-        plan.method,
-        &plan.grid,
-        &mut cw.y,
-        width,
-        &mut cw.ws,
-        &mut cw.stages,
-    )
-    .map_err(|e| ColumnError {
-        // The point itself (lane 0) failing is reported as the chunk's first direction.
-        column: first + e.column.saturating_sub(1).min(count - 1),
-        row: e.row,
-        step: e.step,
-        t: e.t,
-    })?;
-    let span = plan.grid.end() - plan.grid.start();
-    for j in 0..count {
-        let y = &cw.y[(j + 1) * dim..(j + 2) * dim];
-        let o = &mut out[j * dim..(j + 1) * dim];
-        o[..n].copy_from_slice(&y[..n]);
-        for (oq, q) in o[n..].iter_mut().zip(&y[n..]) {
-            *oq = q / span;
-        }
-    }
-    Ok(())
+    run_block(system, plan, cw, width, true, first, count, out)
 }
 
 /// One chunk of a batch, values or tangents as the batch says.
