@@ -354,7 +354,7 @@ fn check_tangent<S: PeriodicSystem>(
                     format!("trim integrand {}", row - n + 1)
                 };
                 return fail(format!(
-                    "psi = {t}, direction {j}: the tangent differs from central differences                      by {d:.3e} (relative), most in row {row} ({name}): {} against {}",
+                    "psi = {t}, direction {j}: the tangent differs from central differences by {d:.3e} (relative), most in row {row} ({name}): {} against {}",
                     tan[row], fd[row]
                 ));
             }

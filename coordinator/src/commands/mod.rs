@@ -174,19 +174,19 @@ pub fn farm_workers(farm: Option<&str>, workers: Option<usize>) -> Result<usize,
         Some(f) if f == floquet_farm::MPI_FARM_NAME => {
             if workers.is_some() {
                 return Err(Failure::input(
-                    "--workers with --farm mpi: the MPI farm's workers are the job's ranks                      but rank 0 (mpirun -n P gives P - 1); give one of the two",
+                    "--workers with --farm mpi: the MPI farm's workers are the job's ranks but rank 0 (mpirun -n P gives P - 1); give one of the two",
                 ));
             }
             let w = floquet_farm::mpi_workers().map_err(Failure::input)?;
             if w == 0 {
                 return Err(Failure::input(
-                    "--farm mpi needs at least 2 MPI ranks, one coordinator and a worker                      (mpirun -n P with P >= 2)",
+                    "--farm mpi needs at least 2 MPI ranks, one coordinator and a worker (mpirun -n P with P >= 2)",
                 ));
             }
             Ok(w)
         }
         Some(f) => Err(Failure::input(format!(
-            "--farm {f}: this command takes only `--farm mpi` (hand-started shared-memory              workers attach to `floquet analyze --farm NAME`)"
+            "--farm {f}: this command takes only `--farm mpi` (hand-started shared-memory workers attach to `floquet analyze --farm NAME`)"
         ))),
     }
 }
