@@ -109,7 +109,9 @@ fn wait_children(c: &Child, n: usize) -> Vec<u32> {
 }
 
 /// A linear case big enough to run a few seconds at the given step density (RK4, so
-/// `--steps-per-rev` fixes its work).
+/// `--steps-per-rev` fixes its work), with finite-difference Jacobians: 2M
+/// central-difference columns for stability, where the exact ones would do half the work
+/// and can finish before a fault test's signal lands.
 fn slow_case() -> PathBuf {
     let n = 40;
     let mut rows = Vec::new();
@@ -130,7 +132,7 @@ fn slow_case() -> PathBuf {
         .map(|i| format!("{:?}", 0.01 * (i % 3) as f64))
         .collect();
     let text = format!(
-        "kind = \"linear\"\nname = \"slow\"\nstates = {n}\n[matrix]\na0 = [{}]\n[[matrix.harmonic]]\nk = 1\ncos = [{}]\n[forcing]\ng0 = [{}]\n[integration]\nmethod = \"rk4\"\n",
+        "kind = \"linear\"\nname = \"slow\"\nstates = {n}\n[matrix]\na0 = [{}]\n[[matrix.harmonic]]\nk = 1\ncos = [{}]\n[forcing]\ng0 = [{}]\n[integration]\nmethod = \"rk4\"\n[newton]\nderivatives = \"finite-difference\"\n",
         rows.join(", "),
         rows.join(", "),
         g.join(", ")
