@@ -154,6 +154,21 @@ impl<const L: usize> Dual<L> {
         Dual { re, eps }
     }
 
+    /// Row i of a tangent block (column 0 the point, columns 1..=L the directions).
+    #[inline(always)]
+    pub fn from_row(m: faer::MatRef<'_, f64>, i: usize) -> Self {
+        Dual::new(m[(i, 0)], std::array::from_fn(|k| m[(i, k + 1)]))
+    }
+
+    /// Writes this number into row i of a tangent block.
+    #[inline(always)]
+    pub fn write_row(self, m: &mut faer::MatMut<'_, f64>, i: usize) {
+        m[(i, 0)] = self.re;
+        for (k, d) in self.eps.into_iter().enumerate() {
+            m[(i, k + 1)] = d;
+        }
+    }
+
     /// f(re) with derivative f'(re) · eps.
     #[inline(always)]
     fn chain(self, f: f64, df: f64) -> Self {

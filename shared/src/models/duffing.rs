@@ -10,6 +10,8 @@
 //! integrands are symmetric sums over the blades, so they are ΔT-periodic on the orbit
 //! (the analogue of the paper's Eq. 16) and the fast and classical trims coincide.
 
+use crate::columns::CHUNK_WIDTH;
+use crate::dual::{Dual, Real};
 use crate::models::{check, ParamError};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
@@ -104,6 +106,48 @@ impl DuffingRing {
     }
 }
 
+impl DuffingRing {
+    /// One column's rates and trim integrands, in `f64` or with directional derivatives
+    /// (the same operations in the same order): `x(i)` reads state i, `dx`, `h` receive the
+    /// rates and the two integrands.
+    #[inline(always)]
+    fn column<D: Real>(
+        &self,
+        t: f64,
+        x: impl Fn(usize) -> D,
+        c: [D; 2],
+        mut dx: impl FnMut(usize, D),
+        mut h: impl FnMut(usize, D),
+    ) {
+        let p = &self.p;
+        let q = p.blades;
+        let w_idx = 2 * q;
+        let qf = q as f64;
+        let w = x(w_idx);
+        let (mut mean, mut sine) = (D::c(0.0), D::c(0.0));
+        for b in 0..q {
+            let psi = t + 2.0 * PI * b as f64 / qf;
+            let (s, co) = psi.sin_cos();
+            let u = x(2 * b);
+            let v = x(2 * b + 1);
+            let up = x(2 * ((b + 1) % q));
+            let um = x(2 * ((b + q - 1) % q));
+            let acc = c[0] + c[1] * s + p.forcing * co - w * p.coupling
+                + (up - u * 2.0 + um) * p.ring
+                - v * (2.0 * p.damping * p.omega)
+                - u * (p.omega * p.omega * (1.0 + p.modulation * co))
+                - u * p.cubic * u * u;
+            dx(2 * b, v);
+            dx(2 * b + 1, acc);
+            mean += u;
+            sine += u * s;
+        }
+        dx(w_idx, (-w + mean / qf) / p.lag);
+        h(0, mean / qf);
+        h(1, sine * 2.0 / qf);
+    }
+}
+
 impl PeriodicSystem for DuffingRing {
     type Workspace = ();
 
@@ -134,33 +178,14 @@ impl PeriodicSystem for DuffingRing {
         mut h: MatMut<'_, f64>,
         _ws: &mut (),
     ) {
-        let p = &self.p;
-        let q = p.blades;
-        let w_idx = 2 * q;
-        let qf = q as f64;
         for j in 0..x.ncols() {
-            let w = x[(w_idx, j)];
-            let (mut mean, mut sine) = (0.0, 0.0);
-            for b in 0..q {
-                let psi = t + 2.0 * PI * b as f64 / qf;
-                let (s, co) = psi.sin_cos();
-                let u = x[(2 * b, j)];
-                let v = x[(2 * b + 1, j)];
-                let up = x[(2 * ((b + 1) % q), j)];
-                let um = x[(2 * ((b + q - 1) % q), j)];
-                let acc = c[(0, j)] + c[(1, j)] * s + p.forcing * co - p.coupling * w
-                    + p.ring * (up - 2.0 * u + um)
-                    - 2.0 * p.damping * p.omega * v
-                    - p.omega * p.omega * (1.0 + p.modulation * co) * u
-                    - p.cubic * u * u * u;
-                dx[(2 * b, j)] = v;
-                dx[(2 * b + 1, j)] = acc;
-                mean += u;
-                sine += u * s;
-            }
-            dx[(w_idx, j)] = (-w + mean / qf) / p.lag;
-            h[(0, j)] = mean / qf;
-            h[(1, j)] = 2.0 * sine / qf;
+            self.column(
+                t,
+                |i| x[(i, j)],
+                [c[(0, j)], c[(1, j)]],
+                |i, v| dx[(i, j)] = v,
+                |k, v| h[(k, j)] = v,
+            );
         }
     }
 
@@ -168,8 +193,7 @@ impl PeriodicSystem for DuffingRing {
         None
     }
 
-    /// The point as in `rhs_block`; a direction by the derivative of every term (the cubic
-    /// gives 3u²u̇, the rest is linear).
+    /// The same column code on [`Dual`] numbers carrying the chunk's directions.
     fn tangent_block(
         &self,
         t: f64,
@@ -177,46 +201,16 @@ impl PeriodicSystem for DuffingRing {
         c: MatRef<'_, f64>,
         mut dx: MatMut<'_, f64>,
         mut h: MatMut<'_, f64>,
-        ws: &mut (),
+        _ws: &mut (),
     ) {
-        let (n, k) = (x.nrows(), h.nrows());
-        self.rhs_block(
+        type Lanes = Dual<CHUNK_WIDTH>;
+        self.column(
             t,
-            x.subcols(0, 1),
-            c.subcols(0, 1),
-            dx.as_mut().subcols_mut(0, 1),
-            h.as_mut().subcols_mut(0, 1),
-            ws,
+            |i| Lanes::from_row(x, i),
+            [Lanes::from_row(c, 0), Lanes::from_row(c, 1)],
+            |i, v| v.write_row(&mut dx, i),
+            |k, v| v.write_row(&mut h, k),
         );
-        let p = &self.p;
-        let q = p.blades;
-        let w_idx = 2 * q;
-        let qf = q as f64;
-        debug_assert_eq!((n, k), (2 * q + 1, 2));
-        for j in 1..x.ncols() {
-            let w = x[(w_idx, j)];
-            let (mut mean, mut sine) = (0.0, 0.0);
-            for b in 0..q {
-                let psi = t + 2.0 * PI * b as f64 / qf;
-                let (s, co) = psi.sin_cos();
-                let u0 = x[(2 * b, 0)];
-                let u = x[(2 * b, j)];
-                let v = x[(2 * b + 1, j)];
-                let up = x[(2 * ((b + 1) % q), j)];
-                let um = x[(2 * ((b + q - 1) % q), j)];
-                let acc = c[(0, j)] + c[(1, j)] * s - p.coupling * w + p.ring * (up - 2.0 * u + um)
-                    - 2.0 * p.damping * p.omega * v
-                    - p.omega * p.omega * (1.0 + p.modulation * co) * u
-                    - 3.0 * p.cubic * u0 * u0 * u;
-                dx[(2 * b, j)] = v;
-                dx[(2 * b + 1, j)] = acc;
-                mean += u;
-                sine += u * s;
-            }
-            dx[(w_idx, j)] = (-w + mean / qf) / p.lag;
-            h[(0, j)] = mean / qf;
-            h[(1, j)] = 2.0 * sine / qf;
-        }
     }
 
     fn trim_error_tangent(&self, _: &[f64], _: &[f64], dm: &[f64], _: &[f64], dd: &mut [f64]) {

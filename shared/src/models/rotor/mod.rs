@@ -291,21 +291,6 @@ pub struct RotorWorkspace {
 /// A number with the directional derivatives of one tangent chunk.
 type Lanes = Dual<CHUNK_WIDTH>;
 
-/// Row i of a tangent block (column 0 the point, columns 1.. the directions) as one number.
-#[inline(always)]
-fn lane(m: MatRef<'_, f64>, i: usize) -> Lanes {
-    Lanes::new(m[(i, 0)], std::array::from_fn(|k| m[(i, k + 1)]))
-}
-
-/// Writes `v` into row i of a tangent block.
-#[inline(always)]
-fn put(m: &mut MatMut<'_, f64>, i: usize, v: Lanes) {
-    m[(i, 0)] = v.re;
-    for (k, d) in v.eps.into_iter().enumerate() {
-        m[(i, k + 1)] = d;
-    }
-}
-
 /// The tangent right-hand side's blade loop: every blade on [`Lanes`], writing the rates,
 /// the element forces (into `ws.fz`) and the loads of the point and its directions. Compiled
 /// for the SIMD extensions below and chosen at run time (a [`Lanes`] is one AVX-512
@@ -326,15 +311,19 @@ fn tangent_blades(
     ws: &mut RotorWorkspace,
 ) {
     let (q, e) = (rotor.p.blades, rotor.p.elements);
-    let pitch = (lane(c, 0), lane(c, 1), lane(c, 2));
+    let pitch = (
+        Lanes::from_row(c, 0),
+        Lanes::from_row(c, 1),
+        Lanes::from_row(c, 2),
+    );
     let mut loads = [Lanes::c(0.0); 5];
     for b in 0..q {
         let o = b * rotor.nb;
         for (i, v) in ws.t_x.iter_mut().enumerate() {
-            *v = lane(x, o + i);
+            *v = Lanes::from_row(x, o + i);
         }
         for (k, v) in ws.t_inflow.iter_mut().enumerate() {
-            *v = lane(ws.lam.as_ref(), b * e + k);
+            *v = Lanes::from_row(ws.lam.as_ref(), b * e + k);
         }
         let (_, sp, cp) = ws.azimuth[b];
         let input = BladeIn {
@@ -354,15 +343,15 @@ fn tangent_blades(
             None => rotor.rigid_blade(input, out),
         }
         for (i, v) in ws.t_dx.iter().enumerate() {
-            put(&mut dx, o + i, *v);
+            v.write_row(&mut dx, o + i);
         }
         let mut fz = ws.fz.as_mut();
         for (k, v) in ws.t_fz.iter().enumerate() {
-            put(&mut fz, b * e + k, *v);
+            v.write_row(&mut fz, b * e + k);
         }
     }
     for (i, v) in loads.into_iter().enumerate() {
-        put(&mut h, i, v);
+        v.write_row(&mut h, i);
     }
 }
 
@@ -1100,19 +1089,16 @@ impl PeriodicSystem for Rotor {
         let wake0 = q * self.nb;
         self.set_azimuths(t, ws);
         self.station_inflow(t, x, ws);
-        let lambda_f = lane(c, 3).tan() * p.advance_ratio;
+        let lambda_f = Lanes::from_row(c, 3).tan() * p.advance_ratio;
         if p.inflow == Inflow::Frozen {
             let (l0, slope) = (
                 self.frozen_lambda(lambda_f.re),
                 self.frozen_lambda_slope(lambda_f.re),
             );
             let mut lam = ws.lam.as_mut();
+            let frozen = Lanes::new(l0, lambda_f.eps.map(|d| slope * d));
             for row in 0..q * e {
-                put(
-                    &mut lam,
-                    row,
-                    Lanes::new(l0, lambda_f.eps.map(|d| slope * d)),
-                );
+                frozen.write_row(&mut lam, row);
             }
         }
         tangent_blades(self, x, c, lambda_f, dx.as_mut(), h.as_mut(), ws);
@@ -1130,24 +1116,28 @@ impl PeriodicSystem for Rotor {
         let tau = ws.tau.as_ref();
         match p.inflow {
             Inflow::DynamicUniform => {
-                let r = self.dynamic_uniform_rate(lambda_f, lane(x, wake0), lane(tau, 0));
-                put(&mut dx, wake0, r);
+                let r = self.dynamic_uniform_rate(
+                    lambda_f,
+                    Lanes::from_row(x, wake0),
+                    Lanes::from_row(tau, 0),
+                );
+                r.write_row(&mut dx, wake0);
             }
             Inflow::PittPeters => {
-                let l = std::array::from_fn(|i| lane(x, wake0 + i));
-                let tv = std::array::from_fn(|i| lane(tau, i));
+                let l = std::array::from_fn(|i| Lanes::from_row(x, wake0 + i));
+                let tv = std::array::from_fn(|i| Lanes::from_row(tau, i));
                 for (i, r) in self
                     .pitt_peters_rates(lambda_f, l, tv)
                     .into_iter()
                     .enumerate()
                 {
-                    put(&mut dx, wake0 + i, r);
+                    r.write_row(&mut dx, wake0 + i);
                 }
             }
             Inflow::PetersHe => {
                 let ph = self.ph.as_ref().expect("Peters-He states");
                 let nc = ph.cos_count;
-                let lm = lane(x, wake0) * 3f64.sqrt();
+                let lm = Lanes::from_row(x, wake0) * 3f64.sqrt();
                 let (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
                 ws.skew_dot.copy_from_slice(&xx.eps);
                 let xs = x.subrows(wake0, self.nw);
@@ -1167,12 +1157,12 @@ impl PeriodicSystem for Rotor {
                 );
                 for i in 0..ph.len() {
                     let y = if i < nc {
-                        lane(ws.yc.as_ref(), i)
+                        Lanes::from_row(ws.yc.as_ref(), i)
                     } else {
-                        lane(ws.ys.as_ref(), i - nc)
+                        Lanes::from_row(ws.ys.as_ref(), i - nc)
                     };
-                    let r = self.peters_he_rate(i, lane(tau, i), (vt, v), y);
-                    put(&mut dx, wake0 + i, r);
+                    let r = self.peters_he_rate(i, Lanes::from_row(tau, i), (vt, v), y);
+                    r.write_row(&mut dx, wake0 + i);
                 }
             }
             Inflow::Frozen => {}
