@@ -90,6 +90,20 @@ pub(crate) fn settled(
         .is_some_and(|low| completed[..low].iter().all(|&c| c))
 }
 
+/// A batch whose rows are not the farm's (N + c).
+pub(crate) fn check_batch_rows(
+    batch: &floquet_shared::columns::ColumnBatch,
+    rows: usize,
+) -> Result<(), floquet_shared::farm::FarmError> {
+    if batch.rows != rows {
+        return Err(floquet_shared::farm::FarmError::Mismatch(format!(
+            "batch of {} rows for a farm of {rows}",
+            batch.rows
+        )));
+    }
+    Ok(())
+}
+
 /// Whether process `pid` still runs (Linux: its /proc entry exists).
 pub fn pid_alive(pid: u64) -> bool {
     std::path::Path::new(&format!("/proc/{pid}")).exists()

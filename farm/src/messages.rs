@@ -59,6 +59,16 @@ pub enum TaskKind {
     Tangent = 3,
 }
 
+impl TaskKind {
+    /// The kind of task a batch's chunks are: integrate values, or tangent directions.
+    pub fn for_batch(batch: &floquet_shared::columns::ColumnBatch) -> TaskKind {
+        match batch.base {
+            Some(_) => TaskKind::Tangent,
+            None => TaskKind::Chunk,
+        }
+    }
+}
+
 /// What a result sample carries (`ResultHeader::kind` on the wire).
 #[repr(u32)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

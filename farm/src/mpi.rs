@@ -33,8 +33,8 @@ use crate::messages::{
     TaskHeader, TaskKind, DEPTH, RESULT_WORDS, TASK_WORDS,
 };
 use floquet_shared::columns::{
-    chunk_width, integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, ColumnBatch,
-    ColumnError, ColumnResults, IntegrationPlan,
+    chunk_width, integrate_task, ChunkWorkspace, ColumnBatch, ColumnError, ColumnResults,
+    IntegrationPlan,
 };
 use floquet_shared::farm::{Farm, FarmError, FarmStats};
 use floquet_shared::integrate::{Grid, Method};
@@ -228,19 +228,9 @@ fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
         let mut out = vec![0.0; cnt * dim];
         let t0 = Instant::now();
         let first = h.first_column as usize;
-        let r = if kind == TaskKind::Tangent {
-            integrate_tangent_chunk(sys, &plan, &point, &cols, first, &mut cw, &mut out)
-        } else {
-            integrate_chunk(
-                sys,
-                &plan,
-                &cols,
-                first,
-                h.width as usize,
-                &mut cw,
-                &mut out,
-            )
-        };
+        let point = (kind == TaskKind::Tangent).then_some(&point[..]);
+        let width = h.width as usize;
+        let r = integrate_task(sys, &plan, point, &cols, first, width, &mut cw, &mut out);
         let mut rh = ResultHeader {
             session: h.session,
             worker: w.rank() as u64,
@@ -333,21 +323,12 @@ impl Farm for MpiFarm {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
     ) -> Result<ColumnResults, FarmError> {
-        if batch.rows != self.rows {
-            return Err(FarmError::Mismatch(format!(
-                "batch of {} rows for a farm of {}",
-                batch.rows, self.rows
-            )));
-        }
+        crate::check_batch_rows(batch, self.rows)?;
         self.batch += 1;
         let (rows, dim) = (self.rows, self.result_rows);
         let nchunks = batch.chunks();
         let times = plan.grid.times();
-        let kind = if batch.base.is_some() {
-            TaskKind::Tangent
-        } else {
-            TaskKind::Chunk
-        };
+        let kind = TaskKind::for_batch(batch);
         // Every chunk's header, made before any send (the sends borrow them).
         let headers: Vec<[u64; TASK_WORDS]> = (0..nchunks)
             .map(|k| {

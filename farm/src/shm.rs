@@ -564,12 +564,7 @@ impl ShmFarm {
         batch: &ColumnBatch,
         kind: msg::TaskKind,
     ) -> Result<ColumnResults, FarmError> {
-        if batch.rows != self.rows {
-            return Err(FarmError::Mismatch(format!(
-                "batch of {} rows for a farm of {}",
-                batch.rows, self.rows
-            )));
-        }
+        crate::check_batch_rows(batch, self.rows)?;
         self.batch += 1;
         let id = self.batch;
         let dim = if kind == msg::TaskKind::Echo {
@@ -649,10 +644,7 @@ impl Farm for ShmFarm {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
     ) -> Result<ColumnResults, FarmError> {
-        let kind = match batch.base {
-            Some(_) => msg::TaskKind::Tangent,
-            None => msg::TaskKind::Chunk,
-        };
+        let kind = msg::TaskKind::for_batch(batch);
         self.run_batch(plan, batch, kind)
     }
 

@@ -344,6 +344,26 @@ pub fn integrate_tangent_chunk<S: PeriodicSystem>(
     run_block(system, plan, cw, width, true, first, count, out)
 }
 
+/// One chunk as a worker receives it: its columns `s` (first batch index `first`), the
+/// block `width` of a value chunk, and for a tangent chunk its `point` (then `s` are
+/// directions).
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_task<S: PeriodicSystem>(
+    system: &S,
+    plan: &IntegrationPlan,
+    point: Option<&[f64]>,
+    s: &[f64],
+    first: usize,
+    width: usize,
+    cw: &mut ChunkWorkspace<S>,
+    out: &mut [f64],
+) -> Result<(), ColumnError> {
+    match point {
+        Some(base) => integrate_tangent_chunk(system, plan, base, s, first, cw, out),
+        None => integrate_chunk(system, plan, s, first, width, cw, out),
+    }
+}
+
 /// One chunk of a batch, values or tangents as the batch says.
 pub fn integrate_batch_chunk<S: PeriodicSystem>(
     system: &S,
@@ -355,10 +375,17 @@ pub fn integrate_batch_chunk<S: PeriodicSystem>(
 ) -> Result<(), ColumnError> {
     let r = batch.chunk_range(chunk);
     let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
-    match &batch.base {
-        Some(base) => integrate_tangent_chunk(system, plan, base, s, r.start, cw, out),
-        None => integrate_chunk(system, plan, s, r.start, chunk_width(batch.count), cw, out),
-    }
+    let width = chunk_width(batch.count);
+    integrate_task(
+        system,
+        plan,
+        batch.base.as_deref(),
+        s,
+        r.start,
+        width,
+        cw,
+        out,
+    )
 }
 
 /// Integrates a whole batch in-process, chunk by chunk (the sequential reference).

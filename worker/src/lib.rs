@@ -8,9 +8,7 @@
 use floquet_farm::messages::{self as msg, ResultHeader};
 use floquet_farm::pid_alive;
 use floquet_shared::case::parse_case;
-use floquet_shared::columns::{
-    integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, IntegrationPlan,
-};
+use floquet_shared::columns::{integrate_task, ChunkWorkspace, IntegrationPlan};
 use floquet_shared::integrate::{Grid, Method};
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::with_system;
@@ -394,27 +392,22 @@ impl Session<'_> {
                     .loan_slice(cnt * dim)
                     .map_err(|x| WorkerError(format!("result loan: {x:?}")))?;
                 let t0 = Instant::now();
-                let r = if kind == msg::TaskKind::Tangent {
-                    integrate_tangent_chunk(
-                        sys,
-                        &plan,
-                        &payload[gl..gl + rows],
-                        &payload[gl + rows..],
-                        h.first_column as usize,
-                        &mut cw,
-                        out.payload_mut(),
-                    )
+                // A tangent chunk's point sits between the grid and its directions.
+                let (point, cols) = if kind == msg::TaskKind::Tangent {
+                    (Some(&payload[gl..gl + rows]), &payload[gl + rows..])
                 } else {
-                    integrate_chunk(
-                        sys,
-                        &plan,
-                        &payload[gl..],
-                        h.first_column as usize,
-                        h.width as usize,
-                        &mut cw,
-                        out.payload_mut(),
-                    )
+                    (None, &payload[gl..])
                 };
+                let r = integrate_task(
+                    sys,
+                    &plan,
+                    point,
+                    cols,
+                    h.first_column as usize,
+                    h.width as usize,
+                    &mut cw,
+                    out.payload_mut(),
+                );
                 let busy = t0.elapsed().as_nanos() as u64;
                 drop(sample); // release the coordinator's columns before publishing
                 let mut rh = ResultHeader {
