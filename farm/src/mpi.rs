@@ -37,7 +37,7 @@ use floquet_shared::columns::{
     IntegrationPlan,
 };
 use floquet_shared::farm::{Farm, FarmError, FarmStats};
-use floquet_shared::integrate::{Grid, Method};
+use floquet_shared::integrate::Method;
 use floquet_shared::system::PeriodicSystem;
 use mpi::point_to_point::{Destination, Source};
 use mpi::topology::{Communicator, Rank, SimpleCommunicator};
@@ -167,7 +167,7 @@ fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
     let rows = sys.states() + sys.controls();
     let dim = sys.states() + sys.trim_integrands();
     let mut cw = ChunkWorkspace::new(sys);
-    let mut grid_cache: Option<(Vec<f64>, Grid)> = None;
+    let mut last_plan: Option<IntegrationPlan> = None;
     let mut backoff = Backoff::new(20, 1000);
     let fail = |m: String| -> ! {
         eprintln!("error: MPI rank {}: {m}", w.rank());
@@ -212,19 +212,9 @@ fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
                 h.batch, h.chunk, h.rows
             ));
         }
-        let grid = match &grid_cache {
-            Some((t, g)) if *t == times => g.clone(),
-            _ => {
-                let g = Grid::from_times(times.clone())
-                    .unwrap_or_else(|| fail(format!("batch {} has an invalid grid", h.batch)));
-                grid_cache = Some((times, g.clone()));
-                g
-            }
-        };
-        let plan = IntegrationPlan {
-            method: Method::from_wire_code(h.method).expect("checked with the layout"),
-            grid,
-        };
+        let plan = IntegrationPlan::from_wire(h.method, &times, &last_plan)
+            .unwrap_or_else(|| fail(format!("batch {} has an invalid grid", h.batch)));
+        last_plan = Some(plan.clone());
         let mut out = vec![0.0; cnt * dim];
         let t0 = Instant::now();
         let first = h.first_column as usize;

@@ -35,6 +35,20 @@ pub struct IntegrationPlan {
     pub grid: Grid,
 }
 
+impl IntegrationPlan {
+    /// The plan of a task as a worker receives it, a method's wire code and the grid's
+    /// times, reusing the grid of `last` when it is the same one (every task of a batch,
+    /// and of a Newton solve, shares it). None when the code or the times are invalid.
+    pub fn from_wire(method: u32, times: &[f64], last: &Option<IntegrationPlan>) -> Option<Self> {
+        let method = Method::from_wire_code(method)?;
+        let grid = match last {
+            Some(p) if p.grid.times() == times => p.grid.clone(),
+            _ => Grid::from_times(times.to_vec())?,
+        };
+        Some(IntegrationPlan { method, grid })
+    }
+}
+
 /// A batch of columns, column-major `rows × count` with `rows = N + c`.
 ///
 /// With `base` set the columns are **directions** (ṡ) at the point `base`, and each result

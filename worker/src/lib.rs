@@ -9,7 +9,7 @@ use floquet_farm::messages::{self as msg, ResultHeader};
 use floquet_farm::pid_alive;
 use floquet_shared::case::parse_case;
 use floquet_shared::columns::{integrate_task, ChunkWorkspace, IntegrationPlan};
-use floquet_shared::integrate::{Grid, Method};
+use floquet_shared::integrate::Method;
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::with_system;
 use iceoryx2::prelude::*;
@@ -268,7 +268,7 @@ impl Session<'_> {
             return Err(WorkerError(m));
         }
         let mut cw = ChunkWorkspace::new(sys);
-        let mut grid_cache: Option<(Vec<f64>, Grid)> = None;
+        let mut last_plan: Option<IntegrationPlan> = None;
         self.send(msg::ResultKind::Ready, 0, 0, 0, 0, &[]);
 
         loop {
@@ -367,26 +367,13 @@ impl Session<'_> {
                     self.send_error(&m);
                     return Err(WorkerError(m));
                 }
-                let times = &payload[..gl];
-                let grid = match &grid_cache {
-                    Some((t, g)) if t.as_slice() == times => g.clone(),
-                    _ => {
-                        let Some(g) = Grid::from_times(times.to_vec()) else {
-                            let m = format!(
-                                "worker {}: batch {} has an invalid grid",
-                                self.pid, h.batch
-                            );
-                            self.send_error(&m);
-                            return Err(WorkerError(m));
-                        };
-                        grid_cache = Some((times.to_vec(), g.clone()));
-                        g
-                    }
+                let Some(plan) = IntegrationPlan::from_wire(h.method, &payload[..gl], &last_plan)
+                else {
+                    let m = format!("worker {}: batch {} has an invalid grid", self.pid, h.batch);
+                    self.send_error(&m);
+                    return Err(WorkerError(m));
                 };
-                let plan = IntegrationPlan {
-                    method: Method::from_wire_code(h.method).expect("checked with the layout"),
-                    grid,
-                };
+                last_plan = Some(plan.clone());
                 let mut out = self
                     .publisher
                     .loan_slice(cnt * dim)
