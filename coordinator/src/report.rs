@@ -102,6 +102,11 @@ pub struct HistoryReport {
 pub struct StabilityReport {
     /// Q in Eq. (15): the blade count for the fast theory, 1 for the classical one.
     pub symmetry_order: usize,
+    /// The system's verdict: "unstable" if any mode is, else "neutral" if any is, else
+    /// "stable".
+    pub verdict: &'static str,
+    /// Index in `modes` of the least-damped mode (a primary member).
+    pub least_damped: Option<usize>,
     pub modes: Vec<ModeReport>,
 }
 
@@ -110,16 +115,28 @@ pub struct ModeReport {
     pub eigenvalue: [f64; 2],
     pub multiplier: [f64; 2],
     pub damping: f64,
+    /// ζ = −σ/|σ + iω|, ω the rotating frequency (the period frequency when nominal).
+    pub damping_ratio: f64,
+    /// The damping's error bound from the eigenpair and the integration.
+    pub damping_tolerance: f64,
+    /// "stable" (σ < −tol), "neutral" (|σ| ≤ tol) or "unstable" (σ > tol).
+    pub verdict: &'static str,
+    /// The member's own frequency in the theory's frame (nonrotating fast, rotating
+    /// classical), ξ̄ + j·2π/T, signed.
     pub frequency: f64,
     pub principal_frequency: f64,
     pub harmonic: i64,
+    /// Im ρ: the member's own frequency estimate from the derivative-to-state ratio at the
+    /// dominant state, which resolves j.
+    pub frequency_estimate: f64,
+    /// The frame-independent frequency from the multiplier, in [0, 1/(2 T_c)] per rev.
+    pub period_frequency: f64,
     pub condition: f64,
     pub residual: f64,
     /// The residual a backward-stable eigenpair may have (64 n ε ‖F‖/|z̄|).
     pub residual_bound: f64,
     pub dominant_state: String,
-    /// Im ρ of the frequency rule (rotating-frame frequency estimate).
-    pub rotating_frequency: f64,
+    /// p of the physical mode (oriented with rotating frequency ≥ 0).
     pub phase_index: i64,
     /// With several rotors: the rotor (1-based) whose blades hold the dominant component.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -127,17 +144,20 @@ pub struct ModeReport {
     pub label: Option<String>,
     /// The cluster of near-equal EFTM eigenvalues the mode belongs to, if any.
     pub cluster: Option<ClusterReport>,
-    /// The frequency per rev in the blade (rotating) and multiblade (nonrotating) frames;
-    /// `frequency` is the theory's own (nonrotating for fast, rotating for classical).
+    /// The physical mode's frequency per rev in the blade (rotating, ≥ 0) and multiblade
+    /// (nonrotating = rotating + p) frames, the same on both members of a pair.
     pub frame_frequency: FrameReport,
+    /// The member the human table shows: one of each conjugate pair, every real one.
+    pub primary: bool,
 }
 
 #[derive(Serialize)]
 pub struct FrameReport {
     pub rotating: f64,
     pub nonrotating: f64,
-    /// True when the blades are not turned copies of each other in the mode's eigenvector
-    /// (wake and stall modes, real multipliers): p and the frame split are then nominal.
+    /// True when p cannot be read off the eigenvector (wake and stall modes, real
+    /// multipliers of odd-Q rotors, rotors at different speeds): the frame split is then
+    /// nominal and only `period_frequency` is meaningful.
     pub nominal: bool,
 }
 
@@ -218,6 +238,8 @@ pub fn build(
     let c = case.controls();
     let stability = analysis.map(|a| StabilityReport {
         symmetry_order: a.order,
+        verdict: floquet_shared::stability::Verdict::of_system(&a.modes).name(),
+        least_damped: a.modes.iter().position(|m| m.primary),
         modes: a
             .modes
             .iter()
@@ -226,14 +248,18 @@ pub fn build(
                 eigenvalue: [m.eigenvalue.re, m.eigenvalue.im],
                 multiplier: [m.multiplier.re, m.multiplier.im],
                 damping: m.damping,
+                damping_ratio: m.damping_ratio,
+                damping_tolerance: m.damping_tolerance,
+                verdict: m.verdict.name(),
                 frequency: m.frequency,
                 principal_frequency: m.principal_frequency,
                 harmonic: m.harmonic,
+                frequency_estimate: m.frequency_estimate,
+                period_frequency: m.period_frequency,
                 condition: m.condition,
                 residual: m.residual,
                 residual_bound: m.residual_bound,
                 dominant_state: names.states[m.dominant_state].clone(),
-                rotating_frequency: m.rotating_frequency,
                 phase_index: m.phase_index,
                 rotor: m.rotor.map(|r| r + 1),
                 label: a.labels.get(i).cloned().flatten(),
@@ -242,6 +268,7 @@ pub fn build(
                     nonrotating: m.frame_frequency.nonrotating,
                     nominal: m.frame_frequency.nominal,
                 },
+                primary: m.primary,
                 cluster: m.cluster.as_ref().map(|c| ClusterReport {
                     size: c.size,
                     spread: c.spread,
@@ -403,8 +430,21 @@ pub fn iteration_line(r: &IterationRecord) -> String {
 pub const ITERATION_HEADER: &str =
     " iter  residual ‖E‖   damping χ   step ‖χΔs‖  trials  grid    steps  jacobian";
 
+/// Which modes the human table lists.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TableRows {
+    /// Every row, not just the first [`MAX_ROWS`].
+    pub all: bool,
+    /// Only the modes whose frames are resolved (p read off the eigenvector): the blade
+    /// modes, without the stall and wake modes.
+    pub blade_only: bool,
+}
+
+/// Rows of the mode table unless `--all`.
+pub const MAX_ROWS: usize = 40;
+
 /// The human-readable body after the run.
-pub fn human(report: &Report) -> String {
+pub fn human(report: &Report, rows: TableRows) -> String {
     let mut s = String::new();
     let t = &report.trim;
     let _ = writeln!(
@@ -465,92 +505,7 @@ pub fn human(report: &Report) -> String {
         }
     }
     if let Some(st) = &report.stability {
-        let matrix = if report.theory == "classical" {
-            "FTM eigenvalue z"
-        } else {
-            "EFTM eigenvalue z̄"
-        };
-        let _ = writeln!(
-            s,
-            "\nModes, least damped first ({matrix}; damping and frequency per rev, Eq. 15 with Q = {}; \
-             frequencies in the rotating blade frame and the nonrotating multiblade frame, \
-             which differ by the inter-blade phase index p)",
-            st.symmetry_order
-        );
-        let (re, im) = if report.theory == "classical" {
-            ("Re z", "Im z")
-        } else {
-            ("Re z̄", "Im z̄")
-        };
-        let _ = writeln!(
-            s,
-            "{:>4}  {:>13} {:>13}  {:>12}  {:>10}  {:>10}  {:>3}  {:>4}  {:>10}  {:>9}  mode",
-            "#", re, im, "damping", "f rotating", "f nonrot.", "p", "j", "condition", "residual"
-        );
-        // Both members of a conjugate pair are in the JSON; the table shows the member
-        // with the positive frequency (and real eigenvalues), at most MAX_ROWS of them.
-        const MAX_ROWS: usize = 40;
-        let shown: Vec<&ModeReport> = st.modes.iter().filter(|m| m.frequency >= 0.0).collect();
-        for (i, m) in shown.iter().take(MAX_ROWS).enumerate() {
-            let _ = writeln!(
-                s,
-                "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+10.5}  {:>+10.5}  {:>3}  {:>4}  {:>10.4}  {:>9.2e}{}{:<3} {}",
-                i + 1,
-                m.eigenvalue[0],
-                m.eigenvalue[1],
-                m.damping,
-                m.frame_frequency.rotating,
-                m.frame_frequency.nonrotating,
-                format!(
-                    "{:+}{}",
-                    m.phase_index,
-                    if m.frame_frequency.nominal { "~" } else { "" }
-                ),
-                m.harmonic,
-                m.condition,
-                m.residual,
-                if m.residual > m.residual_bound { '!' } else { ' ' },
-                m.cluster
-                    .as_ref()
-                    .map_or(String::new(), |c| format!("c{}", c.size)),
-                m.label.clone().unwrap_or_else(|| m.dominant_state.clone())
-            );
-        }
-        if st.modes.iter().any(|m| m.frame_frequency.nominal) {
-            let _ = writeln!(
-                s,
-                "   p~: the blades are not turned copies of each other in this mode (wake, stall, \
-                 real multipliers): its p and frame split are nominal"
-            );
-        }
-        let clustered = st.modes.iter().filter(|m| m.cluster.is_some()).count();
-        if clustered > 0 {
-            let _ = writeln!(
-                s,
-                "   c<k>: {clustered} modes in clusters of k near-equal eigenvalues (within √ε‖F‖); \
-                 their vectors are a checked basis of the cluster's invariant subspace"
-            );
-        }
-        let unreliable = st
-            .modes
-            .iter()
-            .filter(|m| m.residual > m.residual_bound)
-            .count();
-        if unreliable > 0 {
-            let _ = writeln!(
-                s,
-                "   !: {unreliable} eigenpairs above the backward-stable residual bound 64nε‖F‖/|z̄|: \
-                 their vectors (j, frequency, label, condition, dominant state) are unreliable"
-            );
-        }
-        if shown.len() > MAX_ROWS {
-            let _ = writeln!(
-                s,
-                "   … {} more modes (all {} eigenvalues are in --json)",
-                shown.len() - MAX_ROWS,
-                st.modes.len()
-            );
-        }
+        mode_table(&mut s, report, st, rows);
         let _ = writeln!(
             s,
             "\nReliability: cond(Φ) = {:.4e} (Eq. 32); after the Newton solve's scaling {:.4e}",
@@ -596,6 +551,173 @@ pub fn human(report: &Report) -> String {
         );
     }
     s
+}
+
+/// The mode table: one row per conjugate pair (its primary member) and per real
+/// eigenvalue, least damped first, then the legend of its flags and the verdict.
+fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: TableRows) {
+    let classical = report.theory == "classical";
+    let matrix = if classical {
+        "FTM eigenvalue z"
+    } else {
+        "EFTM eigenvalue z̄"
+    };
+    let _ = writeln!(
+        s,
+        "\nModes, least damped first ({matrix}; damping σ and frequencies per rev, Eq. 15 with \
+         Q = {}; ζ = −σ/|σ + iω_rot|; the rotating (blade) frame frequency ≥ 0 and the \
+         nonrotating (multiblade) one = rotating + p, negative for a backward whirl)",
+        st.symmetry_order
+    );
+    let (re, im) = if classical {
+        ("Re z", "Im z")
+    } else {
+        ("Re z̄", "Im z̄")
+    };
+    let _ = writeln!(
+        s,
+        "{:>4}  {:>13} {:>13}  {:>12}  {:>9}  {:>8}  {:<8}  {:>10}  {:>10}  {:>3}  {:>4}  {:>10}  {:>9}  mode",
+        "#", re, im, "damping σ", "ζ", "± tol", "verdict", "f rotating", "f nonrot.", "p", "j",
+        "condition", "residual"
+    );
+    let primary: Vec<&ModeReport> = st.modes.iter().filter(|m| m.primary).collect();
+    let listed: Vec<&ModeReport> = primary
+        .iter()
+        .copied()
+        .filter(|m| !rows.blade_only || !m.frame_frequency.nominal)
+        .collect();
+    let cap = if rows.all { usize::MAX } else { MAX_ROWS };
+    // T_c in revolutions (1 for one rotor): the period frequency is defined modulo 1/T_c.
+    let modulus = report
+        .symmetry
+        .as_ref()
+        .and_then(|v| v["period_revs"].as_str())
+        .map_or_else(
+            || "1".to_string(),
+            |t| match t.split_once('/') {
+                Some((n, d)) => format!("{d}/{n}"),
+                None if t == "1" => "1".to_string(),
+                None => format!("1/{t}"),
+            },
+        );
+    for (i, m) in listed.iter().take(cap).enumerate() {
+        let ff = &m.frame_frequency;
+        let frames = if ff.nominal {
+            format!("{:>22}", format!("{:.5} mod {modulus}", m.period_frequency))
+        } else {
+            format!("{:>+10.5}  {:>+10.5}", ff.rotating, ff.nonrotating)
+        };
+        let verdict = match m.verdict {
+            "unstable" => "UNSTABLE",
+            v => v,
+        };
+        let _ = writeln!(
+            s,
+            "{:>4}  {:>+13.6e} {:>+13.6e}  {:>+12.5e}  {:>+9.2e}  {:>8.1e}  {:<8}  {frames}  {:>3}  {:>4}  {:>10.4}  {:>9.2e}{}{:<3} {}",
+            i + 1,
+            m.eigenvalue[0],
+            m.eigenvalue[1],
+            m.damping,
+            m.damping_ratio,
+            m.damping_tolerance,
+            verdict,
+            if ff.nominal {
+                "~".to_string()
+            } else {
+                format!("{:+}", m.phase_index)
+            },
+            m.harmonic,
+            m.condition,
+            m.residual,
+            if m.residual > m.residual_bound { '!' } else { ' ' },
+            m.cluster
+                .as_ref()
+                .map_or(String::new(), |c| format!("c{}", c.size)),
+            m.label.clone().unwrap_or_else(|| m.dominant_state.clone())
+        );
+    }
+    let real = primary.iter().filter(|m| m.eigenvalue[1] == 0.0).count();
+    let _ = writeln!(
+        s,
+        "   {} eigenvalues: {} conjugate pairs (one row each) and {real} real",
+        st.modes.len(),
+        primary.len() - real
+    );
+    if listed.len() > cap {
+        let _ = writeln!(
+            s,
+            "   … {} more rows not shown (--all lists them; every eigenvalue is in --json)",
+            listed.len() - cap
+        );
+    }
+    if rows.blade_only && listed.len() < primary.len() {
+        let _ = writeln!(
+            s,
+            "   {} modes whose frames are not resolved (stall, wake) left out by --blade-modes",
+            primary.len() - listed.len()
+        );
+    }
+    if listed.iter().take(cap).any(|m| m.frame_frequency.nominal) {
+        let _ = writeln!(
+            s,
+            "   ~: p cannot be read off the eigenvector (wake, stall, real multipliers of odd-Q \
+             rotors, rotors at different speeds): only the frame-independent frequency \
+             arg z/2π of the period multiplier is printed, modulo {modulus} per rev, and ζ uses it"
+        );
+    }
+    let clustered = st.modes.iter().filter(|m| m.cluster.is_some()).count();
+    if clustered > 0 {
+        let _ = writeln!(
+            s,
+            "   c<k>: {clustered} modes in clusters of k near-equal eigenvalues (within √ε‖F‖); \
+             their vectors are a checked basis of the cluster's invariant subspace"
+        );
+    }
+    let unreliable = st
+        .modes
+        .iter()
+        .filter(|m| m.residual > m.residual_bound)
+        .count();
+    if unreliable > 0 {
+        let _ = writeln!(
+            s,
+            "   !: {unreliable} eigenpairs above the backward-stable residual bound 64nε‖F‖/|z̄|: \
+             their vectors (j, frequency, label, condition, dominant state) are unreliable"
+        );
+    }
+    let _ = writeln!(
+        s,
+        "   ± tol: the damping's error bound, κ·(backward error + integration error of the \
+         matrix)/|z̄| over the interval (+ the RK4 truncation |λ|⁵h⁴/120); neutral: |σ| ≤ tol"
+    );
+    let name = |m: &ModeReport| m.label.clone().unwrap_or_else(|| m.dominant_state.clone());
+    let count = |v: &str| primary.iter().filter(|m| m.verdict == v).count();
+    if let Some(m) = st.least_damped.map(|i| &st.modes[i]) {
+        let least = format!(
+            "least damped: {} (σ = {:+.5e} ± {:.1e}, ζ = {:+.3e})",
+            name(m),
+            m.damping,
+            m.damping_tolerance,
+            m.damping_ratio
+        );
+        let _ = match st.verdict {
+            "unstable" => writeln!(
+                s,
+                "\nStability: UNSTABLE - {} mode(s) with σ above their tolerance; {least}",
+                count("unstable")
+            ),
+            "neutral" => writeln!(
+                s,
+                "\nStability: NEUTRAL within tolerance - {} mode(s) with |σ| ≤ their tolerance, \
+                 none above it; {least}",
+                count("neutral")
+            ),
+            _ => writeln!(
+                s,
+                "\nStability: stable - every mode's σ is below −tol; {least}"
+            ),
+        };
+    }
 }
 
 /// The symmetry as JSON: T_c and ΔT (as fractions of 2π and in radians), K = T_c/ΔT, and

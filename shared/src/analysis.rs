@@ -117,7 +117,7 @@ pub fn analyze<S: PeriodicSystem>(
     };
     let labels = modes
         .iter()
-        .map(|m| system.mode_label(&m.vector, Some(m.phase_index), m.rotating_frequency))
+        .map(|m| system.mode_label(&m.vector, Some(m.phase_index), m.frame_frequency.rotating))
         .collect();
     let jacobian_condition = condition_number(trim.jacobian.as_ref());
     let scaled_jacobian_condition = condition_number(trim.scaled_jacobian().as_ref());

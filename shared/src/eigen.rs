@@ -161,6 +161,74 @@ pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, EigenError> {
     Ok(ep)
 }
 
+/// Within each cluster whose invariant subspace a symmetry S of the matrix maps onto
+/// itself, the basis of S's own eigenvectors: X ← X W, Y ← Y W⁻ᵀ with S X = X M,
+/// M = W Λ W⁻¹. An exactly repeated eigenvalue leaves its vectors undetermined, and
+/// the symmetry picks the physical ones (for identical uncoupled blades in hover, the
+/// classical FTM's Q-fold clusters become the blade-phase modes p = 0 … Q − 1; S is the
+/// blade shift). A cluster is rotated only if its spread is at the rounding level, S maps
+/// it onto itself to within √ε, and every rotated pair still meets the residual bound; the
+/// others are left as they were. Returns the clusters rotated.
+pub fn adapt_to_symmetry(
+    a: MatRef<'_, f64>,
+    ep: &mut Eigenpairs,
+    symmetry: &dyn Fn(&[c64]) -> Vec<c64>,
+) -> usize {
+    let n = a.nrows();
+    let bound = residual_bound(a);
+    let groups = clusters(&ep.values, f64::EPSILON.sqrt() * a.norm_l2());
+    let mut rotated = 0;
+    for g in groups.iter().filter(|g| g.len() > 1) {
+        let k = g.len();
+        let spread = ep.clusters[g[0]].as_ref().map_or(0.0, |c| c.spread);
+        if spread > bound {
+            continue;
+        }
+        let x = Mat::<c64>::from_fn(n, k, |i, j| ep.right[(i, g[j])]);
+        let y = Mat::<c64>::from_fn(n, k, |i, j| ep.left[(i, g[j])]);
+        let mut sx = Mat::<c64>::zeros(n, k);
+        for j in 0..k {
+            let col = symmetry(&column(&x, j));
+            for i in 0..n {
+                sx[(i, j)] = col[i];
+            }
+        }
+        // M = X⁺ S X by the normal equations (k is small and X well conditioned after
+        // the biorthogonalization), then the invariance check S X = X M.
+        let xh = x.adjoint().to_owned();
+        let gram = &xh * &x;
+        let m = gram.partial_piv_lu().solve(&xh * &sx);
+        let defect = (&sx - &x * &m).norm_l2();
+        if !m.is_all_finite() || defect > f64::EPSILON.sqrt() * sx.norm_l2() {
+            continue;
+        }
+        let Ok(evd) = m.eigen() else { continue };
+        let w = evd.U().to_owned();
+        let winv = w.partial_piv_lu().inverse();
+        if !winv.is_all_finite() {
+            continue;
+        }
+        let xr = &x * &w;
+        let yr = &y * winv.transpose();
+        let ok = (0..k).all(|j| {
+            let lam = ep.values[g[j]];
+            abs_residual(a, false, lam, &column(&xr, j)) <= bound
+                && abs_residual(a, true, lam, &column(&yr, j)) <= bound
+        });
+        if !ok {
+            continue;
+        }
+        for (j, &member) in g.iter().enumerate() {
+            for i in 0..n {
+                ep.right[(i, member)] = xr[(i, j)];
+                ep.left[(i, member)] = yr[(i, j)];
+            }
+        }
+        rotated += 1;
+    }
+    rotated
+}
+
 /// Within a cluster whose vectors are individually fine, pair each left vector with its
 /// right one: Y ← Y (Xᵀ Y)⁻¹, so Yᵀ X = I (for an exactly repeated eigenvalue any left
 /// basis is valid, and an unpaired one makes the condition numbers meaningless). Kept only

@@ -244,6 +244,8 @@ pub struct TrimSolution {
     pub tangent_integrations: usize,
     /// Shooting interval T.
     pub interval: f64,
+    /// The integration settings the columns were integrated with.
+    pub integration: crate::integrate::IntegrationConfig,
     /// Steps of the last grid.
     pub grid_steps: usize,
     /// Grids used (1 for fixed-step methods).
@@ -879,6 +881,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             integrations: self.farm.integrations,
             tangent_integrations: self.farm.tangent_integrations,
             interval: self.iv.t_end,
+            integration: self.iv.setup.integration,
             grid_steps: self.grid_steps,
             grid_passes: self.pass + 1,
             grid_change: self.grid_change,

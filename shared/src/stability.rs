@@ -62,30 +62,57 @@ pub fn eigenpair_residual(a: MatRef<'_, f64>, lambda: c64, x: &[c64]) -> f64 {
     crate::eigen::abs_residual(a, false, lambda, x) / lambda.norm()
 }
 
-/// One Floquet mode from the EFTM.
+/// One Floquet mode from the EFTM: one eigenpair (a *member*; a complex mode has two,
+/// conjugates of each other) with what it says about the physical mode.
+///
+/// Per member: `eigenvalue`, `multiplier`, `frequency`, `principal_frequency`,
+/// `harmonic`, `frequency_estimate` and `vector`. Per physical mode (the same on both
+/// members of a conjugate pair): `frame_frequency`, `phase_index`, `damping`,
+/// `damping_ratio`, `damping_tolerance` and `verdict`. `primary` marks the member a table
+/// shows (the one whose blades turn forward in their own frame, rotating frequency ≥ 0).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mode {
     /// z̄, eigenvalue of the EFTM (of the FTM for the classical theory).
     pub eigenvalue: c64,
-    /// z = z̄^Q, the full-period Floquet multiplier.
+    /// z = z̄^K, the multiplier over the common period (K = Q for one rotor's fast theory,
+    /// 1 for the classical theory).
     pub multiplier: c64,
-    /// σ̄ = (Q/2π) ln|z̄|, per rev.
+    /// σ̄ = (1/T) ln|z̄| per rev (T the shooting interval in radians, 2π/Q fast).
     pub damping: f64,
-    /// ξ̄ = (Q/2π) arg z̄ ∈ (−Q/2, Q/2], per rev.
+    /// ξ̄ = (1/T) arg z̄ ∈ (−π/T, π/T] per rev: (−Q/2, Q/2] for one rotor's fast theory.
     pub principal_frequency: f64,
-    /// ξ̄ + jQ with j from the eigenvector-derivative rule, per rev.
+    /// The member's own frequency in the theory's frame, ξ̄ + j·2π/T: nonrotating for the
+    /// fast theory, rotating for the classical one (signed; its conjugate has the opposite).
     pub frequency: f64,
     /// j.
     pub harmonic: i64,
-    /// Im ρ, the derivative-to-state ratio's estimate of the rotating-frame frequency.
-    pub rotating_frequency: f64,
-    /// The inter-blade phase index p ∈ (−Q/2, Q/2] (0 collective, +1 progressive, −1
-    /// regressive), read off the eigenvector in both theories: blade 2 lags blade 1 by
-    /// 2πp/Q on the member with Im ρ > 0. 0 without blade symmetry.
+    /// Im ρ, the derivative-to-state ratio (A(0)v)_d / v_d at the dominant state: this
+    /// member's own frequency estimate in the frame of state d (the blade frame for blade
+    /// states), which resolves j.
+    pub frequency_estimate: f64,
+    /// The inter-blade phase index p ∈ (−Q/2, Q/2] of the physical mode (0 collective,
+    /// +1 progressive, −1 regressive, Q/2 differential), read off the eigenvector in both
+    /// theories and oriented with the rotating frequency ≥ 0. 0 without blade symmetry.
     pub phase_index: i64,
-    /// The frequency in both frames (per rev), whichever frame the theory's own
-    /// `frequency` is in: nonrotating = rotating + p on the member with positive frequency.
+    /// The physical mode's frequency in both frames per rev: rotating ≥ 0, nonrotating =
+    /// rotating + p (negative: a backward whirl).
     pub frame_frequency: FrameFrequency,
+    /// The frame-independent frequency: arg z over the common period T_c, per rev, in
+    /// [0, 1/(2 T_c)] (T_c in revolutions). Frames differ by whole multiples of 1/T_c, so
+    /// this is what the multiplier alone says.
+    pub period_frequency: f64,
+    /// ζ = −σ/|σ + iω| with ω the rotating frequency (the period frequency when the frame
+    /// split is nominal).
+    pub damping_ratio: f64,
+    /// The largest error the damping can carry here ([`damping_tolerance`]): the
+    /// eigenvalue's condition times the eigenpair's backward error and the integration's
+    /// error in the EFTM, plus the cluster spread.
+    pub damping_tolerance: f64,
+    /// Stable (σ < −tol), neutral (|σ| ≤ tol) or unstable (σ > tol).
+    pub verdict: Verdict,
+    /// The member a table shows: exactly one member of each conjugate pair, and every real
+    /// eigenvalue.
+    pub primary: bool,
     /// Eq. (34).
     pub condition: f64,
     /// Eq. (35).
@@ -106,26 +133,156 @@ pub struct Mode {
     pub cluster: Option<Cluster>,
 }
 
-/// A mode's frequency in the blade (rotating) and the multiblade (nonrotating) frame.
+/// A physical mode's frequency in the blade (rotating) and the multiblade (nonrotating)
+/// frame, per rev.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameFrequency {
+    /// ≥ 0: the blade's own frequency.
     pub rotating: f64,
+    /// rotating + p; negative for a backward whirl (a regressive mode below 1/rev).
     pub nonrotating: f64,
-    /// The eigenvector's blades are not turned copies of each other at the dominant state
-    /// (stall modes, real multipliers of odd-Q rotors), or its shared states reach half the
-    /// dominant one (wake modes): p and the frame split are then nominal.
+    /// p could not be read off the eigenvector: the blades are not turned copies of each
+    /// other at the dominant state (stall modes, real multipliers of odd-Q rotors), its
+    /// shared states reach half the dominant one (wake modes), or the rotors turn at
+    /// different speeds. The split is then nominal; only `period_frequency` is meaningful.
     pub nominal: bool,
 }
 
+/// A mode's stability within the accuracy of its damping.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Verdict {
+    Stable,
+    /// |σ| within the damping tolerance: neither stable nor unstable by these numbers.
+    Neutral,
+    Unstable,
+}
+
+impl Verdict {
+    pub fn name(self) -> &'static str {
+        match self {
+            Verdict::Stable => "stable",
+            Verdict::Neutral => "neutral",
+            Verdict::Unstable => "unstable",
+        }
+    }
+
+    /// σ against its tolerance.
+    pub fn of(damping: f64, tolerance: f64) -> Verdict {
+        if damping < -tolerance {
+            Verdict::Stable
+        } else if damping > tolerance {
+            Verdict::Unstable
+        } else {
+            Verdict::Neutral
+        }
+    }
+
+    /// A system's verdict: unstable if any mode is, else neutral if any is, else stable.
+    pub fn of_system(modes: &[Mode]) -> Verdict {
+        let has = |v| modes.iter().any(|m| m.verdict == v);
+        if has(Verdict::Unstable) {
+            Verdict::Unstable
+        } else if has(Verdict::Neutral) {
+            Verdict::Neutral
+        } else {
+            Verdict::Stable
+        }
+    }
+}
+
+/// What is known of the integration error in the transition matrix, for the damping
+/// tolerance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum IntegrationError {
+    /// Exact matrix entries (up to the rounding of forming them): a matrix given directly.
+    Exact,
+    /// `steps` fixed RK4 steps of length `step` (radians). RK4's amplification factor is
+    /// R(λh) = e^{λh} − (λh)⁵/120 + O(h⁶), so a mode's exponent is in error by about
+    /// |λ|⁵ h⁴/120.
+    Rk4 { steps: usize, step: f64 },
+    /// `steps` adaptive steps at tolerances (rtol, atol): each column of the EFTM carries
+    /// at most `steps` local errors of rtol·|x| + atol.
+    Adaptive { steps: usize, rtol: f64, atol: f64 },
+}
+
+impl IntegrationError {
+    /// The error model of an integration with `config` over an interval of `steps` steps
+    /// and length `interval` (radians).
+    pub fn of(config: &crate::integrate::IntegrationConfig, steps: usize, interval: f64) -> Self {
+        if config.method.is_adaptive() {
+            IntegrationError::Adaptive {
+                steps,
+                rtol: config.rtol,
+                atol: config.atol,
+            }
+        } else {
+            IntegrationError::Rk4 {
+                steps,
+                step: interval / steps.max(1) as f64,
+            }
+        }
+    }
+
+    fn steps(self) -> usize {
+        match self {
+            IntegrationError::Exact => 1,
+            IntegrationError::Rk4 { steps, .. } | IntegrationError::Adaptive { steps, .. } => steps,
+        }
+    }
+}
+
+/// The damping's tolerance (per rev) of an eigenvalue z̄ of F over the interval T
+/// (radians), with condition κ, relative residual `residual` (Eq. 35) and its
+/// backward-stable bound, in a cluster of spread `spread` (0 if isolated), and the
+/// exponent λ = σ + iω (per rev) of the mode for the RK4 truncation term:
+///
+/// |δz̄| ≤ κ (max(residual, bound)·|z̄| + ‖δF‖) + spread, with ‖δF‖ = S ε ‖F‖ (the
+/// rounding of S steps) plus the adaptive error S (rtol ‖F‖ + atol); then
+/// tol = ln(1 + |δz̄|/|z̄|)/T, plus |λ|⁵h⁴/120 for RK4.
+#[allow(clippy::too_many_arguments)]
+pub fn damping_tolerance(
+    z: c64,
+    f_norm: f64,
+    interval: f64,
+    condition: f64,
+    residual: f64,
+    residual_bound: f64,
+    spread: f64,
+    exponent: c64,
+    integration: IntegrationError,
+) -> f64 {
+    let steps = integration.steps() as f64;
+    let mut df = steps * f64::EPSILON * f_norm;
+    if let IntegrationError::Adaptive { rtol, atol, .. } = integration {
+        df += steps * (rtol * f_norm + atol);
+    }
+    let zn = z.norm();
+    let kappa = if condition.is_finite() {
+        condition.max(1.0)
+    } else {
+        f64::INFINITY
+    };
+    let dz = kappa * (residual.max(residual_bound) * zn + df) + spread;
+    let mut tol = if zn > 0.0 {
+        (dz / zn).ln_1p() / interval
+    } else {
+        f64::INFINITY
+    };
+    if let IntegrationError::Rk4 { step, .. } = integration {
+        tol += exponent.norm().powi(5) * step.powi(4) / 120.0;
+    }
+    tol
+}
+
 /// p from the eigenvector's blade-to-blade phase at its dominant state `d` (within blade
-/// 1 and blade 2), on the member with Im ρ ≥ 0 (`rot` is Im ρ), and whether that reading is
+/// 1 and blade 2): this member's own p (blade 2 lags blade 1 by 2πp/Q in the member's
+/// own sense of rotation, e^{iωψ} with ω of either sign), and whether that reading is
 /// only nominal: blade 2's component must be blade 1's turned by a multiple of 2π/Q (size
 /// within a factor 2, phase within a quarter of the spacing), as in a symmetric blade mode.
-/// Moved here from the rotor's labels, where it was checked against the fast theory's p on
-/// the M = 94 and Q = 4 rotors.
+/// Checked against the fast theory's p on the M = 94 and Q = 4 rotors.
 ///
 /// With several rotors p is read within the rotor whose blades hold `d`.
-fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64, bool) {
+fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift) -> (i64, bool) {
     let Some(rotor) = blades.rotor_of(d) else {
         let q = blades
             .rotor_blocks()
@@ -151,14 +308,46 @@ fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64
     // Forward flight makes the blades' amplitudes at ψ = 0 differ (flap modes of the M = 94
     // rotor: up to a factor 1.4), so the test asks for a turned copy only roughly.
     let nominal = !(0.5..=2.0).contains(&r.norm()) || (turns - k).abs() > 0.25;
-    let k = k as i64;
-    let k = if rot >= 0.0 || !rot.is_finite() {
-        -k
+    (phase_in_range(-(k as i64), q), nominal)
+}
+
+/// p mod Q in (−Q/2, Q/2].
+fn phase_in_range(p: i64, q: i64) -> i64 {
+    if q < 2 {
+        return 0;
+    }
+    let k = p.rem_euclid(q);
+    if 2 * k > q {
+        k - q
     } else {
         k
-    };
-    let k = k.rem_euclid(q);
-    (if 2 * k > q { k - q } else { k }, nominal)
+    }
+}
+
+/// What one member's eigenpair says, before the pairs are oriented.
+struct Member {
+    principal: f64,
+    harmonic: i64,
+    frequency: f64,
+    estimate: f64,
+    /// The member's own p, rotating and nonrotating frequency (signed).
+    p: i64,
+    rotating: f64,
+    nonrotating: f64,
+    nominal: bool,
+    dominant: usize,
+    rotor: Option<usize>,
+}
+
+/// The physical mode of a member: (p, rotating ≥ 0, nonrotating = rotating + p).
+fn oriented(m: &Member, q: i64) -> (i64, f64, f64) {
+    if m.rotating > 0.0 || (m.rotating == 0.0 && m.nonrotating >= 0.0) {
+        (m.p, m.rotating, m.nonrotating)
+    } else {
+        let p = phase_in_range(-m.p, q);
+        // + 0.0: a zero frequency prints as +0, not −0.
+        (p, -m.rotating + 0.0, -m.rotating + p as f64 + 0.0)
+    }
 }
 
 /// Modes of the EFTM `f` over the shooting interval T = 2π·`revs` (ΔT for the fast theory,
@@ -167,9 +356,17 @@ fn blade_phase_index(x: &[c64], d: usize, blades: &BladeShift, rot: f64) -> (i64
 ///
 /// `a0` is A(0) = ∂F/∂x on the periodic orbit at ψ = 0, `candidates` the states allowed as
 /// dominant components when resolving the frequency's integer multiple, each with the weight
-/// its component carries in that choice, and `blades` the
-/// system's blade layout (its own symmetry, whatever the theory), from which the
-/// inter-blade phase index p is read off the eigenvector. Sorted least damped first.
+/// its component carries in that choice, `blades` the system's blade layout (its own
+/// symmetry, whatever the theory), from which the inter-blade phase index p is read off
+/// the eigenvector, and `integration` what is known of the error in `f`. Sorted least
+/// damped first.
+///
+/// Frequencies: the fast EFTM's eigenvalue fixes the nonrotating frequency modulo Q, the
+/// classical FTM's the rotating one modulo 1; the member's own p (from its eigenvector)
+/// and the derivative rule's estimate Im ρ of its rotating frequency fix the multiple:
+/// fast ω_R = ξ̄ − p + jQ with j = round((Im ρ + p − ξ̄)/Q), ω_NR = ω_R + p; classical
+/// ω_R = ξ̄ + j, j = round(Im ρ − ξ̄). The physical mode is the orientation with ω_R ≥ 0.
+#[allow(clippy::too_many_arguments)]
 pub fn floquet_modes(
     f: MatRef<'_, f64>,
     revs: crate::permutation::Ratio,
@@ -177,99 +374,228 @@ pub fn floquet_modes(
     a0: MatRef<'_, f64>,
     candidates: &[(usize, f64)],
     blades: &BladeShift,
+    integration: IntegrationError,
 ) -> Result<Vec<Mode>, StabilityError> {
     let n = f.nrows();
-    let ep = eigenpairs(f).map_err(StabilityError::Eigen)?;
+    let mut ep = eigenpairs(f).map_err(StabilityError::Eigen)?;
+    // Exactly repeated eigenvalues (identical uncoupled blades in hover, classical FTM):
+    // the blade shift picks the vectors, so p can be read off them.
+    crate::eigen::adapt_to_symmetry(f, &mut ep, &|x: &[c64]| {
+        (0..x.len()).map(|r| x[blades.source(r)]).collect()
+    });
     let bound = residual_bound(f);
+    let f_norm = f.norm_l2();
     // 2π/T per rev (Q for one rotor's ΔT = 2π/Q), formed exactly from the fraction.
     let qf = revs.den as f64 / revs.num as f64;
+    let interval = 2.0 * PI / qf;
+    // The common period T_c in revolutions: `power` intervals.
+    let period_revs = power as f64 / qf;
     let fast = power > 1;
     let multirotor = blades.rotor_blocks().len() > 1;
-    let mut modes = Vec::with_capacity(n);
-    for k in 0..n {
-        let z = ep.values[k];
-        let mut x: Vec<c64> = (0..n).map(|i| ep.right[(i, k)]).collect();
-        let y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
-        let xn = cnorm(x.iter().copied());
-        if xn > 0.0 {
-            for v in &mut x {
-                *v /= xn;
+    let vectors: Vec<Vec<c64>> = (0..n)
+        .map(|k| {
+            let mut x: Vec<c64> = (0..n).map(|i| ep.right[(i, k)]).collect();
+            let xn = cnorm(x.iter().copied());
+            if xn > 0.0 {
+                for v in &mut x {
+                    *v /= xn;
+                }
             }
-        }
-        let condition = eigenvalue_condition(&x, &y);
-        let residual = eigenpair_residual(f, z, &x);
-        let damping = qf / (2.0 * PI) * z.norm().ln();
+            x
+        })
+        .collect();
+    let member = |k: usize| -> Member {
+        let z = ep.values[k];
+        let x = &vectors[k];
         let principal = qf / (2.0 * PI) * z.arg();
         let d = candidates
             .iter()
             .copied()
             .max_by(|&(a, wa), &(b, wb)| (wa * x[a].norm()).total_cmp(&(wb * x[b].norm())))
             .map_or(0, |(i, _)| i);
-        let mut harmonic = 0;
-        let mut rot = f64::NAN;
+        let mut estimate = f64::NAN;
         if x[d].norm() > 0.0 {
             let mut w = c64::new(0.0, 0.0);
             for (j, xj) in x.iter().enumerate() {
                 w += xj * a0[(d, j)];
             }
-            let rho = w / x[d];
-            rot = rho.im;
-            let j = ((rho.im - principal) / qf).round();
-            if j.is_finite() {
-                harmonic = j as i64;
-            }
+            estimate = (w / x[d]).im;
         }
-        let mut multiplier = c64::new(1.0, 0.0);
-        for _ in 0..power {
-            multiplier *= z;
-        }
+        let (p, nominal) = blade_phase_index(x, d, blades);
+        let pf = p as f64;
+        // The theory's frame: the estimate is of the rotating frequency ω_R, the eigenvalue
+        // gives ω_NR = ω_R + p (fast) or ω_R (classical) modulo qf.
+        let offset = if fast { pf } else { 0.0 };
+        let j = ((estimate + offset - principal) / qf).round();
+        let harmonic = if j.is_finite() { j as i64 } else { 0 };
         let frequency = principal + harmonic as f64 * qf;
-        let (phase_index, nominal) = blade_phase_index(&x, d, blades, rot);
+        let (rotating, nonrotating) = if fast {
+            (frequency - pf, frequency)
+        } else {
+            (frequency, frequency + pf)
+        };
         // Shared (nonrotating) states as large as half the largest frequency state (the
         // wake of a rotor): the blades only follow, and p says little about the mode.
-        let in_blades = blades.blade_states();
-        let shared_max = x[in_blades.min(n)..]
+        let shared_max = x[blades.blade_states().min(n)..]
             .iter()
             .map(|v| v.norm())
             .fold(0.0, f64::max);
         let rotor = blades.rotor_of(d);
         let q_here = rotor.map_or(1, |r| blades.rotor_blocks()[r].blades);
         // With rotors at different speeds the frames of one rotor are not the other's: the
-        // split is nominal.
-        let nominal = nominal || multirotor || (q_here > 1 && shared_max >= 0.5 * x[d].norm());
-        // The theory's frequency is in the nonrotating (multiblade) frame for the fast
-        // EFTM and in the rotating (blade) frame for the classical FTM; the other frame
-        // differs by p, on the member with positive frequency (the conjugate mirrors it).
-        let sign = if frequency < 0.0 { -1.0 } else { 1.0 };
-        let p = sign * phase_index as f64;
-        let (rotating, nonrotating) = if fast {
-            (frequency - p, frequency)
+        // split is nominal. The fast theory can check p: the rotating frequency it implies
+        // must be the one the derivative rule estimates, within half a harmonic.
+        let nominal = nominal
+            || multirotor
+            || (q_here > 1 && shared_max >= 0.5 * x[d].norm())
+            || (fast && estimate.is_finite() && (rotating - estimate).abs() > 0.5);
+        Member {
+            principal,
+            harmonic,
+            frequency,
+            estimate,
+            p,
+            rotating,
+            nonrotating,
+            nominal,
+            dominant: d,
+            rotor,
+        }
+    };
+    // Conjugate pairs: each eigenvalue with Im z̄ > 0 and its conjugate partner, the nearest
+    // conjugate eigenvalue (within a cluster, the one whose vector is most nearly the
+    // conjugate vector). The partner's description is the mirror of the first member's,
+    // so the two cannot disagree (their vectors need not be exact conjugates after a
+    // cluster repair).
+    let cluster_tol = f64::EPSILON.sqrt() * f_norm;
+    let mut partner: Vec<Option<usize>> = vec![None; n];
+    for k in 0..n {
+        if ep.values[k].im > 0.0 && partner[k].is_none() {
+            let zc = ep.values[k].conj();
+            let free: Vec<usize> = (0..n)
+                .filter(|&l| ep.values[l].im < 0.0 && partner[l].is_none())
+                .collect();
+            let d0 = free
+                .iter()
+                .map(|&l| (ep.values[l] - zc).norm())
+                .fold(f64::INFINITY, f64::min);
+            let overlap = |l: usize| -> f64 {
+                let v: c64 = vectors[k].iter().zip(&vectors[l]).map(|(a, b)| a * b).sum();
+                v.norm()
+            };
+            let best = free
+                .iter()
+                .copied()
+                .filter(|&l| (ep.values[l] - zc).norm() <= d0 + cluster_tol)
+                .max_by(|&a, &b| overlap(a).total_cmp(&overlap(b)));
+            if let Some(l) = best {
+                partner[k] = Some(l);
+                partner[l] = Some(k);
+            }
+        }
+    }
+    let mut described: Vec<Option<(Member, bool)>> = (0..n).map(|_| None).collect();
+    for k in 0..n {
+        if described[k].is_some() {
+            continue;
+        }
+        let m = member(k);
+        match partner[k] {
+            Some(l) => {
+                let forward = m.rotating > 0.0 || (m.rotating == 0.0 && m.nonrotating >= 0.0);
+                let q = m.rotor.map_or(1, |r| blades.rotor_blocks()[r].blades) as i64;
+                let p = phase_in_range(-m.p, q);
+                // nonrotating = rotating + p with p in (−Q/2, Q/2] (for p = Q/2 the
+                // negation alone would land Q away).
+                let mirror = Member {
+                    principal: -m.principal,
+                    harmonic: -m.harmonic,
+                    frequency: -m.frequency,
+                    estimate: -m.estimate,
+                    p,
+                    rotating: -m.rotating,
+                    nonrotating: -m.rotating + p as f64,
+                    nominal: m.nominal,
+                    dominant: m.dominant,
+                    rotor: m.rotor,
+                };
+                described[l] = Some((mirror, !forward));
+                described[k] = Some((m, forward));
+            }
+            None => described[k] = Some((m, true)),
+        }
+    }
+    let mut modes = Vec::with_capacity(n);
+    for (k, slot) in described.into_iter().enumerate() {
+        let (m, primary) = slot.expect("every member described");
+        let z = ep.values[k];
+        let x = vectors[k].clone();
+        let y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
+        let condition = eigenvalue_condition(&x, &y);
+        let residual = eigenpair_residual(f, z, &x);
+        let residual_bound = bound / z.norm().max(f64::MIN_POSITIVE);
+        let damping = qf / (2.0 * PI) * z.norm().ln();
+        let q = m.rotor.map_or(1, |r| blades.rotor_blocks()[r].blades) as i64;
+        // The physical mode: the same on both members (p and frequencies from the pair's
+        // first member).
+        let (phase_index, rotating, nonrotating) = oriented(&m, q);
+        let mut multiplier = c64::new(1.0, 0.0);
+        for _ in 0..power {
+            multiplier *= z;
+        }
+        let period_frequency = (multiplier.arg() / (2.0 * PI * period_revs)).abs();
+        let omega = if m.nominal {
+            period_frequency
         } else {
-            (frequency, frequency + p)
+            rotating
         };
-        // The fast theory can check p: the rotating frequency it implies must be the one the
-        // derivative rule estimates (Im ρ), within half a harmonic.
-        let nominal =
-            nominal || (fast && rot.is_finite() && (rotating - sign * rot.abs()).abs() > 0.5);
+        let damping_ratio = if damping == f64::NEG_INFINITY {
+            1.0
+        } else {
+            -damping / damping.hypot(omega)
+        };
+        let omega_max = rotating.abs().max(nonrotating.abs()).max(m.frequency.abs());
+        let spread = ep.clusters[k].as_ref().map_or(0.0, |c| c.spread);
+        let damping_tolerance = damping_tolerance(
+            z,
+            f_norm,
+            interval,
+            condition,
+            residual,
+            residual_bound,
+            spread,
+            c64::new(damping.max(-1e300), omega_max),
+            integration,
+        );
+        let verdict = if damping == f64::NEG_INFINITY {
+            Verdict::Stable
+        } else {
+            Verdict::of(damping, damping_tolerance)
+        };
         modes.push(Mode {
             eigenvalue: z,
             multiplier,
             damping,
-            principal_frequency: principal,
-            frequency,
-            harmonic,
-            rotating_frequency: rot,
+            principal_frequency: m.principal,
+            frequency: m.frequency,
+            harmonic: m.harmonic,
+            frequency_estimate: m.estimate,
             phase_index,
             frame_frequency: FrameFrequency {
                 rotating,
                 nonrotating,
-                nominal,
+                nominal: m.nominal,
             },
+            period_frequency,
+            damping_ratio,
+            damping_tolerance,
+            verdict,
+            primary,
             condition,
             residual,
-            residual_bound: bound / z.norm().max(f64::MIN_POSITIVE),
-            dominant_state: d,
-            rotor: if multirotor { rotor } else { None },
+            residual_bound,
+            dominant_state: m.dominant,
+            rotor: if multirotor { m.rotor } else { None },
             vector: x,
             cluster: ep.clusters[k].clone(),
         });
@@ -346,6 +672,7 @@ pub fn trim_modes<S: crate::system::PeriodicSystem>(
             .map(|i| (i, system.frequency_state_weight(i)))
             .collect::<Vec<_>>(),
         system.symmetry(),
+        IntegrationError::of(&trim.integration, trim.grid_steps, trim.interval),
     )?;
     Ok((modes, order))
 }
@@ -416,6 +743,7 @@ mod tests {
             Mat::<f64>::zeros(2, 2).as_ref(),
             &[(0, 1.0), (1, 1.0)],
             &BladeShift::identity(2),
+            IntegrationError::Exact,
         )
         .unwrap();
         let expect = (1.0 + (b / (a - d)).powi(2)).sqrt();
@@ -436,6 +764,7 @@ mod tests {
             Mat::<f64>::zeros(2, 2).as_ref(),
             &[(0, 1.0), (1, 1.0)],
             &BladeShift::identity(2),
+            IntegrationError::Exact,
         )
         .unwrap();
         for md in &modes {

@@ -63,6 +63,13 @@ pub struct AnalyzeArgs {
     /// No progress lines on stderr.
     #[arg(long, short)]
     pub quiet: bool,
+    /// List every mode in the table (by default the first 40 rows).
+    #[arg(long)]
+    pub all: bool,
+    /// List only the modes whose frames are resolved (the blade modes; no stall or wake
+    /// modes).
+    #[arg(long)]
+    pub blade_modes: bool,
     /// Start Newton from a previous run's trim (its `--json` output: `trim.initial_state`
     /// and `trim.controls`) instead of the case's initial guess.
     #[arg(long, value_name = "FILE.json")]
@@ -180,6 +187,10 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         farm,
         progress,
         json: a.json.as_deref(),
+        rows: report::TableRows {
+            all: a.all,
+            blade_only: a.blade_modes,
+        },
         wall,
     };
     with_system!(case, sys => run.go(sys))
@@ -194,6 +205,7 @@ struct Run<'a> {
     farm: Option<floquet_farm::FarmOptions>,
     progress: bool,
     json: Option<&'a Path>,
+    rows: report::TableRows,
     wall: Instant,
 }
 
@@ -275,7 +287,7 @@ impl Run<'_> {
                 });
             }
         };
-        out!("{}", report::human(&rep));
+        out!("{}", report::human(&rep, self.rows));
         if let Some(path) = self.json {
             write_json(path, &rep)?;
         }
