@@ -12,6 +12,7 @@
 //! states a rotor's ONERA components, 30-50 times the displacements in a blade mode and
 //! quick to change with stall, would decide the match.
 
+use crate::stability::Verdict;
 use faer::c64;
 use std::collections::HashMap;
 
@@ -52,7 +53,10 @@ pub fn point_modes<S: crate::system::PeriodicSystem>(
         .zip(&analysis.labels)
         .map(|(m, l)| PointMode {
             damping: m.damping,
+            damping_tolerance: m.damping_tolerance,
             frequency: m.frequency,
+            frame_frequency: m.frame_frequency,
+            primary: m.primary,
             multiplier: m.multiplier,
             label: l.clone(),
             vector: shape(system, &names, &m.vector).1,
@@ -148,8 +152,14 @@ pub fn assignment(cost: &[Vec<f64>]) -> Vec<usize> {
 #[derive(Clone, Debug)]
 pub struct PointMode {
     pub damping: f64,
-    /// Per rev (the theory's own frequency).
+    /// The damping's error bound ([`crate::stability::damping_tolerance`]).
+    pub damping_tolerance: f64,
+    /// Per rev (the member's own frequency in the theory's frame).
     pub frequency: f64,
+    /// The physical mode's frequencies in both frames.
+    pub frame_frequency: crate::stability::FrameFrequency,
+    /// The member of its conjugate pair that is tracked (every real eigenvalue is).
+    pub primary: bool,
     pub multiplier: c64,
     pub label: Option<String>,
     pub vector: Vec<c64>,
@@ -160,7 +170,10 @@ pub struct PointMode {
 pub struct Tracked {
     pub track: usize,
     pub damping: f64,
+    pub damping_tolerance: f64,
+    pub verdict: Verdict,
     pub frequency: f64,
+    pub frame_frequency: crate::stability::FrameFrequency,
     pub multiplier: c64,
     pub label: Option<String>,
     /// MAC with the track's mode at the previous point (None at a track's first point).
@@ -173,12 +186,33 @@ pub struct Track {
     pub id: usize,
     /// The majority label of its points.
     pub label: Option<String>,
-    /// (sweep point index, damping, frequency) of every point on the track.
-    pub points: Vec<(usize, f64, f64)>,
-    /// Parameter values where the damping changes sign (linear interpolation).
+    /// Every point on the track.
+    pub points: Vec<TrackPoint>,
+    /// Parameter values where the damping crosses zero between a stable and an unstable
+    /// point (linear interpolation between the two): a damping inside its neutral band
+    /// (|σ| ≤ tolerance) is no crossing.
     pub crossings: Vec<f64>,
-    /// Parameter intervals with positive damping (unstable), as [from, to].
+    /// Parameter intervals over which the track is unstable (σ above its tolerance), as
+    /// [from, to]: from a crossing or the first unstable point to a crossing or the last
+    /// unstable point.
     pub unstable_between: Vec<[f64; 2]>,
+}
+
+/// One point of a track.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrackPoint {
+    /// The sweep point's index.
+    pub point: usize,
+    pub damping: f64,
+    pub damping_tolerance: f64,
+    /// The physical mode's frequencies (rotating ≥ 0, nonrotating = rotating + p).
+    pub frame_frequency: crate::stability::FrameFrequency,
+}
+
+impl TrackPoint {
+    pub fn verdict(&self) -> Verdict {
+        Verdict::of(self.damping, self.damping_tolerance)
+    }
 }
 
 /// Follows modes from point to point (see the module docs).
@@ -187,7 +221,7 @@ pub struct Tracker {
     /// The previous point: (track, mode, state names).
     last: Option<(Vec<usize>, Vec<PointMode>, Vec<String>)>,
     labels: Vec<Vec<Option<String>>>,
-    points: Vec<Vec<(usize, f64, f64)>>,
+    points: Vec<Vec<TrackPoint>>,
     values: Vec<f64>,
 }
 
@@ -200,18 +234,14 @@ impl Tracker {
     }
 
     /// Places the modes of the point at parameter `value` (state names `names`) on tracks.
-    /// Only one member of each complex-conjugate pair is tracked, the one with frequency
-    /// ≥ 0: the other carries the same damping and the opposite frequency. Which member
-    /// that is may change between points (a frequency through a multiple of Q/2), so the
-    /// vectors are compared up to conjugation, max(MAC(a, b), MAC(a, b̄)).
+    /// Only one member of each complex-conjugate pair is tracked, the primary one (rotating
+    /// frequency ≥ 0; every real eigenvalue): the other carries the same damping. Which
+    /// member that is may change between points, so the vectors are compared up to
+    /// conjugation, max(MAC(a, b), MAC(a, b̄)).
     pub fn push(&mut self, value: f64, names: &[String], modes: &[PointMode]) -> Vec<Tracked> {
         let point = self.values.len();
         self.values.push(value);
-        let modes: Vec<PointMode> = modes
-            .iter()
-            .filter(|m| m.frequency > 0.0 || (m.frequency == 0.0 && m.multiplier.im >= 0.0))
-            .cloned()
-            .collect();
+        let modes: Vec<PointMode> = modes.iter().filter(|m| m.primary).cloned().collect();
         let mut tracks = vec![usize::MAX; modes.len()];
         let mut macs = vec![None; modes.len()];
         if let Some((prev_tracks, prev, prev_names)) = &self.last {
@@ -247,7 +277,8 @@ impl Tracker {
                     let bc: Vec<c64> = b[j].iter().map(|z| z.conj()).collect();
                     let mc = mac(&a[i], &b[j]).max(mac(&a[i], &bc));
                     let (p, q) = (&prev[i], &modes[j]);
-                    let df = (p.frequency - q.frequency).abs() / (1.0 + p.frequency.abs());
+                    let (fp, fq) = (p.frame_frequency.rotating, q.frame_frequency.rotating);
+                    let df = (fp - fq).abs() / (1.0 + fp.abs());
                     let dd = (p.damping - q.damping).abs() / (0.01 + p.damping.abs());
                     *x = (1.0 - mc) + TIE_BREAK * (df.min(1.0) + dd.min(1.0));
                     macm[r][c] = mc;
@@ -272,11 +303,19 @@ impl Tracker {
             .zip(&macs)
             .map(|((m, &t), &mc)| {
                 self.labels[t].push(m.label.clone());
-                self.points[t].push((point, m.damping, m.frequency));
+                self.points[t].push(TrackPoint {
+                    point,
+                    damping: m.damping,
+                    damping_tolerance: m.damping_tolerance,
+                    frame_frequency: m.frame_frequency,
+                });
                 Tracked {
                     track: t,
                     damping: m.damping,
+                    damping_tolerance: m.damping_tolerance,
+                    verdict: Verdict::of(m.damping, m.damping_tolerance),
                     frequency: m.frequency,
+                    frame_frequency: m.frame_frequency,
                     multiplier: m.multiplier,
                     label: m.label.clone(),
                     mac: mc,
@@ -304,32 +343,7 @@ impl Tracker {
                     }
                 }
                 let pts = self.points[id].clone();
-                let mut crossings = Vec::new();
-                let mut unstable = Vec::new();
-                let mut open: Option<f64> = None;
-                for (k, &(pi, d, _)) in pts.iter().enumerate() {
-                    let x = self.values[pi];
-                    if k == 0 {
-                        if d > 0.0 {
-                            open = Some(x);
-                        }
-                        continue;
-                    }
-                    let (pj, dp, _) = pts[k - 1];
-                    let xp = self.values[pj];
-                    if (dp > 0.0) != (d > 0.0) {
-                        let xc = xp + (x - xp) * dp / (dp - d);
-                        crossings.push(xc);
-                        if d > 0.0 {
-                            open = Some(xc);
-                        } else if let Some(a) = open.take() {
-                            unstable.push([a, xc]);
-                        }
-                    }
-                }
-                if let (Some(a), Some(&(pi, _, _))) = (open, pts.last()) {
-                    unstable.push([a, self.values[pi]]);
-                }
+                let (crossings, unstable) = crossings(&pts, &self.values);
                 Track {
                     id,
                     label: best.and_then(|(l, _)| l.clone()),
@@ -340,6 +354,47 @@ impl Tracker {
             })
             .collect()
     }
+}
+
+/// The crossings of a track and its unstable intervals (see [`Track`]): neutral points
+/// (|σ| ≤ tolerance) decide nothing; a crossing lies between a stable point and the next
+/// unstable one, or an unstable point and the next stable one.
+fn crossings(pts: &[TrackPoint], values: &[f64]) -> (Vec<f64>, Vec<[f64; 2]>) {
+    let mut crossings = Vec::new();
+    let mut unstable = Vec::new();
+    // The last decided point: (value, damping, verdict), and where the open unstable
+    // interval began.
+    let mut last: Option<(f64, f64, Verdict)> = None;
+    let mut open: Option<f64> = None;
+    let mut last_unstable = None;
+    for p in pts {
+        let x = values[p.point];
+        let v = p.verdict();
+        if v == Verdict::Neutral {
+            continue;
+        }
+        match (last, v) {
+            (None, Verdict::Unstable) => open = Some(x),
+            (Some((xp, dp, vp)), _) if vp != v => {
+                let xc = xp + (x - xp) * dp / (dp - p.damping);
+                crossings.push(xc);
+                if v == Verdict::Unstable {
+                    open = Some(xc);
+                } else if let Some(a) = open.take() {
+                    unstable.push([a, xc]);
+                }
+            }
+            _ => {}
+        }
+        if v == Verdict::Unstable {
+            last_unstable = Some(x);
+        }
+        last = Some((x, p.damping, v));
+    }
+    if let (Some(a), Some(b)) = (open, last_unstable) {
+        unstable.push([a, b]);
+    }
+    (crossings, unstable)
 }
 
 /// The start of the next point's Newton iteration from the trims before it: the last
@@ -417,27 +472,66 @@ mod tests {
         assert!(mac(&a, &c) < 1e-15);
     }
 
-    #[test]
-    fn crossings_are_interpolated() {
+    fn one_mode(d: f64, tol: f64) -> PointMode {
+        PointMode {
+            damping: d,
+            damping_tolerance: tol,
+            frequency: 1.0,
+            frame_frequency: crate::stability::FrameFrequency {
+                rotating: 1.0,
+                nonrotating: 1.0,
+                nominal: false,
+            },
+            primary: true,
+            multiplier: c64::new(0.5, 0.5),
+            label: Some("m".into()),
+            vector: vec![c64::new(1.0, 0.0)],
+        }
+    }
+
+    fn track_of(points: &[(f64, f64, f64)]) -> Track {
         let mut t = Tracker::new();
         let names = vec!["x".to_string()];
-        for (v, d) in [(0.0, -0.2), (1.0, 0.2), (2.0, 0.1), (3.0, -0.1)] {
-            t.push(
-                v,
-                &names,
-                &[PointMode {
-                    damping: d,
-                    frequency: 1.0,
-                    multiplier: c64::new(0.5, 0.5),
-                    label: Some("m".into()),
-                    vector: vec![c64::new(1.0, 0.0)],
-                }],
-            );
+        for &(v, d, tol) in points {
+            t.push(v, &names, &[one_mode(d, tol)]);
         }
-        let tr = t.tracks();
+        let mut tr = t.tracks();
         assert_eq!(tr.len(), 1);
-        assert_eq!(tr[0].crossings, vec![0.5, 2.5]);
-        assert_eq!(tr[0].unstable_between, vec![[0.5, 2.5]]);
+        tr.remove(0)
+    }
+
+    #[test]
+    fn crossings_are_interpolated() {
+        let tr = track_of(&[
+            (0.0, -0.2, 0.0),
+            (1.0, 0.2, 0.0),
+            (2.0, 0.1, 0.0),
+            (3.0, -0.1, 0.0),
+        ]);
+        assert_eq!(tr.crossings, vec![0.5, 2.5]);
+        assert_eq!(tr.unstable_between, vec![[0.5, 2.5]]);
+    }
+
+    /// Round-off around zero (a neutral mode) is no crossing and no instability; a track
+    /// that leaves the band does cross, interpolated between the decided points.
+    #[test]
+    fn the_neutral_band_decides_nothing() {
+        let tr = track_of(&[
+            (5.0, 3e-15, 1e-13),
+            (6.0, -2e-15, 1e-13),
+            (7.0, 4e-15, 1e-13),
+        ]);
+        assert!(
+            tr.crossings.is_empty() && tr.unstable_between.is_empty(),
+            "{tr:?}"
+        );
+        let tr = track_of(&[(0.0, -0.2, 1e-3), (1.0, 1e-4, 1e-3), (2.0, 0.2, 1e-3)]);
+        assert_eq!(tr.crossings, vec![1.0]);
+        assert_eq!(tr.unstable_between, vec![[1.0, 2.0]]);
+        // Unstable from the start, then neutral: unstable over the unstable points only.
+        let tr = track_of(&[(0.0, 0.2, 1e-3), (1.0, 0.1, 1e-3), (2.0, 1e-5, 1e-3)]);
+        assert!(tr.crossings.is_empty());
+        assert_eq!(tr.unstable_between, vec![[0.0, 1.0]]);
     }
 }
 
@@ -470,9 +564,15 @@ mod crossing {
                     let mult = (z * 2.0 * std::f64::consts::PI).exp();
                     PointMode {
                         damping: z.re,
+                        damping_tolerance: 1e-12,
                         frequency: z.im,
-                        // The multiplier's sign of Im decides which pair member is tracked;
-                        // use the exponent's own sign here.
+                        frame_frequency: crate::stability::FrameFrequency {
+                            rotating: z.im.abs(),
+                            nonrotating: z.im.abs(),
+                            nominal: false,
+                        },
+                        // One member of each pair: the one with the positive frequency.
+                        primary: z.im > 0.0,
                         multiplier: c64::new(mult.re, z.im),
                         label: None,
                         vector: (0..4).map(|i| u[(i, k)]).collect(),

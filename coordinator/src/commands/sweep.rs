@@ -7,6 +7,7 @@ use floquet_shared::analysis::{analyze, AnalysisError, AnalysisOptions};
 use floquet_shared::diagnosis::diagnose;
 use floquet_shared::farm::FarmError;
 use floquet_shared::shooting::{NoObserver, ShootingError};
+use floquet_shared::stability::Verdict;
 use floquet_shared::sweep::{extrapolate, point_modes, PointMode, Track, Tracked, Tracker};
 
 #[derive(clap::Args)]
@@ -208,11 +209,26 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             ("--plot", a.plot.as_ref()),
         ],
     )?;
+    if let Some(p) = &a.plot {
+        if p.extension().and_then(|e| e.to_str()) != Some("svg") {
+            return Err(Failure::input(format!(
+                "--plot {}: expected a file name ending in .svg (the plot is written as SVG)",
+                p.display()
+            )));
+        }
+    }
     // The case is checked here; every point's text is derived from its text.
     let (_, mut text) = load_case(Some(&a.case))?;
     let mut swept: Option<(String, Vec<Value>)> = None;
+    let mut seen: Vec<String> = Vec::new();
     for spec in &a.set {
         let (key, vals) = parse_set(spec)?;
+        if seen.contains(&key) {
+            return Err(Failure::input(format!(
+                "--set {spec}: {key} is set twice (each key takes one --set)"
+            )));
+        }
+        seen.push(key.clone());
         if vals.len() == 1 && !spec.contains(':') {
             text = with_key(&text, &key, vals[0])
                 .map_err(|m| Failure::input(format!("--set {spec}: {m}")))?;
@@ -250,6 +266,9 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut tracker = Tracker::new();
     let mut results: Vec<(PointResult, Vec<Tracked>)> = Vec::new();
+    // Ctrl-C (or a failure of the farm) ends the sweep; the finished points are still
+    // written below.
+    let mut stopped: Option<Failure> = None;
     for (value, case, t) in &points {
         pb.set_message(format!("{key} = {value}"));
         let setup = ShootingSetup {
@@ -265,7 +284,14 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             .collect();
         let start = extrapolate(&same[same.len().saturating_sub(2)..], *value);
         let farm = (workers > 0).then(|| farm_opts_on(workers, a.farm.as_deref()));
-        let r = with_system!(case, sys => run_point(sys, t, &setup, farm.as_ref(), start, *value))?;
+        let r = match with_system!(case, sys => run_point(sys, t, &setup, farm.as_ref(), start, *value))
+        {
+            Ok(r) => r,
+            Err(f) => {
+                stopped = Some(f.context(&format!("{key} = {value}")));
+                break;
+            }
+        };
         pb.inc(1);
         let tracked = if r.converged && r.error.is_none() {
             history.push((*value, r.s.clone()));
@@ -289,10 +315,26 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             .map_err(|m| Failure::io(format!("{}: {m}", p.display())))?;
         output::write(p, svg.as_bytes()).map_err(Failure::io)?;
     }
-    if results.iter().all(|(r, _)| !r.converged) {
+    if let Some(f) = stopped {
+        return Err(Failure {
+            code: f.code,
+            message: format!(
+                "{}; the sweep stopped after {} of {} points (their results are written)",
+                f.message,
+                results.len(),
+                points.len()
+            ),
+        });
+    }
+    let failed = results.iter().filter(|(r, _)| r.error.is_some()).count();
+    if failed > 0 {
         return Err(Failure {
             code: crate::exit::NOT_CONVERGED,
-            message: "no point of the sweep trimmed".into(),
+            message: format!(
+                "{failed} of {} points of the sweep have no modes (no trim, or no eigenanalysis); \
+                 every output is written",
+                results.len()
+            ),
         });
     }
     Ok(())
@@ -396,46 +438,62 @@ fn report_human(
             .iter()
             .take(3)
             .map(|m| {
+                let flag = match m.verdict {
+                    Verdict::Stable => "",
+                    Verdict::Neutral => " (neutral)",
+                    Verdict::Unstable => " (UNSTABLE)",
+                };
                 format!(
-                    "{}: {} {:+.5} @ {:.4}",
+                    "{}: {} {:+.5}{flag} @ {:.4}{}",
                     m.track,
                     track_label(tracks, m.track),
                     m.damping,
-                    m.frequency.abs()
+                    m.frame_frequency.rotating,
+                    if m.frame_frequency.nominal { "~" } else { "" }
                 )
             })
             .collect();
         outln!("{:>12}  {:>5}  {}", r.value, r.iterations, shown.join("; "));
     }
-    let unstable: Vec<&Track> = tracks
-        .iter()
-        .filter(|t| !t.crossings.is_empty() || !t.unstable_between.is_empty())
-        .collect();
-    if unstable.is_empty() {
-        outln!("no track changes the sign of its damping over the sweep");
-    }
-    for t in unstable {
-        let iv: Vec<String> = t
-            .unstable_between
+    let mut any = false;
+    for t in tracks {
+        let neutral = t
+            .points
             .iter()
-            .map(|[a, b]| format!("{a:.6}..{b:.6}"))
-            .collect();
-        let cr: Vec<String> = t.crossings.iter().map(|c| format!("{c:.6}")).collect();
+            .filter(|p| p.verdict() == Verdict::Neutral)
+            .count();
+        if t.crossings.is_empty() && t.unstable_between.is_empty() && neutral == 0 {
+            continue;
+        }
+        any = true;
+        let mut what = Vec::new();
+        if !t.crossings.is_empty() {
+            let cr: Vec<String> = t.crossings.iter().map(|c| format!("{c:.6}")).collect();
+            what.push(format!("damping crosses zero at {key} = {}", cr.join(", ")));
+        }
+        if !t.unstable_between.is_empty() {
+            let iv: Vec<String> = t
+                .unstable_between
+                .iter()
+                .map(|[a, b]| format!("{a:.6}..{b:.6}"))
+                .collect();
+            what.push(format!("unstable over {}", iv.join(", ")));
+        }
+        if neutral > 0 {
+            what.push(format!(
+                "neutral (|σ| within its tolerance) at {neutral} of {} points",
+                t.points.len()
+            ));
+        }
         outln!(
-            "track {} ({}): damping crosses zero at {key} = {}; unstable over {}",
+            "track {} ({}): {}",
             t.id,
             track_label(tracks, t.id),
-            if cr.is_empty() {
-                "-".into()
-            } else {
-                cr.join(", ")
-            },
-            if iv.is_empty() {
-                "-".into()
-            } else {
-                iv.join(", ")
-            }
+            what.join("; ")
         );
+    }
+    if !any {
+        outln!("every track is stable at every point (σ below −tolerance)");
     }
     Ok(())
 }
@@ -465,7 +523,14 @@ fn json(
                     "track": m.track,
                     "label": m.label,
                     "damping": m.damping,
+                    "damping_tolerance": m.damping_tolerance,
+                    "verdict": m.verdict.name(),
                     "frequency": m.frequency,
+                    "frame_frequency": {
+                        "rotating": m.frame_frequency.rotating,
+                        "nonrotating": m.frame_frequency.nonrotating,
+                        "nominal": m.frame_frequency.nominal,
+                    },
                     "multiplier": [m.multiplier.re, m.multiplier.im],
                     "mac": m.mac,
                 })).collect::<Vec<_>>(),
@@ -487,23 +552,29 @@ fn json(
 
 fn csv(results: &[(PointResult, Vec<Tracked>)], tracks: &[Track]) -> String {
     let mut s = String::from(
-        "value,converged,track,track_label,label,damping,frequency,multiplier_re,multiplier_im,mac\n",
+        "value,converged,track,track_label,label,damping,damping_tolerance,verdict,frequency,\
+         rotating_frequency,nonrotating_frequency,frames_nominal,multiplier_re,multiplier_im,mac\n",
     );
     let q = |x: &str| format!("\"{}\"", x.replace('"', "\"\""));
     for (r, t) in results {
         if t.is_empty() {
-            s.push_str(&format!("{},{},,,,,,,,\n", r.value, r.converged));
+            s.push_str(&format!("{},{},,,,,,,,,,,,,\n", r.value, r.converged));
         }
         for m in t {
             s.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                 r.value,
                 r.converged,
                 m.track,
                 q(&track_label(tracks, m.track)),
                 q(m.label.as_deref().unwrap_or("")),
                 m.damping,
+                m.damping_tolerance,
+                m.verdict.name(),
                 m.frequency,
+                m.frame_frequency.rotating,
+                m.frame_frequency.nonrotating,
+                m.frame_frequency.nominal,
                 m.multiplier.re,
                 m.multiplier.im,
                 m.mac.map_or(String::new(), |x| x.to_string())
@@ -530,20 +601,24 @@ fn plot(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
             (a.0.min(v), a.1.max(v))
         });
-    let pts: Vec<&(usize, f64, f64)> = tracks.iter().flat_map(|t| &t.points).collect();
+    let pts: Vec<(f64, f64)> = tracks
+        .iter()
+        .flat_map(|t| &t.points)
+        .map(|p| (p.damping, p.frame_frequency.rotating))
+        .collect();
     if pts.is_empty() {
         return Err("no converged point to plot".into());
     }
     let (d0, d1) = pts
         .iter()
         .fold((0.0f64, 0.0f64), |a, p| (a.0.min(p.1), a.1.max(p.1)));
-    let f1 = pts.iter().fold(0.0f64, |a, p| a.max(p.2.abs()));
+    let f1 = pts.iter().fold(0.0f64, |a, p| a.max(p.1.abs()));
     let px = 0.03 * (x1 - x0).max(1e-9);
     let mut order: Vec<usize> = (0..tracks.len()).collect();
     let top = |t: &Track| {
         t.points
             .iter()
-            .map(|p| p.1)
+            .map(|p| p.damping)
             .fold(f64::NEG_INFINITY, f64::max)
     };
     order.sort_by(|&a, &b| top(&tracks[b]).total_cmp(&top(&tracks[a])));
@@ -559,7 +634,7 @@ fn plot(
         let values_of = |t: &Track| -> Vec<(f64, f64, f64)> {
             t.points
                 .iter()
-                .map(|&(i, d, f)| (values[i], d, f.abs()))
+                .map(|p| (values[p.point], p.damping, p.frame_frequency.rotating))
                 .collect()
         };
         let pd = 0.05 * (d1 - d0).max(1e-6);
@@ -592,7 +667,7 @@ fn plot(
             .map_err(e)?;
         f.configure_mesh()
             .x_desc(key)
-            .y_desc("frequency per rev")
+            .y_desc("frequency per rev (rotating frame)")
             .draw()
             .map_err(e)?;
         for &id in order.iter().rev() {
