@@ -82,12 +82,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    // Like any Unix filter: a closed pipe (`floquet … | head`) ends the process quietly
-    // instead of a panic on the next print.
-    // SAFETY: restoring the default disposition of SIGPIPE before any thread starts.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
+    // A closed pipe (`floquet … | head -1`) is a write error like any other: SIGPIPE stays
+    // ignored (Rust's default), every print goes through `out!`, and the run ends with
+    // exit 1 and "cannot write to standard output" (the exit-code table's I/O failure),
+    // not a kill by signal 141.
     let cli = Cli::parse();
     // Under `mpirun … --farm mpi` every rank runs this command line: ranks ≥ 1 serve as
     // the farm's workers (and exit when rank 0 is done); rank 0 goes on as the coordinator.

@@ -14,6 +14,7 @@ pub struct Report {
     pub kind: String,
     pub theory: String,
     pub workers: usize,
+    /// Every rotor's blades together (`symmetry.rotors` has each rotor's).
     pub blades: usize,
     pub states: usize,
     pub controls: usize,
@@ -282,7 +283,7 @@ pub fn build(
         kind: case.kind.to_string(),
         theory: setup.theory.name().to_string(),
         workers,
-        blades: case.blades(),
+        blades: blade_counts(case.symmetry()).0,
         states: n,
         controls: c,
         order: n + c,
@@ -347,6 +348,13 @@ pub fn build(
     }
 }
 
+/// Every rotor's blades: the total, and as text ("4" for one rotor, "4 + 2" for two).
+pub fn blade_counts(sym: &floquet_shared::permutation::BladeShift) -> (usize, String) {
+    let counts: Vec<usize> = sym.rotor_blocks().iter().map(|b| b.blades).collect();
+    let text: Vec<String> = counts.iter().map(|c| c.to_string()).collect();
+    (counts.iter().sum(), text.join(" + "))
+}
+
 /// The case summary printed before the run.
 pub fn header(case: &Case, setup: &ShootingSetup, workers: usize) -> String {
     let n = case.states();
@@ -354,10 +362,20 @@ pub fn header(case: &Case, setup: &ShootingSetup, workers: usize) -> String {
     let ic = &setup.integration;
     let mut s = String::new();
     let _ = writeln!(s, "case        {} ({})", case.name, case.kind);
+    let sym = case.symmetry();
+    let (_, counts) = blade_counts(sym);
+    let rotors = if sym.is_single() {
+        String::new()
+    } else {
+        format!(
+            " on {} rotors (K = {})",
+            sym.rotor_blocks().len(),
+            sym.order()
+        )
+    };
     let _ = writeln!(
         s,
-        "model       Q = {} blades, N = {n} states, c = {c} controls, M = N + c = {}",
-        case.blades(),
+        "model       Q = {counts} blades{rotors}, N = {n} states, c = {c} controls, M = N + c = {}",
         n + c
     );
     let farm = if workers == 0 {

@@ -529,3 +529,42 @@ fn hand_started_workers_clean_up_in_every_ending() {
         assert_eq!(o.status.code(), Some(2), "{args:?}");
     }
 }
+
+/// A hand-started worker SIGKILLed before any coordinator attaches leaves its files; the
+/// next process of that farm (a worker here) finds the dead node and removes them.
+#[test]
+fn files_of_a_killed_idle_worker_are_removed_by_the_next_one() {
+    let farm = format!("killedidle{}", std::process::id());
+    let prefix = format!("fq_{farm}_");
+    let start = || {
+        Command::new(bin())
+            .args(["worker", "--farm", &farm, "--case-timeout", "60"])
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let wait_files = || {
+        let t = Instant::now();
+        while files_with_prefix(&prefix).is_empty() && t.elapsed() < Duration::from_secs(10) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let mut w = start();
+    wait_files();
+    signal(w.id(), "-KILL");
+    let _ = w.wait();
+    let left = files_with_prefix(&prefix);
+    assert!(!left.is_empty(), "SIGKILL should leave the worker's files");
+    // The next worker of the farm cleans up before it starts, then ends by SIGINT and
+    // removes its own files: nothing of either is left.
+    let mut w = start();
+    wait_files();
+    signal(w.id(), "-INT");
+    assert_eq!(w.wait().unwrap().code(), Some(130));
+    assert!(
+        files_with_prefix(&prefix).is_empty(),
+        "{:?}",
+        files_with_prefix(&prefix)
+    );
+}

@@ -62,7 +62,10 @@ fn a_short_sweep_with_two_workers_writes_every_output() {
         assert_eq!(t["unstable_between"], serde_json::json!([]));
     }
     let c = std::fs::read_to_string(&csv).unwrap();
-    assert!(c.starts_with("value,converged,track,track_label,label,damping,frequency"));
+    assert!(c.starts_with(
+        "value,converged,track,track_label,label,damping,damping_tolerance,verdict,frequency,\
+         rotating_frequency,nonrotating_frequency,frames_nominal"
+    ));
     assert_eq!(c.lines().count(), 1 + 3 * 3);
     let s = std::fs::read_to_string(&svg).unwrap();
     assert!(s.contains("<svg") && s.contains("damping per rev") && s.contains("frequency per rev"));
@@ -134,7 +137,9 @@ fn no_trim_exits_3_with_a_diagnosis_and_a_sweep_recovers_after_it() {
         sj.to_str().unwrap(),
     ]);
     let (out, err) = text(&o);
-    assert!(o.status.success(), "{out}\n{err}");
+    // A failed point makes the sweep exit 3, after every output is written.
+    assert_eq!(o.status.code(), Some(3), "{out}\n{err}");
+    assert!(err.contains("1 of 3 points"), "{err}");
     assert!(out.contains("no trim"), "{out}");
     let v = read_json(&sj);
     let conv: Vec<bool> = v["points"]

@@ -411,6 +411,28 @@ pub fn alive_nodes(farm: &str) -> usize {
     n
 }
 
+/// Removes what earlier processes of a named farm left when they were killed (a
+/// hand-started worker SIGKILLed before any coordinator attached leaves its node and
+/// files, and iceoryx2 does not remove them): only when the farm has a dead node and no
+/// live one, so a process of the farm that is starting is never touched. Returns the
+/// files removed.
+pub fn remove_abandoned_farm(farm: &str) -> usize {
+    let (mut alive, mut dead) = (0, 0);
+    let _ = Node::<Ipc>::list(&config(farm), |state| {
+        match state {
+            NodeState::Alive(_) => alive += 1,
+            NodeState::Dead(_) => dead += 1,
+            _ => {}
+        }
+        CallbackProgression::Continue
+    });
+    if alive == 0 && dead > 0 {
+        remove_farm_files(farm)
+    } else {
+        0
+    }
+}
+
 /// The process id of a live coordinator of the farm other than this process, if any.
 pub fn other_coordinator(farm: &str) -> Option<u64> {
     use iceoryx2::node::NodeView;

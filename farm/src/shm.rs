@@ -167,6 +167,7 @@ impl ShmFarm {
                         "--farm {n}: expected letters, digits and '-' (at most 64)"
                     )));
                 }
+                msg::remove_abandoned_farm(n);
                 (n.clone(), false)
             }
             None => (format!("r{pid}-{:x}", nanos & 0xffff_ffff_ffff), true),

@@ -168,16 +168,17 @@ pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, EigenError> {
 /// classical FTM's Q-fold clusters become the blade-phase modes p = 0 … Q − 1; S is the
 /// blade shift). A cluster is rotated only if its spread is at the rounding level, S maps
 /// it onto itself to within √ε, and every rotated pair still meets the residual bound; the
-/// others are left as they were. Returns the clusters rotated.
+/// others are left as they were. Returns, per eigenvalue, whether its vector is a
+/// symmetry-adapted member of a rotated cluster.
 pub fn adapt_to_symmetry(
     a: MatRef<'_, f64>,
     ep: &mut Eigenpairs,
     symmetry: &dyn Fn(&[c64]) -> Vec<c64>,
-) -> usize {
+) -> Vec<bool> {
     let n = a.nrows();
     let bound = residual_bound(a);
     let groups = clusters(&ep.values, f64::EPSILON.sqrt() * a.norm_l2());
-    let mut rotated = 0;
+    let mut rotated = vec![false; n];
     for g in groups.iter().filter(|g| g.len() > 1) {
         let k = g.len();
         let spread = ep.clusters[g[0]].as_ref().map_or(0.0, |c| c.spread);
@@ -223,8 +224,8 @@ pub fn adapt_to_symmetry(
                 ep.right[(i, member)] = xr[(i, j)];
                 ep.left[(i, member)] = yr[(i, j)];
             }
+            rotated[member] = true;
         }
-        rotated += 1;
     }
     rotated
 }

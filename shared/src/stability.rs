@@ -341,8 +341,10 @@ struct Member {
 
 /// The physical mode of a member: (p, rotating ≥ 0, nonrotating = rotating + p).
 fn oriented(m: &Member, q: i64) -> (i64, f64, f64) {
+    // nonrotating is formed as rotating + p on both branches, so the two members of a pair
+    // give the same bits.
     if m.rotating > 0.0 || (m.rotating == 0.0 && m.nonrotating >= 0.0) {
-        (m.p, m.rotating, m.nonrotating)
+        (m.p, m.rotating + 0.0, m.rotating + m.p as f64 + 0.0)
     } else {
         let p = phase_in_range(-m.p, q);
         // + 0.0: a zero frequency prints as +0, not −0.
@@ -380,7 +382,7 @@ pub fn floquet_modes(
     let mut ep = eigenpairs(f).map_err(StabilityError::Eigen)?;
     // Exactly repeated eigenvalues (identical uncoupled blades in hover, classical FTM):
     // the blade shift picks the vectors, so p can be read off them.
-    crate::eigen::adapt_to_symmetry(f, &mut ep, &|x: &[c64]| {
+    let adapted = crate::eigen::adapt_to_symmetry(f, &mut ep, &|x: &[c64]| {
         (0..x.len()).map(|r| x[blades.source(r)]).collect()
     });
     let bound = residual_bound(f);
@@ -445,7 +447,10 @@ pub fn floquet_modes(
         // With rotors at different speeds the frames of one rotor are not the other's: the
         // split is nominal. The fast theory can check p: the rotating frequency it implies
         // must be the one the derivative rule estimates, within half a harmonic.
+        // In a cluster the symmetry did not sort out, a vector is any member of a basis of
+        // the invariant subspace, and its blade phase means nothing.
         let nominal = nominal
+            || (ep.clusters[k].is_some() && !adapted[k])
             || multirotor
             || (q_here > 1 && shared_max >= 0.5 * x[d].norm())
             || (fast && estimate.is_finite() && (rotating - estimate).abs() > 0.5);
@@ -468,12 +473,25 @@ pub fn floquet_modes(
     // so the two cannot disagree (their vectors need not be exact conjugates after a
     // cluster repair).
     let cluster_tol = f64::EPSILON.sqrt() * f_norm;
+    // A real eigenvalue whose vector is not real (up to a phase) has a conjugate partner
+    // too: in a real cluster adapted to the blade shift, the p = ±1 members are complex
+    // conjugate vectors of one physical mode.
+    let real_vector = |k: usize| -> bool {
+        let v: c64 = vectors[k].iter().map(|a| a * a).sum();
+        (v.norm() - 1.0).abs() < 1e-6
+    };
     let mut partner: Vec<Option<usize>> = vec![None; n];
     for k in 0..n {
-        if ep.values[k].im > 0.0 && partner[k].is_none() {
-            let zc = ep.values[k].conj();
+        let zk = ep.values[k];
+        let first = zk.im > 0.0 || (zk.im == 0.0 && !real_vector(k));
+        if first && partner[k].is_none() {
+            let zc = zk.conj();
             let free: Vec<usize> = (0..n)
-                .filter(|&l| ep.values[l].im < 0.0 && partner[l].is_none())
+                .filter(|&l| {
+                    l != k
+                        && partner[l].is_none()
+                        && (ep.values[l].im < 0.0 || (ep.values[l].im == 0.0 && !real_vector(l)))
+                })
                 .collect();
             let d0 = free
                 .iter()

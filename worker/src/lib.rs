@@ -137,6 +137,7 @@ fn serve_farm(opts: &WorkerOptions) -> Result<Ending, WorkerError> {
             opts.farm
         )));
     }
+    msg::remove_abandoned_farm(&opts.farm);
     let stop = Arc::new(AtomicBool::new(false));
     if opts.watch_stdin {
         let s = stop.clone();

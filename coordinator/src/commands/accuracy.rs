@@ -71,7 +71,7 @@ pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
             a.levels
         ))
     })?;
-    let workers = a.workers.unwrap_or_else(report::cores);
+    let workers = check_workers(a.workers.unwrap_or_else(report::cores))?;
     let setup = ShootingSetup {
         theory: a.theory.theory(),
         integration: case.integration,

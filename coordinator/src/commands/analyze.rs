@@ -140,13 +140,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     }
     check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
-    let workers = a.workers.unwrap_or_else(report::cores);
-    if workers > floquet_farm::messages::MAX_WORKERS {
-        return Err(Failure::input(format!(
-            "--workers {workers}: at most {} workers",
-            floquet_farm::messages::MAX_WORKERS
-        )));
-    }
+    let workers = check_workers(a.workers.unwrap_or_else(report::cores))?;
     let chunk_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
         .map_err(Failure::input)?;
     let startup_timeout = floquet_worker::timeout("--startup-timeout", a.startup_timeout, false)

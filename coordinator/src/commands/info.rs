@@ -27,7 +27,7 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
         "states": case.states(),
         "controls": case.controls(),
         "order": case.states() + case.controls(),
-        "blades": sym.blades(),
+        "blades": report::blade_counts(sym).0,
         "blade_states": nb,
         "wake_states": sym.shared_states(),
         "first_blade_state_names": names[..nb].to_vec(),
@@ -73,7 +73,9 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
                 sym.shared_states()
             );
         }
-        outln!("blade 1       {}", names[..nb].join(", "));
+        if sym.is_single() {
+            outln!("blade 1       {}", names[..nb].join(", "));
+        }
         if !sym.is_single() {
             outln!(
                 "symmetry      T_c = 2π·{} (the common period), ΔT = 2π·{} (the fast interval), K = T_c/ΔT = {}",
@@ -91,6 +93,10 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
                     b.range().end,
                     b.speed.text(),
                     b.shift
+                );
+                outln!(
+                    "  blade 1     {}",
+                    names[b.offset..b.offset + b.states_per_blade].join(", ")
                 );
             }
         }

@@ -170,7 +170,7 @@ pub fn bench_setup(case: &Case, theory: Theory) -> ShootingSetup {
 /// the farm will have: the job's ranks but rank 0 under MPI, else `workers` or the cores.
 pub fn farm_workers(farm: Option<&str>, workers: Option<usize>) -> Result<usize, Failure> {
     match farm {
-        None => Ok(workers.unwrap_or_else(report::cores)),
+        None => check_workers(workers.unwrap_or_else(report::cores)),
         Some(f) if f == floquet_farm::MPI_FARM_NAME => {
             if workers.is_some() {
                 return Err(Failure::input(
@@ -189,6 +189,17 @@ pub fn farm_workers(farm: Option<&str>, workers: Option<usize>) -> Result<usize,
             "--farm {f}: this command takes only `--farm mpi` (hand-started shared-memory workers attach to `floquet analyze --farm NAME`)"
         ))),
     }
+}
+
+/// A worker count the shared-memory farm can serve (iceoryx2's subscriber limit).
+pub fn check_workers(workers: usize) -> Result<usize, Failure> {
+    if workers > floquet_farm::messages::MAX_WORKERS {
+        return Err(Failure::input(format!(
+            "--workers {workers}: at most {} workers",
+            floquet_farm::messages::MAX_WORKERS
+        )));
+    }
+    Ok(workers)
 }
 
 /// The farm options of `workers` workers, on the named farm (`mpi`) when given.
@@ -368,6 +379,17 @@ pub fn load_case(arg: Option<&str>) -> Result<(Case, String), Failure> {
         let case = parse_case(&text, &path.display().to_string())
             .map_err(|e| Failure::input(e.to_string()))?;
         return Ok((case, text));
+    }
+    // A path that exists but cannot be followed (a symlink loop, a dangling link, no
+    // permission on a directory): say why, not "no such file".
+    if let Ok(meta) = std::fs::symlink_metadata(path) {
+        if let Err(e) = std::fs::metadata(path) {
+            return Err(Failure::input(format!(
+                "{}: cannot read: {e}",
+                path.display()
+            )));
+        }
+        let _ = meta;
     }
     if let Some(b) = builtin::find(name) {
         let case = parse_case(b.text, &format!("built-in case `{}`", b.name))

@@ -53,7 +53,7 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
             ))
         }
     };
-    let workers = a.workers.unwrap_or_else(report::cores).max(1);
+    let workers = check_workers(a.workers.unwrap_or_else(report::cores).max(1))?;
     let mut combos = Vec::new();
     for &e in &a.elements {
         for &h in &a.harmonics {

@@ -6,7 +6,16 @@ use super::*;
 use floquet_shared::analysis::{analyze, AnalysisError, AnalysisOptions};
 use floquet_shared::diagnosis::diagnose;
 use floquet_shared::farm::FarmError;
-use floquet_shared::shooting::{NoObserver, ShootingError};
+use floquet_shared::shooting::ShootingError;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by SIGINT/SIGTERM during an in-process sweep (with workers, the farm reports the
+/// signal itself): the sweep stops at the next Newton iteration and writes what it has.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+extern "C" fn on_signal(_: libc::c_int) {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
 use floquet_shared::stability::Verdict;
 use floquet_shared::sweep::{extrapolate, point_modes, PointMode, Track, Tracked, Tracker};
 
@@ -262,6 +271,13 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     }
     iceoryx_log(false);
     let workers = farm_workers(a.farm.as_deref(), a.workers)?;
+    if workers == 0 {
+        // SAFETY: the handler only stores to an atomic (async-signal-safe).
+        unsafe {
+            libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+            libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+        }
+    }
     let pb = scaling::progress(points.len() as u64, a.quiet);
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut tracker = Tracker::new();
@@ -292,6 +308,14 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
                 break;
             }
         };
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            // The point in progress is not a result.
+            stopped = Some(Failure {
+                code: crate::exit::INTERRUPTED,
+                message: format!("interrupted at {key} = {value}"),
+            });
+            break;
+        }
         pb.inc(1);
         let tracked = if r.converged && r.error.is_none() {
             history.push((*value, r.s.clone()));
@@ -370,7 +394,14 @@ fn run_point<S: PeriodicSystem>(
         modes: Vec::new(),
         error,
     };
-    match analyze(sys, f.as_mut(), &options, &mut NoObserver) {
+    let mut stop_on_signal = |_: &floquet_shared::shooting::IterationRecord| {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            std::ops::ControlFlow::Break(())
+        } else {
+            std::ops::ControlFlow::Continue(())
+        }
+    };
+    match analyze(sys, f.as_mut(), &options, &mut stop_on_signal) {
         Ok(an) => {
             let mut r = base(&an.trim, true, None);
             (r.names, r.modes) = point_modes(sys, &an);

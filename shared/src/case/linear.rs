@@ -192,10 +192,13 @@ fn symmetry(cx: &Ctx, s: &SymmetryToml, n: usize) -> Result<BladeShift, CaseErro
                         format!("expected Q ≥ 1, found {}", r.blades),
                     ));
                 }
-                if !(0..=100_000).contains(&r.states_per_blade) {
+                if !(1..=100_000).contains(&r.states_per_blade) {
                     return Err(cx.err(
                         format!("{key}.states_per_blade"),
-                        format!("expected a whole number ≥ 0, found {}", r.states_per_blade),
+                        format!(
+                            "expected a whole number ≥ 1 (a blade has states), found {}",
+                            r.states_per_blade
+                        ),
                     ));
                 }
                 let speed = match &r.speed {
@@ -209,11 +212,12 @@ fn symmetry(cx: &Ctx, s: &SymmetryToml, n: usize) -> Result<BladeShift, CaseErro
             if !(1..=1000).contains(&b) {
                 return Err(cx.err("symmetry.blades", format!("expected Q ≥ 1, found {b}")));
             }
-            if nb < 0 || (b * nb) as usize > n {
+            if nb < 1 || (b * nb) as usize > n {
                 return Err(cx.err(
                     "symmetry.states_per_blade",
                     format!(
-                        "expected blades × states_per_blade ≤ states ({n}), found {b} × {nb}"
+                        "expected 1 ≤ states_per_blade and blades × states_per_blade ≤ states \
+                         ({n}), found {b} × {nb}"
                     ),
                 ));
             }

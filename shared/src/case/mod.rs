@@ -220,6 +220,7 @@ impl Ctx<'_> {
             method: default_method(kind),
             ..IntegrationConfig::default()
         };
+        c.steps_per_rev = default_steps_per_rev(blades);
         if let Some(t) = t {
             if let Some(m) = t.method {
                 c.method = parse_method(&m).ok_or_else(|| {
@@ -230,13 +231,30 @@ impl Ctx<'_> {
                 })?;
             }
             if let Some(s) = t.steps_per_rev {
-                if !(1..=100_000_000).contains(&s) {
+                if !(1..=MAX_STEPS_PER_REV as i64).contains(&s) {
                     return Err(self.err(
                         "integration.steps_per_rev",
-                        format!("expected a positive whole number, found {s}"),
+                        format!(
+                            "expected a positive whole number up to {MAX_STEPS_PER_REV}, found {s}"
+                        ),
                     ));
                 }
                 c.steps_per_rev = s as usize;
+            }
+            if c.method == Method::Rk4 {
+                let given = [("rtol", t.rtol.is_some()), ("atol", t.atol.is_some())];
+                if let Some((k, _)) = given.iter().find(|(_, g)| *g) {
+                    return Err(self.err(
+                        format!("integration.{k}"),
+                        format!(
+                            "rk4 takes fixed steps and has no tolerance: give {k} with \
+                             method = \"dp45\" or \"dop853\", or leave it out"
+                        ),
+                    ));
+                }
+            }
+            if t.steps_per_rev.is_none() {
+                c.steps_per_rev = default_steps_per_rev(blades);
             }
             if let Some(r) = t.rtol {
                 c.rtol = self.positive("integration.rtol", r)?;
@@ -359,11 +377,31 @@ pub fn parse_method(s: &str) -> Option<Method> {
     Method::from_name(s)
 }
 
+/// The most steps per 2π a case or `--steps-per-rev` may ask for (10⁸: hours per column
+/// on any model).
+pub const MAX_STEPS_PER_REV: usize = 100_000_000;
+
+/// The step density when a case gives none: 360 per 2π, rounded up to a multiple of `q`
+/// (the blade count, or with several rotors the denominator of ΔT/2π), so a case with 7
+/// blades runs without choosing one.
+pub fn default_steps_per_rev(q: usize) -> usize {
+    360usize.div_ceil(q.max(1)) * q.max(1)
+}
+
 /// Integration settings that every theory can run with Q blades: `Err((key, message))`.
 pub fn check_integration(
     c: &IntegrationConfig,
     blades: usize,
 ) -> Result<(), (&'static str, String)> {
+    if c.steps_per_rev > MAX_STEPS_PER_REV {
+        return Err((
+            "steps_per_rev",
+            format!(
+                "expected at most {MAX_STEPS_PER_REV} steps per rev, found {}",
+                c.steps_per_rev
+            ),
+        ));
+    }
     c.check_steps(blades).map_err(|m| ("steps_per_rev", m))?;
     if !(c.rtol > 0.0 && c.rtol < 1.0) {
         return Err(("rtol", format!("expected 0 < rtol < 1, found {}", c.rtol)));
