@@ -244,7 +244,13 @@ fn the_table_shows_every_mode_and_a_verdict() {
         "{out}"
     );
     assert_eq!(out.matches("flap differential").count(), 2, "{out}");
-    assert_eq!(out.matches(" flap ").count(), 6, "{out}");
+    let rows = out
+        .lines()
+        .filter(|l| {
+            l.trim_start().starts_with(|c: char| c.is_ascii_digit()) && l.contains(" flap ")
+        })
+        .count();
+    assert_eq!(rows, 6, "{out}");
     assert!(out.contains("Stability: stable"), "{out}");
 }
 

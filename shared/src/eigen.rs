@@ -204,6 +204,14 @@ pub fn adapt_to_symmetry(
             continue;
         }
         let Ok(evd) = m.eigen() else { continue };
+        // The symmetry decides the basis only where its eigenvalues within the cluster are
+        // distinct (blade phases e^{2πip/Q}); a repeated one (two collective modes with one
+        // multiplier, say) leaves it as undetermined as before, so the cluster is left alone.
+        let mu = evd.S().column_vector();
+        let distinct = (0..k).all(|i| (i + 1..k).all(|j| (mu[i] - mu[j]).norm() > 1e-6));
+        if !distinct {
+            continue;
+        }
         let w = evd.U().to_owned();
         let winv = w.partial_piv_lu().inverse();
         if !winv.is_all_finite() {

@@ -339,16 +339,28 @@ struct Member {
     rotor: Option<usize>,
 }
 
+/// A rotating frequency this close to zero is zero (a real rotating-frame exponent, as
+/// in an overdamped mode): its sign is rounding, and the nonrotating one decides.
+const ZERO_FREQUENCY: f64 = 1e-9;
+
+/// Whether the member turns forward in the blade frame (rotating > 0, or zero and
+/// nonrotating ≥ 0): the orientation the physical mode is given in.
+fn forward(m: &Member) -> bool {
+    m.rotating > ZERO_FREQUENCY || (m.rotating.abs() <= ZERO_FREQUENCY && m.nonrotating >= 0.0)
+}
+
 /// The physical mode of a member: (p, rotating ≥ 0, nonrotating = rotating + p).
 fn oriented(m: &Member, q: i64) -> (i64, f64, f64) {
     // nonrotating is formed as rotating + p on both branches, so the two members of a pair
     // give the same bits.
-    if m.rotating > 0.0 || (m.rotating == 0.0 && m.nonrotating >= 0.0) {
-        (m.p, m.rotating + 0.0, m.rotating + m.p as f64 + 0.0)
+    let zero = |w: f64| if w.abs() <= ZERO_FREQUENCY { 0.0 } else { w };
+    if forward(m) {
+        let w = zero(m.rotating);
+        (m.p, w, w + m.p as f64)
     } else {
         let p = phase_in_range(-m.p, q);
-        // + 0.0: a zero frequency prints as +0, not −0.
-        (p, -m.rotating + 0.0, -m.rotating + p as f64 + 0.0)
+        let w = zero(-m.rotating);
+        (p, w, w + p as f64)
     }
 }
 
@@ -520,7 +532,7 @@ pub fn floquet_modes(
         let m = member(k);
         match partner[k] {
             Some(l) => {
-                let forward = m.rotating > 0.0 || (m.rotating == 0.0 && m.nonrotating >= 0.0);
+                let forward = forward(&m);
                 let q = m.rotor.map_or(1, |r| blades.rotor_blocks()[r].blades) as i64;
                 let p = phase_in_range(-m.p, q);
                 // nonrotating = rotating + p with p in (−Q/2, Q/2] (for p = Q/2 the

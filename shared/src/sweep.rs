@@ -277,8 +277,7 @@ impl Tracker {
                     let bc: Vec<c64> = b[j].iter().map(|z| z.conj()).collect();
                     let mc = mac(&a[i], &b[j]).max(mac(&a[i], &bc));
                     let (p, q) = (&prev[i], &modes[j]);
-                    let (fp, fq) = (p.frame_frequency.rotating, q.frame_frequency.rotating);
-                    let df = (fp - fq).abs() / (1.0 + fp.abs());
+                    let df = (p.frequency - q.frequency).abs() / (1.0 + p.frequency.abs());
                     let dd = (p.damping - q.damping).abs() / (0.01 + p.damping.abs());
                     *x = (1.0 - mc) + TIE_BREAK * (df.min(1.0) + dd.min(1.0));
                     macm[r][c] = mc;
