@@ -85,7 +85,17 @@ pub struct QuantityError {
 pub struct ModeError {
     pub label: Option<String>,
     pub damping: QuantityError,
+    /// The member's own frequency in the theory's frame (nonrotating fast, rotating
+    /// classical); its error holds in every frame (they differ by whole multiples).
     pub frequency: QuantityError,
+    /// The physical mode's frequencies (rotating ≥ 0, nonrotating = rotating + p), null
+    /// when the frames are not resolved (see the mode table).
+    pub rotating_frequency: Option<f64>,
+    pub nonrotating_frequency: Option<f64>,
+    /// The frame-independent frequency arg z/2π of the period multiplier.
+    pub period_frequency: f64,
+    /// The member the table shows (one per conjugate pair).
+    pub primary: bool,
 }
 
 #[derive(Serialize)]
@@ -155,7 +165,16 @@ pub fn run<S: PeriodicSystem>(
             .modes
             .iter()
             .zip(&an.labels)
-            .map(|(m, l)| (m.eigenvalue, m.damping, m.frequency, l.clone(), m.condition))
+            .map(|(m, l)| {
+                (
+                    m.eigenvalue,
+                    m.damping,
+                    m.frequency,
+                    l.clone(),
+                    m.condition,
+                    (m.frame_frequency, m.period_frequency, m.primary),
+                )
+            })
             .collect();
     }
     let q = order as f64;
@@ -196,7 +215,7 @@ pub fn run<S: PeriodicSystem>(
     // damping and frequency see it relative to |z̄|. Differences within 10x of it are not
     // integration error and cannot shrink.
     let jacobian_noise = if exact { 1e-14 } else { 1e-11 };
-    for (m, (z, _, _, _, cond)) in finest_modes.iter().enumerate() {
+    for (m, (z, _, _, _, cond, _)) in finest_modes.iter().enumerate() {
         let floor = q / (2.0 * PI) * jacobian_noise * cond.max(1.0) / z.norm().max(1e-300);
         for e in &mut estimates[nc_all + 2 * m..nc_all + 2 * m + 2] {
             if e.0 <= 10.0 * floor {
@@ -229,10 +248,14 @@ pub fn run<S: PeriodicSystem>(
     let modes = finest_modes
         .iter()
         .enumerate()
-        .map(|(m, (_, d, f, label, _))| ModeError {
+        .map(|(m, (_, d, f, label, _, (ff, pf, primary)))| ModeError {
             label: label.clone(),
             damping: quantity(nc + 2 * m, "damping".into(), *d),
             frequency: quantity(nc + 2 * m + 1, "frequency".into(), *f),
+            rotating_frequency: (!ff.nominal).then_some(ff.rotating),
+            nonrotating_frequency: (!ff.nominal).then_some(ff.nonrotating),
+            period_frequency: *pf,
+            primary: *primary,
         })
         .collect();
     let target = target.map(|t| advise(&setup.integration, &runs, &estimates, t));
@@ -385,28 +408,43 @@ pub fn human(r: &AccuracyReport, control_in_degrees: bool) -> String {
     }
     let _ = writeln!(
         s,
-        "\nModes (finest level): damping and frequency per rev with estimated errors"
+        "\nModes (finest level, one row per conjugate pair): damping and frequencies per rev \
+         with estimated errors (the frequency error holds in both frames)"
     );
     let _ = writeln!(
         s,
-        "{:>4} {:>14} {:>9} {:>12} {:>9}  mode",
-        "#", "damping", "± error", "frequency", "± error"
+        "{:>4} {:>14} {:>9} {:>12} {:>12} {:>9}  mode",
+        "#", "damping", "± error", "f rotating", "f nonrot.", "± error"
     );
     let flag = |q: &QuantityError| if q.converging { ' ' } else { '*' };
     let mut flagged = 0;
-    for (i, m) in r.modes.iter().enumerate() {
+    let mut nominal = false;
+    for (i, m) in r.modes.iter().filter(|m| m.primary).enumerate() {
         flagged += usize::from(!m.damping.converging || !m.frequency.converging);
+        let frames = match (m.rotating_frequency, m.nonrotating_frequency) {
+            (Some(a), Some(b)) => format!("{a:>+12.6} {b:>+12.6}"),
+            _ => {
+                nominal = true;
+                format!("{:>25}", format!("~{:.6} mod 1", m.period_frequency))
+            }
+        };
         let _ = writeln!(
             s,
-            "{:>4} {:>+14.6e} {:>9.1e}{} {:>+12.6} {:>9.1e}{} {}",
+            "{:>4} {:>+14.6e} {:>9.1e}{} {frames} {:>9.1e}{} {}",
             i + 1,
             m.damping.value,
             m.damping.error,
             flag(&m.damping),
-            m.frequency.value,
             m.frequency.error,
             flag(&m.frequency),
             m.label.as_deref().unwrap_or("")
+        );
+    }
+    if nominal {
+        let _ = writeln!(
+            s,
+            "~ frames not resolved (stall, wake): the frame-independent frequency of the period \
+             multiplier only, as in the mode table"
         );
     }
     let flagged_controls = r.controls.iter().filter(|c| !c.converging).count();
