@@ -74,7 +74,11 @@ fn check_pairs(modes: &[Mode]) {
         assert!(
             partners
                 .iter()
-                .any(|o| o.frame_frequency == m.frame_frequency && o.phase_index == m.phase_index),
+                .any(|o| o.frame_frequency == m.frame_frequency
+                    && o.phase_index == m.phase_index
+                    && o.damping == m.damping
+                    && o.damping_tolerance == m.damping_tolerance
+                    && o.verdict == m.verdict),
             "mode {i}: the members disagree on the physical mode"
         );
     }
@@ -296,6 +300,36 @@ fn verdicts_of_damped_and_growing_modes() {
                 "ζ {} against {}",
                 m.damping_ratio,
                 c / 2.0
+            );
+        }
+    }
+}
+
+/// One rotor turning at another speed than the reference (here −1, clockwise): ω_NR =
+/// ω_R + s·p in reference units, so the frame split is not claimed (nominal), while the
+/// damping and the frame-independent frequency stay right: undamped identical blades at
+/// ν = 0.5 have |z| = 1 and arg z/2π = 0.5 (mod 1).
+#[test]
+fn a_rotor_at_another_speed_claims_no_frames() {
+    let text = "kind = \"linear\"\nname = \"reverse\"\nstates = 4\n[[symmetry.rotor]]\n\
+                blades = 2\nstates_per_blade = 2\nspeed = -1\n[matrix]\n\
+                a0 = [[0.0, 1.0, 0.0, 0.0], [-0.25, -0.02, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], \
+                [0.0, 0.0, -0.25, -0.02]]\n";
+    let case = parse_case(text, "reverse").unwrap();
+    let CaseSystem::Linear(sys) = &case.system else {
+        panic!("linear case expected")
+    };
+    for theory in [Theory::Fast, Theory::Classical] {
+        let modes = analyzed(sys, theory);
+        let omega = (0.25f64 - 0.0001).sqrt();
+        for m in &modes {
+            assert!(m.frame_frequency.nominal, "{theory:?}: frames claimed");
+            assert!((m.damping + 0.01).abs() < 1e-9);
+            let expect = (omega - omega.round()).abs();
+            assert!(
+                (m.period_frequency - expect).abs() < 1e-9,
+                "{theory:?}: {} against {expect}",
+                m.period_frequency
             );
         }
     }

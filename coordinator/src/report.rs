@@ -364,7 +364,7 @@ pub fn header(case: &Case, setup: &ShootingSetup, workers: usize) -> String {
     let _ = writeln!(s, "case        {} ({})", case.name, case.kind);
     let sym = case.symmetry();
     let (_, counts) = blade_counts(sym);
-    let rotors = if sym.is_single() {
+    let rotors = if sym.rotor_blocks().len() == 1 {
         String::new()
     } else {
         format!(
@@ -654,12 +654,13 @@ fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: Table
             m.label.clone().unwrap_or_else(|| m.dominant_state.clone())
         );
     }
-    let real = primary.iter().filter(|m| m.eigenvalue[1] == 0.0).count();
+    // Each pair has one member that is not primary; the other primaries stand alone.
+    let pairs = st.modes.len() - primary.len();
     let _ = writeln!(
         s,
-        "   {} eigenvalues: {} conjugate pairs (one row each) and {real} real",
+        "   {} eigenvalues: {pairs} conjugate pairs (one row each) and {} real",
         st.modes.len(),
-        primary.len() - real
+        primary.len() - pairs
     );
     if listed.len() > cap {
         let _ = writeln!(
@@ -680,7 +681,8 @@ fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: Table
             s,
             "   ~: p cannot be read off the eigenvector (wake, stall, real multipliers of odd-Q \
              rotors, rotors at different speeds): only the frame-independent frequency \
-             arg z/2π of the period multiplier is printed, modulo {modulus} per rev, and ζ uses it"
+             arg z/(2π T_c) of the period multiplier is printed, modulo {modulus} per rev, and ζ \
+             uses it"
         );
     }
     let clustered = st.modes.iter().filter(|m| m.cluster.is_some()).count();

@@ -311,3 +311,42 @@ fn the_readme_examples_run() {
     assert!(ran >= 9, "only {ran} README examples found");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Ctrl-C in an in-process sweep writes the points finished so far and exits 130.
+#[test]
+fn ctrl_c_in_a_sweep_keeps_the_finished_points() {
+    let j = temp("interrupted-sweep.json");
+    let _ = std::fs::remove_file(&j);
+    let child = Command::new(env!("CARGO_BIN_EXE_floquet"))
+        .args([
+            "sweep",
+            &case_path("paper-q3-e5-h1.toml"),
+            "--set",
+            "flight.advance_ratio=0.1:0.3:0.01",
+            "--steps-per-rev",
+            "1800",
+            "--workers",
+            "0",
+            "--json",
+            j.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(3000));
+    let _ = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let o = child.wait_with_output().unwrap();
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(130), "{out}\n{err}");
+    assert!(err.contains("interrupted at flight.advance_ratio"), "{err}");
+    let v = read_json(&j);
+    let n = v["points"].as_array().unwrap().len();
+    assert!(n < 21, "{n} points written");
+    for p in v["points"].as_array().unwrap() {
+        assert_eq!(p["converged"], true, "{p}");
+    }
+    let _ = std::fs::remove_file(j);
+}

@@ -187,6 +187,17 @@ pub fn adapt_to_symmetry(
         }
         let x = Mat::<c64>::from_fn(n, k, |i, j| ep.right[(i, g[j])]);
         let y = Mat::<c64>::from_fn(n, k, |i, j| ep.left[(i, g[j])]);
+        // Y W⁻ᵀ pairs with X W only if Yᵀ X = I already (biorthogonalized clusters).
+        let ytx = y.transpose() * &x;
+        let biorthogonal = (0..k).all(|i| {
+            (0..k).all(|j| {
+                let want = if i == j { 1.0 } else { 0.0 };
+                (ytx[(i, j)] - c64::new(want, 0.0)).norm() <= 1e-8
+            })
+        });
+        if !biorthogonal {
+            continue;
+        }
         let mut sx = Mat::<c64>::zeros(n, k);
         for j in 0..k {
             let col = symmetry(&column(&x, j));

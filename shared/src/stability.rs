@@ -179,7 +179,7 @@ impl Verdict {
 
     /// A system's verdict: unstable if any mode is, else neutral if any is, else stable.
     pub fn of_system(modes: &[Mode]) -> Verdict {
-        let has = |v| modes.iter().any(|m| m.verdict == v);
+        let has = |v| modes.iter().any(|m| m.primary && m.verdict == v);
         if has(Verdict::Unstable) {
             Verdict::Unstable
         } else if has(Verdict::Neutral) {
@@ -406,6 +406,9 @@ pub fn floquet_modes(
     let period_revs = power as f64 / qf;
     let fast = power > 1;
     let multirotor = blades.rotor_blocks().len() > 1;
+    // Frames split by ω_NR = ω_R + p only for one rotor at the reference speed (at speed s
+    // the relation is ω_R + s·p in reference units).
+    let reference_frames = blades.is_single();
     let vectors: Vec<Vec<c64>> = (0..n)
         .map(|k| {
             let mut x: Vec<c64> = (0..n).map(|i| ep.right[(i, k)]).collect();
@@ -456,14 +459,16 @@ pub fn floquet_modes(
             .fold(0.0, f64::max);
         let rotor = blades.rotor_of(d);
         let q_here = rotor.map_or(1, |r| blades.rotor_blocks()[r].blades);
-        // With rotors at different speeds the frames of one rotor are not the other's: the
-        // split is nominal. The fast theory can check p: the rotating frequency it implies
+        // With rotors at different speeds the frames of one rotor are not the other's, and
+        // without the derivative estimate j is not resolved: the split is nominal. The fast
+        // theory can check p: the rotating frequency it implies
         // must be the one the derivative rule estimates, within half a harmonic.
         // In a cluster the symmetry did not sort out, a vector is any member of a basis of
         // the invariant subspace, and its blade phase means nothing.
         let nominal = nominal
             || (ep.clusters[k].is_some() && !adapted[k])
-            || multirotor
+            || !reference_frames
+            || (q_here > 1 && !estimate.is_finite())
             || (q_here > 1 && shared_max >= 0.5 * x[d].norm())
             || (fast && estimate.is_finite() && (rotating - estimate).abs() > 0.5);
         Member {
@@ -493,31 +498,37 @@ pub fn floquet_modes(
         (v.norm() - 1.0).abs() < 1e-6
     };
     let mut partner: Vec<Option<usize>> = vec![None; n];
+    // Within the cluster tolerance of the real axis an eigenvalue counts as real (a
+    // repaired cluster's Ritz values carry rounding-level imaginary parts).
+    let near_real = |k: usize| ep.values[k].im.abs() <= cluster_tol;
+    let overlap = |k: usize, l: usize| -> f64 {
+        let v: c64 = vectors[k].iter().zip(&vectors[l]).map(|(a, b)| a * b).sum();
+        v.norm()
+    };
     for k in 0..n {
         let zk = ep.values[k];
-        let first = zk.im > 0.0 || (zk.im == 0.0 && !real_vector(k));
+        let first = (zk.im > 0.0 && !near_real(k)) || (near_real(k) && !real_vector(k));
         if first && partner[k].is_none() {
             let zc = zk.conj();
+            // A partner's vector is (nearly) the conjugate: x_kᵀ x_l = x_kᵀ x̄_k = 1.
             let free: Vec<usize> = (0..n)
                 .filter(|&l| {
                     l != k
                         && partner[l].is_none()
-                        && (ep.values[l].im < 0.0 || (ep.values[l].im == 0.0 && !real_vector(l)))
+                        && ((ep.values[l].im < 0.0 && !near_real(l))
+                            || (near_real(l) && !real_vector(l)))
+                        && overlap(k, l) > 0.5
                 })
                 .collect();
             let d0 = free
                 .iter()
                 .map(|&l| (ep.values[l] - zc).norm())
                 .fold(f64::INFINITY, f64::min);
-            let overlap = |l: usize| -> f64 {
-                let v: c64 = vectors[k].iter().zip(&vectors[l]).map(|(a, b)| a * b).sum();
-                v.norm()
-            };
             let best = free
                 .iter()
                 .copied()
                 .filter(|&l| (ep.values[l] - zc).norm() <= d0 + cluster_tol)
-                .max_by(|&a, &b| overlap(a).total_cmp(&overlap(b)));
+                .max_by(|&a, &b| overlap(k, a).total_cmp(&overlap(k, b)));
             if let Some(l) = best {
                 partner[k] = Some(l);
                 partner[l] = Some(k);
@@ -537,14 +548,24 @@ pub fn floquet_modes(
                 let p = phase_in_range(-m.p, q);
                 // nonrotating = rotating + p with p in (−Q/2, Q/2] (for p = Q/2 the
                 // negation alone would land Q away).
+                // The mirror's own ξ̄ in (−π/T, π/T], its own frequency in the theory's
+                // frame and the j that goes with it (at p = Q/2, −j is one Q off).
+                let principal = if -m.principal <= -qf / 2.0 {
+                    qf / 2.0
+                } else {
+                    -m.principal
+                };
+                let rotating = -m.rotating;
+                let nonrotating = rotating + p as f64;
+                let frequency = if fast { nonrotating } else { rotating };
                 let mirror = Member {
-                    principal: -m.principal,
-                    harmonic: -m.harmonic,
-                    frequency: -m.frequency,
+                    principal,
+                    harmonic: ((frequency - principal) / qf).round() as i64,
+                    frequency,
                     estimate: -m.estimate,
                     p,
-                    rotating: -m.rotating,
-                    nonrotating: -m.rotating + p as f64,
+                    rotating,
+                    nonrotating,
                     nominal: m.nominal,
                     dominant: m.dominant,
                     rotor: m.rotor,
@@ -581,6 +602,8 @@ pub fn floquet_modes(
         };
         let damping_ratio = if damping == f64::NEG_INFINITY {
             1.0
+        } else if damping.hypot(omega) == 0.0 {
+            0.0
         } else {
             -damping / damping.hypot(omega)
         };
@@ -629,6 +652,19 @@ pub fn floquet_modes(
             vector: x,
             cluster: ep.clusters[k].clone(),
         });
+    }
+    // Damping, its tolerance, ζ and the verdict belong to the physical mode: the pair's
+    // first member's (described above) for both, so a repaired cluster's members, whose
+    // vectors are not exact conjugates, cannot disagree.
+    for k in 0..n {
+        if let Some(l) = partner[k] {
+            if k < l {
+                modes[l].damping = modes[k].damping;
+                modes[l].damping_ratio = modes[k].damping_ratio;
+                modes[l].damping_tolerance = modes[k].damping_tolerance;
+                modes[l].verdict = modes[k].verdict;
+            }
+        }
     }
     modes.sort_by(|a, b| {
         b.damping
