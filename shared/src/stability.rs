@@ -493,10 +493,14 @@ pub fn floquet_modes(
     // A real eigenvalue whose vector is not real (up to a phase) has a conjugate partner
     // too: in a real cluster adapted to the blade shift, the p = ±1 members are complex
     // conjugate vectors of one physical mode.
-    let real_vector = |k: usize| -> bool {
-        let v: c64 = vectors[k].iter().map(|a| a * a).sum();
-        (v.norm() - 1.0).abs() < 1e-6
-    };
+    let real_vectors: Vec<bool> = vectors
+        .iter()
+        .map(|x| {
+            let v: c64 = x.iter().map(|a| a * a).sum();
+            (v.norm() - 1.0).abs() < 1e-6
+        })
+        .collect();
+    let real_vector = |k: usize| real_vectors[k];
     let mut partner: Vec<Option<usize>> = vec![None; n];
     // Within the cluster tolerance of the real axis an eigenvalue counts as real (a
     // repaired cluster's Ritz values carry rounding-level imaginary parts).
@@ -510,25 +514,38 @@ pub fn floquet_modes(
         let first = (zk.im > 0.0 && !near_real(k)) || (near_real(k) && !real_vector(k));
         if first && partner[k].is_none() {
             let zc = zk.conj();
-            // A partner's vector is (nearly) the conjugate: x_kᵀ x_l = x_kᵀ x̄_k = 1.
             let free: Vec<usize> = (0..n)
                 .filter(|&l| {
                     l != k
                         && partner[l].is_none()
                         && ((ep.values[l].im < 0.0 && !near_real(l))
                             || (near_real(l) && !real_vector(l)))
-                        && overlap(k, l) > 0.5
                 })
                 .collect();
-            let d0 = free
+            // The nearest conjugate eigenvalue whose vector is at least half the conjugate
+            // vector (x_kᵀ x_l = x_kᵀ x̄_k = 1 for an exact pair), then among those within
+            // the cluster tolerance of it the most nearly conjugate vector. Overlaps are
+            // formed only for the nearest candidates.
+            let mut by_distance: Vec<(f64, usize)> = free
                 .iter()
-                .map(|&l| (ep.values[l] - zc).norm())
-                .fold(f64::INFINITY, f64::min);
-            let best = free
-                .iter()
-                .copied()
-                .filter(|&l| (ep.values[l] - zc).norm() <= d0 + cluster_tol)
-                .max_by(|&a, &b| overlap(k, a).total_cmp(&overlap(k, b)));
+                .map(|&l| ((ep.values[l] - zc).norm(), l))
+                .collect();
+            by_distance.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let mut best: Option<(usize, f64)> = None;
+            let mut d0 = f64::INFINITY;
+            for &(d, l) in &by_distance {
+                if d > d0 + cluster_tol {
+                    break;
+                }
+                let o = overlap(k, l);
+                if o > 0.5 {
+                    d0 = d0.min(d);
+                    if best.is_none_or(|(_, bo)| o > bo) {
+                        best = Some((l, o));
+                    }
+                }
+            }
+            let best = best.map(|(l, _)| l);
             if let Some(l) = best {
                 partner[k] = Some(l);
                 partner[l] = Some(k);
