@@ -350,3 +350,23 @@ fn ctrl_c_in_a_sweep_keeps_the_finished_points() {
     }
     let _ = std::fs::remove_file(j);
 }
+
+/// Two blades: p = 1 = Q/2 is the differential mode (it was labelled progressive).
+#[test]
+fn two_bladed_cyclic_mode_is_differential() {
+    let case = std::fs::read_to_string(case_path("hover-flap.toml"))
+        .unwrap()
+        .replace("blades = 3", "blades = 2");
+    let p = write("q2.toml", &case);
+    let o = floquet(&["analyze", p.to_str().unwrap(), "--workers", "0", "--quiet"]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        out.contains("flap differential") && out.contains("flap collective"),
+        "{out}"
+    );
+    assert!(
+        !out.contains("progressive") && !out.contains("regressive"),
+        "{out}"
+    );
+}

@@ -434,9 +434,10 @@ impl PeriodicSystem for LinearSystem {
         let kind = match p {
             _ if q == 1 => String::new(),
             0 => " collective".into(),
+            // Q = 2: p = 1 is the differential mode, not a progressive one.
+            _ if q % 2 == 0 && p.abs() == q / 2 => " differential".into(),
             1 => " progressive".into(),
             -1 => " regressive".into(),
-            _ if q % 2 == 0 && p.abs() == q / 2 => " differential".into(),
             _ => format!(" p={p}"),
         };
         Some(format!("rotor {}{kind}", r + 1))

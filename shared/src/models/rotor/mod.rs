@@ -1410,9 +1410,10 @@ impl PeriodicSystem for Rotor {
         let p = p.unwrap_or(0);
         let kind = match p {
             0 => "collective".to_string(),
+            // Q = 2: p = 1 is the differential mode, not a progressive one.
+            _ if q % 2 == 0 && p.abs() == q / 2 => "differential".to_string(),
             1 => "progressive".to_string(),
             -1 => "regressive".to_string(),
-            _ if q % 2 == 0 && p.abs() == q / 2 => "differential".to_string(),
             _ => format!("p={p}"),
         };
         Some(if q == 1 {
