@@ -474,11 +474,17 @@ fn report_human(
                     Verdict::Neutral => " (neutral)",
                     Verdict::Unstable => " (UNSTABLE)",
                 };
+                // Five decimals, or three significant digits below 1e-4 (a neutral mode's
+                // round-off is not −0.00000).
+                let d = if m.damping.abs() < 1e-4 {
+                    format!("{:+.3e}", m.damping)
+                } else {
+                    format!("{:+.5}", m.damping)
+                };
                 format!(
-                    "{}: {} {:+.5}{flag} @ {:.4}{}",
+                    "{}: {} {d}{flag} @ {:.4}{}",
                     m.track,
                     track_label(tracks, m.track),
-                    m.damping,
                     m.frame_frequency.rotating,
                     if m.frame_frequency.nominal { "~" } else { "" }
                 )
