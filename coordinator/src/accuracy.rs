@@ -117,6 +117,9 @@ pub struct AccuracyReport {
     pub controls: Vec<QuantityError>,
     pub modes: Vec<ModeError>,
     pub target: Option<TargetAdvice>,
+    /// 1/T_c per rev, the modulus of `period_frequency` ([`crate::report::period_modulus`]).
+    #[serde(skip)]
+    pub period_modulus: String,
 }
 
 /// Runs the levels on one farm and estimates the errors. `progress` sees each level.
@@ -266,6 +269,7 @@ pub fn run<S: PeriodicSystem>(
         controls,
         modes,
         target,
+        period_modulus: crate::report::period_modulus(sys.symmetry()),
     })
 }
 
@@ -425,7 +429,10 @@ pub fn human(r: &AccuracyReport, control_in_degrees: bool) -> String {
             (Some(a), Some(b)) => format!("{a:>+12.6} {b:>+12.6}"),
             _ => {
                 nominal = true;
-                format!("{:>25}", format!("~{:.6} mod 1", m.period_frequency))
+                format!(
+                    "{:>25}",
+                    format!("~{:.6} mod {}", m.period_frequency, r.period_modulus)
+                )
             }
         };
         let _ = writeln!(

@@ -108,6 +108,9 @@ pub struct StabilityReport {
     pub verdict: &'static str,
     /// Index in `modes` of the least-damped mode (a primary member).
     pub least_damped: Option<usize>,
+    /// 1/T_c per rev, the modulus of `period_frequency`, as text ("1", "1/2").
+    #[serde(skip)]
+    pub period_modulus: String,
     pub modes: Vec<ModeReport>,
 }
 
@@ -241,6 +244,7 @@ pub fn build(
         symmetry_order: a.order,
         verdict: floquet_shared::stability::Verdict::of_system(&a.modes).name(),
         least_damped: a.modes.iter().position(|m| m.primary),
+        period_modulus: period_modulus(case.symmetry()),
         modes: a
             .modes
             .iter()
@@ -346,6 +350,13 @@ pub fn build(
         },
         machine: MachineReport { cores: cores() },
     }
+}
+
+/// The modulus of the frame-independent period frequency: 1/T_c per rev (T_c the common
+/// period in revolutions, 1 for one rotor), as text.
+pub fn period_modulus(sym: &floquet_shared::permutation::BladeShift) -> String {
+    let t = sym.period_revs();
+    floquet_shared::permutation::Ratio::new(t.den, t.num).map_or_else(|| "1".into(), |r| r.text())
 }
 
 /// Every rotor's blades: the total, and as text ("4" for one rotor, "4 + 2" for two).
@@ -605,19 +616,7 @@ fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: Table
         .filter(|m| !rows.blade_only || !m.frame_frequency.nominal)
         .collect();
     let cap = if rows.all { usize::MAX } else { MAX_ROWS };
-    // T_c in revolutions (1 for one rotor): the period frequency is defined modulo 1/T_c.
-    let modulus = report
-        .symmetry
-        .as_ref()
-        .and_then(|v| v["period_revs"].as_str())
-        .map_or_else(
-            || "1".to_string(),
-            |t| match t.split_once('/') {
-                Some((n, d)) => format!("{d}/{n}"),
-                None if t == "1" => "1".to_string(),
-                None => format!("1/{t}"),
-            },
-        );
+    let modulus = &st.period_modulus;
     for (i, m) in listed.iter().take(cap).enumerate() {
         let ff = &m.frame_frequency;
         let frames = if ff.nominal {

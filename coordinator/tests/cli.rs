@@ -1,16 +1,9 @@
 //! Black-box tests of the real `floquet` binary: outputs, JSON fields, exit codes and
 //! messages for bad input.
 
-use std::path::PathBuf;
 mod common;
-use common::{case_path, floquet, read_json, text};
+use common::{case_path, floquet, read_json, text, write_temp};
 use std::process::{Command, Output};
-
-fn temp(name: &str, contents: &str) -> PathBuf {
-    let p = std::env::temp_dir().join(format!("floquet-cli-{}-{name}", std::process::id()));
-    std::fs::write(&p, contents).unwrap();
-    p
-}
 
 #[test]
 fn default_analysis_runs() {
@@ -184,12 +177,12 @@ fn bad_input_exits_2_with_a_clear_message() {
         &floquet(&["analyze", "nonesuch"]),
         &["nonesuch", "built-in", "mathieu"],
     );
-    let syntax = temp("syntax.toml", "kind = \"linear\"\nstates = = 2\n");
+    let syntax = write_temp("syntax.toml", "kind = \"linear\"\nstates = = 2\n");
     assert_input_error(
         &floquet(&["analyze", syntax.to_str().unwrap()]),
         &[syntax.to_str().unwrap(), "line 2"],
     );
-    let unknown = temp(
+    let unknown = write_temp(
         "unknown.toml",
         "kind = \"duffing\"\n[duffing]\nomgea = 1.0\n",
     );
@@ -197,7 +190,7 @@ fn bad_input_exits_2_with_a_clear_message() {
         &floquet(&["analyze", unknown.to_str().unwrap()]),
         &["omgea", "unknown field"],
     );
-    let asym = temp(
+    let asym = write_temp(
         "asym.toml",
         "kind = \"linear\"\nstates = 2\n[symmetry]\nblades = 2\nstates_per_blade = 1\n[matrix]\na0 = [[-1.0, 0.0], [0.0, -2.0]]\n",
     );
@@ -218,7 +211,7 @@ fn bad_input_exits_2_with_a_clear_message() {
 
 #[test]
 fn non_convergence_exits_3_with_history() {
-    let c = temp(
+    let c = write_temp(
         "maxit.toml",
         "kind = \"duffing\"\n[newton]\nmax_iterations = 2\n",
     );
@@ -249,7 +242,7 @@ fn non_convergence_exits_3_with_history() {
 
 #[test]
 fn non_finite_integration_names_column_and_step() {
-    let c = temp(
+    let c = write_temp(
         "blowup.toml",
         "kind = \"linear\"\nstates = 1\n[matrix]\na0 = [[10000.0]]\n[forcing]\ng0 = [1.0]\n",
     );
@@ -379,7 +372,7 @@ fn a_full_stdout_is_an_io_error_not_a_panic() {
 /// is never overwritten, and timeouts out of range are refused instead of panicking.
 #[test]
 fn outputs_and_timeouts_are_checked_before_the_run() {
-    let case = temp(
+    let case = write_temp(
         "keep.toml",
         &std::fs::read_to_string(case_path("mathieu.toml")).unwrap(),
     );
@@ -463,7 +456,7 @@ fn ignored_flags_and_unprintable_names_are_refused() {
         let o = floquet(&args);
         assert_input_error(&o, &[needle]);
     }
-    let c = temp(
+    let c = write_temp(
         "esc.toml",
         "kind = \"linear\"\nname = \"a\\u001b[31mred\"\nstates = 1\n[matrix]\na0 = [[-1.0]]\n",
     );
@@ -477,7 +470,7 @@ fn ignored_flags_and_unprintable_names_are_refused() {
 /// baseline; out-of-range values name their range compactly.
 #[test]
 fn guards_refuse_before_any_work() {
-    let big = temp(
+    let big = write_temp(
         "big.toml",
         "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 60\nelements = 200\n",
     );
@@ -485,7 +478,7 @@ fn guards_refuse_before_any_work() {
     let o = floquet(&["analyze", big.to_str().unwrap()]);
     assert_input_error(&o, &["GiB", "rotor.elements", "--allow-large"]);
     assert!(t.elapsed().as_secs_f64() < 5.0);
-    let bare = temp("bare.toml", "kind = \"rotor\"\n");
+    let bare = write_temp("bare.toml", "kind = \"rotor\"\n");
     assert_input_error(
         &floquet(&["analyze", bare.to_str().unwrap()]),
         &["key `rotor`", "paper-baseline"],
@@ -508,7 +501,7 @@ fn guards_refuse_before_any_work() {
             &["`defaults`", "paper-baseline"][..],
         ),
     ] {
-        let c = temp("bounds.toml", &format!("kind = \"rotor\"\n{body}"));
+        let c = write_temp("bounds.toml", &format!("kind = \"rotor\"\n{body}"));
         assert_input_error(&floquet(&["analyze", c.to_str().unwrap()]), needles);
         let _ = std::fs::remove_file(c);
     }
@@ -520,7 +513,7 @@ fn guards_refuse_before_any_work() {
 /// refused with the step count it needs; a coarse but stable step runs with a warning.
 #[test]
 fn rk4_steps_are_checked_against_the_fastest_time_scale() {
-    let c = temp(
+    let c = write_temp(
         "fast.toml",
         "kind = \"linear\"\nstates = 1\n[matrix]\na0 = [[-500.0]]\n[integration]\nmethod = \"rk4\"\n",
     );

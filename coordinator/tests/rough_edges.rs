@@ -2,14 +2,8 @@
 //! reads), one per edge, and the README's own examples run as written.
 
 mod common;
-use common::{case_path, floquet, read_json, temp, text};
+use common::{case_path, floquet, read_json, refused, temp, text, write_temp as write};
 use std::process::Command;
-
-fn write(name: &str, contents: &str) -> std::path::PathBuf {
-    let p = temp(name);
-    std::fs::write(&p, contents).unwrap();
-    p
-}
 
 /// A seven-bladed case that never names `steps_per_rev` runs (360 rounded up to 364).
 #[test]
@@ -41,9 +35,7 @@ fn too_many_workers_refused_everywhere() {
         vec!["accuracy", &c, "--workers", "65"],
         vec!["analyze", &c, "--workers", "65"],
     ] {
-        let o = floquet(&args);
-        let (out, err) = text(&o);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {out}\n{err}");
+        let err = refused(&args);
         assert!(err.contains("--workers 65: at most 64"), "{args:?}: {err}");
     }
 }
@@ -52,17 +44,13 @@ fn too_many_workers_refused_everywhere() {
 /// case key's message names it too.
 #[test]
 fn huge_step_counts_refused() {
-    let o = floquet(&["analyze", "mathieu", "--steps-per-rev", "3000000000"]);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = refused(&["analyze", "mathieu", "--steps-per-rev", "3000000000"]);
     assert!(err.contains("at most 100000000"), "{err}");
     let p = write(
         "huge.toml",
         "kind = \"duffing\"\n[integration]\nmethod = \"rk4\"\nsteps_per_rev = 300000000\n",
     );
-    let o = floquet(&["analyze", p.to_str().unwrap()]);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2));
+    let err = refused(&["analyze", p.to_str().unwrap()]);
     assert!(
         err.contains("integration.steps_per_rev") && err.contains("up to 100000000"),
         "{err}"
@@ -71,7 +59,7 @@ fn huge_step_counts_refused() {
 
 #[test]
 fn a_key_set_twice_is_refused() {
-    let o = floquet(&[
+    let err = refused(&[
         "sweep",
         "mathieu",
         "--set",
@@ -79,15 +67,13 @@ fn a_key_set_twice_is_refused() {
         "--set",
         "integration.steps_per_rev=360",
     ]);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("set twice"), "{err}");
 }
 
 #[test]
 fn a_plot_must_be_svg() {
     let png = temp("plot.png");
-    let o = floquet(&[
+    let err = refused(&[
         "sweep",
         "mathieu",
         "--set",
@@ -97,8 +83,6 @@ fn a_plot_must_be_svg() {
         "--workers",
         "0",
     ]);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains(".svg"), "{err}");
     assert!(!png.exists());
 }
@@ -136,9 +120,7 @@ fn tolerances_with_rk4_in_a_case_are_refused() {
         "rk4-rtol.toml",
         "kind = \"duffing\"\n[integration]\nmethod = \"rk4\"\nrtol = 1e-8\n",
     );
-    let o = floquet(&["analyze", p.to_str().unwrap()]);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = refused(&["analyze", p.to_str().unwrap()]);
     assert!(
         err.contains("integration.rtol") && err.contains("rk4"),
         "{err}"
@@ -201,9 +183,7 @@ fn zero_states_per_blade_is_refused() {
         "kind = \"linear\"\nstates = 2\n[symmetry]\nblades = 2\nstates_per_blade = 0\n\
          [matrix]\na0 = [[-1.0, 0.0], [0.0, -1.0]]\n",
     );
-    let o = floquet(&["info", p.to_str().unwrap()]);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = refused(&["info", p.to_str().unwrap()]);
     assert!(err.contains("symmetry.states_per_blade"), "{err}");
 }
 
@@ -215,9 +195,7 @@ fn a_symlink_loop_is_named_as_such() {
     let _ = std::fs::remove_file(&b);
     std::os::unix::fs::symlink(&b, &a).unwrap();
     std::os::unix::fs::symlink(&a, &b).unwrap();
-    let o = floquet(&["info", a.to_str().unwrap()]);
-    let (_, err) = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = refused(&["info", a.to_str().unwrap()]);
     assert!(
         err.contains("cannot read") && !err.contains("no such file"),
         "{err}"

@@ -166,9 +166,10 @@ impl Verdict {
         }
     }
 
-    /// σ against its tolerance.
+    /// σ against its tolerance; a zero multiplier (σ = −∞, whose tolerance is infinite)
+    /// is stable.
     pub fn of(damping: f64, tolerance: f64) -> Verdict {
-        if damping < -tolerance {
+        if damping == f64::NEG_INFINITY || damping < -tolerance {
             Verdict::Stable
         } else if damping > tolerance {
             Verdict::Unstable
@@ -337,6 +338,8 @@ struct Member {
     nominal: bool,
     dominant: usize,
     rotor: Option<usize>,
+    /// The blade count of that rotor (1 for a shared state), p's modulus.
+    blades: i64,
 }
 
 /// A rotating frequency this close to zero is zero (a real rotating-frame exponent, as
@@ -350,7 +353,7 @@ fn forward(m: &Member) -> bool {
 }
 
 /// The physical mode of a member: (p, rotating ≥ 0, nonrotating = rotating + p).
-fn oriented(m: &Member, q: i64) -> (i64, f64, f64) {
+fn oriented(m: &Member) -> (i64, f64, f64) {
     // nonrotating is formed as rotating + p on both branches, so the two members of a pair
     // give the same bits.
     let zero = |w: f64| if w.abs() <= ZERO_FREQUENCY { 0.0 } else { w };
@@ -358,7 +361,7 @@ fn oriented(m: &Member, q: i64) -> (i64, f64, f64) {
         let w = zero(m.rotating);
         (m.p, w, w + m.p as f64)
     } else {
-        let p = phase_in_range(-m.p, q);
+        let p = phase_in_range(-m.p, m.blades);
         let w = zero(-m.rotating);
         (p, w, w + p as f64)
     }
@@ -459,12 +462,12 @@ pub fn floquet_modes(
             .fold(0.0, f64::max);
         let rotor = blades.rotor_of(d);
         let q_here = rotor.map_or(1, |r| blades.rotor_blocks()[r].blades);
-        // With rotors at different speeds the frames of one rotor are not the other's, and
-        // without the derivative estimate j is not resolved: the split is nominal. The fast
-        // theory can check p: the rotating frequency it implies
-        // must be the one the derivative rule estimates, within half a harmonic.
-        // In a cluster the symmetry did not sort out, a vector is any member of a basis of
-        // the invariant subspace, and its blade phase means nothing.
+        // The split is nominal in a cluster the symmetry did not sort out (a vector is any
+        // member of a basis of the invariant subspace, its blade phase means nothing), with
+        // rotors at other speeds than the reference (one rotor's frames are not another's),
+        // without the derivative estimate (j is not resolved), and in the fast theory when
+        // the rotating frequency p implies is not the one the derivative rule estimates,
+        // within half a harmonic.
         let nominal = nominal
             || (ep.clusters[k].is_some() && !adapted[k])
             || !reference_frames
@@ -482,6 +485,7 @@ pub fn floquet_modes(
             nominal,
             dominant: d,
             rotor,
+            blades: q_here as i64,
         }
     };
     // Conjugate pairs: each eigenvalue with Im z̄ > 0 and its conjugate partner, the nearest
@@ -545,8 +549,7 @@ pub fn floquet_modes(
                     }
                 }
             }
-            let best = best.map(|(l, _)| l);
-            if let Some(l) = best {
+            if let Some((l, _)) = best {
                 partner[k] = Some(l);
                 partner[l] = Some(k);
             }
@@ -561,12 +564,11 @@ pub fn floquet_modes(
         match partner[k] {
             Some(l) => {
                 let forward = forward(&m);
-                let q = m.rotor.map_or(1, |r| blades.rotor_blocks()[r].blades) as i64;
-                let p = phase_in_range(-m.p, q);
-                // nonrotating = rotating + p with p in (−Q/2, Q/2] (for p = Q/2 the
-                // negation alone would land Q away).
-                // The mirror's own ξ̄ in (−π/T, π/T], its own frequency in the theory's
-                // frame and the j that goes with it (at p = Q/2, −j is one Q off).
+                // The mirror's own p and ξ̄ back in their ranges (−Q/2, Q/2] and
+                // (−π/T, π/T], nonrotating = rotating + p, its own frequency in the theory's
+                // frame and the j that goes with it (at p = Q/2 the plain negations of the
+                // frequency and of j would land Q away).
+                let p = phase_in_range(-m.p, m.blades);
                 let principal = if -m.principal <= -qf / 2.0 {
                     qf / 2.0
                 } else {
@@ -586,6 +588,7 @@ pub fn floquet_modes(
                     nominal: m.nominal,
                     dominant: m.dominant,
                     rotor: m.rotor,
+                    blades: m.blades,
                 };
                 described[l] = Some((mirror, !forward));
                 described[k] = Some((m, forward));
@@ -603,10 +606,9 @@ pub fn floquet_modes(
         let residual = eigenpair_residual(f, z, &x);
         let residual_bound = bound / z.norm().max(f64::MIN_POSITIVE);
         let damping = qf / (2.0 * PI) * z.norm().ln();
-        let q = m.rotor.map_or(1, |r| blades.rotor_blocks()[r].blades) as i64;
         // The physical mode: the same on both members (p and frequencies from the pair's
         // first member).
-        let (phase_index, rotating, nonrotating) = oriented(&m, q);
+        let (phase_index, rotating, nonrotating) = oriented(&m);
         let mut multiplier = c64::new(1.0, 0.0);
         for _ in 0..power {
             multiplier *= z;
@@ -637,11 +639,7 @@ pub fn floquet_modes(
             c64::new(damping.max(-1e300), omega_max),
             integration,
         );
-        let verdict = if damping == f64::NEG_INFINITY {
-            Verdict::Stable
-        } else {
-            Verdict::of(damping, damping_tolerance)
-        };
+        let verdict = Verdict::of(damping, damping_tolerance);
         modes.push(Mode {
             eigenvalue: z,
             multiplier,

@@ -75,8 +75,7 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
         }
         if sym.is_single() {
             outln!("blade 1       {}", names[..nb].join(", "));
-        }
-        if !sym.is_single() {
+        } else {
             outln!(
                 "symmetry      T_c = 2π·{} (the common period), ΔT = 2π·{} (the fast interval), K = T_c/ΔT = {}",
                 sym.period_revs().text(),

@@ -382,14 +382,13 @@ pub fn load_case(arg: Option<&str>) -> Result<(Case, String), Failure> {
     }
     // A path that exists but cannot be followed (a symlink loop, a dangling link, no
     // permission on a directory): say why, not "no such file".
-    if let Ok(meta) = std::fs::symlink_metadata(path) {
+    if std::fs::symlink_metadata(path).is_ok() {
         if let Err(e) = std::fs::metadata(path) {
             return Err(Failure::input(format!(
                 "{}: cannot read: {e}",
                 path.display()
             )));
         }
-        let _ = meta;
     }
     if let Some(b) = builtin::find(name) {
         let case = parse_case(b.text, &format!("built-in case `{}`", b.name))

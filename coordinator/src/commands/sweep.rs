@@ -7,6 +7,8 @@ use floquet_shared::analysis::{analyze, AnalysisError, AnalysisOptions};
 use floquet_shared::diagnosis::diagnose;
 use floquet_shared::farm::FarmError;
 use floquet_shared::shooting::ShootingError;
+use floquet_shared::stability::Verdict;
+use floquet_shared::sweep::{extrapolate, point_modes, PointMode, Track, Tracked, Tracker};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Set by SIGINT/SIGTERM during an in-process sweep (with workers, the farm reports the
@@ -16,8 +18,6 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 extern "C" fn on_signal(_: libc::c_int) {
     INTERRUPTED.store(true, Ordering::SeqCst);
 }
-use floquet_shared::stability::Verdict;
-use floquet_shared::sweep::{extrapolate, point_modes, PointMode, Track, Tracked, Tracker};
 
 #[derive(clap::Args)]
 pub struct SweepArgs {

@@ -26,6 +26,21 @@ pub fn temp(name: &str) -> std::path::PathBuf {
     std::env::temp_dir().join(format!("floquet-test-{}-{name}", std::process::id()))
 }
 
+/// A temporary file named after `name` holding `contents`.
+pub fn write_temp(name: &str, contents: &str) -> std::path::PathBuf {
+    let p = temp(name);
+    std::fs::write(&p, contents).unwrap();
+    p
+}
+
+/// Runs `floquet ARGS`, requires exit 2 (bad input), and returns its stderr.
+pub fn refused(args: &[&str]) -> String {
+    let o = floquet(args);
+    let (out, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {out}\n{err}");
+    err
+}
+
 pub fn read_json(path: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }

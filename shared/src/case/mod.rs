@@ -218,9 +218,9 @@ impl Ctx<'_> {
     ) -> Result<IntegrationConfig, CaseError> {
         let mut c = IntegrationConfig {
             method: default_method(kind),
+            steps_per_rev: default_steps_per_rev(blades),
             ..IntegrationConfig::default()
         };
-        c.steps_per_rev = default_steps_per_rev(blades);
         if let Some(t) = t {
             if let Some(m) = t.method {
                 c.method = parse_method(&m).ok_or_else(|| {
@@ -252,9 +252,6 @@ impl Ctx<'_> {
                         ),
                     ));
                 }
-            }
-            if t.steps_per_rev.is_none() {
-                c.steps_per_rev = default_steps_per_rev(blades);
             }
             if let Some(r) = t.rtol {
                 c.rtol = self.positive("integration.rtol", r)?;
