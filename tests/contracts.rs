@@ -5,15 +5,15 @@
 //! Broken systems check that the checks can fail.
 
 use faer::{MatMut, MatRef};
-use floquet_shared::case::parse_case;
+use floquet_models::case::parse_case;
 use floquet_shared::columns::IntegrationPlan;
 use floquet_shared::farm::{SequentialFarm, ThreadFarm};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_shared::models::duffing::{DuffingParams, DuffingRing};
+use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::testing::{check_farm, check_system, Contract};
-use floquet_shared::with_system;
+use floquet_models::with_system;
 
 fn cases() -> Vec<(String, String)> {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases");
@@ -58,7 +58,7 @@ fn every_shipped_system_keeps_the_contract() {
 /// point with reversed flow and stalled sections (μ = 0.45, a large collective).
 #[test]
 fn every_rotor_variant_has_the_derivative_of_its_right_hand_side() {
-    use floquet_shared::models::rotor::*;
+    use floquet_models::rotor::*;
     let mut seen = 0;
     for aero in [
         Aerodynamics::Onera,
@@ -298,8 +298,8 @@ fn a_farm_off_by_one_ulp_is_caught() {
 /// file gets: the validation lives beside the model, the loader only maps TOML.
 #[test]
 fn models_validate_their_own_parameters_like_the_case_loader() {
-    use floquet_shared::models::linear::LinearSystem;
-    use floquet_shared::models::rotor::{Rotor, RotorParams};
+    use floquet_models::linear::LinearSystem;
+    use floquet_models::rotor::{Rotor, RotorParams};
     let rotor_case =
         |extra: &str| format!("kind = \"rotor\"\ndefaults = \"paper-baseline\"\n{extra}");
     type Case = (&'static str, &'static str, fn(&mut RotorParams));
@@ -338,7 +338,7 @@ fn models_validate_their_own_parameters_like_the_case_loader() {
         "t.toml",
     )
     .unwrap_err();
-    let h = |c: f64, s: f64| floquet_shared::models::linear::Harmonic {
+    let h = |c: f64, s: f64| floquet_models::linear::Harmonic {
         k: floquet_shared::permutation::Ratio::int(1),
         cos: faer::Mat::from_fn(1, 1, |_, _| c),
         sin: faer::Mat::from_fn(1, 1, |_, _| s),

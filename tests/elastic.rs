@@ -2,7 +2,7 @@
 //! document's forward-flight trim and modes (E8), fast against classical Floquet theory,
 //! ONERA dynamic stall with a Peters-He wake on the elastic blade, and the case keys.
 
-use floquet_shared::case::parse_case;
+use floquet_models::case::parse_case;
 use floquet_shared::faer::c64;
 use floquet_shared::integrate::Method;
 use floquet_shared::shooting::Theory;

@@ -1,10 +1,10 @@
 //! Fast Floquet theory (ΔT = 2π/Q with the blade shift) against the classical theory
 //! (2π) on every symmetric test system: same trim, and eig(EFTM)^Q = eig(FTM).
 
-use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_models::case::{parse_case, CaseSystem};
 use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
 use floquet_shared::integrate::Method;
-use floquet_shared::models::duffing::{DuffingParams, DuffingRing};
+use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::shooting::Theory;
 use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;

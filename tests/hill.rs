@@ -3,11 +3,11 @@
 //! differences), Liouville's det φ(2π) = exp(∫ trace A), and constant-coefficient
 //! systems whose exponents are known in closed form.
 
-use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_models::case::{parse_case, CaseSystem};
 use floquet_shared::columns::CHUNK_WIDTH;
 use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
 use floquet_shared::integrate::Method;
-use floquet_shared::models::linear::LinearSystem;
+use floquet_models::linear::LinearSystem;
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;
 use floquet_shared::system::PeriodicSystem;

@@ -7,7 +7,7 @@ use floquet_shared::farm::SequentialFarm;
 use floquet_shared::integrate::{
     adaptive_grid, integrate_on_grid, IntegrationConfig, Method, Stages, Tolerances,
 };
-use floquet_shared::models::linear::{Harmonic, LinearSystem};
+use floquet_models::linear::{Harmonic, LinearSystem};
 use floquet_shared::ode::BlockOde;
 use floquet_shared::permutation::{BladeShift, Ratio};
 use floquet_shared::shooting::{solve_trim, NewtonConfig, ShootingSetup, Theory, TrimSolution};
@@ -283,12 +283,12 @@ pub fn reference_ftm(sys: &LinearSystem) -> Mat<f64> {
 }
 
 /// The rotor of a rotor case's text.
-pub fn rotor(text: &str) -> floquet_shared::models::rotor::Rotor {
-    match floquet_shared::case::parse_case(text, "test")
+pub fn rotor(text: &str) -> floquet_models::rotor::Rotor {
+    match floquet_models::case::parse_case(text, "test")
         .unwrap()
         .system
     {
-        floquet_shared::case::CaseSystem::Rotor(r) => r,
+        floquet_models::case::CaseSystem::Rotor(r) => r,
         _ => panic!("rotor case expected"),
     }
 }

@@ -11,7 +11,7 @@
 //! - overdamped (γ/16 > P): s = −γ/16 ± √((γ/16)² − P²), real, ω_R = 0 and ω_NR = p;
 //! - an undamped linear oscillator: |z| = 1 to rounding and RK4's (ωh)⁶/144 per step.
 
-use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_models::case::{parse_case, CaseSystem};
 use floquet_shared::integrate::Method;
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::{Mode, Verdict};

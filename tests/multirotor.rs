@@ -3,10 +3,10 @@
 //! over the common period T_c and against a direct integration over T_c written here;
 //! two uncoupled rotors; the case format.
 
-use floquet_shared::case::{parse_case, CaseSystem};
+use floquet_models::case::{parse_case, CaseSystem};
 use floquet_shared::faer::{c64, Mat};
 use floquet_shared::integrate::Method;
-use floquet_shared::models::linear::{Harmonic, LinearSystem};
+use floquet_models::linear::{Harmonic, LinearSystem};
 use floquet_shared::permutation::{BladeShift, Ratio};
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;

@@ -4,11 +4,11 @@
 // The paper's lift slope is 6.28 per rad, not 2π.
 #![allow(clippy::approx_constant)]
 
-use floquet_shared::case::parse_case;
+use floquet_models::case::parse_case;
 use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
 use floquet_shared::integrate::{integrate_on_grid, Method, Stages};
-use floquet_shared::models::rotor::airfoil::Airfoil;
-use floquet_shared::models::rotor::{Rotor, LOAD_NAMES};
+use floquet_models::rotor::airfoil::Airfoil;
+use floquet_models::rotor::{Rotor, LOAD_NAMES};
 use floquet_shared::ode::BlockOde;
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;
@@ -754,7 +754,7 @@ fn m94_eigenpairs_are_checked_and_clusters_reported() {
 /// starting point, and one more harmonic is refused with the key named.
 #[test]
 fn the_wake_harmonics_limit_is_finite_and_enforced() {
-    use floquet_shared::case::MAX_WAKE_HARMONICS;
+    use floquet_models::case::MAX_WAKE_HARMONICS;
     let text = |mh: usize| {
         format!(
             "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 2\nelements = 2\nwake_harmonics = {mh}\n"
@@ -792,7 +792,7 @@ fn the_wake_harmonics_limit_is_finite_and_enforced() {
 /// inflow, at Mh = 4 (several harmonic blocks) and Q = 3.
 #[test]
 fn the_block_wake_solve_equals_the_per_column_solve() {
-    use floquet_shared::models::rotor::WakeSolve;
+    use floquet_models::rotor::WakeSolve;
     for mean in ["sqrt3", "momentum"] {
         let text = format!(
             "kind = \"rotor\"\nname = \"t\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 3\n\

@@ -10,7 +10,7 @@
 //! | 130 | interrupted (Ctrl-C, SIGTERM) |
 
 use floquet_shared::analysis::AnalysisError;
-use floquet_shared::case::CaseError;
+use floquet_models::case::CaseError;
 use floquet_shared::farm::FarmError;
 use floquet_shared::shooting::ShootingError;
 

@@ -2,7 +2,7 @@
 //! live here, away from the model types) and the human-readable summary.
 
 use floquet_shared::analysis::Analysis;
-use floquet_shared::case::Case;
+use floquet_models::case::Case;
 use floquet_shared::shooting::JacobianUpdate;
 use floquet_shared::shooting::{IterationRecord, ShootingSetup, TrimSolution};
 use serde::Serialize;

@@ -155,9 +155,9 @@ pub fn serve_if_worker() -> Result<bool, String> {
         }
         let text =
             String::from_utf8(bytes).unwrap_or_else(|_| fail("the case text is not UTF-8".into()));
-        let case = floquet_shared::case::parse_case(&text, "<case broadcast by rank 0>")
+        let case = floquet_models::case::parse_case(&text, "<case broadcast by rank 0>")
             .unwrap_or_else(|e| fail(format!("the case does not parse here: {e}")));
-        floquet_shared::with_system!(case, sys => serve(&w, sys));
+        floquet_models::with_system!(case, sys => serve(&w, sys));
     }
 }
 

@@ -1,7 +1,7 @@
 //! The fast-Floquet engine shared by the `floquet` coordinator and its workers.
 //!
-//! Data flows one way: [`case`] (TOML text) → [`models`] (a [`system::PeriodicSystem`]) →
-//! [`columns`] (perturbed initial conditions integrated in fixed-width chunks) →
+//! Data flows one way: a model (a [`system::PeriodicSystem`]; the shipped ones and their
+//! case files live in the `floquet-models` crate) → [`columns`] (perturbed initial conditions integrated in fixed-width chunks) →
 //! [`farm`] (who integrates them) → [`shooting`] (Jacobian, damped Newton, Eqs. 23-30 of
 //! the paper) → [`stability`] (EFTM eigenanalysis, Eqs. 15 and 32-35). [`analysis::analyze`]
 //! runs the whole chain for any [`system::PeriodicSystem`] and any [`farm::Farm`].
@@ -12,7 +12,6 @@
 //! live in the `floquet-farm` crate.
 
 pub mod analysis;
-pub mod case;
 pub mod columns;
 pub mod diagnosis;
 pub mod dual;
@@ -20,7 +19,6 @@ pub mod eigen;
 pub mod farm;
 pub mod integrate;
 pub mod linearize;
-pub mod models;
 pub mod ode;
 pub mod permutation;
 pub mod shooting;

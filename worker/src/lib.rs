@@ -7,11 +7,11 @@
 
 use floquet_farm::messages::{self as msg, ResultHeader};
 use floquet_farm::pid_alive;
-use floquet_shared::case::parse_case;
+use floquet_models::case::parse_case;
 use floquet_shared::columns::{integrate_task, ChunkWorkspace, IntegrationPlan};
 use floquet_shared::integrate::Method;
 use floquet_shared::system::PeriodicSystem;
-use floquet_shared::with_system;
+use floquet_models::with_system;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use std::io::Read;
@@ -47,7 +47,7 @@ pub struct WorkerArgs {
     pub verbose: bool,
 }
 
-pub use floquet_shared::case::compact;
+pub use floquet_models::case::compact;
 
 /// The longest timeout any flag accepts: 30 days.
 pub const MAX_TIMEOUT_S: f64 = 30.0 * 24.0 * 3600.0;

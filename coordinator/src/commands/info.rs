@@ -1,7 +1,7 @@
 //! `floquet info` (a case's layout) and `floquet cases` (the built-in cases).
 
 use super::*;
-use floquet_shared::case::CaseSystem;
+use floquet_models::case::CaseSystem;
 
 #[derive(clap::Args)]
 pub struct InfoArgs {

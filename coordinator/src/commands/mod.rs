@@ -16,12 +16,12 @@ pub mod worker;
 pub(crate) use crate::exit::Failure;
 pub(crate) use crate::{builtin, output, report, scaling};
 pub(crate) use clap::ValueEnum;
-pub(crate) use floquet_shared::case::{check_integration, parse_case, Case};
+pub(crate) use floquet_models::case::{check_integration, parse_case, Case};
 pub(crate) use floquet_shared::farm::{Farm, SequentialFarm};
 pub(crate) use floquet_shared::integrate::Method;
 pub(crate) use floquet_shared::shooting::{ShootingSetup, Theory};
 pub(crate) use floquet_shared::system::PeriodicSystem;
-pub(crate) use floquet_shared::with_system;
+pub(crate) use floquet_models::with_system;
 pub(crate) use std::io::Write;
 pub(crate) use std::path::{Path, PathBuf};
 
@@ -110,9 +110,9 @@ pub fn iceoryx_log(verbose: bool) {
 /// What every benchmark output names: the machine and the case's size.
 pub fn case_facts(case: &Case) -> serde_json::Value {
     let (e, mh) = match &case.system {
-        floquet_shared::case::CaseSystem::Rotor(r) => {
+        floquet_models::case::CaseSystem::Rotor(r) => {
             let p = r.params();
-            let mh = (p.inflow == floquet_shared::models::rotor::Inflow::PetersHe)
+            let mh = (p.inflow == floquet_models::rotor::Inflow::PetersHe)
                 .then_some(p.wake_harmonics);
             (Some(p.elements), mh)
         }
@@ -268,8 +268,8 @@ pub fn check_size(case: &Case, allow_large: bool) -> Result<(), Failure> {
             .and_then(|l| l.split_whitespace().nth(1)?.parse::<u64>().ok())
             .map(|kb| kb * 1024)
     });
-    let limit = available.map_or(floquet_shared::case::MEMORY_LIMIT, |a| {
-        floquet_shared::case::MEMORY_LIMIT.min(a / 10 * 6)
+    let limit = available.map_or(floquet_models::case::MEMORY_LIMIT, |a| {
+        floquet_models::case::MEMORY_LIMIT.min(a / 10 * 6)
     });
     if need > limit && !allow_large {
         let gb = |b: u64| b as f64 / (1u64 << 30) as f64;

@@ -1,8 +1,8 @@
 //! `kind = "linear"`: TOML → [`LinearSystem::try_new`].
 
 use super::{Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml};
-use crate::models::linear::{Harmonic, LinearSystem};
-use crate::permutation::{BladeShift, Ratio};
+use crate::linear::{Harmonic, LinearSystem};
+use floquet_shared::permutation::{BladeShift, Ratio};
 use faer::Mat;
 use serde::Deserialize;
 

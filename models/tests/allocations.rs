@@ -6,8 +6,8 @@
 use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH};
 use floquet_shared::faer::{MatMut, MatRef};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_shared::models::rotor::elastic::ElasticParams;
-use floquet_shared::models::rotor::{
+use floquet_models::rotor::elastic::ElasticParams;
+use floquet_models::rotor::{
     Aerodynamics, BladeModel, Inflow, MeanInflow, Rotor, RotorParams,
 };
 use floquet_shared::system::PeriodicSystem;

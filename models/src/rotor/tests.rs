@@ -2,7 +2,7 @@
 //! side of the full ONERA + Peters-He model, symmetry, airfoil limits.
 
 use super::*;
-use crate::columns::CHUNK_WIDTH;
+use floquet_shared::columns::CHUNK_WIDTH;
 
 fn baseline(q: usize, e: usize, mh: usize) -> RotorParams {
     RotorParams {
@@ -14,7 +14,7 @@ fn baseline(q: usize, e: usize, mh: usize) -> RotorParams {
 }
 
 /// Evaluates the block right-hand side on one column (the elastic blade's tests use it too).
-pub(in crate::models::rotor) fn eval(
+pub(in crate::rotor) fn eval(
     rotor: &Rotor,
     t: f64,
     x: &[f64],

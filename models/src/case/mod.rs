@@ -3,14 +3,14 @@
 //!
 //! Every error names the origin (file), the key and what was expected.
 
-use crate::integrate::{IntegrationConfig, Method};
-use crate::models::check;
-use crate::models::duffing::DuffingRing;
-use crate::models::linear::LinearSystem;
-use crate::models::rotor::{Rotor, RotorParams};
-use crate::permutation::BladeShift;
-use crate::shooting::{Derivatives, JacobianUpdate, NewtonConfig, StabilityJacobian};
-use crate::system::PeriodicSystem;
+use floquet_shared::integrate::{IntegrationConfig, Method};
+use crate::check;
+use crate::duffing::DuffingRing;
+use crate::linear::LinearSystem;
+use crate::rotor::{Rotor, RotorParams};
+use floquet_shared::permutation::BladeShift;
+use floquet_shared::shooting::{Derivatives, JacobianUpdate, NewtonConfig, StabilityJacobian};
+use floquet_shared::system::PeriodicSystem;
 use faer::Mat;
 use serde::Deserialize;
 
@@ -97,7 +97,7 @@ impl Case {
 /// The largest estimated memory a run may take without `--allow-large`: 8 GiB.
 pub const MEMORY_LIMIT: u64 = 8 << 30;
 
-pub use crate::models::{compact, ParamError, MAX_COEFFICIENT, MAX_SCALAR};
+pub use crate::{compact, ParamError, MAX_COEFFICIENT, MAX_SCALAR};
 
 // ---- file schema (private) -------------------------------------------------------------
 
@@ -415,7 +415,7 @@ pub fn check_integration(
 pub const MAX_WAKE_HARMONICS: usize = RotorParams::MAX_WAKE_HARMONICS;
 
 /// The tolerance on the relative symmetry defect of a linear case.
-pub use crate::models::linear::SYMMETRY_TOLERANCE;
+pub use crate::linear::SYMMETRY_TOLERANCE;
 
 /// Parses and validates a case. `origin` names the file (or built-in) in messages.
 pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {

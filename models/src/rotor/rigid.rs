@@ -3,7 +3,7 @@
 //! the hub loads from four element sums per blade.
 
 use super::{BladeIn, BladeOut, Rotor};
-use crate::dual::Real;
+use floquet_shared::dual::Real;
 
 impl Rotor {
     /// One rigid blade's right-hand side, in `f64` or (the tangent right-hand side) with

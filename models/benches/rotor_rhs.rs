@@ -25,7 +25,7 @@ use floquet_shared::columns::{
 use floquet_shared::faer::linalg::matmul::matmul;
 use floquet_shared::faer::{Accum, Mat, MatMut, MatRef, Par};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_shared::models::rotor::{Rotor, RotorParams};
+use floquet_models::rotor::{Rotor, RotorParams};
 use floquet_shared::system::PeriodicSystem;
 
 fn rotor(q: usize, e: usize, mh: usize) -> Rotor {

@@ -2,9 +2,9 @@
 //! A(ψ) = A0 + Σₖ (Cₖ cos kψ + Sₖ sin kψ) and G of the same form. No controls: the
 //! "trim" is the periodic forced response, found by the same shooting method.
 
-use crate::models::{check, compact, ParamError, MAX_COEFFICIENT};
-use crate::permutation::{BladeShift, Ratio};
-use crate::system::PeriodicSystem;
+use crate::{check, compact, ParamError, MAX_COEFFICIENT};
+use floquet_shared::permutation::{BladeShift, Ratio};
+use floquet_shared::system::PeriodicSystem;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 

@@ -3,7 +3,7 @@
 //! wrong types, ragged arrays). No input may panic, and every refusal must say where: the
 //! file name first, then a key (`key \`...\``) or, for TOML syntax and type errors, a line.
 
-use floquet_shared::case::parse_case;
+use floquet_models::case::parse_case;
 use proptest::prelude::*;
 
 /// A key and the values it takes: `None` = a number, `Some(choices)` = one of the strings.

@@ -1,7 +1,7 @@
 //! `kind = "duffing"`: TOML → [`DuffingRing::try_new`].
 
 use super::{Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml};
-use crate::models::duffing::{DuffingParams, DuffingRing};
+use crate::duffing::{DuffingParams, DuffingRing};
 use serde::Deserialize;
 
 #[derive(Deserialize)]

@@ -2,9 +2,9 @@
 //! methods written here.
 
 use super::*;
-use crate::models::rotor::tests::eval as rhs;
-use crate::models::rotor::{Aerodynamics, BladeModel, Inflow, RotorParams, Stations};
-use crate::system::PeriodicSystem;
+use crate::rotor::tests::eval as rhs;
+use crate::rotor::{Aerodynamics, BladeModel, Inflow, RotorParams, Stations};
+use floquet_shared::system::PeriodicSystem;
 
 fn e9_params() -> RotorParams {
     RotorParams {
@@ -316,7 +316,7 @@ fn hover_equilibrium(rotor: &Rotor, c: &[f64]) -> (Vec<f64>, Vec<faer::c64>) {
         if norm < 1e-14 {
             break;
         }
-        let a = crate::linearize::state_jacobian(rotor, 0.0, &x, c);
+        let a = floquet_shared::linearize::state_jacobian(rotor, 0.0, &x, c);
         let rhs_col = faer::Mat::<f64>::from_fn(n, 1, |i, _| -f[i]);
         let dx = faer::linalg::solvers::Solve::solve(&a.partial_piv_lu(), &rhs_col);
         for i in 0..n {
@@ -325,7 +325,7 @@ fn hover_equilibrium(rotor: &Rotor, c: &[f64]) -> (Vec<f64>, Vec<faer::c64>) {
     }
     let (f, _) = rhs(rotor, 0.0, &x, c);
     assert!(f.iter().all(|v| v.abs() < 1e-13), "no equilibrium: {f:?}");
-    let a = crate::linearize::state_jacobian(rotor, 0.0, &x, c);
+    let a = floquet_shared::linearize::state_jacobian(rotor, 0.0, &x, c);
     (x, a.eigenvalues().expect("eigenvalues"))
 }
 
@@ -337,7 +337,7 @@ fn hover_params(flap: usize, lag: usize, torsion: usize, elements: usize) -> Rot
         aerodynamics: Aerodynamics::Classical,
         inflow: Inflow::Frozen,
         frozen_inflow: Some(0.0),
-        kinematics: crate::models::rotor::Kinematics::SmallAngle,
+        kinematics: crate::rotor::Kinematics::SmallAngle,
         advance_ratio: 0.0,
         lock_number: 5.0,
         profile_drag: 0.0,
@@ -379,7 +379,7 @@ fn hover_flap_eigenvalues_e2() {
         beta * ((beta * x).sinh() + (beta * x).sin()
             - alpha * ((beta * x).cosh() - (beta * x).cos()))
     };
-    let (g, gw) = crate::models::rotor::gauss_legendre(40);
+    let (g, gw) = crate::rotor::gauss_legendre(40);
     let kt: f64 = g
         .iter()
         .zip(&gw)
@@ -468,7 +468,7 @@ fn fem(stiff: f64, soft: f64, ne: usize) -> Vec<f64> {
     let nd = 2 * (ne + 1);
     let mut k = faer::Mat::<f64>::zeros(nd, nd);
     let mut m = faer::Mat::<f64>::zeros(nd, nd);
-    let (g, gw) = crate::models::rotor::gauss_legendre(6);
+    let (g, gw) = crate::rotor::gauss_legendre(6);
     for el in 0..ne {
         let x0 = el as f64 * h;
         for (z, wz) in g.iter().zip(&gw) {
@@ -656,7 +656,7 @@ fn rigid_limit_e6() {
         aerodynamics: Aerodynamics::QsLinear,
         inflow: Inflow::Frozen,
         frozen_inflow: Some(lambda),
-        kinematics: crate::models::rotor::Kinematics::Exact,
+        kinematics: crate::rotor::Kinematics::Exact,
         advance_ratio: 0.3,
         flap_frequency: 1.0,
         lag_frequency: 1e-9,

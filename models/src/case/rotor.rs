@@ -3,8 +3,8 @@
 use super::{
     choice, Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml, MAX_WAKE_HARMONICS,
 };
-use crate::models::rotor::elastic::MAX_MODES as MAX_ELASTIC_MODES;
-use crate::models::rotor::{
+use crate::rotor::elastic::MAX_MODES as MAX_ELASTIC_MODES;
+use crate::rotor::{
     Aerodynamics, BladeModel, Inflow, Kinematics, MeanInflow, Rotor, RotorParams, Stations,
     TrimForm,
 };

@@ -466,14 +466,14 @@ impl GainSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::models::rotor::wake::PetersHe;
+    use crate::rotor::wake::PetersHe;
     use faer::linalg::solvers::Solve;
 
     /// The entries of Eq. (6.4) written out state pair by state pair:
     /// L = Γ X^|m−r| + σ Γ X^(m+r), σ = ±(−1)^min(r,m) (+ cosine, − sine), and Γ X^m in the
     /// cosine row r = 0.
     fn entry(ph: &PetersHe, i: usize, l: usize, x: f64) -> f64 {
-        use crate::models::rotor::wake::gamma;
+        use crate::rotor::wake::gamma;
         let (a, b) = (ph.states[i], ph.states[l]);
         let (r, m) = (a.m, b.m);
         let g = gamma(a.m, a.n, b.m, b.n);

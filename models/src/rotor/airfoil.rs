@@ -1,7 +1,7 @@
 //! Section aerodynamics (rotor-model spec §5): the static NACA-0012-like polar (5.1) and
 //! the ONERA EDLin dynamic-stall coefficients (5.2), in rotor time.
 
-use crate::dual::Real;
+use floquet_shared::dual::Real;
 use std::f64::consts::PI;
 
 /// Static polar and ONERA constants (spec defaults).

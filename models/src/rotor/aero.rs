@@ -4,7 +4,7 @@
 
 use super::airfoil::Airfoil;
 use super::{Aerodynamics, Rotor};
-use crate::dual::Real;
+use floquet_shared::dual::Real;
 use std::f64::consts::PI;
 
 impl Rotor {

@@ -16,11 +16,11 @@ pub mod gain_solve;
 mod rigid;
 pub mod wake;
 
-use crate::columns::CHUNK_WIDTH;
-use crate::dual::{Dual, Real};
-use crate::models::{check, ParamError};
-use crate::permutation::BladeShift;
-use crate::system::PeriodicSystem;
+use floquet_shared::columns::CHUNK_WIDTH;
+use floquet_shared::dual::{Dual, Real};
+use crate::{check, ParamError};
+use floquet_shared::permutation::BladeShift;
+use floquet_shared::system::PeriodicSystem;
 use airfoil::Airfoil;
 use elastic::{ElasticBlade, ElasticParams};
 use faer::linalg::matmul::matmul;
@@ -1462,7 +1462,7 @@ mod series {
     fn small_sin_cos_is_the_sine_to_round_off() {
         for i in -1000..=1000 {
             let y = 0.25 * i as f64 / 1000.0;
-            let (s, c) = crate::dual::Real::sin_cos_small(y);
+            let (s, c) = floquet_shared::dual::Real::sin_cos_small(y);
             let (ls, lc) = y.sin_cos();
             assert!(
                 (s - ls).abs() <= 4e-17 && (c - lc).abs() <= 2.3e-16,

@@ -229,7 +229,7 @@ mod tests {
 
     /// ∫₀¹ f(r) dr by composite Gauss-Legendre (10 points on 50 panels).
     fn integrate(f: impl Fn(f64) -> f64) -> f64 {
-        let (x, w) = crate::models::rotor::gauss_legendre(10);
+        let (x, w) = crate::rotor::gauss_legendre(10);
         let panels = 50;
         let mut s = 0.0;
         for p in 0..panels {
