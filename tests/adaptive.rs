@@ -4,9 +4,9 @@
 //! column by column without shooting; the nonlinear rotor trimmed on frozen grids.
 
 use floquet_models::case::{parse_case, CaseSystem};
+use floquet_models::linear::{Harmonic, LinearSystem};
 use floquet_shared::faer::{c64, Mat};
 use floquet_shared::integrate::Method;
-use floquet_models::linear::{Harmonic, LinearSystem};
 use floquet_shared::permutation::{BladeShift, Ratio};
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;

@@ -6,14 +6,14 @@
 
 use faer::{MatMut, MatRef};
 use floquet_models::case::parse_case;
+use floquet_models::duffing::{DuffingParams, DuffingRing};
+use floquet_models::with_system;
 use floquet_shared::columns::IntegrationPlan;
 use floquet_shared::farm::{SequentialFarm, ThreadFarm};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::testing::{check_farm, check_system, Contract};
-use floquet_models::with_system;
 
 fn cases() -> Vec<(String, String)> {
     let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../cases");

@@ -4,15 +4,15 @@
 //! without a tangent model falls back to differences and says so.
 
 use floquet_models::case::parse_case;
+use floquet_models::duffing::{DuffingParams, DuffingRing};
+use floquet_models::with_system;
 use floquet_shared::faer::{c64, Mat};
 use floquet_shared::farm::SequentialFarm;
 use floquet_shared::integrate::Method;
-use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::shooting::{
     solve_trim, Derivatives, JacobianUpdate, NoObserver, ShootingSetup, Theory, TrimSolution,
 };
 use floquet_shared::system::PeriodicSystem;
-use floquet_models::with_system;
 use floquet_tests::*;
 
 fn run<S: PeriodicSystem>(

@@ -2,9 +2,9 @@
 //! (2π) on every symmetric test system: same trim, and eig(EFTM)^Q = eig(FTM).
 
 use floquet_models::case::{parse_case, CaseSystem};
+use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
 use floquet_shared::integrate::Method;
-use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::shooting::Theory;
 use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;

@@ -4,10 +4,10 @@
 //! systems whose exponents are known in closed form.
 
 use floquet_models::case::{parse_case, CaseSystem};
+use floquet_models::linear::LinearSystem;
 use floquet_shared::columns::CHUNK_WIDTH;
 use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
 use floquet_shared::integrate::Method;
-use floquet_models::linear::LinearSystem;
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;
 use floquet_shared::system::PeriodicSystem;

@@ -1,13 +1,13 @@
 //! Helpers shared by the cross-crate tests: deterministic random symmetric systems, a
 //! one-call trim, and eigenvalue-set matching.
 
+use floquet_models::linear::{Harmonic, LinearSystem};
 use floquet_shared::faer::{c64, Mat};
 use floquet_shared::faer::{linalg::matmul::matmul, Accum, MatMut, MatRef, Par};
 use floquet_shared::farm::SequentialFarm;
 use floquet_shared::integrate::{
     adaptive_grid, integrate_on_grid, IntegrationConfig, Method, Stages, Tolerances,
 };
-use floquet_models::linear::{Harmonic, LinearSystem};
 use floquet_shared::ode::BlockOde;
 use floquet_shared::permutation::{BladeShift, Ratio};
 use floquet_shared::shooting::{solve_trim, NewtonConfig, ShootingSetup, Theory, TrimSolution};

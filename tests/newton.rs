@@ -1,11 +1,11 @@
 //! Damped Newton on the nonlinear test system: quadratic convergence, damping exactly
 //! when the full step would increase the residual, and honest failure reports.
 
+use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::columns::{ColumnBatch, IntegrationPlan};
 use floquet_shared::faer::{linalg::solvers::Solve, Mat};
 use floquet_shared::farm::{Farm, SequentialFarm};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_shared::shooting::{
     solve_trim, IterationRecord, JacobianUpdate, NoObserver, SetupError, ShootingError, StopReason,
     Theory, TrimSolution,

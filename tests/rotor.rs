@@ -5,10 +5,10 @@
 #![allow(clippy::approx_constant)]
 
 use floquet_models::case::parse_case;
-use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
-use floquet_shared::integrate::{integrate_on_grid, Method, Stages};
 use floquet_models::rotor::airfoil::Airfoil;
 use floquet_models::rotor::{Rotor, LOAD_NAMES};
+use floquet_shared::faer::{c64, Mat, MatMut, MatRef};
+use floquet_shared::integrate::{integrate_on_grid, Method, Stages};
 use floquet_shared::ode::BlockOde;
 use floquet_shared::shooting::Theory;
 use floquet_shared::stability::eigenpairs;

@@ -9,8 +9,8 @@
 //! | 4 | numerical failure: a non-finite integration, a failed adaptive step selection or eigenanalysis |
 //! | 130 | interrupted (Ctrl-C, SIGTERM) |
 
-use floquet_shared::analysis::AnalysisError;
 use floquet_models::case::CaseError;
+use floquet_shared::analysis::AnalysisError;
 use floquet_shared::farm::FarmError;
 use floquet_shared::shooting::ShootingError;
 

@@ -96,7 +96,7 @@ fn main() -> ExitCode {
         Command::CheckFarm(a) => a.farm.clone(),
         _ => None,
     };
-    match floquet_farm::serve_if_mpi_worker(mpi_farm.as_deref()) {
+    match floquet_worker::serve_if_mpi_worker(mpi_farm.as_deref()) {
         Ok(true) => {
             floquet_farm::finalize();
             return ExitCode::SUCCESS;

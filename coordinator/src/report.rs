@@ -1,8 +1,8 @@
 //! Reports: the `--json` document (a process boundary, so its types derive Serialize and
 //! live here, away from the model types) and the human-readable summary.
 
-use floquet_shared::analysis::Analysis;
 use floquet_models::case::Case;
+use floquet_shared::analysis::Analysis;
 use floquet_shared::shooting::JacobianUpdate;
 use floquet_shared::shooting::{IterationRecord, ShootingSetup, TrimSolution};
 use serde::Serialize;
@@ -12,6 +12,9 @@ use std::fmt::Write as _;
 pub struct Report {
     pub case: String,
     pub kind: String,
+    /// The kind's controls are angles (shown in degrees too) and its outputs loads.
+    #[serde(skip)]
+    pub controls_are_angles: bool,
     pub theory: String,
     pub workers: usize,
     /// Every rotor's blades together (`symmetry.rotors` has each rotor's).
@@ -284,7 +287,8 @@ pub fn build(
     let stability_s = analysis.map_or(0.0, |a| a.timing.stability_s);
     Report {
         case: case.name.clone(),
-        kind: case.kind.to_string(),
+        kind: case.kind().name().to_string(),
+        controls_are_angles: case.kind().controls_are_angles(),
         theory: setup.theory.name().to_string(),
         workers,
         blades: blade_counts(case.symmetry()).0,
@@ -372,7 +376,7 @@ pub fn header(case: &Case, setup: &ShootingSetup, workers: usize) -> String {
     let c = case.controls();
     let ic = &setup.integration;
     let mut s = String::new();
-    let _ = writeln!(s, "case        {} ({})", case.name, case.kind);
+    let _ = writeln!(s, "case        {} ({})", case.name, case.kind());
     let sym = case.symmetry();
     let (_, counts) = blade_counts(sym);
     let rotors = if sym.rotor_blocks().len() == 1 {
@@ -518,7 +522,7 @@ pub fn human(report: &Report, rows: TableRows) -> String {
                 "\nNOT CONVERGED - controls of the last iterate (not a trim; do not use them as one)"
             );
         }
-        let angles = report.kind == "rotor";
+        let angles = report.controls_are_angles;
         for (name, v) in t.control_names.iter().zip(&t.controls) {
             if angles {
                 let _ = writeln!(s, "  {name:<24} {v:>+.12e} rad  ({:>+.6}°)", v.to_degrees());

@@ -4,13 +4,13 @@
 
 use crate::exit::Failure;
 use floquet_farm::FarmOptions;
-use floquet_shared::analysis::{analyze, AnalysisOptions};
 use floquet_models::case::Case;
+use floquet_models::with_system;
+use floquet_shared::analysis::{analyze, AnalysisOptions};
 use floquet_shared::farm::{Farm, FarmStats, SequentialFarm};
 use floquet_shared::shooting::NoObserver;
 use floquet_shared::shooting::ShootingSetup;
 use floquet_shared::system::PeriodicSystem;
-use floquet_models::with_system;
 use serde::Serialize;
 use std::time::Instant;
 

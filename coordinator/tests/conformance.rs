@@ -5,11 +5,11 @@
 
 use floquet_farm::{FarmOptions, ShmFarm};
 use floquet_models::case::parse_case;
+use floquet_models::with_system;
 use floquet_shared::columns::IntegrationPlan;
 use floquet_shared::integrate::{Grid, Method};
 use floquet_shared::system::PeriodicSystem;
 use floquet_shared::testing::check_farm;
-use floquet_models::with_system;
 use std::time::Duration;
 
 fn options(workers: usize) -> FarmOptions {

@@ -1,12 +1,15 @@
 //! The worker farms behind the engine's `Farm` trait, and their process boundary.
 //!
-//! The numerics crate (`floquet-shared`) knows only `Farm`; this crate is the only one
-//! that names a transport. `messages` holds the wire types and the iceoryx2 service
-//! builders both sides open (one function each, so coordinator and workers agree); `shm`
-//! is the coordinator's side of the zero-copy shared-memory farm; `mpi` (cargo feature
-//! `mpi`) the farm across machines, rank 0 coordinating the job's other ranks, behind the
-//! same trait.
+//! The numerics crate (`floquet-shared`) knows only `Farm`; this crate and the worker
+//! are the only ones that name a transport. `messages` holds the wire types and
+//! encodings and the iceoryx2 service builders both sides open (one function each, so
+//! coordinator and workers agree); `shm` is the coordinator's side of the zero-copy
+//! shared-memory farm; `mpi` (cargo feature `mpi`) the farm across machines, rank 0
+//! coordinating the job's other ranks, behind the same trait; `ledger` the bookkeeping of
+//! a batch both share (chunks waiting, held, in; the end of a batch). The worker side of
+//! both is the `floquet-worker` crate.
 
+mod ledger;
 pub mod messages;
 #[cfg(feature = "mpi")]
 pub mod mpi;
@@ -51,18 +54,6 @@ pub fn no_mpi() -> String {
         .into()
 }
 
-/// Under `--farm mpi`, on a worker rank: serve the job and return true (the command then
-/// exits); false on rank 0 and for every other farm.
-pub fn serve_if_mpi_worker(farm: Option<&str>) -> Result<bool, String> {
-    if farm != Some(MPI_FARM_NAME) {
-        return Ok(false);
-    }
-    #[cfg(feature = "mpi")]
-    return mpi::serve_if_worker();
-    #[cfg(not(feature = "mpi"))]
-    Err(no_mpi())
-}
-
 /// The worker count of `--farm mpi`: the job's ranks but rank 0.
 pub fn mpi_workers() -> Result<usize, String> {
     #[cfg(feature = "mpi")]
@@ -75,33 +66,6 @@ pub fn mpi_workers() -> Result<usize, String> {
 pub fn finalize() {
     #[cfg(feature = "mpi")]
     mpi::finalize();
-}
-
-/// Whether a batch with non-finite chunks can end: every chunk below the lowest failing
-/// one is in, so the error every farm reports (that chunk's) is known.
-pub(crate) fn settled(
-    completed: &[bool],
-    failures: &[(usize, floquet_shared::columns::ColumnError)],
-) -> bool {
-    failures
-        .iter()
-        .map(|f| f.0)
-        .min()
-        .is_some_and(|low| completed[..low].iter().all(|&c| c))
-}
-
-/// A batch whose rows are not the farm's (N + c).
-pub(crate) fn check_batch_rows(
-    batch: &floquet_shared::columns::ColumnBatch,
-    rows: usize,
-) -> Result<(), floquet_shared::farm::FarmError> {
-    if batch.rows != rows {
-        return Err(floquet_shared::farm::FarmError::Mismatch(format!(
-            "batch of {} rows for a farm of {rows}",
-            batch.rows
-        )));
-    }
-    Ok(())
 }
 
 /// Whether process `pid` still runs (Linux: its /proc entry exists).

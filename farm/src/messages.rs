@@ -13,7 +13,8 @@
 //!
 //! Only numbers move after start-up; the case travels once, with a hash the workers check.
 
-use floquet_shared::columns::CHUNK_WIDTH;
+use floquet_shared::columns::{IntegrationPlan, CHUNK_WIDTH};
+use floquet_shared::integrate::{Grid, Method};
 use iceoryx2::config::Config;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -132,7 +133,7 @@ pub struct TaskHeader {
     pub rows: u32,
     /// Grid boundaries at the start of the payload.
     pub grid_len: u32,
-    /// `Method::wire_code`: 0 = RK4, 1 = DP45, 2 = DOP853.
+    /// [`method_code`]: 0 = RK4, 1 = DP45, 2 = DOP853.
     pub method: u32,
     /// Block width to integrate at (`columns::chunk_width` of the batch).
     pub width: u32,
@@ -158,6 +159,46 @@ pub struct ResultHeader {
     pub step: u32,
     pub _pad: u32,
     pub t: f64,
+}
+
+/// The transport's own log messages on stderr: iceoryx2's informational ones when
+/// `verbose`, only its fatal ones otherwise.
+pub fn set_transport_logging(verbose: bool) {
+    set_log_level(if verbose {
+        LogLevel::Info
+    } else {
+        LogLevel::Fatal
+    });
+}
+
+/// An integration method's number on the wire (`TaskHeader::method`).
+pub fn method_code(m: Method) -> u32 {
+    match m {
+        Method::Rk4 => 0,
+        Method::Dp45 => 1,
+        Method::Dop853 => 2,
+    }
+}
+
+/// The method a wire number names (None: another build's, or garbled).
+pub fn method_from_code(code: u32) -> Option<Method> {
+    Method::ALL.into_iter().find(|&m| method_code(m) == code)
+}
+
+/// The plan of a task as a worker receives it, a method's wire number and the grid's
+/// times, reusing the grid of `last` when it is the same one (every task of a batch, and
+/// of a Newton solve, shares it). None when the number or the times are invalid.
+pub fn plan_from_wire(
+    method: u32,
+    times: &[f64],
+    last: &Option<IntegrationPlan>,
+) -> Option<IntegrationPlan> {
+    let method = method_from_code(method)?;
+    let grid = match last {
+        Some(p) if p.grid.times() == times => p.grid.clone(),
+        _ => Grid::from_times(times.to_vec())?,
+    };
+    Some(IntegrationPlan { method, grid })
 }
 
 /// Words of a [`TaskHeader`] on a word-oriented carrier (the MPI farm).
@@ -565,5 +606,9 @@ mod tests {
         bad[3] = u64::MAX;
         assert!(task_from_words(&bad).is_none());
         assert_eq!(ResultKind::try_from(u32::MAX), Err(UnknownKind(u32::MAX)));
+        for m in Method::ALL {
+            assert_eq!(method_from_code(method_code(m)), Some(m));
+        }
+        assert_eq!(method_from_code(3), None);
     }
 }

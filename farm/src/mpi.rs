@@ -1,8 +1,8 @@
 //! The MPI farm (cargo feature `mpi`): the same `Farm` behind the system's MPI (Open MPI or
 //! MPICH, through rsmpi), for runs across machines. Under `mpirun -n P` every rank runs the
 //! same command line; rank 0 is the coordinator and ranks 1 … P − 1 are the workers
-//! ([`serve_if_worker`] turns a worker rank into one before the command does anything
-//! else).
+//! (`floquet_worker::mpi::serve_if_worker` turns a worker rank into one before the
+//! command does anything else). This module is rank 0's side and the protocol's constants.
 //!
 //! Protocol (point-to-point on `MPI_COMM_WORLD`; the header layouts are the shared-memory
 //! farm's [`TaskHeader`] and [`ResultHeader`], carried as words by
@@ -14,7 +14,7 @@
 //! - a chunk: header (tag [`TAG_TASK`], u64 words), then the grid times ([`TAG_GRID`]),
 //!   for a tangent chunk the point ([`TAG_POINT`]), and the chunk's columns
 //!   ([`TAG_COLUMNS`]), all sent without blocking straight from the batch (no copy).
-//!   Chunks are handed out on demand, at most [`DEPTH`] per worker, the same fixed-width
+//!   Chunks are handed out on demand, at most [`DEPTH`](crate::messages::DEPTH) per worker, the same fixed-width
 //!   chunks by column index as every farm, so the results are bit-identical to the
 //!   in-process run.
 //! - a result: header ([`TAG_RESULT`]), then for an integrated chunk its values
@@ -28,21 +28,19 @@
 //! spins inside MPI: the coordinator probes every 20 µs during a batch, an idle worker
 //! backs off from 20 µs to 1 ms (see `Backoff`).
 
+use crate::ledger::{check_batch_rows, ChunkLedger};
 use crate::messages::{
-    fnv1a, result_from_words, result_words, task_from_words, task_words, ResultHeader, ResultKind,
-    TaskHeader, TaskKind, DEPTH, RESULT_WORDS, TASK_WORDS,
+    fnv1a, method_code, result_from_words, task_words, ResultKind, TaskHeader, TaskKind,
+    RESULT_WORDS, TASK_WORDS,
 };
 use floquet_shared::columns::{
-    chunk_width, integrate_task, ChunkWorkspace, ColumnBatch, ColumnError, ColumnResults,
-    IntegrationPlan,
+    chunk_width, ColumnBatch, ColumnError, ColumnResults, IntegrationPlan,
 };
 use floquet_shared::farm::{Farm, FarmError, FarmStats};
-use floquet_shared::integrate::Method;
 use floquet_shared::system::PeriodicSystem;
 use mpi::point_to_point::{Destination, Source};
 use mpi::topology::{Communicator, Rank, SimpleCommunicator};
 use mpi::traits::Root;
-use std::collections::VecDeque;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
@@ -62,7 +60,8 @@ pub const ABORT_CODE: i32 = 1;
 /// MPI is initialized once per process and finalized by [`finalize`].
 static UNIVERSE: Mutex<Option<mpi::environment::Universe>> = Mutex::new(None);
 
-fn world() -> Result<SimpleCommunicator, String> {
+/// The job's communicator (starting MPI in this process if needed).
+pub fn world() -> Result<SimpleCommunicator, String> {
     let mut u = UNIVERSE
         .lock()
         .map_err(|_| "MPI state poisoned".to_string())?;
@@ -102,14 +101,14 @@ pub fn rank_and_size() -> Result<(Rank, Rank), String> {
 /// MPI's eager limit moves only while both sides call into MPI, so the poll interval is
 /// the farm's latency per chunk: the coordinator, which has nothing else to do during a
 /// batch, polls every 20 µs; a worker waiting for work backs off to 1 ms.
-struct Backoff {
+pub struct Backoff {
     now: Duration,
     min: Duration,
     max: Duration,
 }
 
 impl Backoff {
-    fn new(min_us: u64, max_us: u64) -> Backoff {
+    pub fn new(min_us: u64, max_us: u64) -> Backoff {
         let min = Duration::from_micros(min_us);
         Backoff {
             now: min,
@@ -117,132 +116,12 @@ impl Backoff {
             max: Duration::from_micros(max_us),
         }
     }
-    fn idle(&mut self) {
+    pub fn idle(&mut self) {
         std::thread::sleep(self.now);
         self.now = (self.now * 2).min(self.max);
     }
-    fn reset(&mut self) {
+    pub fn reset(&mut self) {
         self.now = self.min;
-    }
-}
-
-/// On a worker rank (rank ≥ 1): serves the job's farms one after another (each starts
-/// with the case's broadcast and ends with a shutdown task) until rank 0 says the job is
-/// over ([`finalize`] on rank 0), and returns `Ok(true)`; the caller then exits. On rank 0
-/// returns `Ok(false)` at once. A worker that cannot go on (the case does not parse, its
-/// hash does not match) aborts the job with a message.
-pub fn serve_if_worker() -> Result<bool, String> {
-    let w = world()?;
-    if w.rank() == 0 {
-        return Ok(false);
-    }
-    let root = w.process_at_rank(0);
-    let fail = |m: String| -> ! {
-        eprintln!("error: MPI rank {}: {m}", w.rank());
-        w.abort(ABORT_CODE)
-    };
-    loop {
-        // [byte length, FNV-1a hash, 1] before a case; [0, 0, 0] when the job is over.
-        let mut meta = [0u64; 3];
-        root.broadcast_into(&mut meta[..]);
-        if meta[2] == 0 {
-            return Ok(true);
-        }
-        let mut bytes = vec![0u8; meta[0] as usize];
-        root.broadcast_into(&mut bytes[..]);
-        if fnv1a(&bytes) != meta[1] {
-            fail("the case text arrived with another hash than it was sent with".into());
-        }
-        let text =
-            String::from_utf8(bytes).unwrap_or_else(|_| fail("the case text is not UTF-8".into()));
-        let case = floquet_models::case::parse_case(&text, "<case broadcast by rank 0>")
-            .unwrap_or_else(|e| fail(format!("the case does not parse here: {e}")));
-        floquet_models::with_system!(case, sys => serve(&w, sys));
-    }
-}
-
-/// The worker loop: one chunk at a time, results straight back.
-fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
-    let root = w.process_at_rank(0);
-    let rows = sys.states() + sys.controls();
-    let dim = sys.states() + sys.trim_integrands();
-    let mut cw = ChunkWorkspace::new(sys);
-    let mut last_plan: Option<IntegrationPlan> = None;
-    let mut backoff = Backoff::new(20, 1000);
-    let fail = |m: String| -> ! {
-        eprintln!("error: MPI rank {}: {m}", w.rank());
-        w.abort(ABORT_CODE)
-    };
-    loop {
-        // Poll for the next task instead of a blocking receive: MPI implementations spin
-        // inside blocking calls, which would take a core from the coordinator's serial work.
-        if root.immediate_probe_with_tag(TAG_TASK).is_none() {
-            backoff.idle();
-            continue;
-        }
-        backoff.reset();
-        let (words, _) = root.receive_vec_with_tag::<u64>(TAG_TASK);
-        let Some(h) = task_from_words(&words) else {
-            fail(format!("a task header of {} words", words.len()));
-        };
-        let kind = match TaskKind::try_from(h.kind) {
-            Ok(k) => k,
-            Err(e) => fail(format!("the unknown task kind {} (another build?)", e.0)),
-        };
-        if kind == TaskKind::Shutdown {
-            return;
-        }
-        let (times, _) = root.receive_vec_with_tag::<f64>(TAG_GRID);
-        let point = if kind == TaskKind::Tangent {
-            root.receive_vec_with_tag::<f64>(TAG_POINT).0
-        } else {
-            Vec::new()
-        };
-        let (cols, _) = root.receive_vec_with_tag::<f64>(TAG_COLUMNS);
-        let cnt = h.count as usize;
-        let layout_ok = h.rows as usize == rows
-            && (1..=floquet_shared::columns::CHUNK_WIDTH).contains(&cnt)
-            && cols.len() == cnt * rows
-            && (kind != TaskKind::Tangent
-                || (point.len() == rows && sys.tangent_unsupported().is_none()))
-            && Method::from_wire_code(h.method).is_some();
-        if !layout_ok {
-            fail(format!(
-                "batch {} chunk {} does not match the case ({} rows for {rows})",
-                h.batch, h.chunk, h.rows
-            ));
-        }
-        let plan = IntegrationPlan::from_wire(h.method, &times, &last_plan)
-            .unwrap_or_else(|| fail(format!("batch {} has an invalid grid", h.batch)));
-        last_plan = Some(plan.clone());
-        let mut out = vec![0.0; cnt * dim];
-        let t0 = Instant::now();
-        let first = h.first_column as usize;
-        let point = (kind == TaskKind::Tangent).then_some(&point[..]);
-        let width = h.width as usize;
-        let r = integrate_task(sys, &plan, point, &cols, first, width, &mut cw, &mut out);
-        let mut rh = ResultHeader {
-            session: h.session,
-            worker: w.rank() as u64,
-            batch: h.batch,
-            busy_ns: t0.elapsed().as_nanos() as u64,
-            kind: ResultKind::Ok as u32,
-            chunk: h.chunk,
-            count: cnt as u32,
-            rows: dim as u32,
-            ..Default::default()
-        };
-        if let Err(ce) = &r {
-            rh.kind = ResultKind::NonFinite as u32;
-            rh.column = ce.column as u32;
-            rh.row = ce.row as u32;
-            rh.step = ce.step as u32;
-            rh.t = ce.t;
-        }
-        root.send_with_tag(&result_words(&rh)[..], TAG_RESULT);
-        // The values follow even for a non-finite chunk: the coordinator has posted their
-        // receive in dispatch order.
-        root.send_with_tag(&out[..], TAG_RESULT_DATA);
     }
 }
 
@@ -265,7 +144,7 @@ pub struct MpiFarm {
 
 impl MpiFarm {
     /// Broadcasts the case to the worker ranks. Must be called on rank 0 of a job of at
-    /// least 2 ranks, whose other ranks are in [`serve_if_worker`].
+    /// least 2 ranks, whose other ranks serve (`floquet_worker::mpi::serve_if_worker`).
     pub fn for_system<S: PeriodicSystem>(
         case_text: &str,
         sys: &S,
@@ -313,7 +192,7 @@ impl Farm for MpiFarm {
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
     ) -> Result<ColumnResults, FarmError> {
-        crate::check_batch_rows(batch, self.rows)?;
+        check_batch_rows(batch, self.rows)?;
         self.batch += 1;
         let (rows, dim) = (self.rows, self.result_rows);
         let nchunks = batch.chunks();
@@ -332,23 +211,19 @@ impl Farm for MpiFarm {
                     count: r.len() as u32,
                     rows: rows as u32,
                     grid_len: times.len() as u32,
-                    method: plan.method.wire_code(),
+                    method: method_code(plan.method),
                     width: chunk_width(batch.count) as u32,
                 })
             })
             .collect();
         let workers = (self.world.size() - 1) as usize;
-        let mut pending: VecDeque<usize> = (0..nchunks).collect();
-        let mut outstanding: Vec<Vec<(usize, Instant)>> = vec![Vec::new(); workers];
-        let mut completed = vec![false; nchunks];
-        let mut left = nchunks;
+        let mut ledger = ChunkLedger::new(nchunks, workers);
         let mut data = vec![0.0; dim * batch.count];
         // Each chunk's part of the result, received into directly.
         let mut targets: Vec<Option<&mut [f64]>> = data
             .chunks_mut(floquet_shared::columns::CHUNK_WIDTH * dim)
             .map(Some)
             .collect();
-        let mut failures: Vec<(usize, ColumnError)> = Vec::new();
         let world = &self.world;
         let stats = &mut self.stats;
         let timeout = self.chunk_timeout;
@@ -365,22 +240,13 @@ impl Farm for MpiFarm {
                 // Settled: every chunk is in, or the lowest failure is known. Chunks still
                 // in flight are received (and dropped) before the batch returns, so no
                 // result of this batch reaches the next one.
-                let done = left == 0 || crate::settled(&completed, &failures);
-                if done && outstanding.iter().all(|o| o.is_empty()) {
+                if ledger.settled() && ledger.drained() {
                     break;
                 }
                 let tp = Instant::now();
-                for _ in 0..DEPTH {
-                    if done {
-                        break;
-                    }
-                    for (k, out) in outstanding.iter_mut().enumerate() {
-                        if out.len() >= DEPTH {
-                            continue;
-                        }
-                        let Some(chunk) = pending.pop_front() else {
-                            break;
-                        };
+                let _ = ledger.hand_out(
+                    |_| true,
+                    |k, chunk| -> Result<(), ()> {
                         let dest = world.process_at_rank(k as Rank + 1);
                         let r = batch.chunk_range(chunk);
                         let cols = &batch.data[r.start * rows..r.end * rows];
@@ -404,10 +270,10 @@ impl Farm for MpiFarm {
                             target,
                             TAG_RESULT_DATA,
                         ));
-                        out.push((chunk, Instant::now()));
                         stats.chunks_sent += 1;
-                    }
-                }
+                        Ok(())
+                    },
+                );
                 stats.publish_s += tp.elapsed().as_secs_f64();
                 let tg = Instant::now();
                 let mut arrived = false;
@@ -435,11 +301,8 @@ impl Farm for MpiFarm {
                             ),
                         );
                     }
-                    if let Some(i) = outstanding[slot].iter().position(|o| o.0 == chunk) {
-                        outstanding[slot].remove(i);
-                    }
                     stats.worker_busy_s[slot] += h.busy_ns as f64 * 1e-9;
-                    if chunk >= nchunks || receives[chunk].is_none() {
+                    if chunk >= nchunks || !ledger.holds(slot, chunk) || receives[chunk].is_none() {
                         protocol_error(
                             world,
                             format!(
@@ -449,16 +312,13 @@ impl Farm for MpiFarm {
                     }
                     // Its values follow the header at once.
                     receives[chunk].take().expect("checked above").wait();
-                    if h.kind == ResultKind::NonFinite as u32 {
-                        failures.push((
-                            chunk,
-                            ColumnError {
-                                column: h.column as usize,
-                                row: h.row as usize,
-                                step: h.step as usize,
-                                t: h.t,
-                            },
-                        ));
+                    let outcome = if h.kind == ResultKind::NonFinite as u32 {
+                        Err(ColumnError {
+                            column: h.column as usize,
+                            row: h.row as usize,
+                            step: h.step as usize,
+                            t: h.t,
+                        })
                     } else if h.count as usize != batch.chunk_range(chunk).len()
                         || h.rows as usize != dim
                     {
@@ -472,11 +332,10 @@ impl Farm for MpiFarm {
                                 batch.chunk_range(chunk).len()
                             ),
                         );
-                    }
-                    if chunk < nchunks && !completed[chunk] {
-                        completed[chunk] = true;
-                        left -= 1;
-                    }
+                    } else {
+                        Ok(())
+                    };
+                    ledger.answered(Some(slot), chunk, outcome);
                 }
                 stats.gather_s += tg.elapsed().as_secs_f64();
                 requests = requests
@@ -487,11 +346,10 @@ impl Farm for MpiFarm {
                     .into_iter()
                     .filter_map(|r| r.test().err())
                     .collect();
-                let now = Instant::now();
-                for (k, out) in outstanding.iter().enumerate() {
-                    if let Some(&(chunk, since)) = out.iter().min_by_key(|o| o.1) {
-                        if now.duration_since(since) > timeout {
-                            hung = Some((k + 1, chunk, now.duration_since(since)));
+                for k in 0..workers {
+                    if let Some((chunk, held)) = ledger.longest_held(k) {
+                        if held > timeout {
+                            hung = Some((k + 1, chunk, held));
                         }
                     }
                 }
@@ -527,14 +385,7 @@ impl Farm for MpiFarm {
                 r.wait();
             }
         });
-        if let Some((_, e)) = failures.into_iter().min_by_key(|f| f.0) {
-            return Err(FarmError::NonFinite(e));
-        }
-        Ok(ColumnResults {
-            rows: dim,
-            count: batch.count,
-            data,
-        })
+        ledger.finish(dim, batch.count, data)
     }
 
     fn workers(&self) -> usize {

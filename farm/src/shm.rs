@@ -8,6 +8,7 @@
 //! On drop the farm shuts its workers down, reaps them, and removes every file of its
 //! iceoryx2 prefix.
 
+use crate::ledger::{check_batch_rows, ChunkLedger};
 use crate::messages::{self as msg, CaseHeader, TaskHeader};
 use crate::pid_alive;
 use floquet_shared::columns::{
@@ -22,7 +23,6 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use iceoryx2::waitset::WaitSetRunResult;
-use std::collections::VecDeque;
 use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -50,8 +50,6 @@ struct WorkerSlot {
     _task_svc: PubSubFactory<msg::Ipc, [f64], TaskHeader>,
     notifier: Notifier<msg::Ipc>,
     _wake_svc: EventFactory<msg::Ipc>,
-    /// (chunk, sent at) of the current batch.
-    outstanding: Vec<(usize, Instant)>,
     alive: bool,
     busy_s: f64,
 }
@@ -83,8 +81,10 @@ pub struct ShmFarm {
     stats: FarmStats,
 }
 
-/// A chunk's result (or its non-finite column) straight from shared memory.
-type ResultSink<'a> = dyn FnMut(usize, Result<&[f64], ColumnError>) -> Result<(), FarmError> + 'a;
+/// A chunk's result (or its non-finite column) straight from shared memory, with the
+/// worker slot that sent it (None: a worker not joined).
+type ResultSink<'a> =
+    dyn FnMut(Option<usize>, usize, Result<&[f64], ColumnError>) -> Result<(), FarmError> + 'a;
 
 /// Removes what coordinators killed earlier left behind: farms named `r<pid>-…` whose
 /// pid no longer runs (iceoryx2's dead-node cleanup covers named farms).
@@ -264,7 +264,7 @@ impl ShmFarm {
         // Wait for READY.
         let t0 = Instant::now();
         loop {
-            farm.poll(Duration::from_millis(20), None, 0, &mut |_, _| Ok(()))?;
+            farm.poll(Duration::from_millis(20), None, 0, &mut |_, _, _| Ok(()))?;
             let ready = farm.alive_workers();
             if ready >= expected {
                 break;
@@ -346,7 +346,6 @@ impl ShmFarm {
             _task_svc: task_svc,
             notifier,
             _wake_svc: wake_svc,
-            outstanding: Vec::new(),
             alive: true,
             busy_s: 0.0,
         });
@@ -412,6 +411,7 @@ impl ShmFarm {
                 Ok(msg::ResultKind::NonFinite) if batch == Some(h.batch) => {
                     let slot = ports.workers.iter().position(|w| w.pid == h.worker);
                     sink(
+                        slot,
                         h.chunk as usize,
                         Err(ColumnError {
                             column: h.column as usize,
@@ -420,15 +420,15 @@ impl ShmFarm {
                             t: h.t,
                         }),
                     )?;
-                    got.push((h.chunk as usize, slot, h.busy_ns));
+                    got.push((slot, h.busy_ns));
                 }
                 Ok(msg::ResultKind::Ok) => {
                     if let Some(b) = batch {
                         if b == h.batch && h.rows as usize == result_rows {
                             let slot = ports.workers.iter().position(|w| w.pid == h.worker);
                             // Straight from shared memory into the batch result.
-                            sink(h.chunk as usize, Ok(s.payload()))?;
-                            got.push((h.chunk as usize, slot, h.busy_ns));
+                            sink(slot, h.chunk as usize, Ok(s.payload()))?;
+                            got.push((slot, h.busy_ns));
                         }
                     }
                 }
@@ -443,10 +443,9 @@ impl ShmFarm {
             return Err(f);
         }
         let ports = self.ports.as_mut().expect("ports live until drop");
-        for (chunk, slot, busy) in got {
+        for (slot, busy) in got {
             if let Some(i) = slot {
                 let w = &mut ports.workers[i];
-                w.outstanding.retain(|(c, _)| *c != chunk);
                 w.busy_s += busy as f64 * 1e-9;
                 self.stats.worker_busy_s[i] = w.busy_s;
             }
@@ -455,15 +454,23 @@ impl ShmFarm {
     }
 
     /// Drops workers that exited or hung; returns their chunks to the queue.
-    fn check_workers(&mut self, pending: &mut VecDeque<usize>, completed: &[bool]) {
+    fn check_workers(&mut self, ledger: &mut ChunkLedger) {
         let timeout = self.timeout;
         let ports = self.ports.as_mut().expect("ports live until drop");
-        for w in ports.workers.iter_mut().filter(|w| w.alive) {
+        ledger.ensure_workers(ports.workers.len());
+        for (i, w) in ports
+            .workers
+            .iter_mut()
+            .enumerate()
+            .filter(|(_, w)| w.alive)
+        {
             let exited = match &mut w.child {
                 Some(c) => !matches!(c.try_wait(), Ok(None)),
                 None => !pid_alive(w.pid),
             };
-            let hung = w.outstanding.iter().any(|(_, t)| t.elapsed() > timeout);
+            let hung = ledger
+                .longest_held(i)
+                .is_some_and(|(_, held)| held > timeout);
             if exited || hung {
                 if let Some(c) = &mut w.child {
                     let _ = c.kill();
@@ -475,13 +482,8 @@ impl ShmFarm {
                 eprintln!(
                     "warning: worker {} {why}; its {} chunk(s) go to the others",
                     w.pid,
-                    w.outstanding.len()
+                    ledger.requeue(i)
                 );
-                for (c, _) in w.outstanding.drain(..) {
-                    if !completed[c] {
-                        pending.push_front(c);
-                    }
-                }
             }
         }
     }
@@ -490,7 +492,7 @@ impl ShmFarm {
         &mut self,
         plan: &IntegrationPlan,
         batch: &ColumnBatch,
-        pending: &mut VecDeque<usize>,
+        ledger: &mut ChunkLedger,
         kind: msg::TaskKind,
     ) -> Result<(), FarmError> {
         let t = FarmError::Transport;
@@ -498,18 +500,16 @@ impl ShmFarm {
         let times = plan.grid.times();
         let gl = times.len();
         let rows = batch.rows;
-        let method = plan.method.wire_code();
+        let method = msg::method_code(plan.method);
         let ports = self.ports.as_mut().expect("ports live until drop");
-        // Round-robin, one chunk per worker per pass, so every worker starts at once.
+        ledger.ensure_workers(ports.workers.len());
         let mut notify = vec![false; ports.workers.len()];
-        for _ in 0..msg::DEPTH {
-            for (k, w) in ports.workers.iter_mut().enumerate() {
-                if !w.alive || w.outstanding.len() >= msg::DEPTH {
-                    continue;
-                }
-                let Some(chunk) = pending.pop_front() else {
-                    break;
-                };
+        let (session, batch_id, stats) = (self.session, self.batch, &mut self.stats);
+        let workers = &ports.workers;
+        ledger.hand_out(
+            |k| workers[k].alive,
+            |k, chunk| {
+                let w = &workers[k];
                 let r = batch.chunk_range(chunk);
                 let cols = &batch.data[r.start * rows..r.end * rows];
                 // A tangent chunk carries its point between the grid and the directions.
@@ -529,8 +529,8 @@ impl ShmFarm {
                     }
                 });
                 *sample.user_header_mut() = TaskHeader {
-                    session: self.session,
-                    batch: self.batch,
+                    session,
+                    batch: batch_id,
                     kind: kind as u32,
                     chunk: chunk as u32,
                     first_column: r.start as u32,
@@ -541,11 +541,11 @@ impl ShmFarm {
                     width: floquet_shared::columns::chunk_width(batch.count) as u32,
                 };
                 sample.send().map_err(|e| t(format!("task send: {e:?}")))?;
-                w.outstanding.push((chunk, Instant::now()));
-                self.stats.chunks_sent += 1;
+                stats.chunks_sent += 1;
                 notify[k] = true;
-            }
-        }
+                Ok(())
+            },
+        )?;
         for (w, n) in ports.workers.iter().zip(notify) {
             if n {
                 let _ = w.notifier.notify();
@@ -565,7 +565,7 @@ impl ShmFarm {
         batch: &ColumnBatch,
         kind: msg::TaskKind,
     ) -> Result<ColumnResults, FarmError> {
-        crate::check_batch_rows(batch, self.rows)?;
+        check_batch_rows(batch, self.rows)?;
         self.batch += 1;
         let id = self.batch;
         let dim = if kind == msg::TaskKind::Echo {
@@ -574,59 +574,45 @@ impl ShmFarm {
             self.result_rows
         };
         let nchunks = batch.chunks();
-        let mut pending: VecDeque<usize> = (0..nchunks).collect();
-        let mut completed = vec![false; nchunks];
-        let mut left = nchunks;
+        let mut ledger = ChunkLedger::new(nchunks, self.alive_workers());
         let mut data = vec![0.0; dim * batch.count];
-        // Non-finite chunks: the batch ends once every chunk below the lowest of them is
-        // in, and reports that one, as every farm does.
-        let mut failures: Vec<(usize, ColumnError)> = Vec::new();
-        while left > 0 && !crate::settled(&completed, &failures) {
-            self.check_workers(&mut pending, &completed);
+        while !ledger.settled() {
+            self.check_workers(&mut ledger);
             if self.alive_workers() == 0 {
                 return Err(FarmError::NoWorkers {
                     farm: self.name.clone(),
-                    unfinished: left,
+                    unfinished: ledger.unfinished(),
                     chunks: nchunks,
                 });
             }
-            self.dispatch(plan, batch, &mut pending, kind)?;
-            let mut sink = |chunk: usize, values: Result<&[f64], ColumnError>| {
-                if chunk >= nchunks || completed[chunk] {
-                    return Ok(()); // a duplicate after a re-send: identical, ignore
-                }
-                let values = match values {
-                    Ok(v) => v,
-                    Err(e) => {
-                        failures.push((chunk, e));
-                        completed[chunk] = true;
-                        left -= 1;
-                        return Ok(());
+            self.dispatch(plan, batch, &mut ledger, kind)?;
+            let mut sink =
+                |slot: Option<usize>, chunk: usize, values: Result<&[f64], ColumnError>| {
+                    let values = match values {
+                        Ok(v) => v,
+                        Err(e) => {
+                            ledger.answered(slot, chunk, Err(e));
+                            return Ok(());
+                        }
+                    };
+                    // A duplicate after a re-send is identical: only its worker is freed.
+                    if chunk < nchunks && !ledger.is_in(chunk) {
+                        let r = batch.chunk_range(chunk);
+                        if values.len() != r.len() * dim {
+                            return Err(FarmError::Mismatch(format!(
+                                "chunk {chunk}: {} result values for {} columns of {dim}",
+                                values.len(),
+                                r.len()
+                            )));
+                        }
+                        data[r.start * dim..r.end * dim].copy_from_slice(values);
                     }
+                    ledger.answered(slot, chunk, Ok(()));
+                    Ok(())
                 };
-                let r = batch.chunk_range(chunk);
-                if values.len() != r.len() * dim {
-                    return Err(FarmError::Mismatch(format!(
-                        "chunk {chunk}: {} result values for {} columns of {dim}",
-                        values.len(),
-                        r.len()
-                    )));
-                }
-                data[r.start * dim..r.end * dim].copy_from_slice(values);
-                completed[chunk] = true;
-                left -= 1;
-                Ok(())
-            };
             self.poll(Duration::from_millis(50), Some(id), dim, &mut sink)?;
         }
-        if let Some((_, e)) = failures.into_iter().min_by_key(|f| f.0) {
-            return Err(FarmError::NonFinite(e));
-        }
-        Ok(ColumnResults {
-            rows: dim,
-            count: batch.count,
-            data,
-        })
+        ledger.finish(dim, batch.count, data)
     }
 
     /// Round trip of a batch without integration (see `TaskKind::Echo`).

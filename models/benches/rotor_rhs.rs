@@ -19,13 +19,13 @@ use criterion::measurement::WallTime;
 use criterion::{
     criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
 };
+use floquet_models::rotor::{Rotor, RotorParams};
 use floquet_shared::columns::{
     integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH,
 };
 use floquet_shared::faer::linalg::matmul::matmul;
 use floquet_shared::faer::{Accum, Mat, MatMut, MatRef, Par};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_models::rotor::{Rotor, RotorParams};
 use floquet_shared::system::PeriodicSystem;
 
 fn rotor(q: usize, e: usize, mh: usize) -> Rotor {

@@ -10,12 +10,12 @@
 //! integrands are symmetric sums over the blades, so they are ΔT-periodic on the orbit
 //! (the analogue of the paper's Eq. 16) and the fast and classical trims coincide.
 
+use crate::{check, ParamError};
+use faer::{MatMut, MatRef};
 use floquet_shared::columns::CHUNK_WIDTH;
 use floquet_shared::dual::{Dual, Real};
-use crate::{check, ParamError};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::system::PeriodicSystem;
-use faer::{MatMut, MatRef};
 use std::f64::consts::PI;
 
 #[derive(Clone, Debug, PartialEq)]

@@ -3,10 +3,10 @@
 //! "trim" is the periodic forced response, found by the same shooting method.
 
 use crate::{check, compact, ParamError, MAX_COEFFICIENT};
-use floquet_shared::permutation::{BladeShift, Ratio};
-use floquet_shared::system::PeriodicSystem;
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
+use floquet_shared::permutation::{BladeShift, Ratio};
+use floquet_shared::system::PeriodicSystem;
 
 /// One harmonic of A(ψ): cos kψ, sin kψ with k > 0 a whole or (with several rotors)
 /// rational multiple of ψ.

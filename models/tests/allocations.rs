@@ -3,13 +3,11 @@
 //! inflow) and a whole chunk integration allocate nothing. Counted per thread (tests run
 //! in parallel) by a global allocator of this test binary only.
 
+use floquet_models::rotor::elastic::ElasticParams;
+use floquet_models::rotor::{Aerodynamics, BladeModel, Inflow, MeanInflow, Rotor, RotorParams};
 use floquet_shared::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH};
 use floquet_shared::faer::{MatMut, MatRef};
 use floquet_shared::integrate::{Grid, Method};
-use floquet_models::rotor::elastic::ElasticParams;
-use floquet_models::rotor::{
-    Aerodynamics, BladeModel, Inflow, MeanInflow, Rotor, RotorParams,
-};
 use floquet_shared::system::PeriodicSystem;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

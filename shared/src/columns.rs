@@ -35,20 +35,6 @@ pub struct IntegrationPlan {
     pub grid: Grid,
 }
 
-impl IntegrationPlan {
-    /// The plan of a task as a worker receives it, a method's wire code and the grid's
-    /// times, reusing the grid of `last` when it is the same one (every task of a batch,
-    /// and of a Newton solve, shares it). None when the code or the times are invalid.
-    pub fn from_wire(method: u32, times: &[f64], last: &Option<IntegrationPlan>) -> Option<Self> {
-        let method = Method::from_wire_code(method)?;
-        let grid = match last {
-            Some(p) if p.grid.times() == times => p.grid.clone(),
-            _ => Grid::from_times(times.to_vec())?,
-        };
-        Some(IntegrationPlan { method, grid })
-    }
-}
-
 /// A batch of columns, column-major `rows × count` with `rows = N + c`.
 ///
 /// With `base` set the columns are **directions** (ṡ) at the point `base`, and each result
@@ -358,26 +344,6 @@ pub fn integrate_tangent_chunk<S: PeriodicSystem>(
     run_block(system, plan, cw, width, true, first, count, out)
 }
 
-/// One chunk as a worker receives it: its columns `s` (first batch index `first`), the
-/// block `width` of a value chunk, and for a tangent chunk its `point` (then `s` are
-/// directions).
-#[allow(clippy::too_many_arguments)]
-pub fn integrate_task<S: PeriodicSystem>(
-    system: &S,
-    plan: &IntegrationPlan,
-    point: Option<&[f64]>,
-    s: &[f64],
-    first: usize,
-    width: usize,
-    cw: &mut ChunkWorkspace<S>,
-    out: &mut [f64],
-) -> Result<(), ColumnError> {
-    match point {
-        Some(base) => integrate_tangent_chunk(system, plan, base, s, first, cw, out),
-        None => integrate_chunk(system, plan, s, first, width, cw, out),
-    }
-}
-
 /// One chunk of a batch, values or tangents as the batch says.
 pub fn integrate_batch_chunk<S: PeriodicSystem>(
     system: &S,
@@ -389,17 +355,10 @@ pub fn integrate_batch_chunk<S: PeriodicSystem>(
 ) -> Result<(), ColumnError> {
     let r = batch.chunk_range(chunk);
     let s = &batch.data[r.start * batch.rows..r.end * batch.rows];
-    let width = chunk_width(batch.count);
-    integrate_task(
-        system,
-        plan,
-        batch.base.as_deref(),
-        s,
-        r.start,
-        width,
-        cw,
-        out,
-    )
+    match &batch.base {
+        Some(base) => integrate_tangent_chunk(system, plan, base, s, r.start, cw, out),
+        None => integrate_chunk(system, plan, s, r.start, chunk_width(batch.count), cw, out),
+    }
 }
 
 /// Integrates a whole batch in-process, chunk by chunk (the sequential reference).

@@ -228,17 +228,25 @@ impl<S: PeriodicSystem> Farm for ThreadFarm<'_, S> {
             }
         });
         let failures = failures.into_inner().expect("threads joined");
-        if let Some((_, e)) = failures.into_iter().min_by_key(|(ch, _)| *ch) {
-            return Err(FarmError::NonFinite(e));
-        }
-        Ok(ColumnResults {
-            rows: dim,
-            count: batch.count,
-            data,
-        })
+        batch_outcome(dim, batch.count, data, failures)
     }
 
     fn workers(&self) -> usize {
         0
+    }
+}
+
+/// The end of a batch, the same in every farm: the lowest-numbered failing chunk's error
+/// (whoever computed it and in whatever order the failures came), else the results,
+/// `rows × count` column-major.
+pub fn batch_outcome(
+    rows: usize,
+    count: usize,
+    data: Vec<f64>,
+    failures: Vec<(usize, ColumnError)>,
+) -> Result<ColumnResults, FarmError> {
+    match failures.into_iter().min_by_key(|(chunk, _)| *chunk) {
+        Some((_, e)) => Err(FarmError::NonFinite(e)),
+        None => Ok(ColumnResults { rows, count, data }),
     }
 }

@@ -98,7 +98,10 @@ pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
         rep.theory,
         rep.method
     );
-    out!("{}", accuracy::human(&rep, case.kind == "rotor"));
+    out!(
+        "{}",
+        accuracy::human(&rep, case.kind().controls_are_angles())
+    );
     if let Some(path) = &a.json {
         write_json(path, &rep)?;
     }

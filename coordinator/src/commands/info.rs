@@ -23,7 +23,7 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
     };
     let mut info = serde_json::json!({
         "case": case.name,
-        "kind": case.kind,
+        "kind": case.kind().name(),
         "states": case.states(),
         "controls": case.controls(),
         "order": case.states() + case.controls(),
@@ -52,7 +52,7 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
             serde_json::to_string_pretty(&info).expect("serializes")
         );
     } else {
-        outln!("case          {} ({})", case.name, case.kind);
+        outln!("case          {} ({})", case.name, case.kind());
         outln!(
             "order         M = N + c = {} + {} = {}",
             case.states(),

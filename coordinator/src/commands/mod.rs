@@ -17,11 +17,11 @@ pub(crate) use crate::exit::Failure;
 pub(crate) use crate::{builtin, output, report, scaling};
 pub(crate) use clap::ValueEnum;
 pub(crate) use floquet_models::case::{check_integration, parse_case, Case};
+pub(crate) use floquet_models::with_system;
 pub(crate) use floquet_shared::farm::{Farm, SequentialFarm};
 pub(crate) use floquet_shared::integrate::Method;
 pub(crate) use floquet_shared::shooting::{ShootingSetup, Theory};
 pub(crate) use floquet_shared::system::PeriodicSystem;
-pub(crate) use floquet_models::with_system;
 pub(crate) use std::io::Write;
 pub(crate) use std::path::{Path, PathBuf};
 
@@ -99,12 +99,7 @@ impl MethodArg {
 }
 
 pub fn iceoryx_log(verbose: bool) {
-    use iceoryx2::prelude::{set_log_level, LogLevel};
-    set_log_level(if verbose {
-        LogLevel::Info
-    } else {
-        LogLevel::Fatal
-    });
+    floquet_farm::messages::set_transport_logging(verbose);
 }
 
 /// What every benchmark output names: the machine and the case's size.
@@ -112,8 +107,8 @@ pub fn case_facts(case: &Case) -> serde_json::Value {
     let (e, mh) = match &case.system {
         floquet_models::case::CaseSystem::Rotor(r) => {
             let p = r.params();
-            let mh = (p.inflow == floquet_models::rotor::Inflow::PetersHe)
-                .then_some(p.wake_harmonics);
+            let mh =
+                (p.inflow == floquet_models::rotor::Inflow::PetersHe).then_some(p.wake_harmonics);
             (Some(p.elements), mh)
         }
         _ => (None, None),
@@ -273,11 +268,7 @@ pub fn check_size(case: &Case, allow_large: bool) -> Result<(), Failure> {
     });
     if need > limit && !allow_large {
         let gb = |b: u64| b as f64 / (1u64 << 30) as f64;
-        let keys = if case.kind == "rotor" {
-            "rotor.blades, rotor.elements or rotor.wake_harmonics"
-        } else {
-            "the number of states"
-        };
+        let keys = case.kind().size_keys();
         return Err(Failure::input(format!(
             "{}: M = {} needs about {:.1} GiB, above the limit of {:.1} GiB (8 GiB or 60 % of \
              the available memory); reduce {keys}, or pass --allow-large",

@@ -65,8 +65,7 @@ pub(super) fn parse_duffing(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     let q = p.blades;
     Ok(Case {
         name: cx.name(t.name, "duffing")?,
-        kind: "duffing",
-        integration: cx.integration(t.integration, q, "duffing")?,
+        integration: cx.integration(t.integration, q, super::CaseKind::Duffing)?,
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Duffing(DuffingRing::try_new(p).map_err(|e| cx.param(e))?),
     })

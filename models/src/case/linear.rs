@@ -2,8 +2,8 @@
 
 use super::{Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml};
 use crate::linear::{Harmonic, LinearSystem};
-use floquet_shared::permutation::{BladeShift, Ratio};
 use faer::Mat;
+use floquet_shared::permutation::{BladeShift, Ratio};
 use serde::Deserialize;
 
 #[derive(Deserialize)]
@@ -144,8 +144,7 @@ pub(super) fn parse_linear(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         .map_err(|e| cx.param(e))?;
     Ok(Case {
         name,
-        kind: "linear",
-        integration: cx.integration(t.integration, q, "linear")?,
+        integration: cx.integration(t.integration, q, super::CaseKind::Linear)?,
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Linear(sys),
     })

@@ -3,15 +3,15 @@
 //!
 //! Every error names the origin (file), the key and what was expected.
 
-use floquet_shared::integrate::{IntegrationConfig, Method};
 use crate::check;
 use crate::duffing::DuffingRing;
 use crate::linear::LinearSystem;
 use crate::rotor::{Rotor, RotorParams};
+use faer::Mat;
+use floquet_shared::integrate::{IntegrationConfig, Method};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::shooting::{Derivatives, JacobianUpdate, NewtonConfig, StabilityJacobian};
 use floquet_shared::system::PeriodicSystem;
-use faer::Mat;
 use serde::Deserialize;
 
 /// A bad case: where, which key, what was expected.
@@ -42,11 +42,67 @@ pub enum CaseSystem {
     Rotor(Rotor),
 }
 
+/// What a case file's `kind` names: which model it builds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseKind {
+    Linear,
+    Duffing,
+    Rotor,
+}
+
+impl CaseKind {
+    pub const ALL: [CaseKind; 3] = [CaseKind::Linear, CaseKind::Duffing, CaseKind::Rotor];
+
+    /// The name a case file writes (`kind = "rotor"`).
+    pub fn name(self) -> &'static str {
+        match self {
+            CaseKind::Linear => "linear",
+            CaseKind::Duffing => "duffing",
+            CaseKind::Rotor => "rotor",
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<CaseKind> {
+        CaseKind::ALL.into_iter().find(|k| k.name() == s)
+    }
+
+    /// The integrator a case of this kind gets when `[integration] method` is absent,
+    /// chosen from the measured cost of 1e-8 accuracy in the multipliers (README,
+    /// "Integrators"): DOP853 for the smooth kinds (2-5x fewer right-hand sides than RK4
+    /// and DP45), DP45 for the rotor, whose stall kinks favour the lower order (RK4 does
+    /// not reach 1e-8 there).
+    pub fn default_method(self) -> Method {
+        match self {
+            CaseKind::Rotor => Method::Dp45,
+            CaseKind::Linear | CaseKind::Duffing => Method::Dop853,
+        }
+    }
+
+    /// Whether the controls are angles (radians, shown in degrees too) and the outputs
+    /// the rotor's load coefficients.
+    pub fn controls_are_angles(self) -> bool {
+        self == CaseKind::Rotor
+    }
+
+    /// What to reduce when a case of this kind is too large.
+    pub fn size_keys(self) -> &'static str {
+        match self {
+            CaseKind::Rotor => "rotor.blades, rotor.elements or rotor.wake_harmonics",
+            CaseKind::Linear | CaseKind::Duffing => "the number of states",
+        }
+    }
+}
+
+impl std::fmt::Display for CaseKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// A validated case.
 #[derive(Clone, Debug)]
 pub struct Case {
     pub name: String,
-    pub kind: &'static str,
     pub system: CaseSystem,
     pub integration: IntegrationConfig,
     pub newton: NewtonConfig,
@@ -66,6 +122,15 @@ macro_rules! with_system {
 }
 
 impl Case {
+    /// The kind of model the case builds (from the system itself: one home).
+    pub fn kind(&self) -> CaseKind {
+        match &self.system {
+            CaseSystem::Linear(_) => CaseKind::Linear,
+            CaseSystem::Duffing(_) => CaseKind::Duffing,
+            CaseSystem::Rotor(_) => CaseKind::Rotor,
+        }
+    }
+
     pub fn symmetry(&self) -> &BladeShift {
         with_system!(self, s => s.symmetry())
     }
@@ -209,15 +274,15 @@ impl Ctx<'_> {
         Ok(n)
     }
 
-    /// `[integration]`; without `method`, the kind's default ([`default_method`]).
+    /// `[integration]`; without `method`, the kind's default ([`CaseKind::default_method`]).
     fn integration(
         &self,
         t: Option<IntegrationToml>,
         blades: usize,
-        kind: &str,
+        kind: CaseKind,
     ) -> Result<IntegrationConfig, CaseError> {
         let mut c = IntegrationConfig {
-            method: default_method(kind),
+            method: kind.default_method(),
             steps_per_rev: default_steps_per_rev(blades),
             ..IntegrationConfig::default()
         };
@@ -358,17 +423,6 @@ fn choice<T: Copy>(
     }
 }
 
-/// The integrator a case of this kind gets when `[integration] method` is absent, chosen
-/// from the measured cost of 1e-8 accuracy in the multipliers (README, "Integrators"):
-/// DOP853 for the smooth kinds (2-5x fewer right-hand sides than RK4 and DP45), DP45 for
-/// the rotor, whose stall kinks favour the lower order (RK4 does not reach 1e-8 there).
-pub fn default_method(kind: &str) -> Method {
-    match kind {
-        "rotor" => Method::Dp45,
-        _ => Method::Dop853,
-    }
-}
-
 /// "rk4" / "dp45" / "dop853".
 pub fn parse_method(s: &str) -> Option<Method> {
     Method::from_name(s)
@@ -439,13 +493,13 @@ pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
             ))
         }
     };
-    match kind.as_str() {
-        "linear" => parse_linear(&cx, text),
-        "duffing" => parse_duffing(&cx, text),
-        "rotor" => parse_rotor(&cx, text),
-        other => Err(cx.err(
+    match CaseKind::from_name(&kind) {
+        Some(CaseKind::Linear) => parse_linear(&cx, text),
+        Some(CaseKind::Duffing) => parse_duffing(&cx, text),
+        Some(CaseKind::Rotor) => parse_rotor(&cx, text),
+        None => Err(cx.err(
             "kind",
-            format!("expected \"linear\", \"duffing\" or \"rotor\", found \"{other}\""),
+            format!("expected \"linear\", \"duffing\" or \"rotor\", found \"{kind}\""),
         )),
     }
 }

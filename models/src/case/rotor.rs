@@ -341,8 +341,7 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     let q = p.blades;
     Ok(Case {
         name: cx.name(t.name, "rotor")?,
-        kind: "rotor",
-        integration: cx.integration(t.integration, q, "rotor")?,
+        integration: cx.integration(t.integration, q, super::CaseKind::Rotor)?,
         newton: cx.newton(t.newton)?,
         system: CaseSystem::Rotor(Rotor::try_new(p).map_err(|e| cx.param(e))?),
     })

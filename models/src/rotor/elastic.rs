@@ -11,8 +11,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{gauss_legendre, BladeIn, BladeOut, Rotor};
-use floquet_shared::dual::Real;
 use crate::{check, ParamError};
+use floquet_shared::dual::Real;
 
 /// Largest number of Galerkin modes of each kind (the quadrature below is sized for it).
 pub const MAX_MODES: usize = 24;

@@ -14,12 +14,7 @@ fn baseline(q: usize, e: usize, mh: usize) -> RotorParams {
 }
 
 /// Evaluates the block right-hand side on one column (the elastic blade's tests use it too).
-pub(in crate::rotor) fn eval(
-    rotor: &Rotor,
-    t: f64,
-    x: &[f64],
-    c: &[f64],
-) -> (Vec<f64>, Vec<f64>) {
+pub(in crate::rotor) fn eval(rotor: &Rotor, t: f64, x: &[f64], c: &[f64]) -> (Vec<f64>, Vec<f64>) {
     let n = rotor.states();
     let mut dx = vec![0.0; n];
     let mut h = vec![0.0; 5];

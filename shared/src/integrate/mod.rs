@@ -72,19 +72,6 @@ impl Method {
     pub fn is_adaptive(self) -> bool {
         self != Method::Rk4
     }
-
-    /// The method's number on the farm's wire (`TaskHeader::method`).
-    pub fn wire_code(self) -> u32 {
-        match self {
-            Method::Rk4 => 0,
-            Method::Dp45 => 1,
-            Method::Dop853 => 2,
-        }
-    }
-
-    pub fn from_wire_code(code: u32) -> Option<Method> {
-        Method::ALL.into_iter().find(|m| m.wire_code() == code)
-    }
 }
 
 /// Integration settings as a case (or the command line) gives them.

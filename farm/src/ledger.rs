@@ -1,0 +1,166 @@
+//! The bookkeeping of one batch across worker processes, the same for every
+//! multi-process farm: which chunks wait, which worker holds which (at most
+//! [`DEPTH`](crate::messages::DEPTH) each, handed out round-robin so every worker starts
+//! at once), which are in, and when the batch may end (every chunk in, or every chunk
+//! below the lowest failing one in, so the error every farm reports, that chunk's, is
+//! known). The transports (`shm`, `mpi`) only move the bytes.
+
+use crate::messages::DEPTH;
+use floquet_shared::columns::{ColumnBatch, ColumnError, ColumnResults};
+use floquet_shared::farm::{batch_outcome, FarmError};
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+pub(crate) struct ChunkLedger {
+    pending: VecDeque<usize>,
+    /// (chunk, sent at) per worker slot.
+    outstanding: Vec<Vec<(usize, Instant)>>,
+    completed: Vec<bool>,
+    left: usize,
+    failures: Vec<(usize, ColumnError)>,
+}
+
+impl ChunkLedger {
+    /// A batch of `chunks` chunks, all waiting, for `workers` worker slots.
+    pub fn new(chunks: usize, workers: usize) -> ChunkLedger {
+        ChunkLedger {
+            pending: (0..chunks).collect(),
+            outstanding: vec![Vec::new(); workers],
+            completed: vec![false; chunks],
+            left: chunks,
+            failures: Vec::new(),
+        }
+    }
+
+    /// Chunks not yet in.
+    pub fn unfinished(&self) -> usize {
+        self.left
+    }
+
+    /// Room for workers that joined during the batch.
+    pub fn ensure_workers(&mut self, workers: usize) {
+        if self.outstanding.len() < workers {
+            self.outstanding.resize(workers, Vec::new());
+        }
+    }
+
+    /// Whether the batch's outcome is known: every chunk in, or the lowest failure's.
+    pub fn settled(&self) -> bool {
+        self.left == 0
+            || self
+                .failures
+                .iter()
+                .map(|f| f.0)
+                .min()
+                .is_some_and(|low| self.completed[..low].iter().all(|&c| c))
+    }
+
+    /// Whether no worker holds a chunk of this batch any more.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn drained(&self) -> bool {
+        self.outstanding.iter().all(|o| o.is_empty())
+    }
+
+    /// Hands waiting chunks to the workers `available` accepts, round-robin, one chunk
+    /// per worker per pass, until each holds [`DEPTH`] or none waits (nothing once the
+    /// batch is settled). `send(worker, chunk)` moves the chunk.
+    pub fn hand_out<E>(
+        &mut self,
+        available: impl Fn(usize) -> bool,
+        mut send: impl FnMut(usize, usize) -> Result<(), E>,
+    ) -> Result<(), E> {
+        if self.settled() {
+            return Ok(());
+        }
+        for _ in 0..DEPTH {
+            for (w, held) in self.outstanding.iter_mut().enumerate() {
+                if !available(w) || held.len() >= DEPTH {
+                    continue;
+                }
+                let Some(chunk) = self.pending.pop_front() else {
+                    break;
+                };
+                send(w, chunk)?;
+                held.push((chunk, Instant::now()));
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether `chunk` is in (answered by some worker).
+    pub fn is_in(&self, chunk: usize) -> bool {
+        self.completed.get(chunk).copied().unwrap_or(false)
+    }
+
+    /// Whether `worker` was handed `chunk` and has not answered it.
+    #[cfg_attr(not(feature = "mpi"), allow(dead_code))]
+    pub fn holds(&self, worker: usize, chunk: usize) -> bool {
+        self.outstanding
+            .get(worker)
+            .is_some_and(|o| o.iter().any(|c| c.0 == chunk))
+    }
+
+    /// A chunk's answer from `worker` (None: a worker the farm does not know): its
+    /// integrated values (`Ok`) or its non-finite column. Returns whether it is the
+    /// chunk's first answer (after a re-send a duplicate may come, with the same values).
+    pub fn answered(
+        &mut self,
+        worker: Option<usize>,
+        chunk: usize,
+        outcome: Result<(), ColumnError>,
+    ) -> bool {
+        if let Some(held) = worker.and_then(|w| self.outstanding.get_mut(w)) {
+            held.retain(|c| c.0 != chunk);
+        }
+        if chunk >= self.completed.len() || self.completed[chunk] {
+            return false;
+        }
+        if let Err(e) = outcome {
+            self.failures.push((chunk, e));
+        }
+        self.completed[chunk] = true;
+        self.left -= 1;
+        true
+    }
+
+    /// The chunk `worker` has held longest and for how long.
+    pub fn longest_held(&self, worker: usize) -> Option<(usize, Duration)> {
+        self.outstanding[worker]
+            .iter()
+            .min_by_key(|c| c.1)
+            .map(|&(chunk, since)| (chunk, since.elapsed()))
+    }
+
+    /// A lost worker's chunks back to the front of the queue (those not yet in); returns
+    /// how many it held.
+    pub fn requeue(&mut self, worker: usize) -> usize {
+        let held = std::mem::take(&mut self.outstanding[worker]);
+        for &(c, _) in &held {
+            if !self.completed[c] {
+                self.pending.push_front(c);
+            }
+        }
+        held.len()
+    }
+
+    /// The batch's outcome ([`batch_outcome`]) with its `rows × count` values.
+    pub fn finish(
+        self,
+        rows: usize,
+        count: usize,
+        data: Vec<f64>,
+    ) -> Result<ColumnResults, FarmError> {
+        batch_outcome(rows, count, data, self.failures)
+    }
+}
+
+/// A batch whose rows are not the farm's (N + c).
+pub(crate) fn check_batch_rows(batch: &ColumnBatch, rows: usize) -> Result<(), FarmError> {
+    if batch.rows != rows {
+        return Err(FarmError::Mismatch(format!(
+            "batch of {} rows for a farm of {rows}",
+            batch.rows
+        )));
+    }
+    Ok(())
+}
