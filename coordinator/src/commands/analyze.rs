@@ -11,20 +11,16 @@ use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct AnalyzeArgs {
-    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
-    /// available memory).
-    #[arg(long)]
-    pub allow_large: bool,
-    /// A case file (TOML) or a built-in case name (see `floquet cases`);
-    /// default: the built-in `duffing-ring`.
-    pub case: Option<String>,
-    /// Floquet theory.
-    #[arg(long, value_enum, default_value = "fast")]
-    pub theory: TheoryArg,
-    /// Worker processes integrating the columns (default: the available cores);
-    /// 0 = in-process sequential.
-    #[arg(long)]
-    pub workers: Option<usize>,
+    #[command(flatten)]
+    pub input: CaseArgs,
+    #[command(flatten)]
+    pub theory: TheoryArgs,
+    #[command(flatten)]
+    pub workers: WorkersArgs,
+    #[command(flatten)]
+    pub integration: IntegrationArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// Attach to hand-started workers of this farm (`floquet worker --farm NAME`)
     /// instead of spawning them.
     #[arg(long, value_name = "NAME")]
@@ -38,18 +34,6 @@ pub struct AnalyzeArgs {
     /// iceoryx2 log messages on stderr.
     #[arg(long, short)]
     pub verbose: bool,
-    /// Integrator (overrides the case's [integration] method).
-    #[arg(long, value_enum)]
-    pub integrator: Option<MethodArg>,
-    /// Fixed-step density per 2π (a multiple of the blade count).
-    #[arg(long)]
-    pub steps_per_rev: Option<usize>,
-    /// Relative tolerance of the adaptive integrator.
-    #[arg(long)]
-    pub rtol: Option<f64>,
-    /// Absolute tolerance of the adaptive integrator.
-    #[arg(long)]
-    pub atol: Option<f64>,
     /// Newton Jacobian between iterations (overrides the case's [newton] jacobian).
     #[arg(long, value_enum)]
     pub jacobian: Option<JacobianArg>,
@@ -57,12 +41,6 @@ pub struct AnalyzeArgs {
     /// [newton] derivatives).
     #[arg(long, value_enum)]
     pub derivatives: Option<DerivativesArg>,
-    /// Write the results as JSON to this file.
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<PathBuf>,
-    /// No progress lines on stderr.
-    #[arg(long, short)]
-    pub quiet: bool,
     /// List every mode in the table (by default the first 40 rows).
     #[arg(long)]
     pub all: bool,
@@ -112,15 +90,18 @@ pub fn read_start(path: &Path, case: &Case) -> Result<(Vec<f64>, Vec<f64>), Fail
 
 pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let wall = Instant::now();
-    check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
-    let (case, text) = load_with_integration(
-        a.case.as_deref(),
-        a.integrator,
-        a.steps_per_rev,
-        a.rtol,
-        a.atol,
+    check_outputs(
+        a.input.case.as_deref(),
+        &[("--json", a.output.json.as_ref())],
     )?;
-    check_size(&case, a.allow_large)?;
+    let (case, text) = load_with_integration(
+        a.input.case.as_deref(),
+        a.integration.integrator,
+        a.integration.steps_per_rev,
+        a.integration.rtol,
+        a.integration.atol,
+    )?;
+    check_size(&case, a.input.allow_large)?;
     if let Some(f) = &a.farm {
         if !floquet_farm::messages::valid_farm_name(f) {
             return Err(Failure::input(format!(
@@ -128,7 +109,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
             )));
         }
     }
-    if a.farm.is_some() && a.workers.is_some() {
+    if a.farm.is_some() && a.workers.workers.is_some() {
         return Err(Failure::input(
             "--workers with --farm: an attached farm has the workers that were started by hand; \
              give one of the two",
@@ -136,11 +117,11 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     }
     if a.farm.as_deref() == Some(floquet_farm::MPI_FARM_NAME) {
         // Under MPI: at least one worker rank (the error is the command line's, exit 2).
-        farm_workers(a.farm.as_deref(), a.workers)?;
+        farm_workers(a.farm.as_deref(), a.workers.workers)?;
     }
     check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
-    let workers = check_workers(a.workers.unwrap_or_else(report::cores))?;
+    let workers = check_workers(a.workers.workers.unwrap_or_else(report::cores))?;
     let chunk_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
         .map_err(Failure::input)?;
     let startup_timeout = floquet_worker::timeout("--startup-timeout", a.startup_timeout, false)
@@ -164,7 +145,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         newton.derivatives = d.derivatives();
     }
     let setup = ShootingSetup {
-        theory: a.theory.theory(),
+        theory: a.theory.theory.theory(),
         integration: case.integration,
         newton,
     };
@@ -172,7 +153,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         Some(p) => Some(read_start(p, &case)?),
         None => None,
     };
-    let progress = !a.quiet && std::io::stderr().is_terminal();
+    let progress = !a.output.quiet && std::io::stderr().is_terminal();
     let run = Run {
         start,
         case: &case,
@@ -180,7 +161,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         setup: &setup,
         farm,
         progress,
-        json: a.json.as_deref(),
+        json: a.output.json.as_deref(),
         rows: report::TableRows {
             all: a.all,
             blade_only: a.blade_modes,

@@ -11,7 +11,7 @@ use floquet_shared::testing::check_farm;
 
 #[derive(clap::Args)]
 pub struct CheckFarmArgs {
-    /// A case file (TOML) or a built-in case name.
+    #[arg(help = CASE_HELP)]
     pub case: Option<String>,
     /// Shared-memory worker processes (default 2).
     #[arg(long)]

@@ -4,41 +4,37 @@ use super::*;
 
 #[derive(clap::Args)]
 pub struct CompareArgs {
-    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
-    /// available memory).
-    #[arg(long)]
-    pub allow_large: bool,
-    /// A case file (TOML) or a built-in case name.
-    pub case: Option<String>,
-    /// Workers of the parallel analyses (default: the available cores).
-    #[arg(long)]
-    pub workers: Option<usize>,
+    #[command(flatten)]
+    pub input: CaseArgs,
+    #[command(flatten)]
+    pub workers: WorkersArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// `mpi`: the parallel analyses on the MPI farm (run under mpirun; the workers are the
     /// job's ranks but rank 0).
     #[arg(long, value_name = "mpi")]
     pub farm: Option<String>,
-    #[arg(long)]
+    #[arg(long, help = STEPS_HELP)]
     pub steps_per_rev: Option<usize>,
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<PathBuf>,
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 pub fn run_compare(a: CompareArgs) -> Result<(), Failure> {
     iceoryx_log(false);
-    check_outputs(a.case.as_deref(), &[("--json", a.json.as_ref())])?;
-    let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
-    check_size(&case, a.allow_large)?;
-    if a.workers == Some(0) {
+    check_outputs(
+        a.input.case.as_deref(),
+        &[("--json", a.output.json.as_ref())],
+    )?;
+    let (case, text) = load_with_steps(a.input.case.as_deref(), a.steps_per_rev)?;
+    check_size(&case, a.input.allow_large)?;
+    if a.workers.workers == Some(0) {
         return Err(Failure::input(
             "--workers 0: compare's parallel analyses need at least 1 worker (its sequential \
              ones already run in-process)",
         ));
     }
-    let workers = farm_workers(a.farm.as_deref(), a.workers)?;
+    let workers = farm_workers(a.farm.as_deref(), a.workers.workers)?;
     let facts = case_facts(&case);
-    let pb = scaling::progress(4, a.quiet);
+    let pb = scaling::progress(4, a.output.quiet);
     let mut rows = Vec::new();
     for (name, theory, w) in [
         ("sequential classical", Theory::Classical, 0),
@@ -101,7 +97,7 @@ pub fn run_compare(a: CompareArgs) -> Result<(), Failure> {
         case.blades(),
         w(1) / w(3)
     );
-    if let Some(path) = &a.json {
+    if let Some(path) = &a.output.json {
         let analyses: Vec<serde_json::Value> = rows
             .iter()
             .map(|(name, th, w, t)| {

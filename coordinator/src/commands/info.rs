@@ -5,7 +5,7 @@ use floquet_models::case::CaseSystem;
 
 #[derive(clap::Args)]
 pub struct InfoArgs {
-    /// A case file (TOML) or a built-in case name.
+    #[arg(help = CASE_HELP)]
     pub case: Option<String>,
     /// Print JSON instead of text.
     #[arg(long)]

@@ -4,6 +4,7 @@
 
 pub mod accuracy;
 pub mod analyze;
+pub mod args;
 pub mod bench_ipc;
 pub mod check_farm;
 pub mod compare;
@@ -15,6 +16,7 @@ pub mod worker;
 
 pub(crate) use crate::exit::Failure;
 pub(crate) use crate::{builtin, output, report, scaling};
+pub(crate) use args::*;
 pub(crate) use clap::ValueEnum;
 pub(crate) use floquet_models::case::{check_integration, parse_case, Case};
 pub(crate) use floquet_models::with_system;

@@ -4,15 +4,16 @@ use super::*;
 
 #[derive(clap::Args)]
 pub struct OrdersArgs {
+    #[command(flatten)]
+    pub workers: WorkersArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
     #[arg(long, default_value_t = 4)]
     pub blades: usize,
     #[arg(long, value_delimiter = ',', default_value = "5,10")]
     pub elements: Vec<usize>,
     #[arg(long, value_delimiter = ',', default_value = "1,4")]
     pub harmonics: Vec<usize>,
-    /// Workers of the parallel runs (default: the available cores).
-    #[arg(long)]
-    pub workers: Option<usize>,
     #[arg(long, default_value_t = 360)]
     pub steps_per_rev: usize,
     /// Skip the sequential (in-process) runs.
@@ -22,20 +23,19 @@ pub struct OrdersArgs {
     /// (default: rigid flap-lag blades).
     #[arg(long, value_name = "F,L,T", value_delimiter = ',')]
     pub elastic: Option<Vec<usize>>,
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<PathBuf>,
     /// SVG plot of t against M on log-log axes.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
     iceoryx_log(false);
     check_outputs(
         None,
-        &[("--json", a.json.as_ref()), ("--plot", a.plot.as_ref())],
+        &[
+            ("--json", a.output.json.as_ref()),
+            ("--plot", a.plot.as_ref()),
+        ],
     )?;
     if a.blades == 0 || a.elements.contains(&0) || a.elements.is_empty() || a.harmonics.is_empty() {
         return Err(Failure::input(
@@ -53,7 +53,7 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
             ))
         }
     };
-    let workers = check_workers(a.workers.unwrap_or_else(report::cores).max(1))?;
+    let workers = check_workers(a.workers.workers.unwrap_or_else(report::cores).max(1))?;
     let mut combos = Vec::new();
     for &e in &a.elements {
         for &h in &a.harmonics {
@@ -61,7 +61,7 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
         }
     }
     let runs_per = if a.parallel_only { 1 } else { 2 };
-    let pb = scaling::progress((combos.len() * runs_per) as u64, a.quiet);
+    let pb = scaling::progress((combos.len() * runs_per) as u64, a.output.quiet);
     let mut rows = Vec::new();
     for (e, h) in combos {
         let text = format!(
@@ -178,7 +178,7 @@ pub fn run_orders(a: OrdersArgs) -> Result<(), Failure> {
                 .push(serde_json::json!({"elements": e, "exponent": b, "last_exponent": last}));
         }
     }
-    if let Some(path) = &a.json {
+    if let Some(path) = &a.output.json {
         let pts: Vec<serde_json::Value> = rows
             .iter()
             .map(|(m, e, h, s, p)| {

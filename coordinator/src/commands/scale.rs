@@ -4,39 +4,33 @@ use super::*;
 
 #[derive(clap::Args)]
 pub struct ScaleArgs {
-    /// Run a case whose estimated memory exceeds the limit (8 GiB or 60 % of the
-    /// available memory).
-    #[arg(long)]
-    pub allow_large: bool,
-    /// A case file (TOML) or a built-in case name.
-    pub case: Option<String>,
+    #[command(flatten)]
+    pub input: CaseArgs,
+    #[command(flatten)]
+    pub theory: TheoryArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// Worker counts to measure.
     #[arg(long, value_delimiter = ',', default_value = "1,2")]
     pub workers: Vec<usize>,
     /// Runs per worker count (the median is used).
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    #[arg(long, value_enum, default_value = "fast")]
-    pub theory: TheoryArg,
-    #[arg(long)]
+    #[arg(long, help = STEPS_HELP)]
     pub steps_per_rev: Option<usize>,
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<PathBuf>,
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// SVG plot: speedup and efficiency against p with the ideal line, 1/E_p against p.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
-    #[arg(long, short)]
-    pub quiet: bool,
 }
 
 pub fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
     iceoryx_log(false);
     check_outputs(
-        a.case.as_deref(),
+        a.input.case.as_deref(),
         &[
-            ("--json", a.json.as_ref()),
+            ("--json", a.output.json.as_ref()),
             ("--csv", a.csv.as_ref()),
             ("--plot", a.plot.as_ref()),
         ],
@@ -53,9 +47,9 @@ pub fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
     if a.repeats == 0 {
         return Err(Failure::input("--repeats: expected at least 1"));
     }
-    let (case, text) = load_with_steps(a.case.as_deref(), a.steps_per_rev)?;
-    check_size(&case, a.allow_large)?;
-    let theory = a.theory.theory();
+    let (case, text) = load_with_steps(a.input.case.as_deref(), a.steps_per_rev)?;
+    check_size(&case, a.input.allow_large)?;
+    let theory = a.theory.theory.theory();
     let setup = bench_setup(&case, theory);
     let facts = case_facts(&case);
     let cores = report::cores();
@@ -65,7 +59,7 @@ pub fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
     }
     ws.sort_unstable();
     ws.dedup();
-    let pb = scaling::progress(((ws.len() + 1) * a.repeats) as u64, a.quiet);
+    let pb = scaling::progress(((ws.len() + 1) * a.repeats) as u64, a.output.quiet);
     let mut seq = Vec::new();
     for _ in 0..a.repeats {
         pb.set_message("in-process");
@@ -162,7 +156,7 @@ pub fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
         "measured serial share at p = 1: {:.4}",
         fit.measured_serial_fraction
     );
-    if let Some(path) = &a.json {
+    if let Some(path) = &a.output.json {
         write_json(
             path,
             &serde_json::json!({

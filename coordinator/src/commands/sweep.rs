@@ -21,34 +21,30 @@ extern "C" fn on_signal(_: libc::c_int) {
 
 #[derive(clap::Args)]
 pub struct SweepArgs {
+    #[command(flatten)]
+    pub theory: TheoryArgs,
+    #[command(flatten)]
+    pub workers: WorkersArgs,
+    #[command(flatten)]
+    pub output: OutputArgs,
     /// A case file (TOML) or a built-in case name.
     pub case: String,
     /// KEY=START:STOP:STEP (STOP included) or KEY=V1,V2,... for the swept key, in dotted
     /// form (`flight.advance_ratio`); more `--set KEY=V` fix other keys for every point.
     #[arg(long = "set", value_name = "KEY=VALUES", required = true)]
     pub set: Vec<String>,
-    /// Worker processes (default: the available cores); 0 = in-process.
-    #[arg(long)]
-    pub workers: Option<usize>,
     /// `mpi`: every point on the MPI farm (run under mpirun; the workers are the job's
     /// ranks but rank 0).
     #[arg(long, value_name = "mpi")]
     pub farm: Option<String>,
-    #[arg(long, value_enum, default_value = "fast")]
-    pub theory: TheoryArg,
-    /// Fixed-step density per 2π (overrides the case).
-    #[arg(long)]
+    #[arg(long, help = STEPS_HELP)]
     pub steps_per_rev: Option<usize>,
-    #[arg(long, value_name = "FILE")]
-    pub json: Option<PathBuf>,
     /// One row per point and track.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// Damping and frequency per track against the parameter.
     #[arg(long, value_name = "FILE.svg")]
     pub plot: Option<PathBuf>,
-    #[arg(long, short)]
-    pub quiet: bool,
     /// Run points whose estimated memory exceeds the limit (8 GiB or 60 % of the available
     /// memory).
     #[arg(long)]
@@ -213,7 +209,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     check_outputs(
         Some(&a.case),
         &[
-            ("--json", a.json.as_ref()),
+            ("--json", a.output.json.as_ref()),
             ("--csv", a.csv.as_ref()),
             ("--plot", a.plot.as_ref()),
         ],
@@ -270,7 +266,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         points.push((v.as_f64(), case, t));
     }
     iceoryx_log(false);
-    let workers = farm_workers(a.farm.as_deref(), a.workers)?;
+    let workers = farm_workers(a.farm.as_deref(), a.workers.workers)?;
     if workers == 0 {
         // SAFETY: the handler only stores to an atomic (async-signal-safe).
         unsafe {
@@ -278,7 +274,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
         }
     }
-    let pb = scaling::progress(points.len() as u64, a.quiet);
+    let pb = scaling::progress(points.len() as u64, a.output.quiet);
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut tracker = Tracker::new();
     let mut results: Vec<(PointResult, Vec<Tracked>)> = Vec::new();
@@ -288,7 +284,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     for (value, case, t) in &points {
         pb.set_message(format!("{key} = {value}"));
         let setup = ShootingSetup {
-            theory: a.theory.theory(),
+            theory: a.theory.theory.theory(),
             integration: case.integration,
             newton: case.newton,
         };
@@ -328,7 +324,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     pb.finish_and_clear();
     let tracks = tracker.tracks();
     report_human(&a.case, &key, &results, &tracks)?;
-    if let Some(p) = &a.json {
+    if let Some(p) = &a.output.json {
         write_json(p, &json(&a.case, &key, &results, &tracks))?;
     }
     if let Some(p) = &a.csv {
