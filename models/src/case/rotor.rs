@@ -1,16 +1,12 @@
 //! `kind = "rotor"`: TOML → [`Rotor::try_new`]; `defaults = "paper-baseline"` fills missing sections.
 
-use super::{
-    choice, Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml, MAX_WAKE_HARMONICS,
-};
-use crate::rotor::elastic::MAX_MODES as MAX_ELASTIC_MODES;
+use super::{choice, Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml};
+use crate::rotor::elastic::ElasticParams;
 use crate::rotor::{
     Aerodynamics, BladeModel, Inflow, Kinematics, MeanInflow, Rotor, RotorParams, Stations,
     TrimForm,
 };
 use serde::Deserialize;
-
-const MAX_MODES: i64 = MAX_ELASTIC_MODES as i64;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -91,10 +87,10 @@ fn whole(
     cx: &Ctx,
     key: &str,
     v: Option<i64>,
-    lo: i64,
-    hi: i64,
+    (lo, hi): (usize, usize),
     default: usize,
 ) -> Result<usize, CaseError> {
+    let (lo, hi) = (lo as i64, hi as i64);
     match v {
         None => Ok(default),
         Some(x) if (lo..=hi).contains(&x) => Ok(x as usize),
@@ -149,8 +145,14 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         kinematics: None,
         hinge_offset: None,
     });
-    p.blades = whole(cx, "rotor.blades", r.blades, 1, 64, p.blades)?;
-    p.elements = whole(cx, "rotor.elements", r.elements, 1, 200, p.elements)?;
+    p.blades = whole(cx, "rotor.blades", r.blades, RotorParams::BLADES, p.blades)?;
+    p.elements = whole(
+        cx,
+        "rotor.elements",
+        r.elements,
+        RotorParams::ELEMENTS,
+        p.elements,
+    )?;
     p.stations = choice(
         cx,
         "rotor.stations",
@@ -204,8 +206,7 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         cx,
         "rotor.wake_harmonics",
         r.wake_harmonics,
-        0,
-        MAX_WAKE_HARMONICS as i64,
+        RotorParams::WAKE_HARMONICS,
         p.wake_harmonics,
     )?;
     if r.mean_inflow.is_some() && p.inflow != Inflow::PetersHe {
@@ -286,24 +287,21 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
                 cx,
                 "elastic.flap_modes",
                 el.flap_modes,
-                1,
-                MAX_MODES,
+                ElasticParams::FLAP_MODES,
                 d.flap_modes,
             )?;
             d.lag_modes = whole(
                 cx,
                 "elastic.lag_modes",
                 el.lag_modes,
-                0,
-                MAX_MODES,
+                ElasticParams::LAG_MODES,
                 d.lag_modes,
             )?;
             d.torsion_modes = whole(
                 cx,
                 "elastic.torsion_modes",
                 el.torsion_modes,
-                0,
-                MAX_MODES,
+                ElasticParams::TORSION_MODES,
                 d.torsion_modes,
             )?;
             let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);

@@ -10,7 +10,8 @@
 // The tensor contractions are written with the indices of the equations they implement.
 #![allow(clippy::needless_range_loop)]
 
-use super::{gauss_legendre, BladeIn, BladeOut, Rotor};
+use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
+use super::gauss_legendre;
 use crate::{check, ParamError};
 use floquet_shared::dual::Real;
 
@@ -69,15 +70,32 @@ impl Default for ElasticParams {
 }
 
 impl ElasticParams {
+    /// The ranges of the mode counts (flap, lag, torsion; the case loader reads them here
+    /// too). A linear basis holds one flap and one lag mode at most.
+    pub const FLAP_MODES: (usize, usize) = (1, MAX_MODES);
+    pub const LAG_MODES: (usize, usize) = (0, MAX_MODES);
+    pub const TORSION_MODES: (usize, usize) = (0, MAX_MODES);
+
     pub fn validate(&self) -> Result<(), ParamError> {
         let most = if self.basis == GalerkinBasis::Linear {
             1
         } else {
             MAX_MODES
         };
-        check::count("elastic.flap_modes", self.flap_modes, 1, most)?;
-        check::count("elastic.lag_modes", self.lag_modes, 0, most)?;
-        check::count("elastic.torsion_modes", self.torsion_modes, 0, MAX_MODES)?;
+        let (flap, lag, torsion) = (Self::FLAP_MODES, Self::LAG_MODES, Self::TORSION_MODES);
+        check::count(
+            "elastic.flap_modes",
+            self.flap_modes,
+            flap.0,
+            most.min(flap.1),
+        )?;
+        check::count("elastic.lag_modes", self.lag_modes, lag.0, most.min(lag.1))?;
+        check::count(
+            "elastic.torsion_modes",
+            self.torsion_modes,
+            torsion.0,
+            torsion.1,
+        )?;
         check::within(
             "elastic.flap_stiffness",
             self.flap_stiffness,
@@ -662,18 +680,22 @@ impl ElasticBlade {
     }
 }
 
-impl Rotor {
-    /// One elastic blade's right-hand side (§9): kinematics per station, the rotor's
-    /// section aerodynamics, generalized forces (6.6), hub loads (§7) and (E1)-(E3); in
-    /// `f64` or with directional derivatives (the same operations in the same order).
+/// The elastic blade as a rotor part: the beam ([`ElasticBlade`]: its Galerkin tensors
+/// and stations) with the section aerodynamics it carries.
+#[derive(Clone, Debug)]
+pub(crate) struct ElasticRotorBlade {
+    pub aero: BladeAero,
+    pub beam: ElasticBlade,
+}
+
+impl Blade for ElasticRotorBlade {
+    /// One elastic blade's right-hand side (§9): kinematics per station, the section
+    /// aerodynamics, generalized forces (6.6), hub loads (§7) and (E1)-(E3); in `f64` or
+    /// with directional derivatives (the same operations in the same order).
     #[inline(always)]
-    pub(super) fn elastic_blade_rhs<D: Real>(
-        &self,
-        el: &ElasticBlade,
-        b: BladeIn<'_, D>,
-        o: BladeOut<'_, D>,
-    ) {
-        let p = &self.p;
+    fn rates<D: Real>(&self, b: BladeIn<'_, D>, o: BladeOut<'_, D>) {
+        let (el, air) = (&self.beam, &self.aero);
+        let section = &air.section;
         let (nf, nl, nt) = (el.nf, el.nl, el.nt);
         let nq = nf + nl + nt;
         let (sp, cp) = b.azimuth;
@@ -689,8 +711,8 @@ impl Rotor {
         let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nf + nl]);
         let (cb, sb) = (el.cos_precone, el.sin_precone);
         let e0 = el.clamp;
-        let mu = p.advance_ratio;
-        let sq = p.solidity / p.blades as f64;
+        let mu = b.advance_ratio;
+        let sq = air.solidity_share;
         let zero = D::c(0.0);
         let mut qaw = [zero; MAX_MODES];
         let mut qav = [zero; MAX_MODES];
@@ -754,17 +776,17 @@ impl Rotor {
             let ut = rel[0] * e2[0] + rel[1] * e2[1] + rel[2] * e2[2];
             let up = rel[0] * e3[0] + rel[1] * e3[1] + rel[2] * e3[2];
             // Pitch seen by the airfoil (6.4).
-            let theta = theta_c + p.twist * (st.x - 0.75) + phi - kin;
+            let theta = theta_c + air.twist * (st.x - 0.75) + phi - kin;
             let so = ons + 5 * k;
-            let (f3, fl) = if self.onera {
-                let (st_, ct_) = self.twist_trig[k];
+            let (f3, fl) = if section.onera() {
+                let (st_, ct_) = air.stations.twice_twist[k];
                 let (s1, c1) = (
                     twice_c.0 * ct_ + twice_c.1 * st_,
                     twice_c.1 * ct_ - twice_c.0 * st_,
                 );
                 let (se, ce) = ((phi - kin) * 2.0).sin_cos_small();
                 let twice_theta = (s1 * ce + c1 * se, c1 * ce - s1 * se);
-                self.section(
+                section.loads(
                     ut,
                     up,
                     theta,
@@ -773,7 +795,7 @@ impl Rotor {
                     &mut o.dx[so..so + 5],
                 )
             } else {
-                self.section(ut, up, theta, (zero, D::c(1.0)), &[], &mut [])
+                section.loads(ut, up, theta, (zero, D::c(1.0)), &[], &mut [])
             };
             // Section force F = f3 e3 − f_L e2 and the virtual displacements (6.5).
             let f = [
@@ -781,7 +803,7 @@ impl Rotor {
                 f3 * e3[1] - fl * e2[1],
                 f3 * e3[2] - fl * e2[2],
             ];
-            let wk = self.w[k];
+            let wk = air.stations.weight[k];
             for i in 0..nf {
                 let du = -aw[i];
                 qaw[i] += (f[0] * (du * cb - sb * st.w[i]) + f[2] * (du * sb + cb * st.w[i])) * wk;
@@ -802,7 +824,7 @@ impl Rotor {
             o.loads[4] += (rh[2] * fh[0] - rh[0] * fh[2]) * s;
         }
         // Structural equations: M q̈ = (γ/3a) Q^A − (everything else).
-        let kappa = p.lock_number / (3.0 * p.lift_slope);
+        let kappa = air.lock_number / (3.0 * section.lift_slope);
         let mut lhs = [zero; 3 * MAX_MODES];
         el.forces(
             theta_c,

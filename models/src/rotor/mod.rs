@@ -1,7 +1,13 @@
 //! Isolated Q-bladed rotor: rigid flap-lag blades with root springs (spec §3), sectional
 //! velocities with reversed flow (§4), ONERA dynamic stall or quasi-steady aerodynamics
 //! (§5), Peters-He / Pitt-Peters / dynamic-uniform / frozen inflow (§6), hub loads and
-//! propulsive trim (§7). The spec is `shared/docs/rotor-model.md` beside the project.
+//! propulsive trim (§7). The model is written down in docs/rotor-model.md (and the elastic
+//! blade in docs/elastic-blade.md).
+//!
+//! In parts: the parameters and their ranges (`params`), the blade (`blade`: the interface
+//! every blade model implements; `rigid`, `elastic`), the section aerodynamics (`aero`,
+//! `airfoil`), the wake (`wake`, `gain_solve`), and here the assembly: the inflow models and
+//! the blade loop that turns a column into the blades' inputs and sums their outputs.
 //!
 //! State layout (§2.1): blade-major — per blade β, β′, (ζ, ζ′,) then 5 ONERA states per
 //! element — followed by the wake states. Controls c = [θ0, θ1c, θ1s, αs] (rad).
@@ -11,6 +17,7 @@
 
 mod aero;
 pub mod airfoil;
+mod blade;
 pub mod elastic;
 pub mod gain_solve;
 mod rigid;
@@ -18,7 +25,8 @@ pub mod wake;
 
 use crate::{check, ParamError};
 use airfoil::Airfoil;
-use elastic::{ElasticBlade, ElasticParams};
+use blade::{Blade, BladeAero, BladeIn, BladeOut, BladeStations, SectionAero};
+use elastic::{ElasticBlade, ElasticParams, ElasticRotorBlade};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 use floquet_shared::columns::CHUNK_WIDTH;
@@ -26,6 +34,7 @@ use floquet_shared::dual::{Dual, Real};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::system::PeriodicSystem;
 use gain_solve::GainSolver;
+use rigid::RigidBlade;
 use std::f64::consts::PI;
 use wake::PetersHe;
 
@@ -198,54 +207,56 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
-/// What the blade loop hands one blade: its azimuth, the column's controls and free-stream
-/// inflow, the induced inflow at its stations, and its slices of the column.
-/// `D` is `f64`, or a [`Dual`] for the tangent right-hand side.
-struct BladeIn<'a, D = f64> {
-    /// (sin ψ_q, cos ψ_q).
-    pub azimuth: (f64, f64),
-    /// (θ0, θ1c, θ1s).
-    pub pitch: (D, D, D),
-    pub lambda_f: D,
-    /// λ_i at each station (undeformed position, §6.1).
-    pub inflow: &'a [D],
-    pub x: &'a [D],
+/// The rotor's blade model (every blade alike).
+#[derive(Clone, Debug)]
+enum RotorBlade {
+    Rigid(RigidBlade),
+    Elastic(ElasticRotorBlade),
 }
 
-/// What one blade returns: its rates, the disk-normal element forces w_k F_Z that force
-/// the wake, and its contribution to the five rotor loads.
-struct BladeOut<'a, D = f64> {
-    pub dx: &'a mut [D],
-    pub fz: &'a mut [D],
-    pub loads: &'a mut [D; 5],
+impl RotorBlade {
+    fn aero(&self) -> &BladeAero {
+        match self {
+            RotorBlade::Rigid(b) => &b.aero,
+            RotorBlade::Elastic(b) => &b.aero,
+        }
+    }
+
+    /// The elastic beam, for an elastic blade.
+    fn elastic(&self) -> Option<&ElasticBlade> {
+        match self {
+            RotorBlade::Rigid(_) => None,
+            RotorBlade::Elastic(b) => Some(&b.beam),
+        }
+    }
+
+    #[inline(always)]
+    fn rates<D: Real>(&self, input: BladeIn<'_, D>, out: BladeOut<'_, D>) {
+        match self {
+            RotorBlade::Rigid(b) => b.rates(input, out),
+            RotorBlade::Elastic(b) => b.rates(input, out),
+        }
+    }
 }
 
 /// The rotor as a [`PeriodicSystem`].
 #[derive(Clone, Debug)]
 pub struct Rotor {
-    p: RotorParams,
-    air: Airfoil,
-    /// (sin 2τ_k, cos 2τ_k) of each station's twist τ_k = θtw (r_k − 0.75).
-    twist_trig: Vec<(f64, f64)>,
-    /// 1 / b̂ (ONERA's reduced frequency ω = U/b̂).
-    inv_b_hat: f64,
-    rho: Vec<f64>,
-    w: Vec<f64>,
-    r: Vec<f64>,
-    eps_s: f64,
-    k_beta: f64,
-    k_zeta: f64,
-    /// States per blade and its parts: structural (`dofs`) then 5 ONERA per element.
-    nb: usize,
-    dofs: usize,
+    params: RotorParams,
+    /// The blade model, its stations and its section aerodynamics.
+    blade: RotorBlade,
+    /// States per blade and its parts: structural (`structural_states`) then 5 ONERA per
+    /// element.
+    blade_states: usize,
+    structural_states: usize,
     lag: bool,
-    small_angle: bool,
-    elastic: Option<ElasticBlade>,
     /// √ of the elastic blade's vacuum stiffness per coordinate (mode identification).
     stiffness_weights: Vec<f64>,
     onera: bool,
-    nw: usize,
-    ph: Option<PetersHe>,
+    /// The inflow model's states after the blades' (Peters-He, Pitt-Peters: 3,
+    /// dynamic uniform: 1, frozen: 0).
+    wake_state_count: usize,
+    peters_he: Option<PetersHe>,
     /// φ of every Peters-He state at every station (E × Nw).
     phi: Mat<f64>,
     shift: BladeShift,
@@ -310,7 +321,7 @@ fn tangent_blades(
     mut h: MatMut<'_, f64>,
     ws: &mut RotorWorkspace,
 ) {
-    let (q, e) = (rotor.p.blades, rotor.p.elements);
+    let (q, e) = (rotor.params.blades, rotor.params.elements);
     let pitch = (
         Lanes::from_row(c, 0),
         Lanes::from_row(c, 1),
@@ -318,7 +329,7 @@ fn tangent_blades(
     );
     let mut loads = [Lanes::c(0.0); 5];
     for b in 0..q {
-        let o = b * rotor.nb;
+        let o = b * rotor.blade_states;
         for (i, v) in ws.t_x.iter_mut().enumerate() {
             *v = Lanes::from_row(x, o + i);
         }
@@ -330,6 +341,7 @@ fn tangent_blades(
             azimuth: (sp, cp),
             pitch,
             lambda_f,
+            advance_ratio: rotor.params.advance_ratio,
             inflow: &ws.t_inflow,
             x: &ws.t_x,
         };
@@ -338,10 +350,7 @@ fn tangent_blades(
             fz: &mut ws.t_fz,
             loads: &mut loads,
         };
-        match &rotor.elastic {
-            Some(el) => rotor.elastic_blade_rhs(el, input, out),
-            None => rotor.rigid_blade(input, out),
-        }
+        rotor.blade.rates(input, out);
         for (i, v) in ws.t_dx.iter().enumerate() {
             v.write_row(&mut dx, o + i);
         }
@@ -367,18 +376,22 @@ pub const LOAD_NAMES: [&str; 5] = [
 impl RotorParams {
     /// Largest Peters-He harmonic Mh (the wake order grows as Mh²).
     pub const MAX_WAKE_HARMONICS: usize = 40;
+    /// The ranges of the whole-number parameters (the case loader reads them here too).
+    pub const BLADES: (usize, usize) = (1, 64);
+    pub const ELEMENTS: (usize, usize) = (1, 200);
+    pub const WAKE_HARMONICS: (usize, usize) = (0, Self::MAX_WAKE_HARMONICS);
 
     /// Checks every parameter against its physical range (each error names the case key),
     /// in the order a case file lists them.
     pub fn validate(&self) -> Result<(), ParamError> {
         let p = self;
-        check::count("rotor.blades", p.blades, 1, 64)?;
-        check::count("rotor.elements", p.elements, 1, 200)?;
-        check::count(
+        let count = |key, v, (lo, hi)| check::count(key, v, lo, hi);
+        count("rotor.blades", p.blades, Self::BLADES)?;
+        count("rotor.elements", p.elements, Self::ELEMENTS)?;
+        count(
             "rotor.wake_harmonics",
             p.wake_harmonics,
-            0,
-            Self::MAX_WAKE_HARMONICS,
+            Self::WAKE_HARMONICS,
         )?;
         if let Some(v) = p.frozen_inflow {
             check::within("rotor.frozen_inflow", v, -1.0, false, 1.0, "λ_i")?;
@@ -517,7 +530,7 @@ impl Rotor {
     fn build(p: RotorParams) -> Rotor {
         let e = p.hinge_offset;
         let len = 1.0 - e;
-        let (rho, w): (Vec<f64>, Vec<f64>) = match p.stations {
+        let (from_hinge, weight): (Vec<f64>, Vec<f64>) = match p.stations {
             Stations::Gauss => {
                 let (g, gw) = gauss_legendre(p.elements);
                 (
@@ -532,65 +545,87 @@ impl Rotor {
                 vec![len / p.elements as f64; p.elements],
             ),
         };
-        let r: Vec<f64> = rho.iter().map(|x| e + x).collect();
-        let eps_s = 1.5 * e / (1.0 - e);
+        let radius: Vec<f64> = from_hinge.iter().map(|x| e + x).collect();
+        let centrifugal_offset = 1.5 * e / (1.0 - e);
         let lag = p.blade_model == BladeModel::FlapLag;
         let onera = p.aerodynamics == Aerodynamics::Onera;
-        let elastic = (p.blade_model == BladeModel::Elastic).then(|| {
+        let aero = BladeAero {
+            section: SectionAero {
+                model: p.aerodynamics,
+                lift_slope: p.lift_slope,
+                profile_drag: p.profile_drag,
+                airfoil: Airfoil::new(p.lift_slope, p.profile_drag),
+                inv_semichord: 2.0 * p.blades as f64 / (p.solidity * PI),
+            },
+            stations: BladeStations {
+                twice_twist: radius
+                    .iter()
+                    .map(|rk| (2.0 * p.twist * (rk - 0.75)).sin_cos())
+                    .collect(),
+                radius,
+                from_hinge,
+                weight,
+            },
+            twist: p.twist,
+            lock_number: p.lock_number,
+            solidity_share: p.solidity / p.blades as f64,
+        };
+        let r = &aero.stations.radius;
+        let blade = if p.blade_model == BladeModel::Elastic {
             let el = &p.elastic;
             let most = el.flap_modes.max(el.lag_modes).max(el.torsion_modes);
-            ElasticBlade::new(el, e, &r, elastic::quadrature_points(most))
-        });
-        let dofs = match &elastic {
+            let beam = ElasticBlade::new(el, e, r, elastic::quadrature_points(most));
+            RotorBlade::Elastic(ElasticRotorBlade { aero, beam })
+        } else {
+            RotorBlade::Rigid(RigidBlade {
+                aero,
+                hinge_offset: e,
+                centrifugal_offset,
+                flap_spring: p.flap_frequency.powi(2) - 1.0 - centrifugal_offset,
+                lag_spring: p.lag_frequency.powi(2) - centrifugal_offset,
+                lag,
+                small_angle: p.kinematics == Kinematics::SmallAngle
+                    || p.aerodynamics == Aerodynamics::Classical,
+            })
+        };
+        let r = &blade.aero().stations.radius;
+        let structural_states = match blade.elastic() {
             Some(el) => 2 * el.coordinates(),
             None if lag => 4,
             None => 2,
         };
-        let nb = dofs + if onera { 5 * p.elements } else { 0 };
-        let ph = (p.inflow == Inflow::PetersHe).then(|| PetersHe::new(p.wake_harmonics));
-        let nw = match p.inflow {
-            Inflow::PetersHe => ph.as_ref().map_or(0, |x| x.len()),
+        let blade_states = structural_states + if onera { 5 * p.elements } else { 0 };
+        let peters_he = (p.inflow == Inflow::PetersHe).then(|| PetersHe::new(p.wake_harmonics));
+        let wake_state_count = match p.inflow {
+            Inflow::PetersHe => peters_he.as_ref().map_or(0, |x| x.len()),
             Inflow::PittPeters => 3,
             Inflow::DynamicUniform => 1,
             Inflow::Frozen => 0,
         };
-        let phi = match &ph {
-            Some(ph) => Mat::from_fn(p.elements, nw, |k, s| {
+        let phi = match &peters_he {
+            Some(ph) => Mat::from_fn(p.elements, wake_state_count, |k, s| {
                 wake::phi(ph.states[s].m, ph.states[s].n, r[k])
             }),
-            None => Mat::zeros(p.elements, nw),
+            None => Mat::zeros(p.elements, wake_state_count),
         };
-        let n = p.blades * nb + nw;
+        let n = p.blades * blade_states + wake_state_count;
+        let stiffness_weights = blade.elastic().map_or(Vec::new(), |el| {
+            (0..el.coordinates())
+                .map(|i| el.stiffness(i).max(1e-12).sqrt())
+                .collect()
+        });
         Rotor {
-            twist_trig: r
-                .iter()
-                .map(|rk| (2.0 * p.twist * (rk - 0.75)).sin_cos())
-                .collect(),
-            air: Airfoil::new(p.lift_slope, p.profile_drag),
-            k_beta: p.flap_frequency.powi(2) - 1.0 - eps_s,
-            k_zeta: p.lag_frequency.powi(2) - eps_s,
-            inv_b_hat: 2.0 * p.blades as f64 / (p.solidity * PI),
-            shift: BladeShift::new(p.blades, nb, n),
-            rho,
-            w,
-            r,
-            eps_s,
-            nb,
-            dofs,
+            shift: BladeShift::new(p.blades, blade_states, n),
+            blade,
+            blade_states,
+            structural_states,
             lag,
-            small_angle: p.kinematics == Kinematics::SmallAngle
-                || p.aerodynamics == Aerodynamics::Classical,
-            stiffness_weights: elastic.as_ref().map_or(Vec::new(), |el| {
-                (0..el.coordinates())
-                    .map(|i| el.stiffness(i).max(1e-12).sqrt())
-                    .collect()
-            }),
-            elastic,
+            stiffness_weights,
             onera,
-            nw,
-            ph,
+            wake_state_count,
+            peters_he,
             phi,
-            p,
+            params: p,
         }
     }
 
@@ -598,7 +633,7 @@ impl Rotor {
     /// labelled "flap 1", "flap 2", "lag 1", "torsion 1", ... in ascending frequency within
     /// each kind (None for a rigid blade).
     pub fn blade_frequencies(&self) -> Option<Vec<(String, f64)>> {
-        let el = self.elastic.as_ref()?;
+        let el = self.blade.elastic()?;
         let mut count = std::collections::HashMap::new();
         Some(
             el.vacuum_frequencies(0.0)
@@ -613,32 +648,35 @@ impl Rotor {
     }
 
     pub fn params(&self) -> &RotorParams {
-        &self.p
+        &self.params
     }
 
     pub fn states_per_blade(&self) -> usize {
-        self.nb
+        self.blade_states
     }
 
     pub fn wake_states(&self) -> usize {
-        self.nw
+        self.wake_state_count
     }
 
     pub fn stations(&self) -> (&[f64], &[f64]) {
-        (&self.r, &self.w)
+        (
+            &self.blade.aero().stations.radius,
+            &self.blade.aero().stations.weight,
+        )
     }
 
     pub fn airfoil(&self) -> &Airfoil {
-        &self.air
+        &self.blade.aero().section.airfoil
     }
 
     /// Frozen inflow: the given λ, or momentum theory λ = C_w / (2√(μ² + (λf + λ)²)),
     /// a function of the controls (through λf = μ tan αs) only.
     pub fn frozen_lambda(&self, lambda_f: f64) -> f64 {
-        if let Some(l) = self.p.frozen_inflow {
+        if let Some(l) = self.params.frozen_inflow {
             return l;
         }
-        let (mu, cw) = (self.p.advance_ratio, self.p.weight_coefficient);
+        let (mu, cw) = (self.params.advance_ratio, self.params.weight_coefficient);
         let mut l = (cw / 2.0).sqrt();
         for _ in 0..60 {
             let vt = (mu * mu + (lambda_f + l).powi(2)).sqrt();
@@ -656,9 +694,9 @@ impl Rotor {
     /// Fills the inflow basis S(ψ) from this call's blade azimuths: λ_i at (blade q,
     /// station k) = S[(qE + k), :] · wake.
     fn basis(&self, s: &mut Mat<f64>, trig: &mut [(f64, f64)], azimuth: &[(f64, f64, f64)]) {
-        let e = self.p.elements;
+        let e = self.params.elements;
         for (b, &(psi, sp, cp)) in azimuth.iter().enumerate() {
-            if let Some(ph) = &self.ph {
+            if let Some(ph) = &self.peters_he {
                 // cos mψ, sin mψ depend on the blade and m only.
                 for (m, t) in trig.iter_mut().enumerate() {
                     *t = (m as f64 * psi).sin_cos();
@@ -674,9 +712,9 @@ impl Rotor {
             }
             for k in 0..e {
                 let row = b * e + k;
-                match self.p.inflow {
+                match self.params.inflow {
                     Inflow::PittPeters => {
-                        let rr = self.r[k];
+                        let rr = self.blade.aero().stations.radius[k];
                         s[(row, 0)] = 1.0;
                         s[(row, 1)] = rr * sp;
                         s[(row, 2)] = rr * cp;
@@ -691,7 +729,7 @@ impl Rotor {
     /// Mean inflow, mass-flow parameters and skew for one column (spec 6.6):
     /// (λm, V_T, V, X).
     fn mass_flow<D: Real>(&self, lambda_f: D, lambda_m: D) -> (D, D, D, D) {
-        let mu = self.p.advance_ratio;
+        let mu = self.params.advance_ratio;
         let lam = lambda_f + lambda_m;
         let vt = (lam * lam + mu * mu).sqrt().max_c(1e-10);
         let v = (lam * (lam + lambda_m) + mu * mu) / vt;
@@ -701,7 +739,7 @@ impl Rotor {
 
     /// Dynamic uniform inflow (spec 6.3): λ0′ = (3π/8)(C_T − 2 V_T λ0).
     fn dynamic_uniform_rate<D: Real>(&self, lambda_f: D, l0: D, tau0: D) -> D {
-        let sq = self.p.solidity / self.p.blades as f64;
+        let sq = self.params.solidity / self.params.blades as f64;
         let (_, vt, _, _) = self.mass_flow(lambda_f, l0);
         let ct = tau0 * sq;
         (ct - vt * 2.0 * l0) * 3.0 * PI / 8.0
@@ -709,7 +747,7 @@ impl Rotor {
 
     /// Pitt-Peters (spec 6.2): M λ′ = f − V L(X)⁻¹ λ for the three states.
     fn pitt_peters_rates<D: Real>(&self, lambda_f: D, l: [D; 3], tau: [D; 3]) -> [D; 3] {
-        let sq = self.p.solidity / self.p.blades as f64;
+        let sq = self.params.solidity / self.params.blades as f64;
         let (_, vt, v, xx) = self.mass_flow(lambda_f, l[0]);
         let k = xx * (15.0 * PI / 64.0);
         // L = [[1/2, 0, −k], [0, 2(1 + X²), 0], [k, 0, 2(1 − X²)]]: the sine row
@@ -729,9 +767,9 @@ impl Rotor {
     /// The Peters-He wake equation of state i from its forcing τ_i, the mass-flow
     /// parameters (V_T, V) and its gain solution y_i (spec 6.6).
     fn peters_he_rate<D: Real>(&self, i: usize, tau: D, flow: (D, D), y: D) -> D {
-        let ph = self.ph.as_ref().expect("Peters-He states");
+        let ph = self.peters_he.as_ref().expect("Peters-He states");
         let st = &ph.states[i];
-        let sq = self.p.solidity / self.p.blades as f64;
+        let sq = self.params.solidity / self.params.blades as f64;
         let scale = if st.m == 0 { 0.5 * sq } else { sq };
         let tau = tau * scale;
         let vh = if st.m == 0 && st.n == 1 {
@@ -745,11 +783,11 @@ impl Rotor {
     /// d/dλ_f of [`Rotor::frozen_lambda`]: zero for a given λ, else the implicit derivative
     /// of momentum theory 2λ V_T − C_w = 0, V_T = √(μ² + (λ_f + λ)²).
     pub fn frozen_lambda_slope(&self, lambda_f: f64) -> f64 {
-        if self.p.frozen_inflow.is_some() {
+        if self.params.frozen_inflow.is_some() {
             return 0.0;
         }
         let l = self.frozen_lambda(lambda_f);
-        let mu = self.p.advance_ratio;
+        let mu = self.params.advance_ratio;
         let vt = (mu * mu + (lambda_f + l).powi(2)).sqrt();
         let cross = 2.0 * l * (lambda_f + l) / vt;
         -cross / (2.0 * vt + cross)
@@ -762,10 +800,10 @@ impl Rotor {
     /// (see `gain_solve`); the momentum mean inflow iterates λm = (2/√3) y₁⁰ per column,
     /// with one factorization per column at its first X.
     fn peters_he_block(&self, x: MatRef<'_, f64>, ws: &mut RotorWorkspace) {
-        let p = &self.p;
-        let ph = self.ph.as_ref().expect("Peters-He states");
+        let p = &self.params;
+        let ph = self.peters_he.as_ref().expect("Peters-He states");
         let (nc, width) = (ph.cos_count, x.ncols());
-        let wake0 = p.blades * self.nb;
+        let wake0 = p.blades * self.blade_states;
 
         let ac = x.subrows(wake0, nc);
         let as_ = x.subrows(wake0 + nc, ph.len() - nc);
@@ -843,9 +881,9 @@ impl Rotor {
 
     /// The Peters-He wake equations of column j from the gain solutions (spec 6.6).
     fn peters_he_column(&self, j: usize, dx: &mut MatMut<'_, f64>, ws: &RotorWorkspace) {
-        let ph = self.ph.as_ref().expect("Peters-He states");
+        let ph = self.peters_he.as_ref().expect("Peters-He states");
         let nc = ph.cos_count;
-        let wake0 = self.p.blades * self.nb;
+        let wake0 = self.params.blades * self.blade_states;
         for i in 0..ph.len() {
             let y = if i < nc {
                 ws.yc[(i, j)]
@@ -858,7 +896,7 @@ impl Rotor {
 
     /// Blade azimuths and their sines and cosines at t: the same for every column.
     fn set_azimuths(&self, t: f64, ws: &mut RotorWorkspace) {
-        let qf = self.p.blades as f64;
+        let qf = self.params.blades as f64;
         for (b, az) in ws.azimuth.iter_mut().enumerate() {
             let psi = t + 2.0 * PI * b as f64 / qf;
             let (sp, cp) = psi.sin_cos();
@@ -868,19 +906,19 @@ impl Rotor {
 
     /// Induced inflow at every station of every blade, all columns: λ_i = S(ψ) X_w.
     fn station_inflow(&self, t: f64, x: MatRef<'_, f64>, ws: &mut RotorWorkspace) {
-        if self.nw == 0 {
+        if self.wake_state_count == 0 {
             return;
         }
         if ws.s_t.to_bits() != t.to_bits() {
             self.basis(&mut ws.s, &mut ws.trig, &ws.azimuth);
             ws.s_t = t;
         }
-        let wake0 = self.p.blades * self.nb;
+        let wake0 = self.params.blades * self.blade_states;
         matmul(
             ws.lam.as_mut().subcols_mut(0, x.ncols()),
             Accum::Replace,
             ws.s.as_ref(),
-            x.subrows(wake0, self.nw),
+            x.subrows(wake0, self.wake_state_count),
             1.0,
             Par::Seq,
         );
@@ -891,7 +929,7 @@ impl PeriodicSystem for Rotor {
     type Workspace = RotorWorkspace;
 
     fn states(&self) -> usize {
-        self.p.blades * self.nb + self.nw
+        self.params.blades * self.blade_states + self.wake_state_count
     }
 
     fn controls(&self) -> usize {
@@ -907,19 +945,19 @@ impl PeriodicSystem for Rotor {
     }
 
     fn workspace(&self, width: usize) -> RotorWorkspace {
-        let qe = self.p.blades * self.p.elements;
-        let (nc, ns) = match &self.ph {
+        let qe = self.params.blades * self.params.elements;
+        let (nc, ns) = match &self.peters_he {
             Some(ph) => (ph.cos_count, ph.len() - ph.cos_count),
             None => (0, 0),
         };
         RotorWorkspace {
-            s: Mat::zeros(qe, self.nw),
+            s: Mat::zeros(qe, self.wake_state_count),
             s_t: f64::NAN,
             lam: Mat::zeros(qe, width),
             fz: Mat::zeros(qe, width),
-            tau: Mat::zeros(self.nw, width),
-            trig: vec![(0.0, 0.0); self.p.wake_harmonics + 1],
-            azimuth: vec![(0.0, 0.0, 0.0); self.p.blades],
+            tau: Mat::zeros(self.wake_state_count, width),
+            trig: vec![(0.0, 0.0); self.params.wake_harmonics + 1],
+            azimuth: vec![(0.0, 0.0, 0.0); self.params.blades],
             skew: vec![0.0; width],
             lambda_f: vec![0.0; width],
             alpha_s: vec![f64::NAN; width],
@@ -927,19 +965,25 @@ impl PeriodicSystem for Rotor {
             yc: Mat::zeros(nc, width),
             ys: Mat::zeros(ns, width),
             gain_c: self
-                .ph
+                .peters_he
                 .as_ref()
                 .map(|ph| GainSolver::new(&ph.gain_c, width)),
             gain_s: self
-                .ph
+                .peters_he
                 .as_ref()
                 .map(|ph| GainSolver::new(&ph.gain_s, width)),
-            gain_c1: self.ph.as_ref().map(|ph| GainSolver::new(&ph.gain_c, 1)),
-            gain_s1: self.ph.as_ref().map(|ph| GainSolver::new(&ph.gain_s, 1)),
-            t_x: vec![Lanes::c(0.0); self.nb],
-            t_dx: vec![Lanes::c(0.0); self.nb],
-            t_inflow: vec![Lanes::c(0.0); self.p.elements],
-            t_fz: vec![Lanes::c(0.0); self.p.elements],
+            gain_c1: self
+                .peters_he
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_c, 1)),
+            gain_s1: self
+                .peters_he
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_s, 1)),
+            t_x: vec![Lanes::c(0.0); self.blade_states],
+            t_dx: vec![Lanes::c(0.0); self.blade_states],
+            t_inflow: vec![Lanes::c(0.0); self.params.elements],
+            t_fz: vec![Lanes::c(0.0); self.params.elements],
             skew_dot: vec![0.0; CHUNK_WIDTH],
         }
     }
@@ -953,10 +997,10 @@ impl PeriodicSystem for Rotor {
         mut h: MatMut<'_, f64>,
         ws: &mut RotorWorkspace,
     ) {
-        let p = &self.p;
+        let p = &self.params;
         let (q, e) = (p.blades, p.elements);
         let width = x.ncols();
-        let wake0 = q * self.nb;
+        let wake0 = q * self.blade_states;
         let mu = p.advance_ratio;
         self.set_azimuths(t, ws);
         self.station_inflow(t, x, ws);
@@ -998,30 +1042,28 @@ impl PeriodicSystem for Rotor {
                 .as_slice_mut();
             let mut loads = [0.0; 5];
             for b in 0..q {
-                let o = b * self.nb;
+                let o = b * self.blade_states;
                 let (_, sp, cp) = ws.azimuth[b];
                 let input = BladeIn {
                     azimuth: (sp, cp),
                     pitch: (c[(0, j)], c[(1, j)], c[(2, j)]),
                     lambda_f,
+                    advance_ratio: self.params.advance_ratio,
                     inflow: &lam[b * e..(b + 1) * e],
-                    x: &xj[o..o + self.nb],
+                    x: &xj[o..o + self.blade_states],
                 };
                 let out = BladeOut {
-                    dx: &mut dxj[o..o + self.nb],
+                    dx: &mut dxj[o..o + self.blade_states],
                     fz: &mut fz[b * e..(b + 1) * e],
                     loads: &mut loads,
                 };
-                match &self.elastic {
-                    Some(el) => self.elastic_blade_rhs(el, input, out),
-                    None => self.rigid_blade(input, out),
-                }
+                self.blade.rates(input, out);
             }
             for (i, v) in loads.iter().enumerate() {
                 h[(i, j)] = *v;
             }
         }
-        if self.nw == 0 {
+        if self.wake_state_count == 0 {
             return;
         }
         // Wake forcing τ = Sᵀ (w f_Z), then the wake equations per column.
@@ -1058,7 +1100,8 @@ impl PeriodicSystem for Rotor {
     }
 
     fn tangent_unsupported(&self) -> Option<String> {
-        if self.p.inflow == Inflow::PetersHe && self.p.mean_inflow == MeanInflow::Momentum {
+        if self.params.inflow == Inflow::PetersHe && self.params.mean_inflow == MeanInflow::Momentum
+        {
             return Some("the momentum mean inflow's fixed point has no tangent model yet".into());
         }
         None
@@ -1084,9 +1127,9 @@ impl PeriodicSystem for Rotor {
             1 + L,
             "a tangent block is a point and {L} directions"
         );
-        let p = &self.p;
+        let p = &self.params;
         let (q, e) = (p.blades, p.elements);
-        let wake0 = q * self.nb;
+        let wake0 = q * self.blade_states;
         self.set_azimuths(t, ws);
         self.station_inflow(t, x, ws);
         let lambda_f = Lanes::from_row(c, 3).tan() * p.advance_ratio;
@@ -1102,7 +1145,7 @@ impl PeriodicSystem for Rotor {
             }
         }
         tangent_blades(self, x, c, lambda_f, dx.as_mut(), h.as_mut(), ws);
-        if self.nw == 0 {
+        if self.wake_state_count == 0 {
             return;
         }
         matmul(
@@ -1135,12 +1178,12 @@ impl PeriodicSystem for Rotor {
                 }
             }
             Inflow::PetersHe => {
-                let ph = self.ph.as_ref().expect("Peters-He states");
+                let ph = self.peters_he.as_ref().expect("Peters-He states");
                 let nc = ph.cos_count;
                 let lm = Lanes::from_row(x, wake0) * 3f64.sqrt();
                 let (_, vt, v, xx) = self.mass_flow(lambda_f, lm);
                 ws.skew_dot.copy_from_slice(&xx.eps);
-                let xs = x.subrows(wake0, self.nw);
+                let xs = x.subrows(wake0, self.wake_state_count);
                 ws.gain_c.as_mut().expect("Peters-He solver").solve_tangent(
                     &ph.gain_c,
                     xx.re,
@@ -1177,7 +1220,7 @@ impl PeriodicSystem for Rotor {
         dc: &[f64],
         ddelta: &mut [f64],
     ) {
-        let p = &self.p;
+        let p = &self.params;
         let (ct, ch) = (means[0], means[1]);
         let (dct, dch, dcl, dcm) = (dmeans[0], dmeans[1], dmeans[3], dmeans[4]);
         let (a_s, da) = (c[3], dc[3]);
@@ -1200,7 +1243,7 @@ impl PeriodicSystem for Rotor {
     }
 
     fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]) {
-        let p = &self.p;
+        let p = &self.params;
         let (ct, ch, cl, cm) = (means[0], means[1], means[3], means[4]);
         let a_s = c[3];
         let mu = p.advance_ratio;
@@ -1221,13 +1264,13 @@ impl PeriodicSystem for Rotor {
 
     fn initial_guess(&self) -> (Vec<f64>, Vec<f64>) {
         let mut x = vec![0.0; self.states()];
-        let p = &self.p;
+        let p = &self.params;
         let lmom = if p.advance_ratio > 0.05 {
             p.weight_coefficient / (2.0 * p.advance_ratio)
         } else {
             (p.weight_coefficient / 2.0).sqrt()
         };
-        let w0 = p.blades * self.nb;
+        let w0 = p.blades * self.blade_states;
         match p.inflow {
             Inflow::PetersHe => x[w0] = lmom / 3f64.sqrt(),
             Inflow::PittPeters | Inflow::DynamicUniform => x[w0] = lmom,
@@ -1247,8 +1290,8 @@ impl PeriodicSystem for Rotor {
 
     fn state_names(&self) -> Vec<String> {
         let mut v = Vec::with_capacity(self.states());
-        for b in 1..=self.p.blades {
-            if let Some(el) = &self.elastic {
+        for b in 1..=self.params.blades {
+            if let Some(el) = self.blade.elastic() {
                 let names: Vec<String> = (1..=el.nf)
                     .map(|i| format!("blade{b}.w{i}"))
                     .chain((1..=el.nl).map(|i| format!("blade{b}.v{i}")))
@@ -1265,21 +1308,21 @@ impl PeriodicSystem for Rotor {
                 v.push(format!("blade{b}.zeta_dot"));
             }
             if self.onera {
-                for k in 1..=self.p.elements {
+                for k in 1..=self.params.elements {
                     for s in ["x1", "y1", "y2", "d1", "d2"] {
                         v.push(format!("blade{b}.e{k}.{s}"));
                     }
                 }
             }
         }
-        match &self.ph {
+        match &self.peters_he {
             Some(ph) => {
                 for st in &ph.states {
                     let kind = if st.sine { "beta" } else { "alpha" };
                     v.push(format!("wake.{kind}_{}_{}", st.m, st.n));
                 }
             }
-            None => match self.p.inflow {
+            None => match self.params.inflow {
                 Inflow::PittPeters => {
                     v.extend(["wake.lambda0", "wake.lambda_s", "wake.lambda_c"].map(String::from))
                 }
@@ -1318,7 +1361,7 @@ impl PeriodicSystem for Rotor {
     }
 
     fn trim_advice(&self, name: &str) -> Option<String> {
-        let p = &self.p;
+        let p = &self.params;
         let frozen = p.inflow == Inflow::Frozen;
         Some(match name {
             "propulsive_force" => format!(
@@ -1367,7 +1410,7 @@ impl PeriodicSystem for Rotor {
         }
         // Compare the wake and ONERA components with the largest displacement itself.
         let best = v[best_i].norm();
-        let wake0 = self.p.blades * self.nb;
+        let wake0 = self.params.blades * self.blade_states;
         let wmax = v[wake0..].iter().map(|z| z.norm()).fold(0.0, f64::max);
         // Blade modes carry wake components of a few percent of their largest
         // displacement; wake modes of the order of it (0.78 for the M = 94 wake mode).
@@ -1376,9 +1419,9 @@ impl PeriodicSystem for Rotor {
         }
         if self.onera {
             let mut amax: f64 = 0.0;
-            for b in 0..self.p.blades {
-                let el0 = b * self.nb + self.dofs;
-                for z in &v[el0..el0 + 5 * self.p.elements] {
+            for b in 0..self.params.blades {
+                let el0 = b * self.blade_states + self.structural_states;
+                for z in &v[el0..el0 + 5 * self.params.elements] {
                     amax = amax.max(z.norm());
                 }
             }
@@ -1388,8 +1431,8 @@ impl PeriodicSystem for Rotor {
                 return Some("dynamic stall".into());
             }
         }
-        let local = best_i % self.nb;
-        let dof = match &self.elastic {
+        let local = best_i % self.blade_states;
+        let dof = match self.blade.elastic() {
             // The elastic blade: which Galerkin coordinate dominates ("flap 1", "lag 2", ...).
             Some(el) => {
                 let (kind, i) = if local < el.nf {
@@ -1404,7 +1447,7 @@ impl PeriodicSystem for Rotor {
             None if local == 0 => "flap".to_string(),
             None => "lag".to_string(),
         };
-        let q = self.p.blades as i64;
+        let q = self.params.blades as i64;
         // p comes from the eigenvector's blade-to-blade phase (stability::floquet_modes),
         // the same in both theories.
         let p = p.unwrap_or(0);
@@ -1429,21 +1472,21 @@ impl PeriodicSystem for Rotor {
     /// from bending: the torsional inertia k_m² is so small that a 5/rev torsion mode's
     /// few percent of flap carry as much kinetic energy as its twist.)
     fn frequency_state_weight(&self, i: usize) -> f64 {
-        match &self.elastic {
-            Some(_) => self.stiffness_weights[i % self.nb],
+        match self.blade.elastic() {
+            Some(_) => self.stiffness_weights[i % self.blade_states],
             None => 1.0,
         }
     }
 
     fn frequency_states(&self) -> Vec<usize> {
         let mut v = Vec::new();
-        for b in 0..self.p.blades {
-            match &self.elastic {
-                Some(el) => v.extend((0..el.coordinates()).map(|i| b * self.nb + i)),
+        for b in 0..self.params.blades {
+            match self.blade.elastic() {
+                Some(el) => v.extend((0..el.coordinates()).map(|i| b * self.blade_states + i)),
                 None => {
-                    v.push(b * self.nb);
+                    v.push(b * self.blade_states);
                     if self.lag {
-                        v.push(b * self.nb + 2);
+                        v.push(b * self.blade_states + 2);
                     }
                 }
             }

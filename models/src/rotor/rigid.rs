@@ -2,18 +2,39 @@
 //! velocities with exact or small-angle kinematics, the blade equations for β″ and ζ″, and
 //! the hub loads from four element sums per blade.
 
-use super::{BladeIn, BladeOut, Rotor};
+use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
 use floquet_shared::dual::Real;
 
-impl Rotor {
+/// The rigid flap-lag blade: hinge offset, root springs, and the choice of kinematics.
+#[derive(Clone, Debug)]
+pub(crate) struct RigidBlade {
+    pub aero: BladeAero,
+    /// e, the hinge offset (per radius).
+    pub hinge_offset: f64,
+    /// ε_s = 3e / 2(1 − e), the hinge offset's centrifugal stiffening (§3).
+    pub centrifugal_offset: f64,
+    /// K_β = ν_β² − 1 − ε_s and K_ζ = ν_ζ² − ε_s: the root springs that give the flap and
+    /// lag frequencies ν_β, ν_ζ per rev.
+    pub flap_spring: f64,
+    pub lag_spring: f64,
+    /// Whether the blade lags (flap-lag) or only flaps.
+    pub lag: bool,
+    /// Small-angle kinematics (and the classical aerodynamics, which assumes them).
+    pub small_angle: bool,
+}
+
+impl Blade for RigidBlade {
     /// One rigid blade's right-hand side, in `f64` or (the tangent right-hand side) with
     /// directional derivatives: the same operations in the same order either way.
     #[inline(always)]
-    pub(super) fn rigid_blade<D: Real>(&self, b: BladeIn<'_, D>, o: BladeOut<'_, D>) {
-        let p = &self.p;
-        let mu = p.advance_ratio;
-        let (ga, a) = (p.lock_number, p.lift_slope);
-        let sq = p.solidity / p.blades as f64;
+    fn rates<D: Real>(&self, b: BladeIn<'_, D>, o: BladeOut<'_, D>) {
+        let air = &self.aero;
+        let section = &air.section;
+        let stations = &air.stations;
+        let mu = b.advance_ratio;
+        let (ga, a) = (air.lock_number, section.lift_slope);
+        let sq = air.solidity_share;
+        let onera = section.onera();
         let small = self.small_angle;
         let (sp, cp) = b.azimuth;
         let (th0, th1c, th1s) = b.pitch;
@@ -34,7 +55,7 @@ impl Rotor {
         };
         let theta_r = th0 + th1c * cp + th1s * sp;
         // sin 2θ, cos 2θ at the root pitch (ONERA's attached-flow lift).
-        let (s2r, c2r) = if self.onera {
+        let (s2r, c2r) = if onera {
             (theta_r * 2.0).sin_cos()
         } else {
             (D::c(0.0), one)
@@ -51,10 +72,14 @@ impl Rotor {
         let zero = D::c(0.0);
         let (mut s_f3, mut s_fl, mut s_rf3, mut s_rfl) = (zero, zero, zero, zero);
         let el0 = if self.lag { 4 } else { 2 };
-        for k in 0..p.elements {
-            let (rho, wk, rk) = (self.rho[k], self.w[k], self.r[k]);
+        for k in 0..stations.radius.len() {
+            let (rho, wk, rk) = (
+                stations.from_hinge[k],
+                stations.weight[k],
+                stations.radius[k],
+            );
             let lam = b.lambda_f + b.inflow[k];
-            let theta = theta_r + p.twist * (rk - 0.75);
+            let theta = theta_r + air.twist * (rk - 0.75);
             let (ut, up) = if small {
                 (
                     (zeta_d * rho).rsub(rk) + (zeta * cp).rsub(sp) * mu,
@@ -63,16 +88,16 @@ impl Rotor {
             } else {
                 let (s_pz, c_pz) = pz;
                 (
-                    cb * rho * zeta_d.rsub(1.0) + cz * p.hinge_offset + s_pz * mu,
-                    lam * cb + sb * mu * c_pz + beta_d * rho + sb * p.hinge_offset * sz,
+                    cb * rho * zeta_d.rsub(1.0) + cz * self.hinge_offset + s_pz * mu,
+                    lam * cb + sb * mu * c_pz + beta_d * rho + sb * self.hinge_offset * sz,
                 )
             };
-            let (f3, fl) = if self.onera {
+            let (f3, fl) = if onera {
                 let so = el0 + 5 * k;
                 // The root pitch's sin 2θ, cos 2θ rotated by the station's twist.
-                let (st, ct) = self.twist_trig[k];
+                let (st, ct) = stations.twice_twist[k];
                 let twice_theta = (s2r * ct + c2r * st, c2r * ct - s2r * st);
-                self.section(
+                section.loads(
                     ut,
                     up,
                     theta,
@@ -81,7 +106,7 @@ impl Rotor {
                     &mut dxj[so..so + 5],
                 )
             } else {
-                self.section(ut, up, theta, (zero, one), &[], &mut [])
+                section.loads(ut, up, theta, (zero, one), &[], &mut [])
             };
             s_f3 += f3 * wk;
             s_fl += fl * wk;
@@ -96,7 +121,7 @@ impl Rotor {
         // r = (e + ρ cβ cζ, −ρ cβ sζ, ρ sβ) rotated by ψ, every sum is one of the four above
         // times blade constants (C = cos(ψ − ζ), D = −sin(ψ − ζ)).
         let (cc, dd) = (sz * sp + cz * cp, sz * cp - cz * sp);
-        let e0 = p.hinge_offset;
+        let e0 = self.hinge_offset;
         let fx = (-sz) * s_fl - sb * cz * s_f3;
         let fy = (-cz) * s_fl + sb * sz * s_f3;
         let loads = o.loads;
@@ -114,13 +139,16 @@ impl Rotor {
         } else {
             (sb * cb, cb * cb)
         };
-        dxj[1] = qb - sbcb * zeta_d.rsub(1.0).powi(2) - sb * self.eps_s * cz - beta * self.k_beta;
+        dxj[1] = qb
+            - sbcb * zeta_d.rsub(1.0).powi(2)
+            - sb * self.centrifugal_offset * cz
+            - beta * self.flap_spring;
         if self.lag {
             dxj[2] = zeta_d;
             dxj[3] = (qz
                 - sbcb * 2.0 * beta_d * zeta_d.rsub(1.0)
-                - cb * self.eps_s * sz
-                - zeta * self.k_zeta)
+                - cb * self.centrifugal_offset * sz
+                - zeta * self.lag_spring)
                 / cb2;
         }
     }

@@ -3,7 +3,7 @@
 
 use super::*;
 use crate::rotor::tests::eval as rhs;
-use crate::rotor::{Aerodynamics, BladeModel, Inflow, RotorParams, Stations};
+use crate::rotor::{Aerodynamics, BladeModel, Inflow, Rotor, RotorParams, Stations};
 use floquet_shared::system::PeriodicSystem;
 
 fn e9_params() -> RotorParams {
