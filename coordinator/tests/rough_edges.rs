@@ -232,13 +232,27 @@ fn the_table_shows_every_mode_and_a_verdict() {
     assert!(out.contains("Stability: stable"), "{out}");
 }
 
-/// The README's examples (every `cargo run --release -- …` and `floquet …` line of its
-/// sh blocks, except the MPI ones and those marked `# slow`) run as written, from a
-/// directory with the shipped cases; a line marked `# exits N` must exit N.
+/// The examples of the README and of every page of docs/ (every `cargo run --release -- …`
+/// and `floquet …` line of their sh blocks, except the MPI ones and those marked
+/// `# slow`) run as written, from a directory with the shipped cases; a line marked
+/// `# exits N` must exit N.
 #[test]
 fn the_readme_examples_run() {
-    let readme =
-        std::fs::read_to_string(format!("{}/../README.md", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let root = format!("{}/..", env!("CARGO_MANIFEST_DIR"));
+    let mut pages = vec![format!("{root}/README.md")];
+    let mut docs: Vec<String> = std::fs::read_dir(format!("{root}/docs"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path().display().to_string())
+        .filter(|p| p.ends_with(".md"))
+        .collect();
+    docs.sort();
+    pages.extend(docs);
+    let readme: String = pages
+        .iter()
+        .map(|p| std::fs::read_to_string(p).unwrap())
+        .collect::<Vec<_>>()
+        .join("\n");
     let dir = temp("readme");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(dir.join("docs")).unwrap();

@@ -127,7 +127,7 @@ fn rhs(c: &mut Criterion) {
 }
 
 /// The cost of a block right-hand side against the wake harmonics Mh at Q = 4, E = 10 (the
-/// wake order grows as Mh²/2; the exponent of the time in Mh is fitted in the README).
+/// wake order grows as Mh²/2; the exponent of the time in Mh is fitted in docs/paper.md).
 fn rhs_vs_harmonics(c: &mut Criterion) {
     let mut g = c.benchmark_group("rhs_vs_harmonics");
     for mh in [1, 3, 7, 11, 15, 19] {

@@ -3,9 +3,13 @@
 //! Unknown s = [x(0); c] (M = N + c). The error vector is
 //! E(s) = [x(T) − P x(0); δ] with T = ΔT = 2π/Q and P the blade shift of Eq. (22) for the
 //! fast theory (Eq. 27), or T = 2π and P = I for the classical theory (Eq. 11). Each
-//! iteration integrates the M + 1 columns of X (Eq. 30) through one farm call, forms the
-//! Jacobian Φ by forward differences (Eq. 26), and steps s ← s − χ Φ⁻¹ E (Eq. 28) with the
-//! damping χ halved until the residual norm decreases.
+//! iteration forms the Jacobian Φ = ∂E/∂s through one farm call and steps
+//! s ← s − χ Φ⁻¹ E (Eq. 28) with the damping χ halved until the residual norm decreases.
+//! Φ is exact by default ([`Derivatives::Exact`]: tangent batches, the variational
+//! equations integrated beside the point, docs/derivatives.md); the paper's forward
+//! differences of the M + 1 columns of X (Eqs. 26, 30) and central differences remain
+//! (`Derivatives`), and between full Jacobians a Broyden update may stand in
+//! ([`JacobianUpdate`]).
 
 use crate::columns::{ColumnBatch, ColumnError, ColumnResults, IntegrationPlan, ShootingOde};
 use crate::farm::{Farm, FarmError};
@@ -148,7 +152,7 @@ impl Default for NewtonConfig {
             min_damping: 1.0 / 1024.0,
             stability_jacobian: StabilityJacobian::Central,
             central_perturbation: 1e-5,
-            // 30-50 % fewer column integrations on every shipped case (README, "Newton").
+            // 30-50 % fewer column integrations on every shipped case (docs/results.md, "What is computed").
             jacobian: JacobianUpdate::Broyden,
             derivatives: Derivatives::Exact,
         }
