@@ -11,6 +11,7 @@
 //! crate does not depend on iceoryx2: the shared-memory farm and its process boundary
 //! live in the `floquet-farm` crate.
 
+pub mod accuracy;
 pub mod analysis;
 pub mod columns;
 pub mod diagnosis;

@@ -402,12 +402,16 @@ pub fn floquet_modes(
     });
     let bound = residual_bound(f);
     let f_norm = f.norm_l2();
-    // 2π/T per rev (Q for one rotor's ΔT = 2π/Q), formed exactly from the fraction.
+    // 2π/T per rev (Q for one rotor's ΔT = 2π/Q), formed exactly from the fraction; the
+    // common period T_c in revolutions is `power` intervals.
     let qf = revs.den as f64 / revs.num as f64;
-    let interval = 2.0 * PI / qf;
-    // The common period T_c in revolutions: `power` intervals.
-    let period_revs = power as f64 / qf;
-    let fast = power > 1;
+    let ctx = Interval {
+        qf,
+        interval: 2.0 * PI / qf,
+        period_revs: power as f64 / qf,
+        power,
+        fast: power > 1,
+    };
     let multirotor = blades.rotor_blocks().len() > 1;
     // Frames split by ω_NR = ω_R + p only for one rotor at the reference speed (at speed s
     // the relation is ω_R + s·p in reference units).
@@ -424,70 +428,176 @@ pub fn floquet_modes(
             x
         })
         .collect();
-    let member = |k: usize| -> Member {
-        let z = ep.values[k];
-        let x = &vectors[k];
-        let principal = qf / (2.0 * PI) * z.arg();
-        let d = candidates
-            .iter()
-            .copied()
-            .max_by(|&(a, wa), &(b, wb)| (wa * x[a].norm()).total_cmp(&(wb * x[b].norm())))
-            .map_or(0, |(i, _)| i);
-        let mut estimate = f64::NAN;
-        if x[d].norm() > 0.0 {
-            let mut w = c64::new(0.0, 0.0);
-            for (j, xj) in x.iter().enumerate() {
-                w += xj * a0[(d, j)];
-            }
-            estimate = (w / x[d]).im;
-        }
-        let (p, nominal) = blade_phase_index(x, d, blades);
-        let pf = p as f64;
-        // The theory's frame: the estimate is of the rotating frequency ω_R, the eigenvalue
-        // gives ω_NR = ω_R + p (fast) or ω_R (classical) modulo qf.
-        let offset = if fast { pf } else { 0.0 };
-        let j = ((estimate + offset - principal) / qf).round();
-        let harmonic = if j.is_finite() { j as i64 } else { 0 };
-        let frequency = principal + harmonic as f64 * qf;
-        let (rotating, nonrotating) = if fast {
-            (frequency - pf, frequency)
-        } else {
-            (frequency, frequency + pf)
-        };
-        // Shared (nonrotating) states as large as half the largest frequency state (the
-        // wake of a rotor): the blades only follow, and p says little about the mode.
-        let shared_max = x[blades.blade_states().min(n)..]
-            .iter()
-            .map(|v| v.norm())
-            .fold(0.0, f64::max);
-        let rotor = blades.rotor_of(d);
-        let q_here = rotor.map_or(1, |r| blades.rotor_blocks()[r].blades);
-        // The split is nominal in a cluster the symmetry did not sort out (a vector is any
-        // member of a basis of the invariant subspace, its blade phase means nothing), with
-        // rotors at other speeds than the reference (one rotor's frames are not another's),
-        // without the derivative estimate (j is not resolved), and in the fast theory when
-        // the rotating frequency p implies is not the one the derivative rule estimates,
-        // within half a harmonic.
-        let nominal = nominal
-            || (ep.clusters[k].is_some() && !adapted[k])
-            || !reference_frames
-            || (q_here > 1 && !estimate.is_finite())
-            || (q_here > 1 && shared_max >= 0.5 * x[d].norm())
-            || (fast && estimate.is_finite() && (rotating - estimate).abs() > 0.5);
-        Member {
-            principal,
-            harmonic,
-            frequency,
-            estimate,
-            p,
-            rotating,
-            nonrotating,
-            nominal,
-            dominant: d,
-            rotor,
-            blades: q_here as i64,
-        }
+    let member = |k: usize| {
+        let unsorted = ep.clusters[k].is_some() && !adapted[k];
+        let (z, x) = (ep.values[k], &vectors[k]);
+        describe_member(
+            z,
+            x,
+            unsorted,
+            &ctx,
+            a0,
+            candidates,
+            blades,
+            reference_frames,
+        )
     };
+    let partner = conjugate_partners(&ep, &vectors, f_norm);
+    // Each pair is described once: the partner's description is the mirror of the first
+    // member's, so the two cannot disagree (their vectors need not be exact conjugates
+    // after a cluster repair).
+    let mut described: Vec<Option<(Member, bool)>> = (0..n).map(|_| None).collect();
+    for k in 0..n {
+        if described[k].is_some() {
+            continue;
+        }
+        let m = member(k);
+        match partner[k] {
+            Some(l) => {
+                let forward = forward(&m);
+                described[l] = Some((mirror(&m, &ctx), !forward));
+                described[k] = Some((m, forward));
+            }
+            None => described[k] = Some((m, true)),
+        }
+    }
+    let mut modes: Vec<Mode> = described
+        .into_iter()
+        .enumerate()
+        .map(|(k, slot)| {
+            let (m, primary) = slot.expect("every member described");
+            let x = vectors[k].clone();
+            mode_of(
+                k,
+                m,
+                primary,
+                f,
+                &ep,
+                x,
+                &ctx,
+                bound,
+                f_norm,
+                multirotor,
+                integration,
+            )
+        })
+        .collect();
+    // Damping, its tolerance, ζ and the verdict belong to the physical mode: the pair's
+    // first member's (described above) for both, so a repaired cluster's members, whose
+    // vectors are not exact conjugates, cannot disagree.
+    for k in 0..n {
+        if let Some(l) = partner[k] {
+            if k < l {
+                modes[l].damping = modes[k].damping;
+                modes[l].damping_ratio = modes[k].damping_ratio;
+                modes[l].damping_tolerance = modes[k].damping_tolerance;
+                modes[l].verdict = modes[k].verdict;
+            }
+        }
+    }
+    modes.sort_by(|a, b| {
+        b.damping
+            .total_cmp(&a.damping)
+            .then(b.frequency.total_cmp(&a.frequency))
+    });
+    Ok(modes)
+}
+
+/// The shooting interval in the units the modes are reported in.
+struct Interval {
+    /// 2π/T per rev (Q for one rotor's ΔT = 2π/Q).
+    qf: f64,
+    /// T in radians of the reference azimuth.
+    interval: f64,
+    /// The common period T_c in revolutions (`power` intervals).
+    period_revs: f64,
+    power: usize,
+    /// The fast theory (an interval shorter than the period).
+    fast: bool,
+}
+
+/// One eigenpair's own description (a member of a physical mode): its principal and
+/// resolved frequencies in the theory's frame, the harmonic j, the derivative rule's
+/// estimate, the blade phase index p, both frames, and whether the frame split is nominal.
+#[allow(clippy::too_many_arguments)]
+fn describe_member(
+    z: c64,
+    x: &[c64],
+    unsorted_cluster: bool,
+    ctx: &Interval,
+    a0: MatRef<'_, f64>,
+    candidates: &[(usize, f64)],
+    blades: &BladeShift,
+    reference_frames: bool,
+) -> Member {
+    let (qf, fast, n) = (ctx.qf, ctx.fast, x.len());
+    let principal = qf / (2.0 * PI) * z.arg();
+    let d = candidates
+        .iter()
+        .copied()
+        .max_by(|&(a, wa), &(b, wb)| (wa * x[a].norm()).total_cmp(&(wb * x[b].norm())))
+        .map_or(0, |(i, _)| i);
+    let mut estimate = f64::NAN;
+    if x[d].norm() > 0.0 {
+        let mut w = c64::new(0.0, 0.0);
+        for (j, xj) in x.iter().enumerate() {
+            w += xj * a0[(d, j)];
+        }
+        estimate = (w / x[d]).im;
+    }
+    let (p, nominal) = blade_phase_index(x, d, blades);
+    let pf = p as f64;
+    // The theory's frame: the estimate is of the rotating frequency ω_R, the eigenvalue
+    // gives ω_NR = ω_R + p (fast) or ω_R (classical) modulo qf.
+    let offset = if fast { pf } else { 0.0 };
+    let j = ((estimate + offset - principal) / qf).round();
+    let harmonic = if j.is_finite() { j as i64 } else { 0 };
+    let frequency = principal + harmonic as f64 * qf;
+    let (rotating, nonrotating) = if fast {
+        (frequency - pf, frequency)
+    } else {
+        (frequency, frequency + pf)
+    };
+    // Shared (nonrotating) states as large as half the largest frequency state (the
+    // wake of a rotor): the blades only follow, and p says little about the mode.
+    let shared_max = x[blades.blade_states().min(n)..]
+        .iter()
+        .map(|v| v.norm())
+        .fold(0.0, f64::max);
+    let rotor = blades.rotor_of(d);
+    let q_here = rotor.map_or(1, |r| blades.rotor_blocks()[r].blades);
+    // The split is nominal in a cluster the symmetry did not sort out (a vector is any
+    // member of a basis of the invariant subspace, its blade phase means nothing), with
+    // rotors at other speeds than the reference (one rotor's frames are not another's),
+    // without the derivative estimate (j is not resolved), and in the fast theory when
+    // the rotating frequency p implies is not the one the derivative rule estimates,
+    // within half a harmonic.
+    let nominal = nominal
+        || (unsorted_cluster)
+        || !reference_frames
+        || (q_here > 1 && !estimate.is_finite())
+        || (q_here > 1 && shared_max >= 0.5 * x[d].norm())
+        || (fast && estimate.is_finite() && (rotating - estimate).abs() > 0.5);
+    Member {
+        principal,
+        harmonic,
+        frequency,
+        estimate,
+        p,
+        rotating,
+        nonrotating,
+        nominal,
+        dominant: d,
+        rotor,
+        blades: q_here as i64,
+    }
+}
+
+/// Conjugate pairs: each eigenvalue with Im z̄ > 0 (or a near-real one with a complex
+/// vector) and its partner, the nearest conjugate eigenvalue whose vector is at least half
+/// the conjugate vector (within a cluster, the most nearly conjugate vector).
+fn conjugate_partners(ep: &Eigenpairs, vectors: &[Vec<c64>], f_norm: f64) -> Vec<Option<usize>> {
+    let n = vectors.len();
     // Conjugate pairs: each eigenvalue with Im z̄ > 0 and its conjugate partner, the nearest
     // conjugate eigenvalue (within a cluster, the one whose vector is most nearly the
     // conjugate vector). The partner's description is the mirror of the first member's,
@@ -555,138 +665,124 @@ pub fn floquet_modes(
             }
         }
     }
-    let mut described: Vec<Option<(Member, bool)>> = (0..n).map(|_| None).collect();
-    for k in 0..n {
-        if described[k].is_some() {
-            continue;
-        }
-        let m = member(k);
-        match partner[k] {
-            Some(l) => {
-                let forward = forward(&m);
-                // The mirror's own p and ξ̄ back in their ranges (−Q/2, Q/2] and
-                // (−π/T, π/T], nonrotating = rotating + p, its own frequency in the theory's
-                // frame and the j that goes with it (at p = Q/2 the plain negations of the
-                // frequency and of j would land Q away).
-                let p = phase_in_range(-m.p, m.blades);
-                let principal = if -m.principal <= -qf / 2.0 {
-                    qf / 2.0
-                } else {
-                    -m.principal
-                };
-                let rotating = -m.rotating;
-                let nonrotating = rotating + p as f64;
-                let frequency = if fast { nonrotating } else { rotating };
-                let mirror = Member {
-                    principal,
-                    harmonic: ((frequency - principal) / qf).round() as i64,
-                    frequency,
-                    estimate: -m.estimate,
-                    p,
-                    rotating,
-                    nonrotating,
-                    nominal: m.nominal,
-                    dominant: m.dominant,
-                    rotor: m.rotor,
-                    blades: m.blades,
-                };
-                described[l] = Some((mirror, !forward));
-                described[k] = Some((m, forward));
-            }
-            None => described[k] = Some((m, true)),
-        }
+    partner
+}
+
+/// The conjugate member of a pair, described as the mirror of the first: its own p and ξ̄
+/// back in their ranges (−Q/2, Q/2] and (−π/T, π/T], nonrotating = rotating + p, its own
+/// frequency in the theory's frame and the j that goes with it (at p = Q/2 the plain
+/// negations of the frequency and of j would land Q away).
+fn mirror(m: &Member, ctx: &Interval) -> Member {
+    let (qf, fast) = (ctx.qf, ctx.fast);
+    let p = phase_in_range(-m.p, m.blades);
+    let principal = if -m.principal <= -qf / 2.0 {
+        qf / 2.0
+    } else {
+        -m.principal
+    };
+    let rotating = -m.rotating;
+    let nonrotating = rotating + p as f64;
+    let frequency = if fast { nonrotating } else { rotating };
+    Member {
+        principal,
+        harmonic: ((frequency - principal) / qf).round() as i64,
+        frequency,
+        estimate: -m.estimate,
+        p,
+        rotating,
+        nonrotating,
+        nominal: m.nominal,
+        dominant: m.dominant,
+        rotor: m.rotor,
+        blades: m.blades,
     }
-    let mut modes = Vec::with_capacity(n);
-    for (k, slot) in described.into_iter().enumerate() {
-        let (m, primary) = slot.expect("every member described");
-        let z = ep.values[k];
-        let x = vectors[k].clone();
-        let y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
-        let condition = eigenvalue_condition(&x, &y);
-        let residual = eigenpair_residual(f, z, &x);
-        let residual_bound = bound / z.norm().max(f64::MIN_POSITIVE);
-        let damping = qf / (2.0 * PI) * z.norm().ln();
-        // The physical mode: the same on both members (p and frequencies from the pair's
-        // first member).
-        let (phase_index, rotating, nonrotating) = oriented(&m);
-        let mut multiplier = c64::new(1.0, 0.0);
-        for _ in 0..power {
-            multiplier *= z;
-        }
-        let period_frequency = (multiplier.arg() / (2.0 * PI * period_revs)).abs();
-        let omega = if m.nominal {
-            period_frequency
-        } else {
-            rotating
-        };
-        let damping_ratio = if damping == f64::NEG_INFINITY {
-            1.0
-        } else if damping.hypot(omega) == 0.0 {
-            0.0
-        } else {
-            -damping / damping.hypot(omega)
-        };
-        let omega_max = rotating.abs().max(nonrotating.abs()).max(m.frequency.abs());
-        let spread = ep.clusters[k].as_ref().map_or(0.0, |c| c.spread);
-        let damping_tolerance = damping_tolerance(
-            z,
-            f_norm,
-            interval,
-            condition,
-            residual,
-            residual_bound,
-            spread,
-            c64::new(damping.max(-1e300), omega_max),
-            integration,
-        );
-        let verdict = Verdict::of(damping, damping_tolerance);
-        modes.push(Mode {
-            eigenvalue: z,
-            multiplier,
-            damping,
-            principal_frequency: m.principal,
-            frequency: m.frequency,
-            harmonic: m.harmonic,
-            frequency_estimate: m.estimate,
-            phase_index,
-            frame_frequency: FrameFrequency {
-                rotating,
-                nonrotating,
-                nominal: m.nominal,
-            },
-            period_frequency,
-            damping_ratio,
-            damping_tolerance,
-            verdict,
-            primary,
-            condition,
-            residual,
-            residual_bound,
-            dominant_state: m.dominant,
-            rotor: if multirotor { m.rotor } else { None },
-            vector: x,
-            cluster: ep.clusters[k].clone(),
-        });
+}
+
+/// A member's mode: its multiplier, damping (Eq. 15), condition and residual, the physical
+/// mode's frames and ζ, the damping's tolerance and the verdict.
+#[allow(clippy::too_many_arguments)]
+fn mode_of(
+    k: usize,
+    m: Member,
+    primary: bool,
+    f: MatRef<'_, f64>,
+    ep: &Eigenpairs,
+    x: Vec<c64>,
+    ctx: &Interval,
+    bound: f64,
+    f_norm: f64,
+    multirotor: bool,
+    integration: IntegrationError,
+) -> Mode {
+    let (qf, power, period_revs, interval) = (ctx.qf, ctx.power, ctx.period_revs, ctx.interval);
+    let n = x.len();
+    let z = ep.values[k];
+    let y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
+    let condition = eigenvalue_condition(&x, &y);
+    let residual = eigenpair_residual(f, z, &x);
+    let residual_bound = bound / z.norm().max(f64::MIN_POSITIVE);
+    let damping = qf / (2.0 * PI) * z.norm().ln();
+    // The physical mode: the same on both members (p and frequencies from the pair's
+    // first member).
+    let (phase_index, rotating, nonrotating) = oriented(&m);
+    let mut multiplier = c64::new(1.0, 0.0);
+    for _ in 0..power {
+        multiplier *= z;
     }
-    // Damping, its tolerance, ζ and the verdict belong to the physical mode: the pair's
-    // first member's (described above) for both, so a repaired cluster's members, whose
-    // vectors are not exact conjugates, cannot disagree.
-    for k in 0..n {
-        if let Some(l) = partner[k] {
-            if k < l {
-                modes[l].damping = modes[k].damping;
-                modes[l].damping_ratio = modes[k].damping_ratio;
-                modes[l].damping_tolerance = modes[k].damping_tolerance;
-                modes[l].verdict = modes[k].verdict;
-            }
-        }
+    let period_frequency = (multiplier.arg() / (2.0 * PI * period_revs)).abs();
+    let omega = if m.nominal {
+        period_frequency
+    } else {
+        rotating
+    };
+    let damping_ratio = if damping == f64::NEG_INFINITY {
+        1.0
+    } else if damping.hypot(omega) == 0.0 {
+        0.0
+    } else {
+        -damping / damping.hypot(omega)
+    };
+    let omega_max = rotating.abs().max(nonrotating.abs()).max(m.frequency.abs());
+    let spread = ep.clusters[k].as_ref().map_or(0.0, |c| c.spread);
+    let damping_tolerance = damping_tolerance(
+        z,
+        f_norm,
+        interval,
+        condition,
+        residual,
+        residual_bound,
+        spread,
+        c64::new(damping.max(-1e300), omega_max),
+        integration,
+    );
+    let verdict = Verdict::of(damping, damping_tolerance);
+    Mode {
+        eigenvalue: z,
+        multiplier,
+        damping,
+        principal_frequency: m.principal,
+        frequency: m.frequency,
+        harmonic: m.harmonic,
+        frequency_estimate: m.estimate,
+        phase_index,
+        frame_frequency: FrameFrequency {
+            rotating,
+            nonrotating,
+            nominal: m.nominal,
+        },
+        period_frequency,
+        damping_ratio,
+        damping_tolerance,
+        verdict,
+        primary,
+        condition,
+        residual,
+        residual_bound,
+        dominant_state: m.dominant,
+        rotor: if multirotor { m.rotor } else { None },
+        vector: x,
+        cluster: ep.clusters[k].clone(),
     }
-    modes.sort_by(|a, b| {
-        b.damping
-            .total_cmp(&a.damping)
-            .then(b.frequency.total_cmp(&a.frequency))
-    });
-    Ok(modes)
 }
 
 /// Why the modes of a trim could not be computed.

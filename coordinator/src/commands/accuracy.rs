@@ -25,18 +25,11 @@ pub struct AccuracyArgs {
 
 pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
     iceoryx_log(false);
-    check_outputs(
-        a.input.case.as_deref(),
+    let (case, text) = load_for_run(
+        &a.input,
+        &a.integration,
         &[("--json", a.output.json.as_ref())],
     )?;
-    let (case, text) = load_with_integration(
-        a.input.case.as_deref(),
-        a.integration.integrator,
-        a.integration.steps_per_rev,
-        a.integration.rtol,
-        a.integration.atol,
-    )?;
-    check_size(&case, a.input.allow_large)?;
     check_fixed_step(&case)?;
     if !(2..=8).contains(&a.levels) {
         return Err(Failure::input(format!(
@@ -76,7 +69,7 @@ pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
             pb.set_message(l.to_string());
             pb.inc(1);
         })
-        ?
+        .map_err(|e| Failure::from(e.error).context(&e.level))?
     });
     pb.finish_and_clear();
     outln!(
@@ -87,7 +80,11 @@ pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
     );
     out!(
         "{}",
-        accuracy::human(&rep, case.kind().controls_are_angles())
+        accuracy::human(
+            &rep,
+            case.kind().controls_are_angles(),
+            &report::period_modulus(case.symmetry())
+        )
     );
     if let Some(path) = &a.output.json {
         write_json(path, &rep)?;

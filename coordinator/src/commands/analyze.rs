@@ -90,18 +90,11 @@ pub fn read_start(path: &Path, case: &Case) -> Result<(Vec<f64>, Vec<f64>), Fail
 
 pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let wall = Instant::now();
-    check_outputs(
-        a.input.case.as_deref(),
+    let (case, text) = load_for_run(
+        &a.input,
+        &a.integration,
         &[("--json", a.output.json.as_ref())],
     )?;
-    let (case, text) = load_with_integration(
-        a.input.case.as_deref(),
-        a.integration.integrator,
-        a.integration.steps_per_rev,
-        a.integration.rtol,
-        a.integration.atol,
-    )?;
-    check_size(&case, a.input.allow_large)?;
     if let Some(f) = &a.farm {
         if !floquet_farm::messages::valid_farm_name(f) {
             return Err(Failure::input(format!(

@@ -333,6 +333,25 @@ pub fn load_with_steps(
     load_with_integration(case, None, steps, None, None)
 }
 
+/// What `analyze` and `accuracy` do first: refuse unwritable outputs, load the case with
+/// the command line's integration overrides, and check its size.
+pub fn load_for_run(
+    input: &CaseArgs,
+    integration: &IntegrationArgs,
+    outputs: &[(&str, Option<&PathBuf>)],
+) -> Result<(Case, String), Failure> {
+    check_outputs(input.case.as_deref(), outputs)?;
+    let (case, text) = load_with_integration(
+        input.case.as_deref(),
+        integration.integrator,
+        integration.steps_per_rev,
+        integration.rtol,
+        integration.atol,
+    )?;
+    check_size(&case, input.allow_large)?;
+    Ok((case, text))
+}
+
 /// The case with the command line's integration overrides applied and checked; tolerances
 /// given to a fixed-step method are refused rather than ignored.
 pub fn load_with_integration(

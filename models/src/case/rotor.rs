@@ -145,6 +145,72 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         kinematics: None,
         hinge_offset: None,
     });
+    read_rotor_section(cx, r, &mut p)?;
+    let elastic = p.blade_model == BladeModel::Elastic;
+    if let Some(f) = t.flight {
+        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.advance_ratio, f.advance_ratio);
+        set(&mut p.weight_coefficient, f.weight_coefficient);
+        set(&mut p.flat_plate_area, f.flat_plate_area);
+    }
+    if let Some(b) = &t.blade {
+        for (key, v) in [
+            ("blade.flap_frequency", b.flap_frequency),
+            ("blade.lag_frequency", b.lag_frequency),
+        ] {
+            if elastic && v.is_some() {
+                return Err(cx.err(
+                    key,
+                    "does not apply to blade_model = \"elastic\": its frequencies follow from \
+                     the [elastic] stiffnesses (`floquet info` prints them)",
+                ));
+            }
+        }
+    }
+    match t.elastic {
+        Some(_) if !elastic => {
+            return Err(cx.err(
+                "elastic",
+                "the [elastic] section needs rotor.blade_model = \"elastic\"",
+            ))
+        }
+        Some(el) => read_elastic_section(cx, el, &mut p.elastic)?,
+        None => {}
+    }
+    if let Some(b) = t.blade {
+        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.lock_number, b.lock_number);
+        set(&mut p.flap_frequency, b.flap_frequency);
+        set(&mut p.lag_frequency, b.lag_frequency);
+        set(&mut p.solidity, b.solidity);
+        set(&mut p.lift_slope, b.lift_slope);
+        set(&mut p.profile_drag, b.profile_drag);
+        set(&mut p.twist, b.twist);
+    }
+    if let Some(tr) = t.trim {
+        p.trim_form = choice(
+            cx,
+            "trim.form",
+            &tr.form,
+            &[
+                ("exact", TrimForm::Exact),
+                ("small-angle", TrimForm::SmallAngle),
+            ],
+            p.trim_form,
+        )?;
+    }
+    let q = p.blades;
+    Ok(Case {
+        name: cx.name(t.name, "rotor")?,
+        integration: cx.integration(t.integration, q, super::CaseKind::Rotor)?,
+        newton: cx.newton(t.newton)?,
+        system: CaseSystem::Rotor(Rotor::try_new(p).map_err(|e| cx.param(e))?),
+    })
+}
+
+/// `[rotor]`: the blade count, stations, blade model, aerodynamics, inflow and its
+/// options, kinematics and hinge offset, each checked against the others it goes with.
+fn read_rotor_section(cx: &Ctx, r: RotorToml, p: &mut RotorParams) -> Result<(), CaseError> {
     p.blades = whole(cx, "rotor.blades", r.blades, RotorParams::BLADES, p.blades)?;
     p.elements = whole(
         cx,
@@ -254,93 +320,38 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
     if let Some(v) = r.hinge_offset {
         p.hinge_offset = v;
     }
-    if let Some(f) = t.flight {
-        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
-        set(&mut p.advance_ratio, f.advance_ratio);
-        set(&mut p.weight_coefficient, f.weight_coefficient);
-        set(&mut p.flat_plate_area, f.flat_plate_area);
-    }
-    if let Some(b) = &t.blade {
-        for (key, v) in [
-            ("blade.flap_frequency", b.flap_frequency),
-            ("blade.lag_frequency", b.lag_frequency),
-        ] {
-            if elastic && v.is_some() {
-                return Err(cx.err(
-                    key,
-                    "does not apply to blade_model = \"elastic\": its frequencies follow from \
-                     the [elastic] stiffnesses (`floquet info` prints them)",
-                ));
-            }
-        }
-    }
-    match t.elastic {
-        Some(_) if !elastic => {
-            return Err(cx.err(
-                "elastic",
-                "the [elastic] section needs rotor.blade_model = \"elastic\"",
-            ))
-        }
-        Some(el) => {
-            let d = &mut p.elastic;
-            d.flap_modes = whole(
-                cx,
-                "elastic.flap_modes",
-                el.flap_modes,
-                ElasticParams::FLAP_MODES,
-                d.flap_modes,
-            )?;
-            d.lag_modes = whole(
-                cx,
-                "elastic.lag_modes",
-                el.lag_modes,
-                ElasticParams::LAG_MODES,
-                d.lag_modes,
-            )?;
-            d.torsion_modes = whole(
-                cx,
-                "elastic.torsion_modes",
-                el.torsion_modes,
-                ElasticParams::TORSION_MODES,
-                d.torsion_modes,
-            )?;
-            let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
-            set(&mut d.flap_stiffness, el.flap_stiffness);
-            set(&mut d.lag_stiffness, el.lag_stiffness);
-            set(&mut d.torsion_stiffness, el.torsion_stiffness);
-            set(&mut d.mass_radius_of_gyration, el.mass_radius_of_gyration);
-            set(&mut d.structural_coupling, el.structural_coupling);
-            set(&mut d.precone, el.precone);
-        }
-        None => {}
-    }
-    if let Some(b) = t.blade {
-        let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
-        set(&mut p.lock_number, b.lock_number);
-        set(&mut p.flap_frequency, b.flap_frequency);
-        set(&mut p.lag_frequency, b.lag_frequency);
-        set(&mut p.solidity, b.solidity);
-        set(&mut p.lift_slope, b.lift_slope);
-        set(&mut p.profile_drag, b.profile_drag);
-        set(&mut p.twist, b.twist);
-    }
-    if let Some(tr) = t.trim {
-        p.trim_form = choice(
-            cx,
-            "trim.form",
-            &tr.form,
-            &[
-                ("exact", TrimForm::Exact),
-                ("small-angle", TrimForm::SmallAngle),
-            ],
-            p.trim_form,
-        )?;
-    }
-    let q = p.blades;
-    Ok(Case {
-        name: cx.name(t.name, "rotor")?,
-        integration: cx.integration(t.integration, q, super::CaseKind::Rotor)?,
-        newton: cx.newton(t.newton)?,
-        system: CaseSystem::Rotor(Rotor::try_new(p).map_err(|e| cx.param(e))?),
-    })
+    Ok(())
+}
+
+/// `[elastic]`: the Galerkin mode counts and the beam's properties.
+fn read_elastic_section(cx: &Ctx, el: ElasticToml, d: &mut ElasticParams) -> Result<(), CaseError> {
+    d.flap_modes = whole(
+        cx,
+        "elastic.flap_modes",
+        el.flap_modes,
+        ElasticParams::FLAP_MODES,
+        d.flap_modes,
+    )?;
+    d.lag_modes = whole(
+        cx,
+        "elastic.lag_modes",
+        el.lag_modes,
+        ElasticParams::LAG_MODES,
+        d.lag_modes,
+    )?;
+    d.torsion_modes = whole(
+        cx,
+        "elastic.torsion_modes",
+        el.torsion_modes,
+        ElasticParams::TORSION_MODES,
+        d.torsion_modes,
+    )?;
+    let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+    set(&mut d.flap_stiffness, el.flap_stiffness);
+    set(&mut d.lag_stiffness, el.lag_stiffness);
+    set(&mut d.torsion_stiffness, el.torsion_stiffness);
+    set(&mut d.mass_radius_of_gyration, el.mass_radius_of_gyration);
+    set(&mut d.structural_coupling, el.structural_coupling);
+    set(&mut d.precone, el.precone);
+    Ok(())
 }

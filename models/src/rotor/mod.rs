@@ -207,8 +207,10 @@ pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     (x, w)
 }
 
-/// The rotor's blade model (every blade alike).
+/// The rotor's blade model (every blade alike; one per rotor, so the size difference of
+/// the variants does not matter).
 #[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant)]
 enum RotorBlade {
     Rigid(RigidBlade),
     Elastic(ElasticRotorBlade),
