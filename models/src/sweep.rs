@@ -147,20 +147,21 @@ pub struct SweepRun {
 
 /// Runs the points in order: each trimmed from a secant extrapolation of the previous
 /// converged trims of the same order, its modes tracked. `interrupted` is asked at every
-/// Newton iteration and after each point; `on_point` sees each point before it runs.
+/// Newton iteration and after each point; `on_point` sees each point before it runs, with
+/// the number of points finished so far (a progress display).
 pub fn run_sweep<F: FarmSource>(
     points: &[SweepPoint],
     theory: Theory,
     farms: &mut F,
     interrupted: &dyn Fn() -> bool,
-    on_point: &mut dyn FnMut(&SweepPoint),
+    on_point: &mut dyn FnMut(&SweepPoint, usize),
 ) -> SweepRun {
     let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut tracker = Tracker::new();
     let mut results: Vec<(PointResult, Vec<Tracked>)> = Vec::new();
     let mut stopped = None;
     for point in points {
-        on_point(point);
+        on_point(point, results.len());
         let (value, case) = (point.value, &point.case);
         let setup = ShootingSetup {
             theory,
@@ -271,5 +272,33 @@ fn run_point<S: PeriodicSystem, F: FarmSource>(
             })
         }
         Err(e) => Err(PointError::Analysis(e)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A float key given a whole number stays a float, a whole-number key takes a whole
+    /// float as an integer and refuses a fraction, a missing section is created, and a
+    /// non-numeric key or a value under a non-section is refused.
+    #[test]
+    fn with_key_keeps_the_files_types() {
+        let text = "kind = \"rotor\"\n[rotor]\nblades = 3\ninflow = \"frozen\"\n[flight]\nadvance_ratio = 0.1\n";
+        let t = with_key(text, "flight.advance_ratio", KeyValue::Int(0)).unwrap();
+        let doc: toml::Table = toml::from_str(&t).unwrap();
+        assert_eq!(doc["flight"]["advance_ratio"], toml::Value::Float(0.0));
+        let t = with_key(text, "rotor.blades", KeyValue::Float(4.0)).unwrap();
+        let doc: toml::Table = toml::from_str(&t).unwrap();
+        assert_eq!(doc["rotor"]["blades"], toml::Value::Integer(4));
+        let e = with_key(text, "rotor.blades", KeyValue::Float(4.5)).unwrap_err();
+        assert_eq!(e, "rotor.blades takes whole numbers, found 4.5");
+        let t = with_key(text, "blade.lock_number", KeyValue::Float(6.0)).unwrap();
+        let doc: toml::Table = toml::from_str(&t).unwrap();
+        assert_eq!(doc["blade"]["lock_number"], toml::Value::Float(6.0));
+        let e = with_key(text, "rotor.inflow", KeyValue::Float(1.0)).unwrap_err();
+        assert!(e.starts_with("rotor.inflow is not a numeric key"), "{e}");
+        let e = with_key(text, "kind.x", KeyValue::Float(1.0)).unwrap_err();
+        assert_eq!(e, "kind is not a section");
     }
 }

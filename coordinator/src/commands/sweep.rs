@@ -1,14 +1,18 @@
-//! `floquet sweep`: trim and stability over a range of one case key, each point started
-//! from the previous trims (secant extrapolation), modes tracked from point to point
-//! (`floquet_shared::sweep`), damping crossings reported, JSON / CSV / SVG outputs.
+//! `floquet sweep`: trim and stability over a range of one case key. The point loop (each
+//! point started from the previous trims, modes tracked from point to point) is
+//! `floquet_models::sweep::run_sweep`; here are the `--set` specs, the checks of every
+//! point before anything runs, the farms, and the outputs (text, JSON, CSV, SVG) with the
+//! damping crossings.
 
 use super::*;
-use floquet_shared::analysis::{analyze, AnalysisError, AnalysisOptions};
-use floquet_shared::diagnosis::diagnose;
+use floquet_models::sweep::{
+    run_sweep as sweep_points, with_key, FarmSource, KeyValue as Value, PointError, PointResult,
+    SweepPoint, SweepStop,
+};
 use floquet_shared::farm::FarmError;
-use floquet_shared::shooting::ShootingError;
+use floquet_shared::integrate::IntegrationConfig;
 use floquet_shared::stability::Verdict;
-use floquet_shared::sweep::{extrapolate, point_modes, PointMode, Track, Tracked, Tracker};
+use floquet_shared::sweep::{Track, Tracked};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Set by SIGINT/SIGTERM during an in-process sweep (with workers, the farm reports the
@@ -49,29 +53,6 @@ pub struct SweepArgs {
     /// memory).
     #[arg(long)]
     pub allow_large: bool,
-}
-
-/// A `--set` value as the case file should hold it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Value {
-    Int(i64),
-    Float(f64),
-}
-
-impl Value {
-    fn as_f64(self) -> f64 {
-        match self {
-            Value::Int(i) => i as f64,
-            Value::Float(f) => f,
-        }
-    }
-
-    fn toml(self) -> toml::Value {
-        match self {
-            Value::Int(i) => toml::Value::Integer(i),
-            Value::Float(f) => toml::Value::Float(f),
-        }
-    }
 }
 
 fn number(spec: &str, s: &str) -> Result<Value, Failure> {
@@ -156,53 +137,21 @@ fn parse_set(spec: &str) -> Result<(String, Vec<Value>), Failure> {
     Ok((key.to_string(), v))
 }
 
-/// The case text with `key` set to `v` (sections created when the file omits them).
-fn with_key(text: &str, key: &str, v: Value) -> Result<String, String> {
-    let mut doc: toml::Table = toml::from_str(text).map_err(|e| e.to_string())?;
-    let parts: Vec<&str> = key.split('.').collect();
-    let mut t = &mut doc;
-    for p in &parts[..parts.len() - 1] {
-        let entry = t
-            .entry(p.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        t = match entry {
-            toml::Value::Table(tt) => tt,
-            _ => return Err(format!("{p} is not a section")),
-        };
-    }
-    let last = parts[parts.len() - 1];
-    if let Some(old) = t.get(last) {
-        if !matches!(old, toml::Value::Integer(_) | toml::Value::Float(_)) {
-            return Err(format!("{key} is not a numeric key (it holds {old})"));
-        }
-    }
-    // A float key given a whole number stays a float where the file had one; a whole-number
-    // key takes whole values only.
-    let val = match (t.get(last), v) {
-        (Some(toml::Value::Float(_)), Value::Int(i)) => toml::Value::Float(i as f64),
-        (Some(toml::Value::Integer(_)), Value::Float(f)) if f.fract() == 0.0 && f.abs() < 1e15 => {
-            toml::Value::Integer(f as i64)
-        }
-        (Some(toml::Value::Integer(_)), Value::Float(f)) => {
-            return Err(format!("{key} takes whole numbers, found {f}"))
-        }
-        _ => v.toml(),
-    };
-    t.insert(last.to_string(), val);
-    toml::to_string(&doc).map_err(|e| e.to_string())
-}
+/// The farm of every point: in-process, or the farm the command line names.
+struct CliFarms(Option<floquet_farm::FarmOptions>);
 
-/// One point's result.
-struct PointResult {
-    value: f64,
-    converged: bool,
-    iterations: usize,
-    s: Vec<f64>,
-    controls: Vec<(String, f64)>,
-    outputs: Vec<(String, f64)>,
-    names: Vec<String>,
-    modes: Vec<PointMode>,
-    error: Option<String>,
+impl FarmSource for CliFarms {
+    fn farm<'s, S: PeriodicSystem>(
+        &mut self,
+        text: &str,
+        sys: &'s S,
+        integration: &IntegrationConfig,
+    ) -> Result<Box<dyn Farm + 's>, FarmError> {
+        match &self.0 {
+            None => Ok(Box::new(SequentialFarm::new(sys))),
+            Some(o) => floquet_farm::for_system(o, text, sys, integration),
+        }
+    }
 }
 
 pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
@@ -263,7 +212,11 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         check_integration(&case.integration, case.symmetry().step_multiple())
             .map_err(|(k, m)| Failure::input(format!("{label}: {k}: {m}")))?;
         check_size(&case, a.allow_large)?;
-        points.push((v.as_f64(), case, t));
+        points.push(SweepPoint {
+            value: v.as_f64(),
+            case,
+            text: t,
+        });
     }
     iceoryx_log(false);
     let workers = farm_workers(a.farm.as_deref(), a.workers.workers)?;
@@ -275,54 +228,38 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         }
     }
     let pb = scaling::progress(points.len() as u64, a.output.quiet);
-    let mut history: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut tracker = Tracker::new();
-    let mut results: Vec<(PointResult, Vec<Tracked>)> = Vec::new();
+    let mut farms = CliFarms((workers > 0).then(|| farm_opts_on(workers, a.farm.as_deref())));
     // Ctrl-C (or a failure of the farm) ends the sweep; the finished points are still
     // written below.
-    let mut stopped: Option<Failure> = None;
-    for (value, case, t) in &points {
-        pb.set_message(format!("{key} = {value}"));
-        let setup = ShootingSetup {
-            theory: a.theory.theory.theory(),
-            integration: case.integration,
-            newton: case.newton,
-        };
-        let m = case.states() + case.controls();
-        let same: Vec<(f64, Vec<f64>)> = history
-            .iter()
-            .filter(|(_, s)| s.len() == m)
-            .cloned()
-            .collect();
-        let start = extrapolate(&same[same.len().saturating_sub(2)..], *value);
-        let farm = (workers > 0).then(|| farm_opts_on(workers, a.farm.as_deref()));
-        let r = match with_system!(case, sys => run_point(sys, t, &setup, farm.as_ref(), start, *value))
-        {
-            Ok(r) => r,
-            Err(f) => {
-                stopped = Some(f.context(&format!("{key} = {value}")));
-                break;
-            }
-        };
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            // The point in progress is not a result.
-            stopped = Some(Failure {
-                code: crate::exit::INTERRUPTED,
-                message: format!("interrupted at {key} = {value}"),
-            });
-            break;
-        }
-        pb.inc(1);
-        let tracked = if r.converged && r.error.is_none() {
-            history.push((*value, r.s.clone()));
-            tracker.push(*value, &r.names, &r.modes)
-        } else {
-            Vec::new()
-        };
-        results.push((r, tracked));
-    }
+    let run = sweep_points(
+        &points,
+        a.theory.theory.theory(),
+        &mut farms,
+        &|| INTERRUPTED.load(Ordering::SeqCst),
+        &mut |p: &SweepPoint, done: usize| {
+            pb.set_position(done as u64);
+            pb.set_message(format!("{key} = {}", p.value));
+        },
+    );
     pb.finish_and_clear();
-    let tracks = tracker.tracks();
+    let (results, tracks) = (run.results, run.tracks);
+    let stopped = run.stopped.map(|stop| match stop {
+        SweepStop::Failed { value, error } => {
+            let f = match error {
+                PointError::Farm(e) => Failure::from(e),
+                PointError::Analysis(e) => Failure {
+                    code: crate::exit::analysis_code(&e),
+                    message: e.to_string(),
+                },
+            };
+            f.context(&format!("{key} = {value}"))
+        }
+        // The point in progress is not a result.
+        SweepStop::Interrupted { value } => Failure {
+            code: crate::exit::INTERRUPTED,
+            message: format!("interrupted at {key} = {value}"),
+        },
+    });
     report_human(&a.case, &key, &results, &tracks)?;
     if let Some(p) = &a.output.json {
         write_json(p, &json(&a.case, &key, &results, &tracks))?;
@@ -358,79 +295,6 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         });
     }
     Ok(())
-}
-
-fn run_point<S: PeriodicSystem>(
-    sys: &S,
-    text: &str,
-    setup: &ShootingSetup,
-    farm: Option<&floquet_farm::FarmOptions>,
-    start: Option<Vec<f64>>,
-    value: f64,
-) -> Result<PointResult, Failure> {
-    let mut f: Box<dyn Farm + '_> = match farm {
-        None => Box::new(SequentialFarm::new(sys)),
-        Some(o) => floquet_farm::for_system(o, text, sys, &setup.integration)?,
-    };
-    let n = sys.states();
-    let options = AnalysisOptions {
-        setup: *setup,
-        start: start.map(|s| (s[..n].to_vec(), s[n..].to_vec())),
-    };
-    let names = sys.state_names();
-    let pair = |names: Vec<String>, v: &[f64]| names.into_iter().zip(v.iter().copied()).collect();
-    let base = |trim: &floquet_shared::shooting::TrimSolution, converged, error| PointResult {
-        value,
-        converged,
-        iterations: trim.history.len(),
-        s: trim.s.clone(),
-        controls: pair(sys.control_names(), trim.controls()),
-        outputs: pair(sys.trim_integrand_names(), &trim.trim_outputs),
-        names: names.clone(),
-        modes: Vec::new(),
-        error,
-    };
-    let mut stop_on_signal = |_: &floquet_shared::shooting::IterationRecord| {
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            std::ops::ControlFlow::Break(())
-        } else {
-            std::ops::ControlFlow::Continue(())
-        }
-    };
-    match analyze(sys, f.as_mut(), &options, &mut stop_on_signal) {
-        Ok(an) => {
-            let mut r = base(&an.trim, true, None);
-            (r.names, r.modes) = point_modes(sys, &an);
-            Ok(r)
-        }
-        Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => {
-            let d = diagnose(sys, &solution, &reason);
-            let msg = format!("{reason}; {}", d.summary().replace('\n', " "));
-            Ok(base(&solution, false, Some(msg)))
-        }
-        Err(AnalysisError::Stability { error, trim }) => Ok(base(
-            &trim,
-            true,
-            Some(format!("trimmed, but no modes: {error}")),
-        )),
-        Err(AnalysisError::Shooting(ShootingError::Farm(FarmError::NonFinite(c)))) => {
-            Ok(PointResult {
-                value,
-                converged: false,
-                iterations: 0,
-                s: Vec::new(),
-                controls: Vec::new(),
-                outputs: Vec::new(),
-                names,
-                modes: Vec::new(),
-                error: Some(format!("the integration became non-finite: {c}")),
-            })
-        }
-        Err(e) => Err(Failure {
-            code: crate::exit::analysis_code(&e),
-            message: e.to_string(),
-        }),
-    }
 }
 
 fn track_label(tracks: &[Track], id: usize) -> String {
