@@ -53,81 +53,10 @@ impl LinearSystem {
         shift: BladeShift,
     ) -> Result<LinearSystem, ParamError> {
         let n = a0.nrows();
-        let matrix = |key: &str, m: &Mat<f64>| -> Result<(), ParamError> {
-            if m.nrows() != n || m.ncols() != n {
-                return Err(check::err(
-                    key,
-                    format!(
-                        "expected {n} × {n} (states = {n}), found {} × {}",
-                        m.nrows(),
-                        m.ncols()
-                    ),
-                ));
-            }
-            for i in 0..n {
-                for j in 0..n {
-                    let v = m[(i, j)];
-                    if !(v.is_finite() && v.abs() <= MAX_COEFFICIENT) {
-                        return Err(check::err(
-                            &format!("{key}[{i}][{j}]"),
-                            format!(
-                                "expected a finite number of magnitude at most {}, found {}",
-                                compact(MAX_COEFFICIENT),
-                                compact(v)
-                            ),
-                        ));
-                    }
-                }
-            }
-            Ok(())
-        };
-        let vector = |key: &str, v: &[f64]| -> Result<(), ParamError> {
-            if v.len() != n {
-                return Err(check::err(
-                    key,
-                    format!("expected {n} entries (states = {n}), found {}", v.len()),
-                ));
-            }
-            match v.iter().position(|x| !x.is_finite()) {
-                Some(i) => Err(check::err(
-                    &format!("{key}[{i}]"),
-                    format!("expected a finite number, found {}", v[i]),
-                )),
-                None => Ok(()),
-            }
-        };
-        let twice = |key: String, k: Ratio| {
-            check::err(
-                &key,
-                format!(
-                    "harmonic k = {} is given twice; expected each k once (add the terms)",
-                    k.text()
-                ),
-            )
-        };
-        // Every harmonic must repeat over the common period: k T_c/2π whole.
-        let periodic = |key: String, k: Ratio| -> Result<(), ParamError> {
-            let turns = k.times(shift.period_revs());
-            if k.num <= 0 {
-                return Err(check::err(
-                    &key,
-                    format!("expected k > 0, found {}", k.text()),
-                ));
-            }
-            if !turns.is_integer() {
-                return Err(check::err(
-                    &key,
-                    format!(
-                        "harmonic k = {} is not periodic over the common period T_c = 2π·{}: \
-                         expected k T_c/2π whole, found {}",
-                        k.text(),
-                        shift.period_revs().text(),
-                        turns.text()
-                    ),
-                ));
-            }
-            Ok(())
-        };
+        let matrix = |key: &str, m: &Mat<f64>| check_matrix(key, m, n);
+        let vector = |key: &str, v: &[f64]| check_vector(key, v, n);
+        let twice = given_twice;
+        let periodic = |key: String, k: Ratio| check_periodic(key, k, &shift);
         matrix("matrix.a0", &a0)?;
         for (i, h) in harmonics.iter().enumerate() {
             if harmonics[..i].iter().any(|o| o.k == h.k) {
@@ -163,13 +92,20 @@ impl LinearSystem {
             forcing,
             shift,
         };
-        let q = sys.shift.blades();
-        let single = sys.shift.is_single();
+        sys.check_symmetry()?;
+        Ok(sys)
+    }
+
+    /// The declared blade (or rotor) symmetry holds: A(ψ+ΔT) = P A(ψ) Pᵀ and
+    /// G(ψ+ΔT) = P G(ψ) to [`SYMMETRY_TOLERANCE`] relative to the largest coefficient.
+    fn check_symmetry(&self) -> Result<(), ParamError> {
+        let q = self.shift.blades();
+        let single = self.shift.is_single();
         // One rotor of one blade has no symmetry to check.
         if single && q == 1 {
-            return Ok(sys);
+            return Ok(());
         }
-        let defect = sys.symmetry_defect();
+        let defect = self.symmetry_defect();
         if defect > SYMMETRY_TOLERANCE || !defect.is_finite() {
             let (what, dt) = if single {
                 (format!("{q}-fold blade"), format!("2π/{q}"))
@@ -179,7 +115,7 @@ impl LinearSystem {
             let interval = if single {
                 String::new()
             } else {
-                format!(", ΔT = 2π·{},", sys.shift.interval_revs().text())
+                format!(", ΔT = 2π·{},", self.shift.interval_revs().text())
             };
             return Err(check::err(
                 "symmetry",
@@ -190,7 +126,7 @@ impl LinearSystem {
                 ),
             ));
         }
-        Ok(sys)
+        Ok(())
     }
 
     /// As [`LinearSystem::try_new`], panicking with its error (for systems built in code
@@ -442,4 +378,87 @@ impl PeriodicSystem for LinearSystem {
         };
         Some(format!("rotor {}{kind}", r + 1))
     }
+}
+
+/// An n × n coefficient matrix: its shape and every entry finite and at most
+/// [`MAX_COEFFICIENT`] in magnitude.
+fn check_matrix(key: &str, m: &Mat<f64>, n: usize) -> Result<(), ParamError> {
+    if m.nrows() != n || m.ncols() != n {
+        return Err(check::err(
+            key,
+            format!(
+                "expected {n} × {n} (states = {n}), found {} × {}",
+                m.nrows(),
+                m.ncols()
+            ),
+        ));
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let v = m[(i, j)];
+            if !(v.is_finite() && v.abs() <= MAX_COEFFICIENT) {
+                return Err(check::err(
+                    &format!("{key}[{i}][{j}]"),
+                    format!(
+                        "expected a finite number of magnitude at most {}, found {}",
+                        compact(MAX_COEFFICIENT),
+                        compact(v)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A forcing vector of n finite entries.
+fn check_vector(key: &str, v: &[f64], n: usize) -> Result<(), ParamError> {
+    if v.len() != n {
+        return Err(check::err(
+            key,
+            format!("expected {n} entries (states = {n}), found {}", v.len()),
+        ));
+    }
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(check::err(
+            &format!("{key}[{i}]"),
+            format!("expected a finite number, found {}", v[i]),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// A harmonic number given twice in one list.
+fn given_twice(key: String, k: Ratio) -> ParamError {
+    check::err(
+        &key,
+        format!(
+            "harmonic k = {} is given twice; expected each k once (add the terms)",
+            k.text()
+        ),
+    )
+}
+
+/// Every harmonic must repeat over the common period: k T_c/2π whole.
+fn check_periodic(key: String, k: Ratio, shift: &BladeShift) -> Result<(), ParamError> {
+    let turns = k.times(shift.period_revs());
+    if k.num <= 0 {
+        return Err(check::err(
+            &key,
+            format!("expected k > 0, found {}", k.text()),
+        ));
+    }
+    if !turns.is_integer() {
+        return Err(check::err(
+            &key,
+            format!(
+                "harmonic k = {} is not periodic over the common period T_c = 2π·{}: \
+                 expected k T_c/2π whole, found {}",
+                k.text(),
+                shift.period_revs().text(),
+                turns.text()
+            ),
+        ));
+    }
+    Ok(())
 }

@@ -199,34 +199,9 @@ pub fn run<S: PeriodicSystem>(
     }
     let q = order as f64;
     let l = runs.len();
-    // Quantity histories over levels: controls, then damping and frequency per mode of
-    // the finest level, matched by nearest eigenvalue.
     let names = sys.control_names();
     let nc_all = names.len();
-    let mut series: Vec<Vec<f64>> = (0..names.len())
-        .map(|i| runs.iter().map(|r| r.controls[i]).collect())
-        .collect();
-    let finest = &runs[l - 1].eigenvalues;
-    let matched: Vec<Vec<c64>> = runs
-        .iter()
-        .map(|r| match_to(finest, &r.eigenvalues))
-        .collect();
-    for (m, _) in finest.iter().enumerate() {
-        // Damping (Q/2π) ln|z̄|; frequency (Q/2π) arg z̄, unwrapped relative to the finest.
-        let zf = finest[m];
-        series.push(
-            matched
-                .iter()
-                .map(|z| q / (2.0 * PI) * z[m].norm().ln())
-                .collect(),
-        );
-        series.push(
-            matched
-                .iter()
-                .map(|z| q / (2.0 * PI) * (zf.arg() + (z[m] / zf).arg()))
-                .collect(),
-        );
-    }
+    let series = level_series(&runs, nc_all, q);
     let mut estimates: Vec<(f64, Option<f64>)> = series.iter().map(|s| finest_error(s)).collect();
     // The noise floor of a mode: the central-difference Jacobian carries round-off of about
     // 1e-16/1e-5 = 1e-11, the exact one (variational equations) the integration's own
@@ -287,6 +262,39 @@ pub fn run<S: PeriodicSystem>(
         modes,
         target,
     })
+}
+
+/// Every quantity's values over the levels: the controls, then damping and frequency per
+/// mode of the finest level (Eq. 15 with 2π/T = `q` per rev), matched by nearest
+/// eigenvalue.
+fn level_series(runs: &[LevelResult], controls: usize, q: f64) -> Vec<Vec<f64>> {
+    // Quantity histories over levels: controls, then damping and frequency per mode of
+    // the finest level, matched by nearest eigenvalue.
+    let mut series: Vec<Vec<f64>> = (0..controls)
+        .map(|i| runs.iter().map(|r| r.controls[i]).collect())
+        .collect();
+    let finest = &runs[runs.len() - 1].eigenvalues;
+    let matched: Vec<Vec<c64>> = runs
+        .iter()
+        .map(|r| match_to(finest, &r.eigenvalues))
+        .collect();
+    for (m, _) in finest.iter().enumerate() {
+        // Damping (Q/2π) ln|z̄|; frequency (Q/2π) arg z̄, unwrapped relative to the finest.
+        let zf = finest[m];
+        series.push(
+            matched
+                .iter()
+                .map(|z| q / (2.0 * PI) * z[m].norm().ln())
+                .collect(),
+        );
+        series.push(
+            matched
+                .iter()
+                .map(|z| q / (2.0 * PI) * (zf.arg() + (z[m] / zf).arg()))
+                .collect(),
+        );
+    }
+    series
 }
 
 /// For each of `targets`, the member of `pool` nearest to it (greedy, closest pairs first,

@@ -284,44 +284,107 @@ fn tensor(n: usize) -> Vec<f64> {
     vec![0.0; n]
 }
 
+/// The Galerkin basis: cantilever bending modes (or the linear shape) and the torsion
+/// sines, on the span from the clamp.
+struct ModeBasis {
+    bending: Vec<CantileverMode>,
+    linear: bool,
+    clamp: f64,
+    len: f64,
+    nf: usize,
+    nl: usize,
+    nt: usize,
+}
+
+impl ModeBasis {
+    /// Every mode's value and derivatives at radius `xr`.
+    fn values(&self, xr: f64) -> ModeValues {
+        let (clamp, len, linear) = (self.clamp, self.len, self.linear);
+        let (nf, nl, nt) = (self.nf, self.nl, self.nt);
+        let xi = (xr - clamp) / len;
+        let mut m = ModeValues::default();
+        for (i, mode) in self.bending.iter().enumerate() {
+            // (φ, φ′, φ″, ∫₀^ξ φ) in ξ.
+            let [f, d, dd, int] = if linear {
+                [xi, 1.0, 0.0, 0.5 * xi * xi]
+            } else {
+                mode.eval(xi)
+            };
+            let total = if linear { 0.5 } else { mode.eval(1.0)[3] };
+            if i < nf {
+                m.w.push(f);
+                m.wd.push(d / len);
+                m.wdd.push(dd / (len * len));
+            }
+            if i < nl {
+                m.v.push(f);
+                m.vd.push(d / len);
+                m.vdd.push(dd / (len * len));
+                m.v_tail.push(len * (total - int));
+            }
+        }
+        for k in 1..=nt {
+            let h = (2 * k - 1) as f64 * std::f64::consts::FRAC_PI_2;
+            let (s, c) = (h * xi).sin_cos();
+            m.t.push(s);
+            m.td.push(h * c / len);
+        }
+        m
+    }
+}
+
+/// A station's table: the mode values at x_k and the integrals from the clamp to x_k by
+/// their own Gauss rule (nodes `g`, weights `gw` on [−1, 1]).
+fn station(basis: &ModeBasis, xk: f64, g: &[f64], gw: &[f64]) -> Station {
+    let (clamp, nf, nl) = (basis.clamp, basis.nf, basis.nl);
+    let m = basis.values(xk);
+    let mut st = Station {
+        x: xk,
+        w: m.w.clone(),
+        wd: m.wd.clone(),
+        v: m.v.clone(),
+        vd: m.vd.clone(),
+        t: m.t.clone(),
+        iw: tensor(nf * nf),
+        iv: tensor(nl * nl),
+        j: tensor(nl * nf),
+    };
+    let span = xk - clamp;
+    for (z, wz) in g.iter().zip(gw) {
+        let xr = clamp + 0.5 * span * (z + 1.0);
+        let wq = 0.5 * span * wz;
+        let mm = basis.values(xr);
+        for i in 0..nf {
+            for l in 0..nf {
+                st.iw[i * nf + l] += wq * mm.wd[i] * mm.wd[l];
+            }
+        }
+        for i in 0..nl {
+            for l in 0..nl {
+                st.iv[i * nl + l] += wq * mm.vd[i] * mm.vd[l];
+            }
+            for l in 0..nf {
+                st.j[i * nf + l] += wq * mm.vdd[i] * mm.wd[l];
+            }
+        }
+    }
+    st
+}
+
 impl ElasticBlade {
     /// The tensors for clamp radius `clamp` and aerodynamic stations `x` (radii on
     /// (clamp, 1)); `points` Gauss points for the integrals (see [`quadrature_points`]).
     pub fn new(p: &ElasticParams, clamp: f64, x: &[f64], points: usize) -> ElasticBlade {
         let (nf, nl, nt) = (p.flap_modes, p.lag_modes, p.torsion_modes);
         let len = 1.0 - clamp;
-        let bending: Vec<CantileverMode> = (1..=nf.max(nl)).map(CantileverMode::new).collect();
-        let linear = p.basis == GalerkinBasis::Linear;
-        let values = |xr: f64| -> ModeValues {
-            let xi = (xr - clamp) / len;
-            let mut m = ModeValues::default();
-            for (i, mode) in bending.iter().enumerate() {
-                // (φ, φ′, φ″, ∫₀^ξ φ) in ξ.
-                let [f, d, dd, int] = if linear {
-                    [xi, 1.0, 0.0, 0.5 * xi * xi]
-                } else {
-                    mode.eval(xi)
-                };
-                let total = if linear { 0.5 } else { mode.eval(1.0)[3] };
-                if i < nf {
-                    m.w.push(f);
-                    m.wd.push(d / len);
-                    m.wdd.push(dd / (len * len));
-                }
-                if i < nl {
-                    m.v.push(f);
-                    m.vd.push(d / len);
-                    m.vdd.push(dd / (len * len));
-                    m.v_tail.push(len * (total - int));
-                }
-            }
-            for k in 1..=nt {
-                let h = (2 * k - 1) as f64 * std::f64::consts::FRAC_PI_2;
-                let (s, c) = (h * xi).sin_cos();
-                m.t.push(s);
-                m.td.push(h * c / len);
-            }
-            m
+        let basis = ModeBasis {
+            bending: (1..=nf.max(nl)).map(CantileverMode::new).collect(),
+            linear: p.basis == GalerkinBasis::Linear,
+            clamp,
+            len,
+            nf,
+            nl,
+            nt,
         };
         let (g, gw) = gauss_legendre(points);
         let nodes: Vec<(f64, f64, ModeValues)> = g
@@ -329,7 +392,7 @@ impl ElasticBlade {
             .zip(&gw)
             .map(|(z, wz)| {
                 let xr = clamp + 0.5 * len * (z + 1.0);
-                (xr, 0.5 * len * wz, values(xr))
+                (xr, 0.5 * len * wz, basis.values(xr))
             })
             .collect();
         let mut b = ElasticBlade {
@@ -361,101 +424,70 @@ impl ElasticBlade {
             stations: Vec::new(),
         };
         for (xr, wq, m) in &nodes {
-            let (xr, wq) = (*xr, *wq);
-            let tension = 0.5 * (1.0 - xr * xr);
+            b.add_node(*xr, *wq, m);
+        }
+        // Station tables: the integrals from the clamp to x_k by their own Gauss rule.
+        b.stations = x.iter().map(|&xk| station(&basis, xk, &g, &gw)).collect();
+        b
+    }
+
+    /// One Gauss node's share (radius x_r, weight w_q) of every Galerkin tensor.
+    fn add_node(&mut self, xr: f64, wq: f64, m: &ModeValues) {
+        let (nf, nl, nt) = (self.nf, self.nl, self.nt);
+        let tension = 0.5 * (1.0 - xr * xr);
+        for i in 0..nf {
+            self.fw[i] += wq * xr * m.w[i];
+            for l in 0..nf {
+                self.mw[i * nf + l] += wq * m.w[i] * m.w[l];
+                self.ktw[i * nf + l] += wq * tension * m.wd[i] * m.wd[l];
+                self.bw[i * nf + l] += wq * m.wdd[i] * m.wdd[l];
+            }
+            for j in 0..nl {
+                self.bwv[i * nl + j] += wq * m.wdd[i] * m.vdd[j];
+                self.c[i * nl + j] += wq * m.w[i] * m.v[j];
+            }
+        }
+        for i in 0..nl {
+            for l in 0..nl {
+                self.mv[i * nl + l] += wq * m.v[i] * m.v[l];
+                self.ktv[i * nl + l] += wq * tension * m.vd[i] * m.vd[l];
+                self.bv[i * nl + l] += wq * m.vdd[i] * m.vdd[l];
+            }
+        }
+        for j in 0..nl {
+            let a = wq * m.v_tail[j];
             for i in 0..nf {
-                b.fw[i] += wq * xr * m.w[i];
                 for l in 0..nf {
-                    b.mw[i * nf + l] += wq * m.w[i] * m.w[l];
-                    b.ktw[i * nf + l] += wq * tension * m.wd[i] * m.wd[l];
-                    b.bw[i * nf + l] += wq * m.wdd[i] * m.wdd[l];
-                }
-                for j in 0..nl {
-                    b.bwv[i * nl + j] += wq * m.wdd[i] * m.vdd[j];
-                    b.c[i * nl + j] += wq * m.w[i] * m.v[j];
+                    self.gw[(j * nf + i) * nf + l] += a * m.wd[i] * m.wd[l];
                 }
             }
             for i in 0..nl {
                 for l in 0..nl {
-                    b.mv[i * nl + l] += wq * m.v[i] * m.v[l];
-                    b.ktv[i * nl + l] += wq * tension * m.vd[i] * m.vd[l];
-                    b.bv[i * nl + l] += wq * m.vdd[i] * m.vdd[l];
-                }
-            }
-            for j in 0..nl {
-                let a = wq * m.v_tail[j];
-                for i in 0..nf {
-                    for l in 0..nf {
-                        b.gw[(j * nf + i) * nf + l] += a * m.wd[i] * m.wd[l];
-                    }
-                }
-                for i in 0..nl {
-                    for l in 0..nl {
-                        b.gv[(j * nl + i) * nl + l] += a * m.vd[i] * m.vd[l];
-                    }
-                }
-            }
-            for k in 0..nt {
-                b.bt[k] += wq * m.t[k];
-                for l in 0..nt {
-                    b.mt[k * nt + l] += wq * m.t[k] * m.t[l];
-                    b.kt[k * nt + l] += wq * m.td[k] * m.td[l];
-                }
-                let a = wq * m.t[k];
-                for i in 0..nf {
-                    for l in 0..nf {
-                        b.hww[(k * nf + i) * nf + l] += a * m.wdd[i] * m.wdd[l];
-                    }
-                    for j in 0..nl {
-                        b.hwv[(k * nf + i) * nl + j] += a * m.wdd[i] * m.vdd[j];
-                    }
-                }
-                for i in 0..nl {
-                    for l in 0..nl {
-                        b.hvv[(k * nl + i) * nl + l] += a * m.vdd[i] * m.vdd[l];
-                    }
+                    self.gv[(j * nl + i) * nl + l] += a * m.vd[i] * m.vd[l];
                 }
             }
         }
-        // Station tables: the integrals from the clamp to x_k by their own Gauss rule.
-        b.stations = x
-            .iter()
-            .map(|&xk| {
-                let m = values(xk);
-                let mut st = Station {
-                    x: xk,
-                    w: m.w.clone(),
-                    wd: m.wd.clone(),
-                    v: m.v.clone(),
-                    vd: m.vd.clone(),
-                    t: m.t.clone(),
-                    iw: tensor(nf * nf),
-                    iv: tensor(nl * nl),
-                    j: tensor(nl * nf),
-                };
-                let span = xk - clamp;
-                for (z, wz) in g.iter().zip(&gw) {
-                    let xr = clamp + 0.5 * span * (z + 1.0);
-                    let wq = 0.5 * span * wz;
-                    let mm = values(xr);
-                    for i in 0..nf {
-                        for l in 0..nf {
-                            st.iw[i * nf + l] += wq * mm.wd[i] * mm.wd[l];
-                        }
-                    }
-                    for i in 0..nl {
-                        for l in 0..nl {
-                            st.iv[i * nl + l] += wq * mm.vd[i] * mm.vd[l];
-                        }
-                        for l in 0..nf {
-                            st.j[i * nf + l] += wq * mm.vdd[i] * mm.wd[l];
-                        }
-                    }
+        for k in 0..nt {
+            self.bt[k] += wq * m.t[k];
+            for l in 0..nt {
+                self.mt[k * nt + l] += wq * m.t[k] * m.t[l];
+                self.kt[k * nt + l] += wq * m.td[k] * m.td[l];
+            }
+            let a = wq * m.t[k];
+            for i in 0..nf {
+                for l in 0..nf {
+                    self.hww[(k * nf + i) * nf + l] += a * m.wdd[i] * m.wdd[l];
                 }
-                st
-            })
-            .collect();
-        b
+                for j in 0..nl {
+                    self.hwv[(k * nf + i) * nl + j] += a * m.wdd[i] * m.vdd[j];
+                }
+            }
+            for i in 0..nl {
+                for l in 0..nl {
+                    self.hvv[(k * nl + i) * nl + l] += a * m.vdd[i] * m.vdd[l];
+                }
+            }
+        }
     }
 
     /// Generalized coordinates per blade, n_q = n_f + n_l + n_t.
