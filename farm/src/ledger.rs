@@ -164,3 +164,84 @@ pub(crate) fn check_batch_rows(batch: &ColumnBatch, rows: usize) -> Result<(), F
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nonfinite(column: usize) -> ColumnError {
+        ColumnError {
+            column,
+            row: 0,
+            step: 1,
+            t: 0.5,
+        }
+    }
+
+    /// Round-robin hand-out, at most DEPTH per worker; answers free the worker; a
+    /// duplicate answer counts once; a lost worker's chunks go back to the front.
+    #[test]
+    fn hands_out_round_robin_to_depth_and_requeues_a_lost_workers_chunks() {
+        let mut l = ChunkLedger::new(7, 2);
+        let mut sent = Vec::new();
+        l.hand_out(
+            |_| true,
+            |w, c| -> Result<(), ()> {
+                sent.push((w, c));
+                Ok(())
+            },
+        )
+        .unwrap();
+        assert_eq!(sent, [(0, 0), (1, 1), (0, 2), (1, 3)]);
+        assert_eq!(DEPTH, 2);
+        assert!(l.holds(1, 3) && !l.holds(0, 3));
+        assert!(l.answered(Some(0), 0, Ok(())));
+        assert!(!l.answered(Some(1), 0, Ok(())), "a duplicate counts once");
+        assert_eq!(l.unfinished(), 6);
+        // Worker 1 is lost holding 1 and 3: they are handed out again first.
+        assert_eq!(l.requeue(1), 2);
+        sent.clear();
+        l.hand_out(
+            |w| w == 0,
+            |w, c| -> Result<(), ()> {
+                sent.push((w, c));
+                Ok(())
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            sent,
+            [(0, 3)],
+            "worker 0 holds chunk 2 and has room for one"
+        );
+        assert!(l.longest_held(0).is_some() && l.longest_held(1).is_none());
+        assert!(!l.settled() && !l.drained());
+    }
+
+    /// The batch is settled once every chunk below the lowest failure is in, and ends with
+    /// that failure whatever order the failures came in; with none, with the values.
+    #[test]
+    fn ends_with_the_lowest_failing_chunk_once_every_chunk_below_it_is_in() {
+        let mut l = ChunkLedger::new(4, 1);
+        assert!(l.answered(None, 3, Err(nonfinite(30))));
+        assert!(l.answered(None, 2, Err(nonfinite(20))));
+        assert!(!l.settled(), "chunks 0 and 1 are not in");
+        l.answered(None, 0, Ok(()));
+        l.answered(None, 1, Ok(()));
+        assert!(l.settled());
+        match l.finish(1, 4, vec![0.0; 4]) {
+            Err(FarmError::NonFinite(e)) => assert_eq!(e.column, 20),
+            other => panic!("{other:?}"),
+        }
+        let mut l = ChunkLedger::new(2, 1);
+        l.answered(None, 1, Ok(()));
+        l.answered(None, 0, Ok(()));
+        assert!(l.settled() && l.drained());
+        let r = l.finish(1, 2, vec![1.0, 2.0]).unwrap();
+        assert_eq!((r.rows, r.count, r.data), (1, 2, vec![1.0, 2.0]));
+        assert!(
+            !ChunkLedger::new(1, 1).answered(None, 5, Ok(())),
+            "no such chunk"
+        );
+    }
+}
