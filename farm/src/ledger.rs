@@ -123,12 +123,14 @@ impl ChunkLedger {
         true
     }
 
-    /// The chunk `worker` has held longest and for how long.
-    pub fn longest_held(&self, worker: usize) -> Option<(usize, Duration)> {
+    /// The chunk `worker` has held longest and for how long, if longer than `timeout`
+    /// (the worker is hung).
+    pub fn held_past(&self, worker: usize, timeout: Duration) -> Option<(usize, Duration)> {
         self.outstanding[worker]
             .iter()
             .min_by_key(|c| c.1)
             .map(|&(chunk, since)| (chunk, since.elapsed()))
+            .filter(|&(_, held)| held > timeout)
     }
 
     /// A lost worker's chunks back to the front of the queue (those not yet in); returns
@@ -214,7 +216,10 @@ mod tests {
             [(0, 3)],
             "worker 0 holds chunk 2 and has room for one"
         );
-        assert!(l.longest_held(0).is_some() && l.longest_held(1).is_none());
+        assert!(
+            l.held_past(0, Duration::ZERO).is_some() && l.held_past(1, Duration::ZERO).is_none()
+        );
+        assert!(l.held_past(0, Duration::from_secs(3600)).is_none());
         assert!(!l.settled() && !l.drained());
     }
 

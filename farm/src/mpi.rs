@@ -347,10 +347,8 @@ impl Farm for MpiFarm {
                     .filter_map(|r| r.test().err())
                     .collect();
                 for k in 0..workers {
-                    if let Some((chunk, held)) = ledger.longest_held(k) {
-                        if held > timeout {
-                            hung = Some((k + 1, chunk, held));
-                        }
+                    if let Some((chunk, held)) = ledger.held_past(k, timeout) {
+                        hung = Some((k + 1, chunk, held));
                     }
                 }
                 if hung.is_some() {

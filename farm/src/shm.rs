@@ -468,9 +468,7 @@ impl ShmFarm {
                 Some(c) => !matches!(c.try_wait(), Ok(None)),
                 None => !pid_alive(w.pid),
             };
-            let hung = ledger
-                .longest_held(i)
-                .is_some_and(|(_, held)| held > timeout);
+            let hung = ledger.held_past(i, timeout).is_some();
             if exited || hung {
                 if let Some(c) = &mut w.child {
                     let _ = c.kill();
@@ -574,7 +572,8 @@ impl ShmFarm {
             self.result_rows
         };
         let nchunks = batch.chunks();
-        let mut ledger = ChunkLedger::new(nchunks, self.alive_workers());
+        let slots = self.ports.as_ref().map_or(0, |p| p.workers.len());
+        let mut ledger = ChunkLedger::new(nchunks, slots);
         let mut data = vec![0.0; dim * batch.count];
         while !ledger.settled() {
             self.check_workers(&mut ledger);

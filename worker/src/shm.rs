@@ -162,8 +162,7 @@ impl Session<'_> {
                 "worker {}: the coordinator's layout ({} rows, {} result rows) does not match the case ({rows}, {dim})",
                 self.pid, self.header.rows, self.header.result_rows
             );
-            self.send_error(&m);
-            return Err(WorkerError(m));
+            return Err(self.fail(m));
         }
         self.send(msg::ResultKind::Ready, 0, 0, 0, 0, &[]);
 
@@ -202,8 +201,7 @@ impl Session<'_> {
                              of another build?)",
                             self.pid, h.batch
                         );
-                        self.send_error(&m);
-                        return Err(WorkerError(m));
+                        return Err(self.fail(m));
                     }
                 };
                 if kind == msg::TaskKind::Shutdown {
@@ -250,9 +248,7 @@ impl Session<'_> {
                     columns,
                 };
                 if let Err(m) = step.check(&task) {
-                    let m = format!("worker {}: {m}", self.pid);
-                    self.send_error(&m);
-                    return Err(WorkerError(m));
+                    return Err(self.fail(format!("worker {}: {m}", self.pid)));
                 }
                 let mut out = self
                     .publisher
@@ -260,11 +256,7 @@ impl Session<'_> {
                     .map_err(|x| WorkerError(format!("result loan: {x:?}")))?;
                 let rh = match step.run(&task, self.pid, out.payload_mut()) {
                     Ok(rh) => rh,
-                    Err(m) => {
-                        let m = format!("worker {}: {m}", self.pid);
-                        self.send_error(&m);
-                        return Err(WorkerError(m));
-                    }
+                    Err(m) => return Err(self.fail(format!("worker {}: {m}", self.pid))),
                 };
                 drop(sample); // release the coordinator's columns before publishing
                 *out.user_header_mut() = rh;
@@ -301,9 +293,11 @@ impl Session<'_> {
         }
     }
 
-    fn send_error(&self, m: &str) {
+    /// Tells the coordinator why this worker stops, and returns that as the error.
+    fn fail(&self, m: String) -> WorkerError {
         let mut v = Vec::new();
-        msg::encode_message(m, &mut v);
+        msg::encode_message(&m, &mut v);
         self.send(msg::ResultKind::Error, 0, 0, 0, v.len() as u32, &v);
+        WorkerError(m)
     }
 }

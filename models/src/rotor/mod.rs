@@ -251,10 +251,8 @@ pub struct Rotor {
     /// element.
     blade_states: usize,
     structural_states: usize,
-    lag: bool,
     /// √ of the elastic blade's vacuum stiffness per coordinate (mode identification).
     stiffness_weights: Vec<f64>,
-    onera: bool,
     /// The inflow model's states after the blades' (Peters-He, Pitt-Peters: 3,
     /// dynamic uniform: 1, frozen: 0).
     wake_state_count: usize,
@@ -621,9 +619,7 @@ impl Rotor {
             blade,
             blade_states,
             structural_states,
-            lag,
             stiffness_weights,
-            onera,
             wake_state_count,
             peters_he,
             phi,
@@ -647,6 +643,16 @@ impl Rotor {
                 })
                 .collect(),
         )
+    }
+
+    /// Whether the blades lag (the rigid flap-lag blade).
+    fn lag(&self) -> bool {
+        self.params.blade_model == BladeModel::FlapLag
+    }
+
+    /// Whether the stations carry the five ONERA states.
+    fn onera(&self) -> bool {
+        self.blade.aero().section.onera()
     }
 
     pub fn params(&self) -> &RotorParams {
@@ -741,7 +747,7 @@ impl Rotor {
 
     /// Dynamic uniform inflow (spec 6.3): λ0′ = (3π/8)(C_T − 2 V_T λ0).
     fn dynamic_uniform_rate<D: Real>(&self, lambda_f: D, l0: D, tau0: D) -> D {
-        let sq = self.params.solidity / self.params.blades as f64;
+        let sq = self.blade.aero().solidity_share;
         let (_, vt, _, _) = self.mass_flow(lambda_f, l0);
         let ct = tau0 * sq;
         (ct - vt * 2.0 * l0) * 3.0 * PI / 8.0
@@ -749,7 +755,7 @@ impl Rotor {
 
     /// Pitt-Peters (spec 6.2): M λ′ = f − V L(X)⁻¹ λ for the three states.
     fn pitt_peters_rates<D: Real>(&self, lambda_f: D, l: [D; 3], tau: [D; 3]) -> [D; 3] {
-        let sq = self.params.solidity / self.params.blades as f64;
+        let sq = self.blade.aero().solidity_share;
         let (_, vt, v, xx) = self.mass_flow(lambda_f, l[0]);
         let k = xx * (15.0 * PI / 64.0);
         // L = [[1/2, 0, −k], [0, 2(1 + X²), 0], [k, 0, 2(1 − X²)]]: the sine row
@@ -771,7 +777,7 @@ impl Rotor {
     fn peters_he_rate<D: Real>(&self, i: usize, tau: D, flow: (D, D), y: D) -> D {
         let ph = self.peters_he.as_ref().expect("Peters-He states");
         let st = &ph.states[i];
-        let sq = self.params.solidity / self.params.blades as f64;
+        let sq = self.blade.aero().solidity_share;
         let scale = if st.m == 0 { 0.5 * sq } else { sq };
         let tau = tau * scale;
         let vh = if st.m == 0 && st.n == 1 {
@@ -1305,11 +1311,11 @@ impl PeriodicSystem for Rotor {
                 v.push(format!("blade{b}.beta"));
                 v.push(format!("blade{b}.beta_dot"));
             }
-            if self.lag {
+            if self.lag() {
                 v.push(format!("blade{b}.zeta"));
                 v.push(format!("blade{b}.zeta_dot"));
             }
-            if self.onera {
+            if self.onera() {
                 for k in 1..=self.params.elements {
                     for s in ["x1", "y1", "y2", "d1", "d2"] {
                         v.push(format!("blade{b}.e{k}.{s}"));
@@ -1419,7 +1425,7 @@ impl PeriodicSystem for Rotor {
         if wmax > 0.5 * best {
             return Some("wake".into());
         }
-        if self.onera {
+        if self.onera() {
             let mut amax: f64 = 0.0;
             for b in 0..self.params.blades {
                 let el0 = b * self.blade_states + self.structural_states;
@@ -1487,7 +1493,7 @@ impl PeriodicSystem for Rotor {
                 Some(el) => v.extend((0..el.coordinates()).map(|i| b * self.blade_states + i)),
                 None => {
                     v.push(b * self.blade_states);
-                    if self.lag {
+                    if self.lag() {
                         v.push(b * self.blade_states + 2);
                     }
                 }
