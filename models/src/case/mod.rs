@@ -68,9 +68,9 @@ impl CaseKind {
 
     /// The integrator a case of this kind gets when `[integration] method` is absent,
     /// chosen from the measured cost of 1e-8 accuracy in the multipliers
-    /// (docs/integrators.md, "Choosing one"): DOP853 for the smooth kinds (2-5x fewer right-hand sides than RK4
-    /// and DP45), DP45 for the rotor, whose stall kinks favour the lower order (RK4 does
-    /// not reach 1e-8 there).
+    /// (docs/integrators.md, "Choosing one"): DOP853 for the smooth kinds (2-5x fewer
+    /// right-hand sides than RK4 and DP45), DP45 for the rotor, whose stall kinks favour
+    /// the lower order (RK4 does not reach 1e-8 there).
     pub fn default_method(self) -> Method {
         match self {
             CaseKind::Rotor => Method::Dp45,
