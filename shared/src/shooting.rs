@@ -375,6 +375,8 @@ pub enum SetupError {
     /// Fixed-step methods: steps per rev must be a positive multiple of Q (with several
     /// rotors, of the denominator of ΔT/2π).
     StepsPerRev { steps_per_rev: usize, blades: usize },
+    /// The fast theory was asked of a system it does not apply to (the reason).
+    FastUnsupported(String),
     /// The start point has the wrong length.
     StartLength {
         what: &'static str,
@@ -400,6 +402,11 @@ impl std::fmt::Display for SetupError {
                 expected,
                 found,
             } => write!(f, "start point: {found} {what} for a system of {expected}"),
+            SetupError::FastUnsupported(why) => write!(
+                f,
+                "--theory fast does not apply: {why}; use the classical theory (the default \
+                 for this case)"
+            ),
         }
     }
 }
@@ -445,6 +452,9 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
     fn new(system: &'a S, setup: ShootingSetup) -> Result<Self, ShootingError> {
         let n = system.states();
         let sym = system.symmetry();
+        if let (Theory::Fast, Some(why)) = (setup.theory, system.fast_unsupported()) {
+            return Err(ShootingError::Setup(SetupError::FastUnsupported(why)));
+        }
         // The shooting interval, ΔT (fast) or T_c (classical), as a fraction of 2π.
         let (shift, revs) = match setup.theory {
             Theory::Fast => (sym.clone(), sym.interval_revs()),

@@ -43,6 +43,14 @@ pub trait PeriodicSystem: Send + Sync {
     /// δ = f(mean integrands, c), length `controls()`. `means` has length K.
     fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]);
 
+    /// Why the fast theory does not apply although the system has blades (they are not
+    /// all alike, so the symmetry contract does not hold), or None when it applies. The
+    /// shooting refuses [`Theory::Fast`](crate::shooting::Theory::Fast) with this reason,
+    /// and the contract harness skips the symmetry checks.
+    fn fast_unsupported(&self) -> Option<String> {
+        None
+    }
+
     /// Why this system has no tangent (variational) right-hand side, or None when
     /// [`PeriodicSystem::tangent_block`] and [`PeriodicSystem::trim_error_tangent`] are
     /// implemented. The shooting falls back to finite differences and reports the reason.

@@ -229,7 +229,11 @@ pub fn check_system<S: PeriodicSystem>(system: &S) -> Result<SystemReport, Contr
                     format!("psi = {t}, column {j}: width 1 and width {w} differ by {wd:.3e}"),
                 ));
             }
-            // Symmetry: F(t + ΔT, P x, c) = P F(t, x, c), h invariant.
+            // Symmetry: F(t + ΔT, P x, c) = P F(t, x, c), h invariant (not claimed by a
+            // system whose blades differ).
+            if system.fast_unsupported().is_some() {
+                continue;
+            }
             let mut px = vec![0.0; n];
             sym.apply(xj, &mut px);
             let (fs, hs) = eval(system, t + dt, &px, cj, 1);

@@ -53,7 +53,7 @@ pub fn run_accuracy(a: AccuracyArgs) -> Result<(), Failure> {
     })?;
     let workers = check_workers(a.workers.workers.unwrap_or_else(report::cores))?;
     let setup = ShootingSetup {
-        theory: a.theory.theory.theory(),
+        theory: a.theory.for_case(&case)?,
         integration: case.integration,
         newton: case.newton,
     };

@@ -138,7 +138,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         newton.derivatives = d.derivatives();
     }
     let setup = ShootingSetup {
-        theory: a.theory.theory.theory(),
+        theory: a.theory.for_case(&case)?,
         integration: case.integration,
         newton,
     };

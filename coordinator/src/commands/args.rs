@@ -22,9 +22,34 @@ pub struct CaseArgs {
 /// Which Floquet theory: the fast one (ΔT and the blade shift) or the classical one (2π).
 #[derive(clap::Args, Clone)]
 pub struct TheoryArgs {
-    /// Floquet theory.
-    #[arg(long, value_enum, default_value = "fast")]
-    pub theory: TheoryArg,
+    /// Floquet theory (default: fast; classical for a case whose blades are not identical).
+    #[arg(long, value_enum)]
+    pub theory: Option<TheoryArg>,
+}
+
+impl TheoryArgs {
+    /// The theory asked for, or the case's default; `--theory fast` where it does not apply
+    /// is refused before anything starts (exit 2, with the reason).
+    pub fn for_case(
+        &self,
+        case: &floquet_models::case::Case,
+    ) -> Result<floquet_shared::shooting::Theory, crate::exit::Failure> {
+        use floquet_shared::shooting::{SetupError, Theory};
+        let theory = match self.theory {
+            Some(t) => t.theory(),
+            None => case.default_theory(),
+        };
+        if theory == Theory::Fast {
+            if let Some(why) = case.fast_unsupported() {
+                return Err(crate::exit::Failure::input(format!(
+                    "{}: {}",
+                    case.name,
+                    SetupError::FastUnsupported(why)
+                )));
+            }
+        }
+        Ok(theory)
+    }
 }
 
 /// How many worker processes integrate the columns.

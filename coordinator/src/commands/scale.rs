@@ -49,7 +49,7 @@ pub fn run_scale(a: ScaleArgs) -> Result<(), Failure> {
     }
     let (case, text) = load_with_steps(a.input.case.as_deref(), a.steps_per_rev)?;
     check_size(&case, a.input.allow_large)?;
-    let theory = a.theory.theory.theory();
+    let theory = a.theory.for_case(&case)?;
     let setup = bench_setup(&case, theory);
     let facts = case_facts(&case);
     let cores = report::cores();

@@ -218,6 +218,11 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             text: t,
         });
     }
+    let mut theory = None;
+    for p in &points {
+        theory = Some(a.theory.for_case(&p.case)?);
+    }
+    let theory = theory.unwrap_or_else(|| points[0].case.default_theory());
     iceoryx_log(false);
     let workers = farm_workers(a.farm.as_deref(), a.workers.workers)?;
     if workers == 0 {
@@ -233,7 +238,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     // written below.
     let run = sweep_points(
         &points,
-        a.theory.theory.theory(),
+        theory,
         &mut farms,
         &|| INTERRUPTED.load(Ordering::SeqCst),
         &mut |p: &SweepPoint, done: usize| {

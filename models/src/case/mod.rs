@@ -10,7 +10,9 @@ use crate::rotor::{Rotor, RotorParams};
 use faer::Mat;
 use floquet_shared::integrate::{IntegrationConfig, Method};
 use floquet_shared::permutation::BladeShift;
-use floquet_shared::shooting::{Derivatives, JacobianUpdate, NewtonConfig, StabilityJacobian};
+use floquet_shared::shooting::{
+    Derivatives, JacobianUpdate, NewtonConfig, StabilityJacobian, Theory,
+};
 use floquet_shared::system::PeriodicSystem;
 use serde::Deserialize;
 
@@ -145,6 +147,20 @@ impl Case {
 
     pub fn controls(&self) -> usize {
         with_system!(self, s => s.controls())
+    }
+
+    /// The theory a run takes when none is asked for: fast, unless it does not apply
+    /// (dissimilar blades), then classical.
+    pub fn default_theory(&self) -> Theory {
+        match self.fast_unsupported() {
+            Some(_) => Theory::Classical,
+            None => Theory::Fast,
+        }
+    }
+
+    /// Why the fast theory does not apply to this case ([`PeriodicSystem::fast_unsupported`]).
+    pub fn fast_unsupported(&self) -> Option<String> {
+        with_system!(self, s => s.fast_unsupported())
     }
 
     /// The coordinator's memory for this case, estimated from its order before anything

@@ -1,10 +1,11 @@
 //! `kind = "rotor"`: TOML → [`Rotor::try_new`]; `defaults = "paper-baseline"` fills missing sections.
 
 use super::{choice, Case, CaseError, CaseSystem, Ctx, IntegrationToml, NewtonToml};
+use crate::rotor::body::{BodyAxis, BodyDof, BodyParams};
 use crate::rotor::elastic::ElasticParams;
 use crate::rotor::{
-    Aerodynamics, BladeModel, Inflow, Kinematics, MeanInflow, Rotor, RotorParams, Stations,
-    TrimForm,
+    Aerodynamics, BladeModel, BladeOverride, Inflow, Kinematics, MeanInflow, Rotor, RotorParams,
+    Stations, TrimForm, TrimMode, CONTROL_NAMES,
 };
 use serde::Deserialize;
 
@@ -22,8 +23,54 @@ struct RotorCaseToml {
     blade: Option<BladeToml>,
     elastic: Option<ElasticToml>,
     trim: Option<TrimToml>,
+    controls: Option<ControlsToml>,
+    body: Option<BodyToml>,
+    blade_override: Option<Vec<BladeOverrideToml>>,
     integration: Option<IntegrationToml>,
     newton: Option<NewtonToml>,
+}
+
+/// `[controls]`: the fixed controls of `[trim] mode = "none"` (rad).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControlsToml {
+    collective: Option<f64>,
+    lateral_cyclic: Option<f64>,
+    longitudinal_cyclic: Option<f64>,
+    shaft_tilt: Option<f64>,
+}
+
+/// `[body]`: the moving support (docs/rotor-body.md).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BodyToml {
+    height: Option<f64>,
+    x: Option<SupportToml>,
+    y: Option<SupportToml>,
+    roll: Option<SupportToml>,
+    pitch: Option<SupportToml>,
+}
+
+/// One support degree of freedom: `mass` (x, y) or `inertia` (roll, pitch), `frequency`,
+/// `damping`.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SupportToml {
+    mass: Option<f64>,
+    inertia: Option<f64>,
+    frequency: Option<f64>,
+    damping: Option<f64>,
+}
+
+/// `[[blade_override]]`: one blade's own dampers and frequencies.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BladeOverrideToml {
+    index: Option<i64>,
+    flap_damping: Option<f64>,
+    lag_damping: Option<f64>,
+    flap_frequency: Option<f64>,
+    lag_frequency: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -60,6 +107,8 @@ struct BladeToml {
     lift_slope: Option<f64>,
     profile_drag: Option<f64>,
     twist: Option<f64>,
+    flap_damping: Option<f64>,
+    lag_damping: Option<f64>,
 }
 
 /// `[elastic]`: the elastic blade (with `rotor.blade_model = "elastic"` only).
@@ -75,12 +124,14 @@ struct ElasticToml {
     mass_radius_of_gyration: Option<f64>,
     structural_coupling: Option<f64>,
     precone: Option<f64>,
+    modal_damping: Option<f64>,
 }
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct TrimToml {
     form: Option<String>,
+    mode: Option<String>,
 }
 
 fn whole(
@@ -177,8 +228,18 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         Some(el) => read_elastic_section(cx, el, &mut p.elastic)?,
         None => {}
     }
+    if let Some(b) = &t.blade {
+        if b.lag_damping.is_some() && p.blade_model == BladeModel::Flap {
+            return Err(cx.err(
+                "blade.lag_damping",
+                "needs rotor.blade_model = \"flap-lag\" (the flap blade does not lag)",
+            ));
+        }
+    }
     if let Some(b) = t.blade {
         let set = |slot: &mut f64, v: Option<f64>| *slot = v.unwrap_or(*slot);
+        set(&mut p.flap_damping, b.flap_damping);
+        set(&mut p.lag_damping, b.lag_damping);
         set(&mut p.lock_number, b.lock_number);
         set(&mut p.flap_frequency, b.flap_frequency);
         set(&mut p.lag_frequency, b.lag_frequency);
@@ -187,6 +248,14 @@ pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
         set(&mut p.profile_drag, b.profile_drag);
         set(&mut p.twist, b.twist);
     }
+    read_support(
+        cx,
+        t.trim.as_ref(),
+        t.controls,
+        t.body,
+        t.blade_override,
+        &mut p,
+    )?;
     if let Some(tr) = t.trim {
         p.trim_form = choice(
             cx,
@@ -353,5 +422,121 @@ fn read_elastic_section(cx: &Ctx, el: ElasticToml, d: &mut ElasticParams) -> Res
     set(&mut d.mass_radius_of_gyration, el.mass_radius_of_gyration);
     set(&mut d.structural_coupling, el.structural_coupling);
     set(&mut d.precone, el.precone);
+    set(&mut d.modal_damping, el.modal_damping);
+    Ok(())
+}
+
+/// `[trim] mode` with `[controls]`, `[body]` and `[[blade_override]]` (docs/rotor-body.md
+/// §6): the parts of the case the moving support brought.
+fn read_support(
+    cx: &Ctx,
+    trim: Option<&TrimToml>,
+    controls: Option<ControlsToml>,
+    body: Option<BodyToml>,
+    overrides: Option<Vec<BladeOverrideToml>>,
+    p: &mut RotorParams,
+) -> Result<(), CaseError> {
+    let fixed = choice(
+        cx,
+        "trim.mode",
+        &trim.and_then(|t| t.mode.clone()),
+        &[("propulsive", false), ("none", true)],
+        false,
+    )?;
+    match (fixed, controls) {
+        (false, Some(_)) => {
+            return Err(cx.err(
+                "controls",
+                "fixed [controls] go with [trim] mode = \"none\" (a propulsive trim finds them)",
+            ))
+        }
+        (false, None) => {}
+        (true, c) => {
+            let c = c.unwrap_or(ControlsToml {
+                collective: None,
+                lateral_cyclic: None,
+                longitudinal_cyclic: None,
+                shaft_tilt: None,
+            });
+            let v = [
+                c.collective,
+                c.lateral_cyclic,
+                c.longitudinal_cyclic,
+                c.shaft_tilt,
+            ];
+            debug_assert_eq!(CONTROL_NAMES.len(), v.len());
+            p.trim_mode = TrimMode::Fixed(v.map(|x| x.unwrap_or(0.0)));
+        }
+    }
+    if let Some(b) = body {
+        let mut dofs = Vec::new();
+        for (axis, s) in [
+            (BodyAxis::X, b.x),
+            (BodyAxis::Y, b.y),
+            (BodyAxis::Roll, b.roll),
+            (BodyAxis::Pitch, b.pitch),
+        ] {
+            let Some(s) = s else { continue };
+            let name = axis.name();
+            let (size, wrong, given, other) = if axis.rotation() {
+                ("inertia", "mass", s.inertia, s.mass)
+            } else {
+                ("mass", "inertia", s.mass, s.inertia)
+            };
+            if other.is_some() {
+                return Err(cx.err(
+                    format!("body.{name}.{wrong}"),
+                    format!("body.{name} takes `{size}`, not `{wrong}`"),
+                ));
+            }
+            let need = |key: &str, v: Option<f64>| {
+                v.ok_or_else(|| {
+                    cx.err(
+                        format!("body.{name}.{key}"),
+                        "is missing (each support degree of freedom needs its size and \
+                         frequency)",
+                    )
+                })
+            };
+            dofs.push(BodyDof {
+                axis,
+                mass: need(size, given)?,
+                frequency: need("frequency", s.frequency)?,
+                damping: s.damping.unwrap_or(0.0),
+            });
+        }
+        if dofs.is_empty() {
+            return Err(cx.err(
+                "body",
+                "has no degree of freedom: give x, y, roll or pitch (or leave [body] out for a \
+                 fixed hub)",
+            ));
+        }
+        p.body = Some(BodyParams {
+            height: b.height.unwrap_or(0.0),
+            dofs,
+        });
+    }
+    for o in overrides.unwrap_or_default() {
+        let index = whole(
+            cx,
+            "blade_override.index",
+            Some(o.index.ok_or_else(|| {
+                cx.err(
+                    "blade_override.index",
+                    "is missing (which blade, 1 to rotor.blades)",
+                )
+            })?),
+            (1, p.blades),
+            1,
+        )?;
+        p.blade_overrides.push(BladeOverride {
+            index,
+            flap_damping: o.flap_damping,
+            lag_damping: o.lag_damping,
+            flap_frequency: o.flap_frequency,
+            lag_frequency: o.lag_frequency,
+        });
+    }
     Ok(())
 }

@@ -13,12 +13,15 @@
 //! order.
 
 use super::airfoil::Airfoil;
+use super::body::{BodyOut, HubMotion};
 use super::Aerodynamics;
 use floquet_shared::dual::Real;
 
 /// What the rotor hands one blade. `D` is `f64`, or a `Dual` for the tangent
 /// right-hand side.
 pub(crate) struct BladeIn<'a, D = f64> {
+    /// q − 1: which blade (dissimilar blades differ in their structure).
+    pub index: usize,
     /// (sin ψ_q, cos ψ_q) of the blade's azimuth.
     pub azimuth: (f64, f64),
     /// The pitch controls (θ0, θ1c, θ1s).
@@ -31,6 +34,8 @@ pub(crate) struct BladeIn<'a, D = f64> {
     pub inflow: &'a [D],
     /// The blade's states (its slice of the column).
     pub x: &'a [D],
+    /// The hub's motion, on a moving support (docs/rotor-body.md).
+    pub hub: Option<&'a HubMotion<D>>,
 }
 
 /// What one blade returns: its rates, the disk-normal element forces w_k F_Z that force
@@ -39,6 +44,9 @@ pub(crate) struct BladeOut<'a, D = f64> {
     pub dx: &'a mut [D],
     pub fz: &'a mut [D],
     pub loads: &'a mut [D; 5],
+    /// On a moving support: the blade's hub loads and how they and its accelerations
+    /// depend on the body's accelerations (its rates in `dx` are those at b̈ = 0).
+    pub body: Option<BodyOut<'a, D>>,
 }
 
 /// A blade model: its equations of motion from its inputs.

@@ -36,6 +36,9 @@ pub struct ElasticParams {
     pub structural_coupling: f64,
     /// β_p (rad).
     pub precone: f64,
+    /// ζ_m: the viscous damping ratio of every Galerkin coordinate, on its own vacuum
+    /// frequency at zero pitch (`modal_damping`; 0 = none).
+    pub modal_damping: f64,
     /// The Galerkin functions of flap and lag (not a case key: `Linear` is the
     /// rigid-rotation limit the tests compare with the rigid blade).
     pub basis: GalerkinBasis,
@@ -64,6 +67,7 @@ impl Default for ElasticParams {
             mass_radius_of_gyration: 0.025,
             structural_coupling: 0.0,
             precone: 0.0,
+            modal_damping: 0.0,
             basis: GalerkinBasis::Cantilever,
         }
     }
@@ -143,6 +147,14 @@ impl ElasticParams {
             false,
             0.2,
             "β_p (rad)",
+        )?;
+        check::within(
+            "elastic.modal_damping",
+            self.modal_damping,
+            0.0,
+            false,
+            1.0,
+            "ζ_m",
         )?;
         Ok(())
     }
@@ -270,6 +282,8 @@ pub struct ElasticBlade {
     pub mv: Vec<f64>,
     pub mt: Vec<f64>,
     stations: Vec<Station>,
+    /// 2 ζ_m √(K_ii M_ii) per coordinate: the modal dampers (empty without damping).
+    dampers: Vec<f64>,
 }
 
 /// Gauss points used for the structural integrals: the integrands are products of up to
@@ -422,12 +436,19 @@ impl ElasticBlade {
             mv: tensor(nl * nl),
             mt: tensor(nt * nt),
             stations: Vec::new(),
+            dampers: Vec::new(),
         };
         for (xr, wq, m) in &nodes {
             b.add_node(*xr, *wq, m);
         }
         // Station tables: the integrals from the clamp to x_k by their own Gauss rule.
         b.stations = x.iter().map(|&xk| station(&basis, xk, &g, &gw)).collect();
+        if p.modal_damping != 0.0 {
+            // Each coordinate's own vacuum frequency √(K_ii/M_ii) at zero pitch.
+            b.dampers = (0..b.coordinates())
+                .map(|i| 2.0 * p.modal_damping * (b.stiffness(i).max(0.0) * b.mass(i)).sqrt())
+                .collect();
+        }
         b
     }
 
@@ -875,7 +896,15 @@ impl Blade for ElasticRotorBlade {
             } else {
                 zero
             };
-            o.dx[nq + i] = (qa * kappa - lhs[i]) / el.mass(i);
+            let damper = match el.dampers.get(i) {
+                Some(&c) => x[nq + i] * c,
+                None => zero,
+            };
+            o.dx[nq + i] = if el.dampers.is_empty() {
+                (qa * kappa - lhs[i]) / el.mass(i)
+            } else {
+                (qa * kappa - lhs[i] - damper) / el.mass(i)
+            };
         }
     }
 }

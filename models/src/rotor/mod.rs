@@ -18,6 +18,7 @@
 mod aero;
 pub mod airfoil;
 mod blade;
+pub mod body;
 pub mod elastic;
 pub mod gain_solve;
 mod rigid;
@@ -26,6 +27,7 @@ pub mod wake;
 use crate::{check, ParamError};
 use airfoil::Airfoil;
 use blade::{Blade, BladeAero, BladeIn, BladeOut, BladeStations, SectionAero};
+use body::{BodyOut, BodyParams, MAX_BODY};
 use elastic::{ElasticBlade, ElasticParams, ElasticRotorBlade};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
@@ -34,7 +36,7 @@ use floquet_shared::dual::{Dual, Real};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::system::PeriodicSystem;
 use gain_solve::GainSolver;
-use rigid::RigidBlade;
+use rigid::{RigidBlade, RigidStructure};
 use std::f64::consts::PI;
 use wake::PetersHe;
 
@@ -93,6 +95,26 @@ pub enum TrimForm {
     SmallAngle,
 }
 
+/// What the shooting solves for (`[trim] mode`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TrimMode {
+    /// The propulsive trim of §7: the controls are unknowns.
+    Propulsive,
+    /// Controls fixed at (θ0, θ1c, θ1s, αs) (rad): the periodic orbit only.
+    Fixed([f64; 4]),
+}
+
+/// `[[blade_override]]`: one blade's own dampers and frequencies (dissimilar blades).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BladeOverride {
+    /// 1-based; blade 1 is at azimuth ψ.
+    pub index: usize,
+    pub flap_damping: Option<f64>,
+    pub lag_damping: Option<f64>,
+    pub flap_frequency: Option<f64>,
+    pub lag_frequency: Option<f64>,
+}
+
 /// Everything a rotor case sets (defaults: the paper's baseline and the spec's choices).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RotorParams {
@@ -120,6 +142,14 @@ pub struct RotorParams {
     /// Linear twist θtw (rad), about r = 0.75.
     pub twist: f64,
     pub trim_form: TrimForm,
+    pub trim_mode: TrimMode,
+    /// η_β, η_ζ: the rigid blade's hinge dampers per I_b Ω.
+    pub flap_damping: f64,
+    pub lag_damping: f64,
+    /// A moving support (docs/rotor-body.md); None = the fixed hub.
+    pub body: Option<BodyParams>,
+    /// Blades whose dampers or frequencies differ from `[blade]`'s.
+    pub blade_overrides: Vec<BladeOverride>,
     /// The elastic blade (read with `blade_model = Elastic` only).
     pub elastic: ElasticParams,
     /// How the Peters-He gain systems are solved (not a case key: the two agree to
@@ -162,6 +192,11 @@ impl Default for RotorParams {
             profile_drag: 0.0079,
             twist: 0.0,
             trim_form: TrimForm::Exact,
+            trim_mode: TrimMode::Propulsive,
+            flap_damping: 0.0,
+            lag_damping: 0.0,
+            body: None,
+            blade_overrides: Vec::new(),
             elastic: ElasticParams::default(),
             wake_solve: WakeSolve::Block,
         }
@@ -260,6 +295,10 @@ pub struct Rotor {
     /// φ of every Peters-He state at every station (E × Nw).
     phi: Mat<f64>,
     shift: BladeShift,
+    /// The support's states after the wake's (2 per degree of freedom; 0 = fixed hub).
+    body_states: usize,
+    /// Whether some blade's structure differs from the others' (no fast theory).
+    dissimilar: bool,
 }
 
 /// Scratch for one block width.
@@ -297,6 +336,12 @@ pub struct RotorWorkspace {
     t_inflow: Vec<Lanes>,
     t_fz: Vec<Lanes>,
     skew_dot: Vec<f64>,
+    /// On a moving support, per blade and structural coordinate: d(q̈)/d(b̈) (value and
+    /// tangent right-hand sides), and the body's states and rates on [`Lanes`].
+    body_slope: Vec<[f64; MAX_BODY]>,
+    t_body_slope: Vec<[Lanes; MAX_BODY]>,
+    t_body_x: Vec<Lanes>,
+    t_body_dx: Vec<Lanes>,
 }
 
 /// A number with the directional derivatives of one tangent chunk.
@@ -323,11 +368,24 @@ fn tangent_blades(
 ) {
     let (q, e) = (rotor.params.blades, rotor.params.elements);
     let pitch = (
-        Lanes::from_row(c, 0),
-        Lanes::from_row(c, 1),
-        Lanes::from_row(c, 2),
+        rotor.control_lanes(c, 0),
+        rotor.control_lanes(c, 1),
+        rotor.control_lanes(c, 2),
     );
     let mut loads = [Lanes::c(0.0); 5];
+    let body0 = rotor.body0();
+    for (i, v) in ws.t_body_x.iter_mut().enumerate() {
+        *v = Lanes::from_row(x, body0 + i);
+    }
+    let hub = rotor
+        .params
+        .body
+        .as_ref()
+        .map(|bp| bp.hub_motion(&ws.t_body_x));
+    let zero = Lanes::c(0.0);
+    let mut body_loads = [zero; 6];
+    let mut body_slope = [[zero; 6]; MAX_BODY];
+    let nc = rotor.coordinates();
     for b in 0..q {
         let o = b * rotor.blade_states;
         for (i, v) in ws.t_x.iter_mut().enumerate() {
@@ -338,17 +396,25 @@ fn tangent_blades(
         }
         let (_, sp, cp) = ws.azimuth[b];
         let input = BladeIn {
+            index: b,
             azimuth: (sp, cp),
             pitch,
             lambda_f,
             advance_ratio: rotor.params.advance_ratio,
             inflow: &ws.t_inflow,
             x: &ws.t_x,
+            hub: hub.as_ref(),
         };
+        let body = hub.as_ref().map(|_| BodyOut {
+            accel_slope: &mut ws.t_body_slope[b * nc..(b + 1) * nc],
+            loads: &mut body_loads,
+            load_slope: &mut body_slope,
+        });
         let out = BladeOut {
             dx: &mut ws.t_dx,
             fz: &mut ws.t_fz,
             loads: &mut loads,
+            body,
         };
         rotor.blade.rates(input, out);
         for (i, v) in ws.t_dx.iter().enumerate() {
@@ -357,6 +423,23 @@ fn tangent_blades(
         let mut fz = ws.fz.as_mut();
         for (k, v) in ws.t_fz.iter().enumerate() {
             v.write_row(&mut fz, b * e + k);
+        }
+    }
+    if let Some(bp) = &rotor.params.body {
+        let acc = bp.accelerations(&ws.t_body_x, &body_loads, &body_slope, &mut ws.t_body_dx);
+        for (i, v) in ws.t_body_dx.iter().enumerate() {
+            v.write_row(&mut dx, body0 + i);
+        }
+        for b in 0..q {
+            for i in 0..nc {
+                let row = b * rotor.blade_states + rotor.accel_row(i);
+                let slope = &ws.t_body_slope[b * nc + i];
+                let mut v = Lanes::from_row(dx.as_ref(), row);
+                for d in &bp.dofs {
+                    v += slope[d.axis.slot()] * acc[d.axis.slot()];
+                }
+                v.write_row(&mut dx, row);
+            }
         }
     }
     for (i, v) in loads.into_iter().enumerate() {
@@ -442,7 +525,14 @@ impl RotorParams {
             1.0,
             "f/(πR²)",
         )?;
-        check::within("blade.lock_number", p.lock_number, 0.0, true, 100.0, "γ")?;
+        check::within("blade.lock_number", p.lock_number, 0.0, false, 100.0, "γ")?;
+        if p.lock_number == 0.0 && p.trim_mode == TrimMode::Propulsive {
+            return Err(check::err(
+                "blade.lock_number",
+                "lock_number = 0 is a rotor in vacuum, which cannot be trimmed: give [trim] \
+                 mode = \"none\" and the [controls]",
+            ));
+        }
         check::within(
             "blade.flap_frequency",
             p.flap_frequency,
@@ -483,36 +573,157 @@ impl RotorParams {
             "c_d0",
         )?;
         check::within("blade.twist", p.twist, -1.0, false, 1.0, "twist (rad)")?;
+        self.validate_support(elastic)?;
         if elastic {
             // The elastic blade's frequencies follow from its stiffnesses.
             return Ok(());
         }
-        // Root springs must not be negative: P_β² ≥ 1 + ε_S, ω_ζ² ≥ ε_S.
-        let eps_s = 1.5 * p.hinge_offset / (1.0 - p.hinge_offset);
-        if p.flap_frequency.powi(2) < 1.0 + eps_s {
+        self.check_root_springs("blade", p.flap_frequency, p.lag_frequency)?;
+        for o in &p.blade_overrides {
+            let key = format!("blade_override.{}", o.index);
+            self.check_root_springs(
+                &key,
+                o.flap_frequency.unwrap_or(p.flap_frequency),
+                o.lag_frequency.unwrap_or(p.lag_frequency),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Root springs must not be negative: P_β² ≥ 1 + ε_S, ω_ζ² ≥ ε_S (`section` names the
+    /// keys: `blade` or one `blade_override`).
+    fn check_root_springs(&self, section: &str, flap: f64, lag: f64) -> Result<(), ParamError> {
+        let eps_s = 1.5 * self.hinge_offset / (1.0 - self.hinge_offset);
+        if flap.powi(2) < 1.0 + eps_s {
             return Err(check::err(
-                "blade.flap_frequency",
+                &format!("{section}.flap_frequency"),
                 format!(
                     "expected a rotating flap frequency ≥ √(1 + 1.5e/(1−e)) = {:.4} per rev (a \
-                     hinged blade's centrifugal stiffness alone gives that), found {}",
+                     hinged blade's centrifugal stiffness alone gives that), found {flap}",
                     (1.0 + eps_s).sqrt(),
-                    p.flap_frequency
                 ),
             ));
         }
-        if p.blade_model == BladeModel::FlapLag && p.lag_frequency.powi(2) < eps_s {
+        if self.blade_model == BladeModel::FlapLag && lag.powi(2) < eps_s {
             return Err(check::err(
-                "blade.lag_frequency",
+                &format!("{section}.lag_frequency"),
                 format!(
-                    "expected a rotating lag frequency ≥ √(1.5e/(1−e)) = {:.4} per rev, found {}",
+                    "expected a rotating lag frequency ≥ √(1.5e/(1−e)) = {:.4} per rev, found {lag}",
                     eps_s.sqrt(),
-                    p.lag_frequency
                 ),
             ));
         }
         Ok(())
     }
+
+    /// The dampers, the support, the dissimilar blades and the fixed controls.
+    fn validate_support(&self, elastic: bool) -> Result<(), ParamError> {
+        let p = self;
+        let damping = |key: &str, v: f64| check::within(key, v, 0.0, false, 10.0, "η");
+        damping("blade.flap_damping", p.flap_damping)?;
+        damping("blade.lag_damping", p.lag_damping)?;
+        if elastic && (p.flap_damping != 0.0 || p.lag_damping != 0.0) {
+            let key = if p.flap_damping != 0.0 {
+                "blade.flap_damping"
+            } else {
+                "blade.lag_damping"
+            };
+            return Err(check::err(
+                key,
+                "is the rigid blade's hinge damper; the elastic blade takes elastic.modal_damping",
+            ));
+        }
+        let mut seen = Vec::new();
+        for o in &p.blade_overrides {
+            let key = format!("blade_override.{}", o.index);
+            if o.index < 1 || o.index > p.blades {
+                return Err(check::err(
+                    "blade_override.index",
+                    format!(
+                        "expected a blade from 1 to {} (rotor.blades), found {}",
+                        p.blades, o.index
+                    ),
+                ));
+            }
+            if seen.contains(&o.index) {
+                return Err(check::err(
+                    "blade_override.index",
+                    format!("blade {} is overridden twice", o.index),
+                ));
+            }
+            seen.push(o.index);
+            if elastic {
+                return Err(check::err(
+                    "blade_override",
+                    "overrides the rigid blade's dampers and frequencies; it does not apply to \
+                     blade_model = \"elastic\"",
+                ));
+            }
+            for (name, v) in [
+                ("flap_damping", o.flap_damping),
+                ("lag_damping", o.lag_damping),
+            ] {
+                if let Some(v) = v {
+                    damping(&format!("{key}.{name}"), v)?;
+                }
+            }
+            for (name, v) in [
+                ("flap_frequency", o.flap_frequency),
+                ("lag_frequency", o.lag_frequency),
+            ] {
+                if let Some(v) = v {
+                    check::within(&format!("{key}.{name}"), v, 0.0, true, 20.0, "ν")?;
+                }
+            }
+        }
+        if let TrimMode::Fixed(c) = p.trim_mode {
+            for (name, v) in CONTROL_NAMES.iter().zip(c) {
+                check::within(
+                    &format!("controls.{name}"),
+                    v,
+                    -1.0,
+                    false,
+                    1.0,
+                    "angle (rad)",
+                )?;
+            }
+        }
+        if let Some(b) = &p.body {
+            if elastic {
+                return Err(check::err(
+                    "body",
+                    "a moving support with blade_model = \"elastic\" is not built yet: the \
+                     support couples to the rigid flap and flap-lag blades",
+                ));
+            }
+            check::within("body.height", b.height, -10.0, false, 10.0, "h/R")?;
+            for d in &b.dofs {
+                let key = |k: &str| format!("body.{}.{k}", d.axis.name());
+                let size = if d.axis.rotation() { "inertia" } else { "mass" };
+                check::positive(&key(size), d.mass)?;
+                check::within(&key(size), d.mass, 0.0, true, 1e6, size)?;
+                check::within(
+                    &key("frequency"),
+                    d.frequency,
+                    0.0,
+                    true,
+                    100.0,
+                    "ω per rev",
+                )?;
+                check::within(&key("damping"), d.damping, 0.0, false, 10.0, "ζ")?;
+            }
+        }
+        Ok(())
+    }
 }
+
+/// The rotor's controls, in the order of the control vector.
+pub const CONTROL_NAMES: [&str; 4] = [
+    "collective",
+    "lateral_cyclic",
+    "longitudinal_cyclic",
+    "shaft_tilt",
+];
 
 impl Rotor {
     /// Builds the model from validated parameters ([`RotorParams::validate`]).
@@ -577,12 +788,31 @@ impl Rotor {
             let beam = ElasticBlade::new(el, e, r, elastic::quadrature_points(most));
             RotorBlade::Elastic(ElasticRotorBlade { aero, beam })
         } else {
+            let structure = (1..=p.blades)
+                .map(|q| {
+                    let o = p
+                        .blade_overrides
+                        .iter()
+                        .find(|o| o.index == q)
+                        .copied()
+                        .unwrap_or_default();
+                    let flap = o.flap_frequency.unwrap_or(p.flap_frequency);
+                    let lag = o.lag_frequency.unwrap_or(p.lag_frequency);
+                    RigidStructure {
+                        flap_spring: flap.powi(2) - 1.0 - centrifugal_offset,
+                        lag_spring: lag.powi(2) - centrifugal_offset,
+                        flap_damping: o.flap_damping.unwrap_or(p.flap_damping),
+                        lag_damping: o.lag_damping.unwrap_or(p.lag_damping),
+                    }
+                })
+                .collect();
             RotorBlade::Rigid(RigidBlade {
                 aero,
                 hinge_offset: e,
                 centrifugal_offset,
-                flap_spring: p.flap_frequency.powi(2) - 1.0 - centrifugal_offset,
-                lag_spring: p.lag_frequency.powi(2) - centrifugal_offset,
+                structure,
+                first_moment: 0.5 * (1.0 - e),
+                inertia: (1.0 - e).powi(2) / 3.0,
                 lag,
                 small_angle: p.kinematics == Kinematics::SmallAngle
                     || p.aerodynamics == Aerodynamics::Classical,
@@ -608,14 +838,22 @@ impl Rotor {
             }),
             None => Mat::zeros(p.elements, wake_state_count),
         };
-        let n = p.blades * blade_states + wake_state_count;
+        let body_states = p.body.as_ref().map_or(0, |b| 2 * b.dofs.len());
+        let n = p.blades * blade_states + wake_state_count + body_states;
         let stiffness_weights = blade.elastic().map_or(Vec::new(), |el| {
             (0..el.coordinates())
                 .map(|i| el.stiffness(i).max(1e-12).sqrt())
                 .collect()
         });
+        // Blades differ when an override changes anything.
+        let dissimilar = match &blade {
+            RotorBlade::Rigid(b) => b.structure.iter().any(|s| *s != b.structure[0]),
+            RotorBlade::Elastic(_) => false,
+        };
         Rotor {
             shift: BladeShift::new(p.blades, blade_states, n),
+            body_states,
+            dissimilar,
             blade,
             blade_states,
             structural_states,
@@ -933,15 +1171,94 @@ impl Rotor {
     }
 }
 
+/// The moving support's part of the assembly (docs/rotor-body.md §5).
+impl Rotor {
+    /// "body x", ... when a body coordinate carries the mode's largest amplitude weighted by
+    /// the square root of its mass (blades included: the kinetic-energy scale), against
+    /// the largest blade displacement `blade` weighted by √(I_b/(m_b R²)).
+    fn body_mode(&self, v: &[faer::c64], blade: f64) -> Option<String> {
+        let bp = self.params.body.as_ref()?;
+        let (q, e) = (self.params.blades as f64, self.params.hinge_offset);
+        // ∫r² dm / m_b R² of a uniform blade from e to 1, and I_b / (m_b R²).
+        let r2 = e * e + e * (1.0 - e) + (1.0 - e).powi(2) / 3.0;
+        let blade_weight = ((1.0 - e).powi(2) / 3.0).sqrt();
+        let body0 = self.body0();
+        let (mut best, mut name) = (blade * blade_weight, None);
+        for (i, d) in bp.dofs.iter().enumerate() {
+            let mass = if d.axis.rotation() {
+                d.mass + q * (bp.height * bp.height + 0.5 * r2)
+            } else {
+                d.mass + q
+            };
+            let a = v[body0 + 2 * i].norm() * mass.sqrt();
+            if a > best {
+                best = a;
+                name = Some(format!("body {}", d.axis.name()));
+            }
+        }
+        name
+    }
+
+    /// The first body state.
+    fn body0(&self) -> usize {
+        self.params.blades * self.blade_states + self.wake_state_count
+    }
+
+    /// Structural coordinates per blade (the rows whose accelerations the body moves).
+    fn coordinates(&self) -> usize {
+        self.structural_states / 2
+    }
+
+    /// The rate row of coordinate i's acceleration within a blade's block.
+    fn accel_row(&self, i: usize) -> usize {
+        match self.blade.elastic() {
+            Some(_) => self.coordinates() + i,
+            None => 2 * i + 1,
+        }
+    }
+
+    fn body_slope_len(&self) -> usize {
+        if self.body_states == 0 {
+            0
+        } else {
+            self.params.blades * self.coordinates()
+        }
+    }
+
+    /// Control k of column j: the column's, or the case's fixed one.
+    fn control(&self, c: MatRef<'_, f64>, k: usize, j: usize) -> f64 {
+        match self.params.trim_mode {
+            TrimMode::Propulsive => c[(k, j)],
+            TrimMode::Fixed(v) => v[k],
+        }
+    }
+
+    /// Control k of a tangent block (fixed controls have no directions).
+    fn control_lanes(&self, c: MatRef<'_, f64>, k: usize) -> Lanes {
+        match self.params.trim_mode {
+            TrimMode::Propulsive => Lanes::from_row(c, k),
+            TrimMode::Fixed(v) => Lanes::c(v[k]),
+        }
+    }
+
+    /// Whether the blades are not all alike (an override changes one).
+    pub fn dissimilar(&self) -> bool {
+        self.dissimilar
+    }
+}
+
 impl PeriodicSystem for Rotor {
     type Workspace = RotorWorkspace;
 
     fn states(&self) -> usize {
-        self.params.blades * self.blade_states + self.wake_state_count
+        self.params.blades * self.blade_states + self.wake_state_count + self.body_states
     }
 
     fn controls(&self) -> usize {
-        4
+        match self.params.trim_mode {
+            TrimMode::Propulsive => 4,
+            TrimMode::Fixed(_) => 0,
+        }
     }
 
     fn trim_integrands(&self) -> usize {
@@ -993,6 +1310,10 @@ impl PeriodicSystem for Rotor {
             t_inflow: vec![Lanes::c(0.0); self.params.elements],
             t_fz: vec![Lanes::c(0.0); self.params.elements],
             skew_dot: vec![0.0; CHUNK_WIDTH],
+            body_slope: vec![[0.0; MAX_BODY]; self.body_slope_len()],
+            t_body_slope: vec![[Lanes::c(0.0); MAX_BODY]; self.body_slope_len()],
+            t_body_x: vec![Lanes::c(0.0); self.body_states],
+            t_body_dx: vec![Lanes::c(0.0); self.body_states],
         }
     }
 
@@ -1021,7 +1342,7 @@ impl PeriodicSystem for Rotor {
                 .try_as_col_major_mut()
                 .expect("contiguous")
                 .as_slice_mut();
-            let alpha_s = c[(3, j)];
+            let alpha_s = self.control(c, 3, j);
             let changed = alpha_s.to_bits() != ws.alpha_s[j].to_bits() || !alpha_s.is_finite();
             if changed {
                 ws.lambda_f[j] = mu * alpha_s.tan();
@@ -1049,23 +1370,61 @@ impl PeriodicSystem for Rotor {
                 .expect("contiguous")
                 .as_slice_mut();
             let mut loads = [0.0; 5];
+            let body0 = self.body0();
+            let hub = p
+                .body
+                .as_ref()
+                .map(|bp| bp.hub_motion(&xj[body0..body0 + self.body_states]));
+            let mut body_loads = [0.0; 6];
+            let mut body_slope = [[0.0; 6]; MAX_BODY];
+            let nc = self.coordinates();
             for b in 0..q {
                 let o = b * self.blade_states;
                 let (_, sp, cp) = ws.azimuth[b];
                 let input = BladeIn {
+                    index: b,
                     azimuth: (sp, cp),
-                    pitch: (c[(0, j)], c[(1, j)], c[(2, j)]),
+                    pitch: (
+                        self.control(c, 0, j),
+                        self.control(c, 1, j),
+                        self.control(c, 2, j),
+                    ),
                     lambda_f,
                     advance_ratio: self.params.advance_ratio,
                     inflow: &lam[b * e..(b + 1) * e],
                     x: &xj[o..o + self.blade_states],
+                    hub: hub.as_ref(),
                 };
+                let body = hub.as_ref().map(|_| BodyOut {
+                    accel_slope: &mut ws.body_slope[b * nc..(b + 1) * nc],
+                    loads: &mut body_loads,
+                    load_slope: &mut body_slope,
+                });
                 let out = BladeOut {
                     dx: &mut dxj[o..o + self.blade_states],
                     fz: &mut fz[b * e..(b + 1) * e],
                     loads: &mut loads,
+                    body,
                 };
                 self.blade.rates(input, out);
+            }
+            if let Some(bp) = &p.body {
+                // The body's accelerations, then each blade's share of them (§5).
+                let acc = bp.accelerations(
+                    &xj[body0..body0 + self.body_states],
+                    &body_loads,
+                    &body_slope,
+                    &mut dxj[body0..body0 + self.body_states],
+                );
+                for b in 0..q {
+                    for i in 0..nc {
+                        let row = b * self.blade_states + self.accel_row(i);
+                        let slope = &ws.body_slope[b * nc + i];
+                        for d in &bp.dofs {
+                            dxj[row] += slope[d.axis.slot()] * acc[d.axis.slot()];
+                        }
+                    }
+                }
             }
             for (i, v) in loads.iter().enumerate() {
                 h[(i, j)] = *v;
@@ -1107,6 +1466,14 @@ impl PeriodicSystem for Rotor {
         }
     }
 
+    fn fast_unsupported(&self) -> Option<String> {
+        self.dissimilar.then(|| {
+            "the blades are not identical ([[blade_override]] gives one its own dampers or \
+             frequencies), so there is no blade symmetry"
+                .to_string()
+        })
+    }
+
     fn tangent_unsupported(&self) -> Option<String> {
         if self.params.inflow == Inflow::PetersHe && self.params.mean_inflow == MeanInflow::Momentum
         {
@@ -1140,7 +1507,7 @@ impl PeriodicSystem for Rotor {
         let wake0 = q * self.blade_states;
         self.set_azimuths(t, ws);
         self.station_inflow(t, x, ws);
-        let lambda_f = Lanes::from_row(c, 3).tan() * p.advance_ratio;
+        let lambda_f = self.control_lanes(c, 3).tan() * p.advance_ratio;
         if p.inflow == Inflow::Frozen {
             let (l0, slope) = (
                 self.frozen_lambda(lambda_f.re),
@@ -1229,6 +1596,9 @@ impl PeriodicSystem for Rotor {
         ddelta: &mut [f64],
     ) {
         let p = &self.params;
+        if let TrimMode::Fixed(_) = p.trim_mode {
+            return;
+        }
         let (ct, ch) = (means[0], means[1]);
         let (dct, dch, dcl, dcm) = (dmeans[0], dmeans[1], dmeans[3], dmeans[4]);
         let (a_s, da) = (c[3], dc[3]);
@@ -1252,6 +1622,9 @@ impl PeriodicSystem for Rotor {
 
     fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]) {
         let p = &self.params;
+        if let TrimMode::Fixed(_) = p.trim_mode {
+            return;
+        }
         let (ct, ch, cl, cm) = (means[0], means[1], means[3], means[4]);
         let a_s = c[3];
         let mu = p.advance_ratio;
@@ -1283,6 +1656,9 @@ impl PeriodicSystem for Rotor {
             Inflow::PetersHe => x[w0] = lmom / 3f64.sqrt(),
             Inflow::PittPeters | Inflow::DynamicUniform => x[w0] = lmom,
             Inflow::Frozen => {}
+        }
+        if let TrimMode::Fixed(_) = p.trim_mode {
+            return (x, Vec::new());
         }
         let c = [
             8f64,
@@ -1338,18 +1714,20 @@ impl PeriodicSystem for Rotor {
                 _ => {}
             },
         }
+        if let Some(bp) = &self.params.body {
+            for d in &bp.dofs {
+                v.push(format!("body.{}", d.axis.name()));
+                v.push(format!("body.{}'", d.axis.name()));
+            }
+        }
         v
     }
 
     fn control_names(&self) -> Vec<String> {
-        [
-            "collective",
-            "lateral_cyclic",
-            "longitudinal_cyclic",
-            "shaft_tilt",
-        ]
-        .map(String::from)
-        .to_vec()
+        match self.params.trim_mode {
+            TrimMode::Propulsive => CONTROL_NAMES.map(String::from).to_vec(),
+            TrimMode::Fixed(_) => Vec::new(),
+        }
     }
 
     fn trim_integrand_names(&self) -> Vec<String> {
@@ -1358,6 +1736,9 @@ impl PeriodicSystem for Rotor {
 
     /// The four trim equations of §7 in their order in `trim_error`.
     fn trim_equation_names(&self) -> Vec<String> {
+        if let TrimMode::Fixed(_) = self.params.trim_mode {
+            return Vec::new();
+        }
         [
             "vertical_force",
             "propulsive_force",
@@ -1419,7 +1800,13 @@ impl PeriodicSystem for Rotor {
         // Compare the wake and ONERA components with the largest displacement itself.
         let best = v[best_i].norm();
         let wake0 = self.params.blades * self.blade_states;
-        let wmax = v[wake0..].iter().map(|z| z.norm()).fold(0.0, f64::max);
+        let wmax = v[wake0..wake0 + self.wake_state_count]
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max);
+        if let Some(name) = self.body_mode(v, best) {
+            return Some(name);
+        }
         // Blade modes carry wake components of a few percent of their largest
         // displacement; wake modes of the order of it (0.78 for the M = 94 wake mode).
         if wmax > 0.5 * best {

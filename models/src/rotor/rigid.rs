@@ -1,9 +1,24 @@
-//! The rigid flap-lag blade with root springs (rotor-model doc §3-4, §7.1): sectional
-//! velocities with exact or small-angle kinematics, the blade equations for β″ and ζ″, and
-//! the hub loads from four element sums per blade.
+//! The rigid flap-lag blade with root springs and dampers (rotor-model doc §3-4, §7.1):
+//! sectional velocities with exact or small-angle kinematics, the blade equations for β″
+//! and ζ″, and the hub loads from four element sums per blade; on a moving support
+//! (docs/rotor-body.md §3) the body's motion in the sectional velocities, the inertial
+//! generalized forces it adds, and the blade's total hub loads.
 
 use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
+use super::body::{add, constant, cross, dot, scale, to_blade, to_body, MAX_BODY};
 use floquet_shared::dual::Real;
+
+/// One blade's root springs and dampers (dissimilar blades differ here).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct RigidStructure {
+    /// K_β = ν_β² − 1 − ε_s and K_ζ = ν_ζ² − ε_s: the root springs that give the flap and
+    /// lag frequencies ν_β, ν_ζ per rev.
+    pub flap_spring: f64,
+    pub lag_spring: f64,
+    /// η_β = C_β/(I_b Ω), η_ζ = C_ζ/(I_b Ω): the hinge dampers (rotor-model Eqs. 3.1-3.2).
+    pub flap_damping: f64,
+    pub lag_damping: f64,
+}
 
 /// The rigid flap-lag blade: hinge offset, root springs, and the choice of kinematics.
 #[derive(Clone, Debug)]
@@ -13,10 +28,12 @@ pub(crate) struct RigidBlade {
     pub hinge_offset: f64,
     /// ε_s = 3e / 2(1 − e), the hinge offset's centrifugal stiffening (§3).
     pub centrifugal_offset: f64,
-    /// K_β = ν_β² − 1 − ε_s and K_ζ = ν_ζ² − ε_s: the root springs that give the flap and
-    /// lag frequencies ν_β, ν_ζ per rev.
-    pub flap_spring: f64,
-    pub lag_spring: f64,
+    /// Each blade's springs and dampers, blade 1 first.
+    pub structure: Vec<RigidStructure>,
+    /// The uniform blade's mass moments about the hinge: S_b/(m_b R) = (1 − e)/2,
+    /// I_b/(m_b R²) = (1 − e)²/3 (docs/rotor-body.md §1).
+    pub first_moment: f64,
+    pub inertia: f64,
     /// Whether the blade lags (flap-lag) or only flaps.
     pub lag: bool,
     /// Small-angle kinematics (and the classical aerodynamics, which assumes them).
@@ -67,9 +84,38 @@ impl Blade for RigidBlade {
         } else {
             (cz * sp - sz * cp, cz * cp + sz * sp)
         };
+        // On a moving support: the blade's axis u, section normal n = ∂u/∂β, chord t and
+        // ∂u/∂ζ (rotating axes), and the body's share of the air velocity at distance ρ from
+        // the hinge, A0 + ρ A1, seen along t and n (docs/rotor-body.md §3.1).
+        let zero = D::c(0.0);
+        let axes = BladeAxes {
+            u: [cb * cz, -(cb * sz), sb],
+            n: [-(sb * cz), sb * sz, cb],
+            t: [sz, cz, zero],
+            u_z: [-(cb * sz), -(cb * cz), zero],
+        };
+        let hub = b.hub.map(|hub| {
+            let az = (sp, cp);
+            let rate = to_blade(hub.rate, az);
+            let free = [D::c(mu * cp), D::c(-mu * sp), -b.lambda_f];
+            let a0 = add(
+                add(
+                    to_blade(hub.velocity, az),
+                    cross(rate, constant([self.hinge_offset, 0.0, 0.0])),
+                ),
+                cross(to_blade(hub.attitude, az), free),
+            );
+            let a1 = cross(rate, axes.u);
+            let along = (
+                dot(a0, axes.t),
+                dot(a1, axes.t),
+                dot(a0, axes.n),
+                dot(a1, axes.n),
+            );
+            (hub, rate, along)
+        });
         // Σ_k w_k f3, Σ w_k f_L, Σ w_k ρ f3, Σ w_k ρ f_L: the blade's generalized forces and
         // hub loads are linear in them with per-blade coefficients.
-        let zero = D::c(0.0);
         let (mut s_f3, mut s_fl, mut s_rf3, mut s_rfl) = (zero, zero, zero, zero);
         let el0 = if self.lag { 4 } else { 2 };
         for k in 0..stations.radius.len() {
@@ -91,6 +137,10 @@ impl Blade for RigidBlade {
                     cb * rho * zeta_d.rsub(1.0) + cz * self.hinge_offset + s_pz * mu,
                     lam * cb + sb * mu * c_pz + beta_d * rho + sb * self.hinge_offset * sz,
                 )
+            };
+            let (ut, up) = match &hub {
+                Some((_, _, (t0, t1, n0, n1))) => (ut + *t0 + *t1 * rho, up + *n0 + *n1 * rho),
+                None => (ut, up),
             };
             let (f3, fl) = if onera {
                 let so = el0 + 5 * k;
@@ -133,23 +183,148 @@ impl Blade for RigidBlade {
         loads[3] -= mx * sq;
         loads[4] += my * sq;
         // Blade equations (3.1)-(3.2), solved for β″ and ζ″.
+        let st = &self.structure[b.index];
         dxj[0] = beta_d;
         let (sbcb, cb2) = if small {
             (beta, one)
         } else {
             (sb * cb, cb * cb)
         };
-        dxj[1] = qb
+        let mut beta_dd = qb
             - sbcb * zeta_d.rsub(1.0).powi(2)
             - sb * self.centrifugal_offset * cz
-            - beta * self.flap_spring;
+            - beta * st.flap_spring;
+        if st.flap_damping != 0.0 {
+            beta_dd -= beta_d * st.flap_damping;
+        }
+        let mut zeta_num = zero;
         if self.lag {
-            dxj[2] = zeta_d;
-            dxj[3] = (qz
+            zeta_num = qz
                 - sbcb * 2.0 * beta_d * zeta_d.rsub(1.0)
                 - cb * self.centrifugal_offset * sz
-                - zeta * self.lag_spring)
-                / cb2;
+                - zeta * st.lag_spring;
+            if st.lag_damping != 0.0 {
+                zeta_num -= zeta_d * st.lag_damping;
+            }
+        }
+        let Some((hub, rate, _)) = hub else {
+            dxj[1] = beta_dd;
+            if self.lag {
+                dxj[2] = zeta_d;
+                dxj[3] = zeta_num / cb2;
+            }
+            return;
+        };
+        let body = o
+            .body
+            .expect("a blade on a moving support returns its body loads");
+        let az = (sp, cp);
+        let (sigma, am, jm) = (
+            self.first_moment / self.inertia,
+            self.first_moment,
+            self.inertia,
+        );
+        let hinge = constant([e0, 0.0, 0.0]);
+        let BladeAxes { u, n, t, u_z } = axes;
+        // The velocity relative to the body at ρ: e ŷ + ρ w_v, w_v = u′ + ẑ × u.
+        let z_cross = |v: [D; 3]| [-v[1], v[0], zero];
+        let u_dot = add(scale(n, beta_d), scale(u_z, zeta_d));
+        let w_v = add(u_dot, z_cross(u));
+        // The Coriolis share of the body's rate, 2ω × (e ŷ + ρ w_v), in (ρ⁰, ρ¹) parts.
+        let cor0 = scale(cross(rate, constant([0.0, e0, 0.0])), D::c(2.0));
+        let cor1 = scale(cross(rate, w_v), D::c(2.0));
+        // −∫ρ u_k · (X0 + ρ X1) dm / I_b: the generalized inertial force of an acceleration
+        // field X0 + ρ X1 (§3.2).
+        let generalized = |uk: [D; 3], x0: [D; 3], x1: [D; 3]| -(dot(uk, x0) * sigma + dot(uk, x1));
+        beta_dd += generalized(n, cor0, cor1);
+        if self.lag {
+            zeta_num += generalized(u_z, cor0, cor1);
+        }
+        let zeta_dd = if self.lag { zeta_num / cb2 } else { zero };
+        dxj[1] = beta_dd;
+        if self.lag {
+            dxj[2] = zeta_d;
+            dxj[3] = zeta_dd;
+        }
+        // ∫(X0 + ρ X1) dm / m_b and ∫(e x̂ + ρ u) × (X0 + ρ X1) dm / m_b R (§3.3).
+        let inertial = |x0: [D; 3], x1: [D; 3]| {
+            let f = add(x0, scale(x1, D::c(am)));
+            let m = add(
+                add(
+                    cross(hinge, x0),
+                    scale(add(cross(hinge, x1), cross(u, x0)), D::c(am)),
+                ),
+                scale(cross(u, x1), D::c(jm)),
+            );
+            (f, m)
+        };
+        // The blade's own acceleration relative to the body at ρ: ρ w_v′ + ẑ × (e ŷ + ρ w_v),
+        // with w_v′ = u″ + ẑ × u′ (β″, ζ″ at b̈ = 0 here; their slopes below).
+        let u_bb = scale(u, D::c(-1.0));
+        let u_bz = [sb * sz, sb * cz, zero];
+        let u_zz = [-(cb * cz), cb * sz, zero];
+        let u_dd = add(
+            add(scale(n, beta_dd), scale(u_z, zeta_dd)),
+            add(
+                add(
+                    scale(u_bb, beta_d * beta_d),
+                    scale(u_bz, beta_d * zeta_d * 2.0),
+                ),
+                scale(u_zz, zeta_d * zeta_d),
+            ),
+        );
+        let x0 = add(cor0, constant([-e0, 0.0, 0.0]));
+        let x1 = add(add(cor1, add(u_dd, z_cross(u_dot))), z_cross(w_v));
+        let (fi, mi) = inertial(x0, x1);
+        // The aerodynamic force and moment about the hub centre (F = Σ w (f3 n − f_L t)),
+        // per m_b RΩ²: the element sums times (γ/a) I_b/(m_b R²).
+        let k_air = D::c(ga / a * jm);
+        let fa = add(scale(n, s_f3), scale(t, -s_fl));
+        let fa_rho = add(scale(n, s_rf3), scale(t, -s_rfl));
+        let ma = add(cross(hinge, fa), cross(u, fa_rho));
+        let f = to_body(add(scale(fa, k_air), scale(fi, D::c(-1.0))), az);
+        let m = to_body(add(scale(ma, k_air), scale(mi, D::c(-1.0))), az);
+        for i in 0..3 {
+            body.loads[i] += f[i];
+            body.loads[3 + i] += m[i];
+        }
+        for slot in 0..MAX_BODY {
+            if !hub.present[slot] {
+                continue;
+            }
+            let (ah, al) = hub.unit[slot];
+            let (ah, al) = (to_blade(constant(ah), az), to_blade(constant(al), az));
+            let x0 = add(ah, cross(al, hinge));
+            let x1 = cross(al, u);
+            let sb_slope = generalized(n, x0, x1);
+            let sz_slope = if self.lag {
+                generalized(u_z, x0, x1) / cb2
+            } else {
+                zero
+            };
+            body.accel_slope[0][slot] = sb_slope;
+            if self.lag {
+                body.accel_slope[1][slot] = sz_slope;
+            }
+            let x1 = add(x1, add(scale(n, sb_slope), scale(u_z, sz_slope)));
+            let (fi, mi) = inertial(x0, x1);
+            let (f, m) = (to_body(fi, az), to_body(mi, az));
+            for i in 0..3 {
+                body.load_slope[slot][i] -= f[i];
+                body.load_slope[slot][3 + i] -= m[i];
+            }
         }
     }
+}
+
+/// A rigid blade's axes in its rotating frame (exact or small-angle sines and cosines).
+struct BladeAxes<D> {
+    /// The blade axis (cβ cζ, −cβ sζ, sβ).
+    u: [D; 3],
+    /// The section normal ∂u/∂β = (−sβ cζ, sβ sζ, cβ).
+    n: [D; 3],
+    /// The chord, towards the leading edge, (sζ, cζ, 0).
+    t: [D; 3],
+    /// ∂u/∂ζ = (−cβ sζ, −cβ cζ, 0).
+    u_z: [D; 3],
 }

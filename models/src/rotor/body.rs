@@ -1,0 +1,311 @@
+//! The rotor on a moving support (docs/rotor-body.md): the body's degrees of freedom x, y,
+//! roll and pitch, what each blade is told of the hub's motion ([`HubMotion`]), what it
+//! returns to the body ([`BodyOut`]: its hub loads and how they and its accelerations
+//! depend on the body's accelerations), and the body's equations (§4), solved together
+//! with the blades' through that dependence (§5).
+//!
+//! Vectors are 3-arrays in body axes (X aft, Y starboard, Z up; the hub frame of
+//! docs/rotor-model.md) or in a blade's rotating axes (x outboard at zero lag, y in the sense
+//! of rotation, z up); [`to_blade`] and [`to_body`] turn one into the other by the blade's
+//! azimuth.
+
+use floquet_shared::dual::Real;
+
+/// A body degree of freedom, in the order its states follow the wake.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BodyAxis {
+    /// Translation along X (aft).
+    X,
+    /// Translation along Y (starboard).
+    Y,
+    /// Rotation about an axis through the pivot parallel to X, right-handed.
+    Roll,
+    /// Rotation about an axis through the pivot parallel to Y, right-handed.
+    Pitch,
+}
+
+impl BodyAxis {
+    pub const ALL: [BodyAxis; 4] = [BodyAxis::X, BodyAxis::Y, BodyAxis::Roll, BodyAxis::Pitch];
+
+    /// The case key and state name (`body.x`, `body.roll`, ...).
+    pub fn name(self) -> &'static str {
+        match self {
+            BodyAxis::X => "x",
+            BodyAxis::Y => "y",
+            BodyAxis::Roll => "roll",
+            BodyAxis::Pitch => "pitch",
+        }
+    }
+
+    /// The slot of this axis in the fixed-size arrays of [`BodyOut`].
+    pub fn slot(self) -> usize {
+        self as usize
+    }
+
+    /// Whether it is a rotation (its size is an inertia, not a mass).
+    pub fn rotation(self) -> bool {
+        matches!(self, BodyAxis::Roll | BodyAxis::Pitch)
+    }
+
+    /// The hub's acceleration and the body's angular acceleration (body axes) per unit
+    /// acceleration of this coordinate, the hub `height` above the pivot (§2):
+    /// the hub moves with (x + hθ, y − hφ, 0).
+    fn unit_acceleration(self, height: f64) -> ([f64; 3], [f64; 3]) {
+        match self {
+            BodyAxis::X => ([1.0, 0.0, 0.0], [0.0; 3]),
+            BodyAxis::Y => ([0.0, 1.0, 0.0], [0.0; 3]),
+            BodyAxis::Roll => ([0.0, -height, 0.0], [1.0, 0.0, 0.0]),
+            BodyAxis::Pitch => ([height, 0.0, 0.0], [0.0, 1.0, 0.0]),
+        }
+    }
+}
+
+/// One body degree of freedom: the support alone is a mass (or inertia) on a spring and
+/// a damper to ground.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyDof {
+    pub axis: BodyAxis,
+    /// M / m_b (x, y) or I / (m_b R²) (roll, pitch): blades excluded.
+    pub mass: f64,
+    /// √(K/M) / Ω, per rev.
+    pub frequency: f64,
+    /// C / (2√(KM)).
+    pub damping: f64,
+}
+
+/// `[body]`: the support's degrees of freedom (in [`BodyAxis`] order) and the pivot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyParams {
+    /// h / R: the roll and pitch pivot is this far below the hub centre.
+    pub height: f64,
+    pub dofs: Vec<BodyDof>,
+}
+
+/// Most body degrees of freedom (x, y, roll, pitch).
+pub const MAX_BODY: usize = 4;
+
+/// What a blade is told of the body's motion (body axes, per R and per Ω; §2-3).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct HubMotion<D> {
+    /// The hub centre's velocity (ẋ + hθ̇, ẏ − hφ̇, 0).
+    pub velocity: [D; 3],
+    /// The body's angular velocity (φ̇, θ̇, 0).
+    pub rate: [D; 3],
+    /// The body's attitude (φ, θ, 0): it turns the free stream seen in body axes.
+    pub attitude: [D; 3],
+    /// Per body slot, the hub's and the body's unit accelerations (body axes).
+    pub unit: [([f64; 3], [f64; 3]); MAX_BODY],
+    /// Which slots are degrees of freedom.
+    pub present: [bool; MAX_BODY],
+}
+
+/// A blade's loads on the hub and its accelerations as functions of the body's
+/// accelerations b̈: value at b̈ = 0 plus a slope per body slot.
+pub(crate) struct BodyOut<'a, D> {
+    /// Per structural coordinate of the blade, d(q̈)/d(b̈_slot).
+    pub accel_slope: &'a mut [[D; MAX_BODY]],
+    /// Σ over the blades so far of the force and the moment about the hub centre on the
+    /// hub (body axes; force per m_b RΩ², moment per m_b R²Ω²) at b̈ = 0.
+    pub loads: &'a mut [D; 6],
+    /// Their slopes per body slot.
+    pub load_slope: &'a mut [[D; 6]; MAX_BODY],
+}
+
+#[inline(always)]
+pub(crate) fn dot<D: Real>(a: [D; 3], b: [D; 3]) -> D {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+pub(crate) fn cross<D: Real>(a: [D; 3], b: [D; 3]) -> [D; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+#[inline(always)]
+pub(crate) fn add<D: Real>(a: [D; 3], b: [D; 3]) -> [D; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+#[inline(always)]
+pub(crate) fn scale<D: Real>(a: [D; 3], s: D) -> [D; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+#[inline(always)]
+pub(crate) fn constant<D: Real>(a: [f64; 3]) -> [D; 3] {
+    [D::c(a[0]), D::c(a[1]), D::c(a[2])]
+}
+
+/// Body axes → the rotating axes of a blade at azimuth ψ, given (sin ψ, cos ψ).
+#[inline(always)]
+pub(crate) fn to_blade<D: Real>(v: [D; 3], (s, c): (f64, f64)) -> [D; 3] {
+    [v[0] * c + v[1] * s, v[1] * c - v[0] * s, v[2]]
+}
+
+/// A blade's rotating axes → body axes.
+#[inline(always)]
+pub(crate) fn to_body<D: Real>(v: [D; 3], (s, c): (f64, f64)) -> [D; 3] {
+    [v[0] * c - v[1] * s, v[0] * s + v[1] * c, v[2]]
+}
+
+impl BodyParams {
+    /// The degree of freedom on this axis, if the body has it.
+    pub fn dof(&self, axis: BodyAxis) -> Option<&BodyDof> {
+        self.dofs.iter().find(|d| d.axis == axis)
+    }
+
+    /// The hub's motion from the body's states (x, ẋ, y, ẏ, φ, φ̇, θ, θ̇ of the present
+    /// degrees of freedom, in that order).
+    pub(crate) fn hub_motion<D: Real>(&self, states: &[D]) -> HubMotion<D> {
+        let zero = D::c(0.0);
+        let mut pos = [zero; MAX_BODY];
+        let mut vel = [zero; MAX_BODY];
+        let mut present = [false; MAX_BODY];
+        for (i, d) in self.dofs.iter().enumerate() {
+            pos[d.axis.slot()] = states[2 * i];
+            vel[d.axis.slot()] = states[2 * i + 1];
+            present[d.axis.slot()] = true;
+        }
+        let h = self.height;
+        let [_, _, phi, theta] = pos;
+        let [xd, yd, phid, thetad] = vel;
+        HubMotion {
+            velocity: [xd + thetad * h, yd - phid * h, zero],
+            rate: [phid, thetad, zero],
+            attitude: [phi, theta, zero],
+            unit: BodyAxis::ALL.map(|a| a.unit_acceleration(h)),
+            present,
+        }
+    }
+
+    /// The body's equations (docs/rotor-body.md §4) solved with the blades' (§5): from the
+    /// body states and the blades' summed hub loads and slopes, the body accelerations b̈
+    /// per slot. `rates[2i] = ẋ_i`, `rates[2i + 1] = ẍ_i` for the present degrees of
+    /// freedom.
+    pub(crate) fn accelerations<D: Real>(
+        &self,
+        states: &[D],
+        loads: &[D; 6],
+        slope: &[[D; 6]; MAX_BODY],
+        rates: &mut [D],
+    ) -> [D; MAX_BODY] {
+        let h = self.height;
+        let zero = D::c(0.0);
+        let hub = self.hub_motion(states);
+        let att = hub.attitude;
+        // Force and moment about the pivot, body axes: M_P = M + (0, 0, h) × F.
+        let about_pivot = |l: &[D; 6]| -> ([D; 3], [D; 3]) {
+            let f = [l[0], l[1], l[2]];
+            let m = [l[3] - l[1] * h, l[4] + l[0] * h, l[5]];
+            (f, m)
+        };
+        // To first order in the body angles, a body-axis vector v is v + Θ × v in the
+        // ground's axes; the slopes' share of that is second order (angle × b̈), dropped.
+        let (f0, m0) = about_pivot(loads);
+        let (f0, m0) = (add(f0, cross(att, f0)), add(m0, cross(att, m0)));
+        let generalized = |axis: BodyAxis, f: [D; 3], m: [D; 3]| match axis {
+            BodyAxis::X => f[0],
+            BodyAxis::Y => f[1],
+            BodyAxis::Roll => m[0],
+            BodyAxis::Pitch => m[1],
+        };
+        let n = self.dofs.len();
+        // (diag(m) − Λ) b̈ = G − m (2ζω ẋ + ω² x), over the present degrees of freedom.
+        let mut a = [[zero; MAX_BODY]; MAX_BODY];
+        let mut rhs = [zero; MAX_BODY];
+        for (i, d) in self.dofs.iter().enumerate() {
+            let (x, xd) = (states[2 * i], states[2 * i + 1]);
+            let w = d.frequency;
+            rhs[i] =
+                generalized(d.axis, f0, m0) - (xd * (2.0 * d.damping * w) + x * (w * w)) * d.mass;
+            for (j, e) in self.dofs.iter().enumerate() {
+                let (fj, mj) = about_pivot(&slope[e.axis.slot()]);
+                a[i][j] = -generalized(d.axis, fj, mj);
+            }
+            a[i][i] += D::c(d.mass);
+        }
+        let sol = solve_small(&mut a, &mut rhs, n);
+        let mut out = [zero; MAX_BODY];
+        for (i, d) in self.dofs.iter().enumerate() {
+            rates[2 * i] = states[2 * i + 1];
+            rates[2 * i + 1] = sol[i];
+            out[d.axis.slot()] = sol[i];
+        }
+        out
+    }
+}
+
+/// Gaussian elimination with partial pivoting (by value) on the leading n × n block: the
+/// same pivots for a value and its derivatives.
+fn solve_small<D: Real>(
+    a: &mut [[D; MAX_BODY]; MAX_BODY],
+    b: &mut [D; MAX_BODY],
+    n: usize,
+) -> [D; MAX_BODY] {
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[i][k].re().abs().total_cmp(&a[j][k].re().abs()))
+            .unwrap_or(k);
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..n {
+            let f = a[i][k] / a[k][k];
+            for j in k..n {
+                let v = a[k][j];
+                a[i][j] -= f * v;
+            }
+            let v = b[k];
+            b[i] -= f * v;
+        }
+    }
+    let mut x = [D::c(0.0); MAX_BODY];
+    for k in (0..n).rev() {
+        let mut s = b[k];
+        for j in k + 1..n {
+            s -= a[k][j] * x[j];
+        }
+        x[k] = s / a[k][k];
+    }
+    x
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_small_solve_inverts_a_dense_system() {
+        let mut a = [
+            [4.0, 1.0, -2.0, 0.5],
+            [1.0, -3.0, 0.7, 2.0],
+            [0.2, 5.0, 1.0, -1.0],
+            [3.0, 0.1, 0.3, 2.5],
+        ];
+        let x = [1.0, -2.0, 0.5, 3.0];
+        let mut b = [0.0; 4];
+        for i in 0..4 {
+            b[i] = (0..4).map(|j| a[i][j] * x[j]).sum();
+        }
+        let y = solve_small(&mut a, &mut b, 4);
+        for i in 0..4 {
+            assert!((y[i] - x[i]).abs() < 1e-14, "{y:?}");
+        }
+    }
+
+    #[test]
+    fn blade_and_body_axes_are_inverse_rotations() {
+        let v = [0.3, -1.2, 0.7];
+        let az = (0.4f64.sin(), 0.4f64.cos());
+        let back = to_body(to_blade(v, az), az);
+        for i in 0..3 {
+            assert!((back[i] - v[i]).abs() < 1e-15);
+        }
+        // At ψ = 90° the blade's x axis is body +Y.
+        let r = to_body([1.0, 0.0, 0.0], (1.0, 0.0));
+        assert!((r[1] - 1.0).abs() < 1e-15 && r[0].abs() < 1e-15);
+    }
+}
