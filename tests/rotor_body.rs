@@ -99,7 +99,7 @@ struct Axis {
 /// Coleman's ground-resonance system (lag-hinged uniform blades on an x-y support, Q ≥ 3),
 /// q = [ζc, ζs, x, y]: M q″ + C q′ + K q = 0 with σ = 3/(2(1 − e)) and a = (1 − e)/2
 /// (derived from the exact Lagrangian of the lag-hinged rods and the hub, then the
-/// multiblade transformation; /work/notes/coleman-derivation.md). Its eight exponents.
+/// multiblade transformation; tests/reference/coleman-derivation.md). Its eight exponents.
 fn coleman_exponents(q: usize, e: f64, nu: f64, eta: f64, x: Axis, y: Axis) -> Vec<c64> {
     let qf = q as f64;
     let (sigma, a) = (1.5 / (1.0 - e), 0.5 * (1.0 - e));

@@ -40,6 +40,22 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
         },
     });
     info["symmetry"] = report::symmetry_json(sym);
+    info["default_theory"] = case.default_theory().name().into();
+    let fixed = match &case.system {
+        CaseSystem::Rotor(r) => match r.params().trim_mode {
+            floquet_models::rotor::TrimMode::Fixed(c) => Some(c),
+            floquet_models::rotor::TrimMode::Propulsive => None,
+        },
+        _ => None,
+    };
+    if let Some(c) = fixed {
+        info["fixed_controls"] = floquet_models::rotor::CONTROL_NAMES
+            .iter()
+            .zip(c)
+            .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
+            .collect::<serde_json::Map<_, _>>()
+            .into();
+    }
     if let Some(f) = &blade_frequencies {
         info["blade_frequencies"] = f
             .iter()
@@ -61,7 +77,8 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
         );
         if sym.is_single() {
             outln!(
-                "layout        {} blades × {} states, then {} shared (wake) states",
+                "layout        {} blades × {} states, then {} shared (nonrotating: wake, body) \
+                 states",
                 sym.blades(),
                 nb,
                 sym.shared_states()
@@ -111,6 +128,17 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
         }
         if !controls.is_empty() {
             outln!("controls      {}", controls.join(", "));
+        }
+        if let Some(c) = fixed {
+            let shown: Vec<String> = floquet_models::rotor::CONTROL_NAMES
+                .iter()
+                .zip(c)
+                .map(|(n, v)| format!("{n} {v} rad"))
+                .collect();
+            outln!("fixed         {} ([trim] mode = \"none\")", shown.join(", "));
+        }
+        if let Some(why) = case.fast_unsupported() {
+            outln!("theory        classical by default: {why}");
         }
         if let Some(f) = &blade_frequencies {
             let shown: Vec<String> = f.iter().map(|(l, w)| format!("{l} {w:.4}")).collect();

@@ -1173,17 +1173,17 @@ impl Rotor {
 
 /// The moving support's part of the assembly (docs/rotor-body.md §5).
 impl Rotor {
-    /// "body x", ... when a body coordinate carries the mode's largest amplitude weighted by
-    /// the square root of its mass (blades included: the kinetic-energy scale), against
-    /// the largest blade displacement `blade` weighted by √(I_b/(m_b R²)).
-    fn body_mode(&self, v: &[faer::c64], blade: f64) -> Option<String> {
+    /// The body coordinate with the mode's largest amplitude weighted by the square root of
+    /// its mass (blades included: the kinetic-energy scale), "body x", ..., and its ratio
+    /// to the largest blade displacement `blade` weighted by √(I_b/(m_b R²)).
+    fn body_mode(&self, v: &[faer::c64], blade: f64) -> Option<(String, f64)> {
         let bp = self.params.body.as_ref()?;
         let (q, e) = (self.params.blades as f64, self.params.hinge_offset);
         // ∫r² dm / m_b R² of a uniform blade from e to 1, and I_b / (m_b R²).
         let r2 = e * e + e * (1.0 - e) + (1.0 - e).powi(2) / 3.0;
         let blade_weight = ((1.0 - e).powi(2) / 3.0).sqrt();
         let body0 = self.body0();
-        let (mut best, mut name) = (blade * blade_weight, None);
+        let (mut best, mut name) = (0.0, None);
         for (i, d) in bp.dofs.iter().enumerate() {
             let mass = if d.axis.rotation() {
                 d.mass + q * (bp.height * bp.height + 0.5 * r2)
@@ -1196,7 +1196,8 @@ impl Rotor {
                 name = Some(format!("body {}", d.axis.name()));
             }
         }
-        name
+        let blade = blade * blade_weight;
+        name.map(|n| (n, if blade > 0.0 { best / blade } else { f64::INFINITY }))
     }
 
     /// The first body state.
@@ -1804,8 +1805,12 @@ impl PeriodicSystem for Rotor {
             .iter()
             .map(|z| z.norm())
             .fold(0.0, f64::max);
-        if let Some(name) = self.body_mode(v, best) {
-            return Some(name);
+        let body = self.body_mode(v, best);
+        if let Some((name, ratio)) = &body {
+            // The body carries the mode: blades and wake only follow.
+            if *ratio > 2.0 {
+                return Some(name.clone());
+            }
         }
         // Blade modes carry wake components of a few percent of their largest
         // displacement; wake modes of the order of it (0.78 for the M = 94 wake mode).
@@ -1854,10 +1859,15 @@ impl PeriodicSystem for Rotor {
             -1 => "regressive".to_string(),
             _ => format!("p={p}"),
         };
-        Some(if q == 1 {
+        let blade = if q == 1 {
             dof.to_string()
         } else {
             format!("{dof} {kind}")
+        };
+        Some(match body {
+            // Blades and body alike (ground and air resonance).
+            Some((name, ratio)) if ratio >= 0.5 => format!("{blade} + {name}"),
+            _ => blade,
         })
     }
 
