@@ -549,3 +549,82 @@ fn rk4_steps_are_checked_against_the_fastest_time_scale() {
     );
     let _ = std::fs::remove_file(c);
 }
+
+/// The moving support's case keys: each bad value is refused with exit 2 naming its key;
+/// `--theory fast` on dissimilar blades says why; the default is classical there.
+#[test]
+fn support_case_errors_name_the_key() {
+    let base = std::fs::read_to_string(case_path("ground-resonance-q4.toml")).unwrap();
+    let bad = [
+        (
+            "x = { mass = 85.0, frequency = 0.7, damping = 0.06 }  # inside the unstable band",
+            "x = { mass = 85.0, frequency = 0.0 }",
+            "body.x.frequency",
+        ),
+        (
+            "x = { mass = 85.0, frequency = 0.7, damping = 0.06 }  # inside the unstable band",
+            "x = { mass = -1.0, frequency = 0.7 }",
+            "body.x.mass",
+        ),
+        (
+            "x = { mass = 85.0, frequency = 0.7, damping = 0.06 }  # inside the unstable band",
+            "x = { inertia = 85.0, frequency = 0.7 }",
+            "body.x.inertia",
+        ),
+        (
+            "x = { mass = 85.0, frequency = 0.7, damping = 0.06 }  # inside the unstable band",
+            "yaw = { inertia = 85.0, frequency = 0.7 }",
+            "yaw",
+        ),
+        (
+            "[trim]\nmode = \"none\"",
+            "[trim]\nmode = \"propulsive\"",
+            "blade.lock_number",
+        ),
+        (
+            "[trim]\nmode = \"none\"",
+            "[trim]\nmode = \"fixed\"",
+            "trim.mode",
+        ),
+        (
+            "[trim]\nmode = \"none\"",
+            "[trim]\nmode = \"none\"\n[controls]\ncollective = 2.0",
+            "controls.collective",
+        ),
+        (
+            "lag_damping = 0.08 ",
+            "lag_damping = -0.1 ",
+            "blade.lag_damping",
+        ),
+    ];
+    for (from, to, key) in bad {
+        assert!(base.contains(from), "{from}");
+        let p = write_temp(&format!("support-{key}.toml"), &base.replacen(from, to, 1));
+        let err = common::refused(&["analyze", p.to_str().unwrap()]);
+        assert!(err.contains(key), "{key}: {err}");
+    }
+    for (add, key) in [
+        (
+            "\n[[blade_override]]\nindex = 5\nlag_damping = 0.0\n",
+            "blade_override.index",
+        ),
+        (
+            "\n[[blade_override]]\nindex = 2\nlag_frequency = 0.1\n",
+            "blade_override.2.lag_frequency",
+        ),
+        ("\n[[blade_override]]\nindex = 2\nlead = 0.1\n", "lead"),
+    ] {
+        let p = write_temp(&format!("override-{key}.toml"), &format!("{base}{add}"));
+        let err = common::refused(&["analyze", p.to_str().unwrap()]);
+        assert!(err.contains(key), "{key}: {err}");
+    }
+    let one = case_path("ground-resonance-one-damper.toml");
+    let err = common::refused(&["analyze", &one, "--theory", "fast"]);
+    assert!(
+        err.contains("--theory fast does not apply") && err.contains("not identical"),
+        "{err}"
+    );
+    let (_, v) = common::run_json(&["analyze", &one, "--workers", "0"], "one-damper");
+    assert_eq!(v["theory"], "classical", "{v}");
+    assert_eq!(v["stability"]["verdict"], "unstable", "{}", v["stability"]);
+}

@@ -568,3 +568,20 @@ fn files_of_a_killed_idle_worker_are_removed_by_the_next_one() {
         files_with_prefix(&prefix)
     );
 }
+
+/// A rotor on a moving support (vacuum with one damper off, classical; trimmed in hover on
+/// a gimbal, fast): the same bits from 0 to 3 workers.
+#[test]
+fn support_results_do_not_depend_on_the_worker_count() {
+    for name in [
+        "ground-resonance-one-damper.toml",
+        "air-resonance-hover.toml",
+    ] {
+        let p = case_path(name);
+        let (_, base) = run_json(&["analyze", &p, "--workers", "0"], &format!("{name}-0"));
+        for w in ["1", "2", "3"] {
+            let (_, v) = run_json(&["analyze", &p, "--workers", w], &format!("{name}-{w}"));
+            assert_eq!(v, base, "{name} with {w} workers differs from in-process");
+        }
+    }
+}

@@ -135,7 +135,10 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
                 .zip(c)
                 .map(|(n, v)| format!("{n} {v} rad"))
                 .collect();
-            outln!("fixed         {} ([trim] mode = \"none\")", shown.join(", "));
+            outln!(
+                "fixed         {} ([trim] mode = \"none\")",
+                shown.join(", ")
+            );
         }
         if let Some(why) = case.fast_unsupported() {
             outln!("theory        classical by default: {why}");

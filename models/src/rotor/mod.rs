@@ -1197,7 +1197,16 @@ impl Rotor {
             }
         }
         let blade = blade * blade_weight;
-        name.map(|n| (n, if blade > 0.0 { best / blade } else { f64::INFINITY }))
+        name.map(|n| {
+            (
+                n,
+                if blade > 0.0 {
+                    best / blade
+                } else {
+                    f64::INFINITY
+                },
+            )
+        })
     }
 
     /// The first body state.
