@@ -13,12 +13,13 @@
 //! - `faer_matmul/n`: this machine's rate for faer's dense product (n × n times n × 8 and
 //!   n × n × n, sequential), the reference the GFLOP/s above compare with.
 //!
-//! `cargo bench -p floquet-shared --bench rotor_rhs`
+//! `cargo bench -p floquet-models --bench rotor_rhs` (one group: `-- body_overhead`)
 
 use criterion::measurement::WallTime;
 use criterion::{
     criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
 };
+use floquet_models::rotor::body::{BodyAxis, BodyDof, BodyParams};
 use floquet_models::rotor::{Rotor, RotorParams};
 use floquet_shared::columns::{
     integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH,
@@ -222,27 +223,77 @@ fn tangent_rhs(c: &mut Criterion) {
     let mut g = c.benchmark_group("rotor_tangent_block");
     for (q, e, mh) in SIZES[..3].iter().copied() {
         let r = rotor(q, e, mh);
-        let n = r.states();
-        let w = 1 + CHUNK_WIDTH;
-        let (x, cc) = tangent_chunk(&r);
-        let mut dx = vec![0.0; n * w];
-        let mut h = vec![0.0; 5 * w];
-        let mut ws = r.workspace(w);
-        let mut t = 0.0;
         g.throughput(Throughput::Elements(tangent_flops(&r)));
-        g.bench_function(BenchmarkId::new("M", n + 4), |b| {
-            b.iter(|| {
-                t += 1e-3;
-                r.tangent_block(
-                    t,
-                    MatRef::from_column_major_slice(&x, n, w),
-                    MatRef::from_column_major_slice(&cc, 4, w),
-                    MatMut::from_column_major_slice_mut(&mut dx, n, w),
-                    MatMut::from_column_major_slice_mut(&mut h, 5, w),
-                    &mut ws,
-                );
-            })
+        bench_tangent(&mut g, BenchmarkId::new("M", r.states() + 4), &r);
+    }
+    g.finish();
+}
+
+fn bench_tangent(g: &mut BenchmarkGroup<'_, WallTime>, id: BenchmarkId, r: &Rotor) {
+    let n = r.states();
+    let w = 1 + CHUNK_WIDTH;
+    let (x, cc) = tangent_chunk(r);
+    let mut dx = vec![0.0; n * w];
+    let mut h = vec![0.0; 5 * w];
+    let mut ws = r.workspace(w);
+    let mut t = 0.0;
+    g.bench_function(id, |b| {
+        b.iter(|| {
+            t += 1e-3;
+            r.tangent_block(
+                t,
+                MatRef::from_column_major_slice(&x, n, w),
+                MatRef::from_column_major_slice(&cc, 4, w),
+                MatMut::from_column_major_slice_mut(&mut dx, n, w),
+                MatMut::from_column_major_slice_mut(&mut h, 5, w),
+                &mut ws,
+            );
+        })
+    });
+}
+
+/// What a moving support with every degree of freedom (docs/rotor-body.md) adds to the
+/// value and tangent right-hand sides at M = 94 and 430: `fixed` and `body` per size, one
+/// run, so the ratio is read off one report.
+fn body_overhead(c: &mut Criterion) {
+    let mut g = c.benchmark_group("body_overhead");
+    for (q, e, mh) in [SIZES[0], SIZES[2]] {
+        let fixed = rotor(q, e, mh);
+        let body = Rotor::new(RotorParams {
+            blades: q,
+            elements: e,
+            wake_harmonics: mh,
+            body: Some(BodyParams {
+                height: 0.25,
+                dofs: BodyAxis::ALL
+                    .iter()
+                    .map(|&axis| BodyDof {
+                        axis,
+                        mass: 100.0,
+                        frequency: 0.5,
+                        damping: 0.02,
+                    })
+                    .collect(),
+            }),
+            ..RotorParams::default()
         });
+        let m = fixed.states() + 4;
+        bench_block(
+            &mut g,
+            BenchmarkId::new(format!("value/fixed/M"), m),
+            &fixed,
+        );
+        bench_block(&mut g, BenchmarkId::new(format!("value/body/M"), m), &body);
+        bench_tangent(
+            &mut g,
+            BenchmarkId::new(format!("tangent/fixed/M"), m),
+            &fixed,
+        );
+        bench_tangent(
+            &mut g,
+            BenchmarkId::new(format!("tangent/body/M"), m),
+            &body,
+        );
     }
     g.finish();
 }
@@ -313,6 +364,6 @@ fn faer_rate(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = rhs, rhs_vs_harmonics, chunk_over_dt, tangent_rhs, tangent_chunk_over_dt, faer_rate
+    targets = rhs, rhs_vs_harmonics, chunk_over_dt, tangent_rhs, tangent_chunk_over_dt, faer_rate, body_overhead
 }
 criterion_main!(benches);

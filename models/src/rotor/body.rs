@@ -125,6 +125,22 @@ pub(crate) fn cross<D: Real>(a: [D; 3], b: [D; 3]) -> [D; 3] {
     ]
 }
 
+/// a·b with b constant (half the work of a dual product).
+#[inline(always)]
+pub(crate) fn dot_c<D: Real>(a: [D; 3], b: [f64; 3]) -> D {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// a × b with a constant.
+#[inline(always)]
+pub(crate) fn cross_c<D: Real>(a: [f64; 3], b: [D; 3]) -> [D; 3] {
+    [
+        b[2] * a[1] - b[1] * a[2],
+        b[0] * a[2] - b[2] * a[0],
+        b[1] * a[0] - b[0] * a[1],
+    ]
+}
+
 #[inline(always)]
 pub(crate) fn add<D: Real>(a: [D; 3], b: [D; 3]) -> [D; 3] {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
@@ -132,6 +148,12 @@ pub(crate) fn add<D: Real>(a: [D; 3], b: [D; 3]) -> [D; 3] {
 
 #[inline(always)]
 pub(crate) fn scale<D: Real>(a: [D; 3], s: D) -> [D; 3] {
+    [a[0] * s, a[1] * s, a[2] * s]
+}
+
+/// a s with s constant.
+#[inline(always)]
+pub(crate) fn scale_c<D: Real>(a: [D; 3], s: f64) -> [D; 3] {
     [a[0] * s, a[1] * s, a[2] * s]
 }
 
@@ -160,6 +182,7 @@ impl BodyParams {
 
     /// The hub's motion from the body's states (x, ẋ, y, ẏ, φ, φ̇, θ, θ̇ of the present
     /// degrees of freedom, in that order).
+    #[inline(always)]
     pub(crate) fn hub_motion<D: Real>(&self, states: &[D]) -> HubMotion<D> {
         let zero = D::c(0.0);
         let mut pos = [zero; MAX_BODY];
@@ -186,6 +209,7 @@ impl BodyParams {
     /// body states and the blades' summed hub loads and slopes, the body accelerations b̈
     /// per slot. `rates[2i] = ẋ_i`, `rates[2i + 1] = ẍ_i` for the present degrees of
     /// freedom.
+    #[inline(always)]
     pub(crate) fn accelerations<D: Real>(
         &self,
         states: &[D],
@@ -241,6 +265,7 @@ impl BodyParams {
 
 /// Gaussian elimination with partial pivoting (by value) on the leading n × n block: the
 /// same pivots for a value and its derivatives.
+#[inline(always)]
 fn solve_small<D: Real>(
     a: &mut [[D; MAX_BODY]; MAX_BODY],
     b: &mut [D; MAX_BODY],

@@ -5,7 +5,9 @@
 //! generalized forces it adds, and the blade's total hub loads.
 
 use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
-use super::body::{add, constant, cross, dot, scale, to_blade, to_body, MAX_BODY};
+use super::body::{
+    add, constant, cross, cross_c, dot, dot_c, scale, scale_c, to_blade, to_body, MAX_BODY,
+};
 use floquet_shared::dual::Real;
 
 /// One blade's root springs and dampers (dissimilar blades differ here).
@@ -94,26 +96,29 @@ impl Blade for RigidBlade {
             t: [sz, cz, zero],
             u_z: [-(cb * sz), -(cb * cz), zero],
         };
-        let hub = b.hub.map(|hub| {
-            let az = (sp, cp);
-            let rate = to_blade(hub.rate, az);
-            let free = [D::c(mu * cp), D::c(-mu * sp), -b.lambda_f];
-            let a0 = add(
-                add(
-                    to_blade(hub.velocity, az),
-                    cross(rate, constant([self.hinge_offset, 0.0, 0.0])),
-                ),
-                cross(to_blade(hub.attitude, az), free),
-            );
-            let a1 = cross(rate, axes.u);
-            let along = (
-                dot(a0, axes.t),
-                dot(a1, axes.t),
-                dot(a0, axes.n),
-                dot(a1, axes.n),
-            );
-            (hub, rate, along)
-        });
+        let hub = match b.hub {
+            Some(hub) => {
+                let az = (sp, cp);
+                let rate = to_blade(hub.rate, az);
+                let free = [D::c(mu * cp), D::c(-mu * sp), -b.lambda_f];
+                let a0 = add(
+                    add(
+                        to_blade(hub.velocity, az),
+                        cross_c([-self.hinge_offset, 0.0, 0.0], rate),
+                    ),
+                    cross(to_blade(hub.attitude, az), free),
+                );
+                let a1 = cross(rate, axes.u);
+                let along = (
+                    dot(a0, axes.t),
+                    dot(a1, axes.t),
+                    dot(a0, axes.n),
+                    dot(a1, axes.n),
+                );
+                Some((hub, rate, along))
+            }
+            None => None,
+        };
         // Σ_k w_k f3, Σ w_k f_L, Σ w_k ρ f3, Σ w_k ρ f_L: the blade's generalized forces and
         // hub loads are linear in them with per-blade coefficients.
         let (mut s_f3, mut s_fl, mut s_rf3, mut s_rfl) = (zero, zero, zero, zero);
@@ -224,21 +229,18 @@ impl Blade for RigidBlade {
             self.first_moment,
             self.inertia,
         );
-        let hinge = constant([e0, 0.0, 0.0]);
         let BladeAxes { u, n, t, u_z } = axes;
         // The velocity relative to the body at ρ: e ŷ + ρ w_v, w_v = u′ + ẑ × u.
-        let z_cross = |v: [D; 3]| [-v[1], v[0], zero];
         let u_dot = add(scale(n, beta_d), scale(u_z, zeta_d));
         let w_v = add(u_dot, z_cross(u));
         // The Coriolis share of the body's rate, 2ω × (e ŷ + ρ w_v), in (ρ⁰, ρ¹) parts.
-        let cor0 = scale(cross(rate, constant([0.0, e0, 0.0])), D::c(2.0));
-        let cor1 = scale(cross(rate, w_v), D::c(2.0));
+        let cor0 = cross_c([0.0, -2.0 * e0, 0.0], rate);
+        let cor1 = scale_c(cross(rate, w_v), 2.0);
         // −∫ρ u_k · (X0 + ρ X1) dm / I_b: the generalized inertial force of an acceleration
         // field X0 + ρ X1 (§3.2).
-        let generalized = |uk: [D; 3], x0: [D; 3], x1: [D; 3]| -(dot(uk, x0) * sigma + dot(uk, x1));
-        beta_dd += generalized(n, cor0, cor1);
+        beta_dd += generalized(n, cor0, cor1, sigma);
         if self.lag {
-            zeta_num += generalized(u_z, cor0, cor1);
+            zeta_num += generalized(u_z, cor0, cor1, sigma);
         }
         let zeta_dd = if self.lag { zeta_num / cb2 } else { zero };
         dxj[1] = beta_dd;
@@ -246,21 +248,10 @@ impl Blade for RigidBlade {
             dxj[2] = zeta_d;
             dxj[3] = zeta_dd;
         }
-        // ∫(X0 + ρ X1) dm / m_b and ∫(e x̂ + ρ u) × (X0 + ρ X1) dm / m_b R (§3.3).
-        let inertial = |x0: [D; 3], x1: [D; 3]| {
-            let f = add(x0, scale(x1, D::c(am)));
-            let m = add(
-                add(
-                    cross(hinge, x0),
-                    scale(add(cross(hinge, x1), cross(u, x0)), D::c(am)),
-                ),
-                scale(cross(u, x1), D::c(jm)),
-            );
-            (f, m)
-        };
+        let mass = (e0, am, jm);
         // The blade's own acceleration relative to the body at ρ: ρ w_v′ + ẑ × (e ŷ + ρ w_v),
         // with w_v′ = u″ + ẑ × u′ (β″, ζ″ at b̈ = 0 here; their slopes below).
-        let u_bb = scale(u, D::c(-1.0));
+        let u_bb = scale_c(u, -1.0);
         let u_bz = [sb * sz, sb * cz, zero];
         let u_zz = [-(cb * cz), cb * sz, zero];
         let u_dd = add(
@@ -275,30 +266,37 @@ impl Blade for RigidBlade {
         );
         let x0 = add(cor0, constant([-e0, 0.0, 0.0]));
         let x1 = add(add(cor1, add(u_dd, z_cross(u_dot))), z_cross(w_v));
-        let (fi, mi) = inertial(x0, x1);
+        let (fi, mi) = inertial(x0, x1, u, mass);
         // The aerodynamic force and moment about the hub centre (F = Σ w (f3 n − f_L t)),
         // per m_b RΩ²: the element sums times (γ/a) I_b/(m_b R²).
-        let k_air = D::c(ga / a * jm);
+        let k_air = ga / a * jm;
         let fa = add(scale(n, s_f3), scale(t, -s_fl));
         let fa_rho = add(scale(n, s_rf3), scale(t, -s_rfl));
-        let ma = add(cross(hinge, fa), cross(u, fa_rho));
-        let f = to_body(add(scale(fa, k_air), scale(fi, D::c(-1.0))), az);
-        let m = to_body(add(scale(ma, k_air), scale(mi, D::c(-1.0))), az);
+        let ma = add(cross_c([e0, 0.0, 0.0], fa), cross(u, fa_rho));
+        let f = to_body(add(scale_c(fa, k_air), scale_c(fi, -1.0)), az);
+        let m = to_body(add(scale_c(ma, k_air), scale_c(mi, -1.0)), az);
         for i in 0..3 {
             body.loads[i] += f[i];
             body.loads[3 + i] += m[i];
         }
+        // The slopes per unit body acceleration (§5): a_h and α are constants, so X₀ is
+        // too; n·(α × u) = α·(u × n) with u × n = −t and u × u_ζ = −cβ n, and the inertial
+        // moment of unit β″, ζ″ is a e x̂ × v + j u × v (v = n, u_ζ).
+        let (u_n, u_uz) = (scale_c(t, -1.0), scale(n, -cb));
+        let ex = |v: [D; 3]| [zero, v[2] * -e0, v[1] * e0]; // e x̂ × v
+        let m_n = add(scale_c(ex(n), am), scale_c(u_n, jm));
+        let m_z = add(scale_c(ex(u_z), am), scale_c(u_uz, jm));
+        let inv_cb2 = cb2.rdiv(1.0);
         for slot in 0..MAX_BODY {
             if !hub.present[slot] {
                 continue;
             }
             let (ah, al) = hub.unit[slot];
-            let (ah, al) = (to_blade(constant(ah), az), to_blade(constant(al), az));
-            let x0 = add(ah, cross(al, hinge));
-            let x1 = cross(al, u);
-            let sb_slope = generalized(n, x0, x1);
+            let (ah, al) = (to_blade(ah, az), to_blade(al, az));
+            let x0 = add(ah, cross(al, [e0, 0.0, 0.0]));
+            let sb_slope = -(dot_c(n, x0) * sigma + dot_c(u_n, al));
             let sz_slope = if self.lag {
-                generalized(u_z, x0, x1) / cb2
+                -(dot_c(u_z, x0) * sigma + dot_c(u_uz, al)) * inv_cb2
             } else {
                 zero
             };
@@ -306,8 +304,25 @@ impl Blade for RigidBlade {
             if self.lag {
                 body.accel_slope[1][slot] = sz_slope;
             }
-            let x1 = add(x1, add(scale(n, sb_slope), scale(u_z, sz_slope)));
-            let (fi, mi) = inertial(x0, x1);
+            // X₁ = α × u + n β″ + u_ζ ζ″ in the inertial force and moment of §3.3.
+            let a_u = cross_c(al, u);
+            let fi = add(
+                constant(x0),
+                scale_c(add(a_u, add(scale(n, sb_slope), scale(u_z, sz_slope))), am),
+            );
+            let mi = add(
+                add(
+                    constant(cross([e0, 0.0, 0.0], x0)),
+                    scale_c(
+                        add(cross_c([e0, 0.0, 0.0], a_u), scale_c(cross_c(x0, u), -1.0)),
+                        am,
+                    ),
+                ),
+                add(
+                    scale_c(cross(u, a_u), jm),
+                    add(scale(m_n, sb_slope), scale(m_z, sz_slope)),
+                ),
+            );
             let (f, m) = (to_body(fi, az), to_body(mi, az));
             for i in 0..3 {
                 body.load_slope[slot][i] -= f[i];
@@ -315,6 +330,40 @@ impl Blade for RigidBlade {
             }
         }
     }
+}
+
+/// −∫ρ u_k·(X0 + ρ X1) dm / I_b: the generalized inertial force of an acceleration field
+/// X0 + ρ X1 along the virtual displacement ρ u_k (docs/rotor-body.md §3.2).
+#[inline(always)]
+fn generalized<D: Real>(uk: [D; 3], x0: [D; 3], x1: [D; 3], sigma: f64) -> D {
+    -(dot(uk, x0) * sigma + dot(uk, x1))
+}
+
+/// ∫(X0 + ρ X1) dm / m_b and ∫(e x̂ + ρ u) × (X0 + ρ X1) dm / m_b R over the uniform blade
+/// (§3.3), with `mass` = (e, S_b/(m_b R), I_b/(m_b R²)).
+#[inline(always)]
+fn inertial<D: Real>(
+    x0: [D; 3],
+    x1: [D; 3],
+    u: [D; 3],
+    (e, am, jm): (f64, f64, f64),
+) -> ([D; 3], [D; 3]) {
+    let hinge = [e, 0.0, 0.0];
+    let f = add(x0, scale_c(x1, am));
+    let m = add(
+        add(
+            cross_c(hinge, x0),
+            scale_c(add(cross_c(hinge, x1), cross(u, x0)), am),
+        ),
+        scale_c(cross(u, x1), jm),
+    );
+    (f, m)
+}
+
+/// ẑ × v.
+#[inline(always)]
+fn z_cross<D: Real>(v: [D; 3]) -> [D; 3] {
+    [-v[1], v[0], D::c(0.0)]
 }
 
 /// A rigid blade's axes in its rotating frame (exact or small-angle sines and cosines).
