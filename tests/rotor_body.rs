@@ -822,8 +822,11 @@ const CASE_D: [(f64, f64); 24] = [
     (-0.71347415003, 1.13768506017),
 ];
 
-/// A, B, C, D of the references above as cases: (blades, hinge, blade lines, body lines).
-fn lagrangian_cases() -> [(&'static str, String, &'static [(f64, f64)]); 4] {
+/// A reference case: its name, its case text and its multipliers (re, im).
+type LagrangianCase = (&'static str, String, &'static [(f64, f64)]);
+
+/// A, B, C, D of the references above as cases.
+fn lagrangian_cases() -> [LagrangianCase; 4] {
     let b_body = "[body]\nheight = 0.25\nx = { mass = 60.0, frequency = 0.55, damping = 0.02 }\ny = { mass = 35.0, frequency = 0.7, damping = 0.03 }\nroll = { inertia = 150.0, frequency = 0.45, damping = 0.02 }\npitch = { inertia = 400.0, frequency = 0.35, damping = 0.01 }\n";
     let b_blade =
         "flap_frequency = 1.05\nlag_frequency = 0.3\nflap_damping = 0.02\nlag_damping = 0.05";

@@ -280,18 +280,18 @@ fn body_overhead(c: &mut Criterion) {
         let m = fixed.states() + 4;
         bench_block(
             &mut g,
-            BenchmarkId::new(format!("value/fixed/M"), m),
+            BenchmarkId::new("value/fixed/M", m),
             &fixed,
         );
-        bench_block(&mut g, BenchmarkId::new(format!("value/body/M"), m), &body);
+        bench_block(&mut g, BenchmarkId::new("value/body/M", m), &body);
         bench_tangent(
             &mut g,
-            BenchmarkId::new(format!("tangent/fixed/M"), m),
+            BenchmarkId::new("tangent/fixed/M", m),
             &fixed,
         );
         bench_tangent(
             &mut g,
-            BenchmarkId::new(format!("tangent/body/M"), m),
+            BenchmarkId::new("tangent/body/M", m),
             &body,
         );
     }

@@ -277,11 +277,11 @@ fn solve_small<D: Real>(
             .unwrap_or(k);
         a.swap(k, p);
         b.swap(k, p);
+        let pivot = a[k];
         for i in k + 1..n {
-            let f = a[i][k] / a[k][k];
-            for j in k..n {
-                let v = a[k][j];
-                a[i][j] -= f * v;
+            let f = a[i][k] / pivot[k];
+            for (aij, &akj) in a[i][k..n].iter_mut().zip(&pivot[k..n]) {
+                *aij -= f * akj;
             }
             let v = b[k];
             b[i] -= f * v;
