@@ -883,3 +883,43 @@ fn the_support_rotations_equal_a_lagrangian_derivation() {
         assert!(d < 1e-9, "case {name}: {d:.2e}");
     }
 }
+
+/// The elastic blade's modal damping: one flap mode in vacuum is a damped oscillator,
+/// s = −ζ_m ω ± iω√(1 − ζ_m²) on its own vacuum frequency ω (the case's blade frequency).
+#[test]
+fn modal_damping_gives_each_coordinate_its_damping_ratio() {
+    let zeta = 0.04;
+    let text = format!(
+        r#"kind = "rotor"
+name = "elastic vacuum"
+[rotor]
+blades = 3
+elements = 4
+blade_model = "elastic"
+aerodynamics = "qs-linear"
+inflow = "frozen"
+frozen_inflow = 0.0
+[flight]
+advance_ratio = 0.0
+[blade]
+lock_number = 0.0
+[elastic]
+flap_modes = 1
+lag_modes = 0
+torsion_modes = 0
+modal_damping = {zeta}
+[trim]
+mode = "none"
+"#
+    );
+    let sys = rotor(&text);
+    let w = sys.blade_frequencies().expect("elastic")[0].1;
+    let s = [
+        c64::new(-zeta * w, w * (1.0 - zeta * zeta).sqrt()),
+        c64::new(-zeta * w, -w * (1.0 - zeta * zeta).sqrt()),
+    ];
+    let reference: Vec<c64> = (0..3).flat_map(|_| s.map(exp2pi)).collect();
+    let z = multipliers(&sys, Theory::Fast);
+    let d = match_sets(&z, &reference);
+    assert!(d < 1e-8, "ω = {w}: {d:.2e}");
+}

@@ -278,22 +278,10 @@ fn body_overhead(c: &mut Criterion) {
             ..RotorParams::default()
         });
         let m = fixed.states() + 4;
-        bench_block(
-            &mut g,
-            BenchmarkId::new("value/fixed/M", m),
-            &fixed,
-        );
+        bench_block(&mut g, BenchmarkId::new("value/fixed/M", m), &fixed);
         bench_block(&mut g, BenchmarkId::new("value/body/M", m), &body);
-        bench_tangent(
-            &mut g,
-            BenchmarkId::new("tangent/fixed/M", m),
-            &fixed,
-        );
-        bench_tangent(
-            &mut g,
-            BenchmarkId::new("tangent/body/M", m),
-            &body,
-        );
+        bench_tangent(&mut g, BenchmarkId::new("tangent/fixed/M", m), &fixed);
+        bench_tangent(&mut g, BenchmarkId::new("tangent/body/M", m), &body);
     }
     g.finish();
 }

@@ -896,15 +896,12 @@ impl Blade for ElasticRotorBlade {
             } else {
                 zero
             };
-            let damper = match el.dampers.get(i) {
-                Some(&c) => x[nq + i] * c,
-                None => zero,
-            };
-            o.dx[nq + i] = if el.dampers.is_empty() {
-                (qa * kappa - lhs[i]) / el.mass(i)
-            } else {
-                (qa * kappa - lhs[i] - damper) / el.mass(i)
-            };
+            let mut force = qa * kappa - lhs[i];
+            if let Some(&c) = el.dampers.get(i) {
+                // The modal damper (docs/rotor-body.md §6).
+                force -= x[nq + i] * c;
+            }
+            o.dx[nq + i] = force / el.mass(i);
         }
     }
 }
