@@ -70,6 +70,8 @@ fn flops(r: &Rotor, w: usize) -> u64 {
 /// first wake state slightly, so the skew X differs from column 0's.
 fn chunk(r: &Rotor) -> (Vec<f64>, Vec<f64>) {
     let n = r.states();
+    // The first wake state (the body's states, if any, follow the wake's).
+    let wake0 = r.params().blades * r.states_per_blade();
     let (x0, c0) = r.initial_guess();
     let mut x: Vec<f64> = Vec::with_capacity(n * CHUNK_WIDTH);
     let mut cc: Vec<f64> = Vec::with_capacity(4 * CHUNK_WIDTH);
@@ -78,12 +80,12 @@ fn chunk(r: &Rotor) -> (Vec<f64>, Vec<f64>) {
         let mut cj = c0.clone();
         match j {
             0 => {}
-            1 => xj[n - r.wake_states()] += 1e-7,
+            1 => xj[wake0] += 1e-7,
             7 => cj[0] += 1e-7,
             _ => xj[j * 3 % n] += 1e-7,
         }
         if j > 0 && r.wake_states() > 0 {
-            xj[n - r.wake_states()] *= 1.0 + 1e-9 * j as f64;
+            xj[wake0] *= 1.0 + 1e-9 * j as f64;
         }
         x.extend(xj);
         cc.extend(cj);
