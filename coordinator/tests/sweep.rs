@@ -244,3 +244,55 @@ fn orders_elastic_takes_three_mode_counts() {
         "{err}"
     );
 }
+
+/// The README's ground-resonance sweeps: the regressive lag mode's damping crosses zero
+/// where the README says (0.673 and 0.804 per rev with every damper, 0.651 and 0.810 with
+/// blade 1's off), and the inoperative damper widens the band.
+#[test]
+fn the_ground_resonance_band_is_where_the_readme_says() {
+    let band = |name: &str| -> Vec<f64> {
+        let (_, v) = run_json(
+            &[
+                "sweep",
+                &case_path(name),
+                "--set",
+                "body.x.frequency=0.5:0.95:0.025",
+                "--workers",
+                "0",
+            ],
+            name,
+        );
+        let tracks = v["tracks"].as_array().unwrap();
+        let crossing: Vec<&serde_json::Value> = tracks
+            .iter()
+            .filter(|t| !t["crossings"].as_array().unwrap().is_empty())
+            .collect();
+        assert_eq!(crossing.len(), 1, "{name}: {tracks:?}");
+        assert!(
+            crossing[0]["label"]
+                .as_str()
+                .unwrap()
+                .starts_with("lag regressive"),
+            "{name}: {}",
+            crossing[0]["label"]
+        );
+        crossing[0]["crossings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|c| c.as_f64().unwrap())
+            .collect()
+    };
+    let all = band("ground-resonance-q4.toml");
+    let one = band("ground-resonance-one-damper.toml");
+    for (got, want) in [(&all, [0.673, 0.804]), (&one, [0.651, 0.810])] {
+        assert_eq!(got.len(), 2, "{got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 5e-4, "crossings {got:?}, README {want:?}");
+        }
+    }
+    assert!(
+        one[0] < all[0] && one[1] > all[1],
+        "{one:?} does not contain {all:?}"
+    );
+}
