@@ -8,6 +8,7 @@ use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
 use super::body::{
     add, constant, cross, cross_c, dot, dot_c, scale, scale_c, to_blade, to_body, MAX_BODY,
 };
+use super::body::{BodyOut, HubMotion};
 use floquet_shared::dual::Real;
 
 /// One blade's root springs and dampers (dissimilar blades differ here).
@@ -223,13 +224,43 @@ impl Blade for RigidBlade {
         let body = o
             .body
             .expect("a blade on a moving support returns its body loads");
-        let az = (sp, cp);
+        self.on_support(
+            SupportTerms {
+                hub,
+                rate,
+                azimuth: (sp, cp),
+                axes,
+                trig: (sb, cb, sz, cz),
+                rates: (beta_d, zeta_d),
+                accel: (beta_dd, zeta_num, cb2),
+                sums: [s_f3, s_fl, s_rf3, s_rfl],
+                lock_over_slope: ga / a,
+            },
+            dxj,
+            body,
+        );
+    }
+}
+
+impl RigidBlade {
+    /// The blade on a moving support (docs/rotor-body.md §3): the generalized inertial
+    /// forces of the body's rate, the rates, the blade's hub loads and their slopes per
+    /// body acceleration. `s` holds the fixed-hub part of the blade's right-hand side.
+    #[inline(always)]
+    fn on_support<D: Real>(&self, s: SupportTerms<'_, D>, dxj: &mut [D], body: BodyOut<'_, D>) {
+        let zero = D::c(0.0);
+        let e0 = self.hinge_offset;
+        let (hub, rate, az) = (s.hub, s.rate, s.azimuth);
+        let (sb, cb, sz, cz) = s.trig;
+        let (beta_d, zeta_d) = s.rates;
+        let (mut beta_dd, mut zeta_num, cb2) = s.accel;
+        let [s_f3, s_fl, s_rf3, s_rfl] = s.sums;
         let (sigma, am, jm) = (
             self.first_moment / self.inertia,
             self.first_moment,
             self.inertia,
         );
-        let BladeAxes { u, n, t, u_z } = axes;
+        let BladeAxes { u, n, t, u_z } = s.axes;
         // The velocity relative to the body at ρ: e ŷ + ρ w_v, w_v = u′ + ẑ × u.
         let u_dot = add(scale(n, beta_d), scale(u_z, zeta_d));
         let w_v = add(u_dot, z_cross(u));
@@ -269,7 +300,7 @@ impl Blade for RigidBlade {
         let (fi, mi) = inertial(x0, x1, u, mass);
         // The aerodynamic force and moment about the hub centre (F = Σ w (f3 n − f_L t)),
         // per m_b RΩ²: the element sums times (γ/a) I_b/(m_b R²).
-        let k_air = ga / a * jm;
+        let k_air = s.lock_over_slope * jm;
         let fa = add(scale(n, s_f3), scale(t, -s_fl));
         let fa_rho = add(scale(n, s_rf3), scale(t, -s_rfl));
         let ma = add(cross_c([e0, 0.0, 0.0], fa), cross(u, fa_rho));
@@ -330,6 +361,26 @@ impl Blade for RigidBlade {
             }
         }
     }
+}
+
+/// The fixed-hub part of a rigid blade's right-hand side that the support part uses.
+struct SupportTerms<'h, D> {
+    hub: &'h HubMotion<D>,
+    /// The body's angular velocity in blade axes.
+    rate: [D; 3],
+    /// (sin ψ_q, cos ψ_q).
+    azimuth: (f64, f64),
+    axes: BladeAxes<D>,
+    /// (sβ, cβ, sζ, cζ), exact or small-angle.
+    trig: (D, D, D, D),
+    /// (β′, ζ′).
+    rates: (D, D),
+    /// β″, the numerator of ζ″ and its divisor cβ², of the fixed hub.
+    accel: (D, D, D),
+    /// Σ w f3, Σ w f_L, Σ w ρ f3, Σ w ρ f_L.
+    sums: [D; 4],
+    /// γ / a.
+    lock_over_slope: f64,
 }
 
 /// −∫ρ u_k·(X0 + ρ X1) dm / I_b: the generalized inertial force of an acceleration field
