@@ -287,6 +287,54 @@ fn the_instability_band_is_colemans_and_a_weaker_damper_widens_it() {
     assert!(widths[1] > widths[0], "band widths {widths:?}");
 }
 
+/// The classical RK4 stages beyond the first, and the stage point.
+struct Rk4Scratch {
+    k2: Vec<f64>,
+    k3: Vec<f64>,
+    k4: Vec<f64>,
+    tmp: Vec<f64>,
+}
+
+impl Rk4Scratch {
+    fn new(n: usize) -> Rk4Scratch {
+        Rk4Scratch {
+            k2: vec![0.0; n],
+            k3: vec![0.0; n],
+            k4: vec![0.0; n],
+            tmp: vec![0.0; n],
+        }
+    }
+}
+
+/// One classical RK4 step of s′ = f(t, s) from t to t + h, given k1 = f(t, s) (the
+/// tests' own integrator, independent of the engine's). Indexed like the tableau.
+#[allow(clippy::needless_range_loop)]
+fn rk4_step(
+    mut f: impl FnMut(f64, &[f64], &mut [f64]),
+    t: f64,
+    h: f64,
+    s: &mut [f64],
+    k1: &[f64],
+    r: &mut Rk4Scratch,
+) {
+    let n = s.len();
+    for i in 0..n {
+        r.tmp[i] = s[i] + 0.5 * h * k1[i];
+    }
+    f(t + 0.5 * h, &r.tmp, &mut r.k2);
+    for i in 0..n {
+        r.tmp[i] = s[i] + 0.5 * h * r.k2[i];
+    }
+    f(t + 0.5 * h, &r.tmp, &mut r.k3);
+    for i in 0..n {
+        r.tmp[i] = s[i] + h * r.k3[i];
+    }
+    f(t + h, &r.tmp, &mut r.k4);
+    for i in 0..n {
+        s[i] += h / 6.0 * (k1[i] + 2.0 * r.k2[i] + 2.0 * r.k3[i] + r.k4[i]);
+    }
+}
+
 /// The individual-blade linearized equations (lag ζ_q and hub x, y; blade q at
 /// ψ_q = ψ + 2π(q − 1)/Q): ζ_q″ + η_q ζ_q′ + ν_q² ζ_q + σ(x″ sin ψ_q − y″ cos ψ_q) = 0,
 /// (μ_x + Q) x″ + 2ζ_xω_xμ_x x′ + μ_xω_x² x + a Σ_q (ζ_q sin ψ_q)″ = 0,
@@ -335,31 +383,12 @@ fn direct_lag_hub_monodromy(e: f64, blades: &[(f64, f64)], x: Axis, y: Axis) -> 
     for col in 0..dim {
         let mut s = vec![0.0; dim];
         s[col] = 1.0;
-        let (mut k1, mut k2, mut k3, mut k4, mut tmp) = (
-            vec![0.0; dim],
-            vec![0.0; dim],
-            vec![0.0; dim],
-            vec![0.0; dim],
-            vec![0.0; dim],
-        );
+        let mut k1 = vec![0.0; dim];
+        let mut scratch = Rk4Scratch::new(dim);
         for step in 0..steps {
             let t = step as f64 * h;
             rhs(t, &s, &mut k1);
-            for i in 0..dim {
-                tmp[i] = s[i] + 0.5 * h * k1[i];
-            }
-            rhs(t + 0.5 * h, &tmp, &mut k2);
-            for i in 0..dim {
-                tmp[i] = s[i] + 0.5 * h * k2[i];
-            }
-            rhs(t + 0.5 * h, &tmp, &mut k3);
-            for i in 0..dim {
-                tmp[i] = s[i] + h * k3[i];
-            }
-            rhs(t + h, &tmp, &mut k4);
-            for i in 0..dim {
-                s[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-            }
+            rk4_step(&rhs, t, h, &mut s, &k1, &mut scratch);
         }
         for i in 0..dim {
             phi[(i, col)] = s[i];
@@ -537,8 +566,7 @@ fn the_jacobi_integral_is_conserved_in_vacuum_on_an_isotropic_support() {
     s[n - 1] = 0.03;
     let h = 1e-3;
     let mut ds = vec![0.0; n];
-    let (mut k2, mut k3, mut k4, mut tmp) =
-        (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut scratch = Rk4Scratch::new(n);
     let mut values = Vec::new();
     let mut t = 0.0;
     for step in 0..=8000 {
@@ -549,21 +577,7 @@ fn the_jacobi_integral_is_conserved_in_vacuum_on_an_isotropic_support() {
         if step == 8000 {
             break;
         }
-        for i in 0..n {
-            tmp[i] = s[i] + 0.5 * h * ds[i];
-        }
-        f(t + 0.5 * h, &tmp, &mut k2);
-        for i in 0..n {
-            tmp[i] = s[i] + 0.5 * h * k2[i];
-        }
-        f(t + 0.5 * h, &tmp, &mut k3);
-        for i in 0..n {
-            tmp[i] = s[i] + h * k3[i];
-        }
-        f(t + h, &tmp, &mut k4);
-        for i in 0..n {
-            s[i] += h / 6.0 * (ds[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        rk4_step(&mut f, t, h, &mut s, &ds, &mut scratch);
         t += h;
     }
     let (lo, hi) = values
