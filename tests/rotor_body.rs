@@ -937,3 +937,318 @@ mode = "none"
     let d = match_sets(&z, &reference);
     assert!(d < 1e-8, "ω = {w}: {d:.2e}");
 }
+
+/// An elastic vacuum rotor (γ = 0, fixed controls, no precone unless `elastic` says so).
+fn elastic_vacuum_case(blades: usize, elastic: &str, rest: &str) -> String {
+    format!(
+        r#"kind = "rotor"
+name = "elastic vacuum"
+[rotor]
+blades = {blades}
+elements = 3
+blade_model = "elastic"
+aerodynamics = "qs-linear"
+inflow = "frozen"
+frozen_inflow = 0.0
+hinge_offset = 0.05
+[flight]
+advance_ratio = 0.0
+[blade]
+lock_number = 0.0
+[elastic]
+{elastic}
+[trim]
+mode = "none"
+{rest}
+"#
+    )
+}
+
+/// The elastic blade's linearized equations on an x-y support, derived here by Newton's law
+/// in the rotating frame about the undeformed blade (vacuum, zero pitch, no precone):
+/// blade q at ψ_q = ψ + 2π(q − 1)/Q, lag coordinate j with shape V_j and P_j = ∫V_j dx,
+/// M q̈ + C q̇ + K q + P_j (−ẍ sin ψ_q + ÿ cos ψ_q) e_j = 0 (the hub's acceleration along the
+/// blade's in-plane normal), and per unit span the element's acceleration
+/// a_h + r̈ + 2ẑ × ṙ + ẑ × (ẑ × r) with r = (x, v, w), so that, with S_q = Σ_j P_j q_vj,
+/// μ_x (ẍ + 2ζω ẋ + ω² x) = −Σ_q [ℓ ẍ − 2 S_q′ cos ψ_q − (S_q″ − S_q) sin ψ_q] and
+/// μ_y (ÿ + ...) = −Σ_q [ℓ ÿ − 2 S_q′ sin ψ_q + (S_q″ − S_q) cos ψ_q]
+/// (the undeformed blades' centrifugal pulls cancel for Q ≥ 2). K (the beam's own
+/// stiffness, centrifugal included) comes from the blade's structural forces, M = ℓ I and
+/// the modal dampers 2ζ_m √(K_ii M_ii); the coupling is this derivation's alone. The
+/// monodromy over 2π by RK4 with 6,000 steps.
+fn direct_elastic_hub_monodromy(
+    el: &floquet_models::rotor::elastic::ElasticParams,
+    q: usize,
+    e: f64,
+    x: Axis,
+    y: Axis,
+) -> Mat<f64> {
+    use floquet_models::rotor::elastic::{quadrature_points, CantileverMode, ElasticBlade};
+    let beam = ElasticBlade::new(el, e, &[0.5], quadrature_points(8));
+    let nq = beam.coordinates();
+    let (nf, nl) = (el.flap_modes, el.lag_modes);
+    let len = 1.0 - e;
+    // K by central differences of the structural forces (exact: at most quadratic).
+    let mut k = Mat::<f64>::zeros(nq, nq);
+    for j in 0..nq {
+        let (mut fp, mut fm) = (vec![0.0; nq], vec![0.0; nq]);
+        let mut d = vec![0.0; nq];
+        let zero = vec![0.0; nq];
+        d[j] = 1e-4;
+        beam.structural_forces(0.0, 0.0, &d, &zero, &mut fp);
+        d[j] = -1e-4;
+        beam.structural_forces(0.0, 0.0, &d, &zero, &mut fm);
+        for i in 0..nq {
+            k[(i, j)] = (fp[i] - fm[i]) / 2e-4;
+        }
+    }
+    let mass: Vec<f64> = (0..nq).map(|i| beam.mass(i)).collect();
+    let damper: Vec<f64> = (0..nq)
+        .map(|i| 2.0 * el.modal_damping * (k[(i, i)] * mass[i]).sqrt())
+        .collect();
+    // P_j = ℓ ∫₀¹ φ_j dξ by Simpson's rule on 2,000 panels.
+    let p: Vec<f64> = (1..=nl)
+        .map(|j| {
+            let mode = CantileverMode::new(j);
+            let n = 2000;
+            let mut s = 0.0;
+            for i in 0..=n {
+                let w = if i == 0 || i == n {
+                    1.0
+                } else if i % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                s += w * mode.eval(i as f64 / n as f64)[0];
+            }
+            len * s / (3.0 * n as f64)
+        })
+        .collect();
+    let qf = q as f64;
+    let n = q * nq + 2;
+    let rhs = |t: f64, s: &[f64], ds: &mut [f64]| {
+        // Unknowns: every blade's q̈, then ẍ, ÿ.
+        let mut m = Mat::<f64>::zeros(n, n);
+        let mut f = vec![0.0; n];
+        let (bx, by) = (q * nq, q * nq + 1);
+        let body = &s[2 * q * nq..];
+        for b in 0..q {
+            let (sp, cp) = (t + 2.0 * PI * b as f64 / qf).sin_cos();
+            let (pos, vel) = (
+                &s[2 * b * nq..2 * b * nq + nq],
+                &s[2 * b * nq + nq..2 * (b + 1) * nq],
+            );
+            for i in 0..nq {
+                m[(b * nq + i, b * nq + i)] = mass[i];
+                f[b * nq + i] -= damper[i] * vel[i];
+                for j in 0..nq {
+                    f[b * nq + i] -= k[(i, j)] * pos[j];
+                }
+            }
+            let (mut sv, mut sd) = (0.0, 0.0);
+            for j in 0..nl {
+                let row = b * nq + nf + j;
+                m[(row, bx)] = -p[j] * sp;
+                m[(row, by)] = p[j] * cp;
+                sv += p[j] * pos[nf + j];
+                sd += p[j] * vel[nf + j];
+                // −(S″) sin ψ and + S″ cos ψ: the blade's acceleration in the body rows.
+                m[(bx, row)] = -p[j] * sp;
+                m[(by, row)] = p[j] * cp;
+            }
+            f[bx] -= -2.0 * sd * cp + sv * sp;
+            f[by] -= -2.0 * sd * sp - sv * cp;
+        }
+        m[(bx, bx)] = x.mass + qf * len;
+        m[(by, by)] = y.mass + qf * len;
+        f[bx] -= x.mass * (2.0 * x.damping * x.freq * body[1] + x.freq * x.freq * body[0]);
+        f[by] -= y.mass * (2.0 * y.damping * y.freq * body[3] + y.freq * y.freq * body[2]);
+        let acc = m
+            .as_ref()
+            .partial_piv_lu()
+            .solve(Mat::from_fn(n, 1, |i, _| f[i]));
+        for b in 0..q {
+            for i in 0..nq {
+                ds[2 * b * nq + i] = s[2 * b * nq + nq + i];
+                ds[2 * b * nq + nq + i] = acc[(b * nq + i, 0)];
+            }
+        }
+        let o = 2 * q * nq;
+        ds[o] = s[o + 1];
+        ds[o + 1] = acc[(bx, 0)];
+        ds[o + 2] = s[o + 3];
+        ds[o + 3] = acc[(by, 0)];
+    };
+    let dim = 2 * q * nq + 4;
+    let steps = 6_000;
+    let h = 2.0 * PI / steps as f64;
+    let mut phi = Mat::<f64>::zeros(dim, dim);
+    for col in 0..dim {
+        let mut s = vec![0.0; dim];
+        s[col] = 1.0;
+        let mut k1 = vec![0.0; dim];
+        let mut scratch = Rk4Scratch::new(dim);
+        for step in 0..steps {
+            let t = step as f64 * h;
+            rhs(t, &s, &mut k1);
+            rk4_step(&rhs, t, h, &mut s, &k1, &mut scratch);
+        }
+        for i in 0..dim {
+            phi[(i, col)] = s[i];
+        }
+    }
+    phi
+}
+
+/// Elastic ground resonance: two soft-inplane hingeless blades (flap, two lag and a
+/// torsion mode each, modal damping) on an anisotropic x-y support, genuinely periodic in
+/// every frame: classical Floquet against the direct integration above.
+#[test]
+fn elastic_blades_on_a_support_equal_a_direct_integration() {
+    let (x, y) = (
+        Axis {
+            mass: 8.0,
+            freq: 0.35,
+            damping: 0.02,
+        },
+        Axis {
+            mass: 5.0,
+            freq: 0.5,
+            damping: 0.01,
+        },
+    );
+    let el = floquet_models::rotor::elastic::ElasticParams {
+        flap_modes: 1,
+        lag_modes: 2,
+        torsion_modes: 1,
+        modal_damping: 0.01,
+        ..Default::default()
+    };
+    let text = elastic_vacuum_case(
+        2,
+        "flap_modes = 1\nlag_modes = 2\ntorsion_modes = 1\nmodal_damping = 0.01",
+        &support_lines(x, y),
+    );
+    let sys = rotor(&text);
+    let phi = direct_elastic_hub_monodromy(&el, 2, 0.05, x, y);
+    let reference = eigenvalues(&phi);
+    let z = multipliers(&sys, Theory::Classical);
+    let d = match_sets(&z, &reference);
+    assert!(d < 1e-8, "{d:.2e}");
+    // The coupling is there: the support alone (x and y) is not in the spectrum.
+    let mut alone: Vec<c64> = Vec::new();
+    for a in [x, y] {
+        let s = c64::new(
+            -a.damping * a.freq,
+            a.freq * (1.0 - a.damping.powi(2)).sqrt(),
+        );
+        alone.extend([exp2pi(s), exp2pi(s.conj())]);
+    }
+    let nearest = alone
+        .iter()
+        .map(|a| {
+            z.iter()
+                .map(|b| (a - b).norm())
+                .fold(f64::INFINITY, f64::min)
+        })
+        .fold(0.0, f64::max);
+    assert!(nearest > 1e-3, "the support is uncoupled: {nearest:.2e}");
+}
+
+/// Every support degree of freedom under elastic blades with precone (a deflected
+/// equilibrium, so the foreshortening and the deflected geometry enter the coupling), no
+/// dampers, in vacuum, with the x and y supports tuned to the regressive lag (1 − ν_ζ):
+/// undamped ground resonance, multipliers off the unit circle. They must come as z, 1/z
+/// (a Hamiltonian linearization: a dissipative or energy-feeding error leaves an unstable
+/// z without its 1/z; the rotor's time-reversal symmetry keeps the pairs under some sign
+/// errors of the gyroscopic coupling, which the rigid limit in the model's tests catches),
+/// and fast = classical.
+#[test]
+fn elastic_blades_on_every_support_axis_keep_the_hamiltonian_pairs() {
+    let blade = "flap_modes = 2\nlag_modes = 1\ntorsion_modes = 1\nprecone = 0.05";
+    let lag = rotor(&elastic_vacuum_case(3, blade, ""))
+        .blade_frequencies()
+        .expect("elastic")
+        .into_iter()
+        .find(|(name, _)| name == "lag 1")
+        .expect("a lag mode")
+        .1;
+    // The support's frequency with the blades' mass on it, 3ℓ: ω √(μ / (μ + 3ℓ)).
+    let carried = |mu: f64| ((mu + 3.0 * 0.95) / mu).sqrt();
+    let (wx, wy) = (
+        (1.0 - lag) * carried(3.0),
+        1.05 * (1.0 - lag) * carried(2.5),
+    );
+    let body = format!(
+        "[body]\nheight = 0.3\nx = {{ mass = 3.0, frequency = {wx} }}\ny = {{ mass = 2.5, frequency = {wy} }}\nroll = {{ inertia = 10.0, frequency = 0.45 }}\npitch = {{ inertia = 25.0, frequency = 0.35 }}\n"
+    );
+    let sys = rotor(&elastic_vacuum_case(3, blade, &body));
+    let z = multipliers(&sys, Theory::Classical);
+    let largest = z.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    assert!(
+        largest > 1.01,
+        "not in resonance: largest |z| = {largest}, lag {lag}"
+    );
+    let inv: Vec<c64> = z.iter().map(|z| z.inv()).collect();
+    let d = match_sets(&z, &inv);
+    assert!(d < 1e-8, "reciprocal pairs: {d:.2e}");
+    let f = multipliers(&sys, Theory::Fast);
+    let d = match_sets(&z, &f);
+    assert!(d < 1e-8, "fast against classical: {d:.2e}");
+}
+
+/// A trimmed elastic rotor in forward flight (ONERA, dynamic inflow) on a support with
+/// every degree of freedom: fast = classical on one fixed grid, and the tangent contract.
+#[test]
+fn trimmed_elastic_blades_on_a_support() {
+    let text = r#"kind = "rotor"
+name = "elastic on a support"
+[rotor]
+blades = 3
+elements = 3
+blade_model = "elastic"
+aerodynamics = "onera"
+inflow = "dynamic-uniform"
+hinge_offset = 0.05
+[flight]
+advance_ratio = 0.2
+weight_coefficient = 0.005
+flat_plate_area = 0.01
+[blade]
+lock_number = 5.0
+[elastic]
+flap_modes = 1
+lag_modes = 1
+torsion_modes = 1
+modal_damping = 0.02
+precone = 0.03
+[body]
+height = 0.25
+x = { mass = 12.0, frequency = 0.55, damping = 0.02 }
+y = { mass = 8.0, frequency = 0.7, damping = 0.03 }
+roll = { inertia = 10.0, frequency = 0.45, damping = 0.02 }
+pitch = { inertia = 25.0, frequency = 0.35, damping = 0.01 }
+"#;
+    let sys = rotor(text);
+    let r = check_system(&sys).unwrap_or_else(|e| panic!("{e}"));
+    let d = r.tangent_defect.expect("the rotor has a tangent");
+    assert!(d < 1e-8, "tangent defect {d:.2e}");
+    let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, 240));
+    let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, 240));
+    let dc = f
+        .controls()
+        .iter()
+        .zip(c.controls())
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(dc < 1e-8, "controls differ by {dc:.2e}");
+    let q = sys.symmetry().blades() as i32;
+    let zf: Vec<c64> = modes(&sys, &f)
+        .iter()
+        .map(|m| m.eigenvalue.powi(q))
+        .collect();
+    let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
+    let d = match_sets(&zf, &zc);
+    assert!(d < 1e-8, "multipliers differ by {d:.2e}");
+}

@@ -11,6 +11,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
+use super::body::{
+    add, constant, cross, cross_c, dot as dot3, dot_c, scale, scale_c, to_blade, to_body, BodyOut,
+    HubMotion, MAX_BODY,
+};
 use super::gauss_legendre;
 use crate::{check, ParamError};
 use floquet_shared::dual::Real;
@@ -284,6 +288,9 @@ pub struct ElasticBlade {
     stations: Vec<Station>,
     /// 2 ζ_m √(K_ii M_ii) per coordinate: the modal dampers (empty without damping).
     dampers: Vec<f64>,
+    /// The span integrals of a moving support (docs/rotor-body.md §3.4): Gauss nodes on
+    /// the beam with their weights and the mode and foreshortening tables at each.
+    inertia: Vec<(f64, Station)>,
 }
 
 /// Gauss points used for the structural integrals: the integrands are products of up to
@@ -291,6 +298,15 @@ pub struct ElasticBlade {
 /// tensor exact to round-off for the mode counts allowed (tested against twice as many).
 pub fn quadrature_points(max_modes: usize) -> usize {
     16 * max_modes.max(1) + 32
+}
+
+/// Gauss points for the span integrals of a moving support: products of up to three
+/// mode functions (a shape, a foreshortening kernel and a displacement), a quarter of the
+/// tensors' rule because they are evaluated at every right-hand side; each integral is
+/// within 1e-13 of the tensors' rule for the mode counts allowed (tested; 3n + 4 points
+/// are not).
+pub fn inertia_points(max_modes: usize) -> usize {
+    4 * max_modes.max(1) + 8
 }
 
 /// An indexable product of matrices: the helper the tensor loops below fill.
@@ -437,12 +453,22 @@ impl ElasticBlade {
             mt: tensor(nt * nt),
             stations: Vec::new(),
             dampers: Vec::new(),
+            inertia: Vec::new(),
         };
         for (xr, wq, m) in &nodes {
             b.add_node(*xr, *wq, m);
         }
         // Station tables: the integrals from the clamp to x_k by their own Gauss rule.
         b.stations = x.iter().map(|&xk| station(&basis, xk, &g, &gw)).collect();
+        let (gi, wi) = gauss_legendre(inertia_points(nf.max(nl)));
+        b.inertia = gi
+            .iter()
+            .zip(&wi)
+            .map(|(z, wz)| {
+                let xr = clamp + 0.5 * len * (z + 1.0);
+                (0.5 * len * wz, station(&basis, xr, &g, &gw))
+            })
+            .collect();
         if p.modal_damping != 0.0 {
             // Each coordinate's own vacuum frequency √(K_ii/M_ii) at zero pitch.
             b.dampers = (0..b.coordinates())
@@ -787,6 +813,19 @@ impl Blade for ElasticRotorBlade {
             }
             s
         };
+        // On a moving support: the body's share of every section's air velocity,
+        // δV = A₀ + ω × r with A₀ = v_h + Θ × V∞ (blade axes, docs/rotor-body.md §3.1), and
+        // the blade's aerodynamic force and moment about the hub centre (rotating axes).
+        let support = b.hub.map(|hub| {
+            let az = (sp, cp);
+            let free = [D::c(mu * cp), D::c(-mu * sp), -b.lambda_f];
+            let a0 = add(
+                to_blade(hub.velocity, az),
+                cross(to_blade(hub.attitude, az), free),
+            );
+            (hub, to_blade(hub.rate, az), a0)
+        });
+        let (mut fa, mut ma) = ([zero; 3], [zero; 3]);
         for (k, st) in el.stations.iter().enumerate() {
             let (w, wd, wdot) = (dot(qw, &st.w), dot(qw, &st.wd), dot(rw, &st.w));
             let (v, vd, vdot) = (dot(qv, &st.v), dot(qv, &st.vd), dot(rv, &st.v));
@@ -825,7 +864,10 @@ impl Blade for ElasticRotorBlade {
             let (e2, e3) = (coned(e2b), coned(e3b));
             // Air velocity relative to the section (6.3).
             let lam = b.lambda_f + b.inflow[k];
-            let rel = [vb[0] - mu * cp, vb[1] + mu * sp, vb[2] + lam];
+            let mut rel = [vb[0] - mu * cp, vb[1] + mu * sp, vb[2] + lam];
+            if let Some((_, rate, a0)) = &support {
+                rel = add(rel, add(*a0, cross(*rate, r)));
+            }
             let ut = rel[0] * e2[0] + rel[1] * e2[1] + rel[2] * e2[2];
             let up = rel[0] * e3[0] + rel[1] * e3[1] + rel[2] * e3[2];
             // Pitch seen by the airfoil (6.4).
@@ -857,6 +899,11 @@ impl Blade for ElasticRotorBlade {
                 f3 * e3[2] - fl * e2[2],
             ];
             let wk = air.stations.weight[k];
+            if support.is_some() {
+                let fw = scale_c(f, wk);
+                fa = add(fa, fw);
+                ma = add(ma, cross(r, fw));
+            }
             for i in 0..nf {
                 let du = -aw[i];
                 qaw[i] += (f[0] * (du * cb - sb * st.w[i]) + f[2] * (du * sb + cb * st.w[i])) * wk;
@@ -887,8 +934,8 @@ impl Blade for ElasticRotorBlade {
             &x[nq..2 * nq],
             &mut lhs,
         );
+        let mut force = [zero; 3 * MAX_MODES];
         for i in 0..nq {
-            o.dx[i] = x[nq + i];
             let qa = if i < nf {
                 qaw[i]
             } else if i < nf + nl {
@@ -896,12 +943,185 @@ impl Blade for ElasticRotorBlade {
             } else {
                 zero
             };
-            let mut force = qa * kappa - lhs[i];
+            let mut fi = qa * kappa - lhs[i];
             if let Some(&c) = el.dampers.get(i) {
                 // The modal damper (docs/rotor-body.md §6).
-                force -= x[nq + i] * c;
+                fi -= x[nq + i] * c;
             }
-            o.dx[nq + i] = force / el.mass(i);
+            force[i] = fi;
+        }
+        if let Some((hub, rate, _)) = support {
+            let body = o
+                .body
+                .expect("a blade on a moving support returns its body loads");
+            let aero = (scale_c(fa, kappa), scale_c(ma, kappa));
+            el.on_support(hub, rate, (sp, cp), x, aero, &mut force[..nq], body);
+        }
+        for i in 0..nq {
+            o.dx[i] = x[nq + i];
+            o.dx[nq + i] = force[i] / el.mass(i);
+        }
+    }
+}
+
+impl ElasticBlade {
+    /// The beam on a moving support (docs/rotor-body.md §3.4): adds to the generalized
+    /// forces `force` the Coriolis share of the body's rate, −∫ ∂r/∂q_i · 2ω × v dx, and
+    /// returns to the body the blade's total hub loads (aerodynamic `aero`, force and
+    /// moment about the hub centre in rotating axes, less the inertial reaction) and how
+    /// they and the blade's accelerations depend on the body's accelerations. Every span
+    /// integral is one Gauss rule over the beam, the same for the blade's equations and the
+    /// body's loads, with the position r(q) of (6.1) (foreshortening included).
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn on_support<D: Real>(
+        &self,
+        hub: &HubMotion<D>,
+        rate: [D; 3],
+        az: (f64, f64),
+        x: &[D],
+        aero: ([D; 3], [D; 3]),
+        force: &mut [D],
+        body: BodyOut<'_, D>,
+    ) {
+        let (nf, nl) = (self.nf, self.nl);
+        let nq = self.coordinates();
+        let nb = nf + nl;
+        let (qw, qv) = (&x[..nf], &x[nf..nb]);
+        let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nb]);
+        let (cb, sb, e0) = (self.cos_precone, self.sin_precone, self.clamp);
+        let zero = D::c(0.0);
+        let dot = |a: &[D], b: &[f64]| {
+            let mut s = zero;
+            for (x, y) in a.iter().zip(b) {
+                s += *x * *y;
+            }
+            s
+        };
+        // Per bending coordinate: ∫ ∂r/∂q_i dx and ∫ r × ∂r/∂q_i dx.
+        let mut g_int = [[zero; 3]; 2 * MAX_MODES];
+        let mut h_int = [[zero; 3]; 2 * MAX_MODES];
+        // ∫ r, ∫ |r|², ∫ r rᵀ (upper triangle), and the inertial field at q̈ = 0, b̈ = 0
+        // and its moment.
+        let (mut s_r, mut s_rr) = ([zero; 3], zero);
+        let mut s_rrt = [zero; 6];
+        let (mut f_b, mut m_b) = ([zero; 3], [zero; 3]);
+        let (mut aw, mut av) = ([zero; MAX_MODES], [zero; MAX_MODES]);
+        let (mut bw, mut bv) = ([zero; MAX_MODES], [zero; MAX_MODES]);
+        let mut mass = 0.0;
+        for (wn, nd) in &self.inertia {
+            let wn = *wn;
+            mass += wn;
+            let (w, wdot) = (dot(qw, &nd.w), dot(rw, &nd.w));
+            let (v, vdot) = (dot(qv, &nd.v), dot(rv, &nd.v));
+            for i in 0..nf {
+                aw[i] = dot(qw, &nd.iw[i * nf..(i + 1) * nf]);
+                bw[i] = dot(rw, &nd.iw[i * nf..(i + 1) * nf]);
+            }
+            for j in 0..nl {
+                av[j] = dot(qv, &nd.iv[j * nl..(j + 1) * nl]);
+                bv[j] = dot(rv, &nd.iv[j * nl..(j + 1) * nl]);
+            }
+            let mut u = zero;
+            let mut udot = zero;
+            let mut udd = zero;
+            for i in 0..nf {
+                u += qw[i] * aw[i];
+                udot += rw[i] * aw[i];
+                udd += rw[i] * bw[i];
+            }
+            for j in 0..nl {
+                u += qv[j] * av[j];
+                udot += rv[j] * av[j];
+                udd += rv[j] * bv[j];
+            }
+            // u = −½ qᵀI q, u̇ = −q̇ᵀI q, and ü's part without q̈: −q̇ᵀI q̇ (6.1).
+            let (u, udot, udd) = (u * -0.5, -udot, -udd);
+            let xe = u + (nd.x - e0);
+            let r = [xe * cb + e0 - w * sb, v, xe * sb + w * cb];
+            let rdot = [udot * cb - wdot * sb, vdot, udot * sb + wdot * cb];
+            // Velocity relative to the body (spin included) and 2ω × it.
+            let vrel = [rdot[0] - r[1], rdot[1] + r[0], rdot[2]];
+            let cor = scale_c(cross(rate, vrel), 2.0);
+            // Acceleration at q̈ = 0, b̈ = 0: ü e_a + 2ẑ × ṙ + ẑ × (ẑ × r) + 2ω × v.
+            let base = [
+                udd * cb - rdot[1] * 2.0 - r[0] + cor[0],
+                rdot[0] * 2.0 - r[1] + cor[1],
+                udd * sb + cor[2],
+            ];
+            f_b = add(f_b, scale_c(base, wn));
+            m_b = add(m_b, scale_c(cross(r, base), wn));
+            s_r = add(s_r, scale_c(r, wn));
+            s_rr += dot3(r, r) * wn;
+            for (k, (a, b)) in [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
+                .into_iter()
+                .enumerate()
+            {
+                s_rrt[k] += r[a] * r[b] * wn;
+            }
+            // ∂r/∂q_i: −I q e_a (foreshortening) plus the mode along e_w or e_v.
+            for i in 0..nb {
+                let g = if i < nf {
+                    [
+                        -(aw[i] * cb) - D::c(nd.w[i] * sb),
+                        zero,
+                        D::c(nd.w[i] * cb) - aw[i] * sb,
+                    ]
+                } else {
+                    let j = i - nf;
+                    [-(av[j] * cb), D::c(nd.v[j]), -(av[j] * sb)]
+                };
+                force[i] -= dot3(g, cor) * wn;
+                g_int[i] = add(g_int[i], scale_c(g, wn));
+                h_int[i] = add(h_int[i], scale_c(cross(r, g), wn));
+            }
+        }
+        // The blade's accelerations at b̈ = 0 and its inertial reaction with them.
+        let (mut f_in, mut m_in) = (f_b, m_b);
+        for i in 0..nb {
+            let a = force[i] / self.mass(i);
+            f_in = add(f_in, scale(g_int[i], a));
+            m_in = add(m_in, scale(h_int[i], a));
+        }
+        let (fa, ma) = aero;
+        let f = to_body(add(fa, scale_c(f_in, -1.0)), az);
+        let m = to_body(add(ma, scale_c(m_in, -1.0)), az);
+        for i in 0..3 {
+            body.loads[i] += f[i];
+            body.loads[3 + i] += m[i];
+        }
+        // Per unit body acceleration (a_h, α): the generalized force −(G_i·a_h + H_i·α),
+        // and the reaction ∫(a_h + α × r + r̈) dm and its moment.
+        let rrt = |k: usize, l: usize| s_rrt[[[0, 1, 2], [1, 3, 4], [2, 4, 5]][k][l]];
+        for slot in 0..MAX_BODY {
+            if !hub.present[slot] {
+                continue;
+            }
+            let (ah, al) = hub.unit[slot];
+            let (ah, al) = (to_blade(ah, az), to_blade(al, az));
+            let mut fs = add(constant(scale_c(ah, mass)), cross_c(al, s_r));
+            // ∫ r × a_h + J α, J α = ∫|r|² α − ∫ r (r·α).
+            let ja = [0, 1, 2].map(|k| {
+                s_rr * al[k] - (rrt(k, 0) * al[0] + rrt(k, 1) * al[1] + rrt(k, 2) * al[2])
+            });
+            let mut ms = add(cross(s_r, constant(ah)), ja);
+            for i in 0..nq {
+                let s = if i < nb {
+                    -(dot_c(g_int[i], ah) + dot_c(h_int[i], al)) / self.mass(i)
+                } else {
+                    zero
+                };
+                body.accel_slope[i][slot] = s;
+                if i < nb {
+                    fs = add(fs, scale(g_int[i], s));
+                    ms = add(ms, scale(h_int[i], s));
+                }
+            }
+            let (f, m) = (to_body(fs, az), to_body(ms, az));
+            for i in 0..3 {
+                body.load_slope[slot][i] -= f[i];
+                body.load_slope[slot][3 + i] -= m[i];
+            }
         }
     }
 }

@@ -689,13 +689,6 @@ impl RotorParams {
             }
         }
         if let Some(b) = &p.body {
-            if elastic {
-                return Err(check::err(
-                    "body",
-                    "a moving support with blade_model = \"elastic\" is not built yet: the \
-                     support couples to the rigid flap and flap-lag blades",
-                ));
-            }
             check::within("body.height", b.height, -10.0, false, 10.0, "h/R")?;
             for d in &b.dofs {
                 let key = |k: &str| format!("body.{}.{k}", d.axis.name());
@@ -1179,16 +1172,24 @@ impl Rotor {
     fn body_mode(&self, v: &[faer::c64], blade: f64) -> Option<(String, f64)> {
         let bp = self.params.body.as_ref()?;
         let (q, e) = (self.params.blades as f64, self.params.hinge_offset);
-        // ∫r² dm / m_b R² of a uniform blade from e to 1, and I_b / (m_b R²).
-        let r2 = e * e + e * (1.0 - e) + (1.0 - e).powi(2) / 3.0;
-        let blade_weight = ((1.0 - e).powi(2) / 3.0).sqrt();
+        // A blade's mass and ∫r² dm (per m_b, m_b R²) and the mass of its displacement
+        // coordinates: the rigid blade is m_b from e to 1 and moves by angles (I_b / m_b R²);
+        // the elastic beam from the clamp is (1 − e) m_b with m_b = mR, its modal masses ℓ.
+        let (blade_mass, r2, blade_weight) = match self.blade.elastic() {
+            Some(el) => (el.length, (1.0 - e.powi(3)) / 3.0, el.length.sqrt()),
+            None => (
+                1.0,
+                e * e + e * (1.0 - e) + (1.0 - e).powi(2) / 3.0,
+                ((1.0 - e).powi(2) / 3.0).sqrt(),
+            ),
+        };
         let body0 = self.body0();
         let (mut best, mut name) = (0.0, None);
         for (i, d) in bp.dofs.iter().enumerate() {
             let mass = if d.axis.rotation() {
-                d.mass + q * (bp.height * bp.height + 0.5 * r2)
+                d.mass + q * (bp.height * bp.height * blade_mass + 0.5 * r2)
             } else {
-                d.mass + q
+                d.mass + q * blade_mass
             };
             let a = v[body0 + 2 * i].norm() * mass.sqrt();
             if a > best {

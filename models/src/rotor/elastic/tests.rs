@@ -695,3 +695,153 @@ fn rigid_limit_e6() {
         );
     }
 }
+
+/// The support's span rule (`inertia_points`) against the tensors' far finer one: the
+/// mass, first moment, the mode masses and first moments and the foreshortening kernel
+/// (∫ x I^w(x) dx is the tension tensor K^T_w of §4) agree to 1e-13 for every mode count.
+#[test]
+fn the_support_span_rule_matches_the_tensor_rule() {
+    for n in [1, 2, 3, 4, 6, 8, 12, 16, 24] {
+        let p = ElasticParams {
+            flap_modes: n,
+            lag_modes: n,
+            torsion_modes: 1,
+            ..ElasticParams::default()
+        };
+        let b = blade(&p, 0.05);
+        assert_eq!(b.inertia.len(), inertia_points(n));
+        let mut worst: f64 = 0.0;
+        let sum = |f: &dyn Fn(f64, &Station) -> f64| -> f64 {
+            b.inertia.iter().map(|(w, st)| w * f(st.x, st)).sum()
+        };
+        worst = worst.max((sum(&|_, _| 1.0) - b.length).abs());
+        worst = worst.max((sum(&|x, _| x * x) - (1.0 - 0.05f64.powi(3)) / 3.0).abs());
+        for i in 0..n {
+            worst = worst.max((sum(&|x, st| x * st.w[i]) - b.fw[i]).abs());
+            for l in 0..n {
+                let mm = sum(&|_, st| st.w[i] * st.w[l]);
+                worst = worst.max((mm - b.mw[i * n + l]).abs());
+                let kt = sum(&|x, st| x * st.iw[i * n + l]);
+                worst = worst.max((kt - b.ktw[i * n + l]).abs() / b.ktw[i * n + i].abs().max(1.0));
+                let c = sum(&|_, st| st.w[i] * st.v[l]);
+                worst = worst.max((c - b.c[i * n + l]).abs());
+            }
+        }
+        // Products of three functions (a mode, a foreshortening kernel, a mode, as in
+        // ∫ r × ∂r/∂q) against the tensors' rule itself.
+        let basis = ModeBasis {
+            bending: (1..=n).map(CantileverMode::new).collect(),
+            linear: false,
+            clamp: 0.05,
+            len: b.length,
+            nf: n,
+            nl: n,
+            nt: 1,
+        };
+        let (g, gw) = gauss_legendre(quadrature_points(n));
+        let fine: Vec<(f64, Station)> = g
+            .iter()
+            .zip(&gw)
+            .map(|(z, wz)| {
+                let xr = 0.05 + 0.5 * b.length * (z + 1.0);
+                (0.5 * b.length * wz, station(&basis, xr, &g, &gw))
+            })
+            .collect();
+        let m = n.min(4);
+        for i in 0..m {
+            for l in 0..m {
+                for k in 0..m {
+                    let f = |st: &Station| st.w[k] * st.iw[i * n + l] + st.v[k] * st.iv[i * n + l];
+                    let coarse: f64 = b.inertia.iter().map(|(w, st)| w * f(st)).sum();
+                    let exact: f64 = fine.iter().map(|(w, st)| w * f(st)).sum();
+                    worst = worst.max((coarse - exact).abs() / exact.abs().max(1.0));
+                }
+            }
+        }
+        assert!(worst < 1e-13, "{n} modes: {worst:.2e}");
+    }
+}
+
+/// E6 on a moving support: with one linear function per kind (a rigid rotation about the
+/// root) the elastic blade on a support with every degree of freedom equals the rigid
+/// flap-lag blade on it (docs/rotor-body.md §3.1-3.3, a separate derivation with closed-form
+/// span integrals), blade and body accelerations alike, up to the third order the elastic
+/// blade's second-order kinematics drop: the difference falls eightfold when the blade's
+/// and the body's states, the pitch and the inflow are halved. Two blades at different
+/// deflections: with one, the undeformed blade's centrifugal pull accelerates the body at
+/// O(1) and the second-order ∂r/∂q of the elastic kinematics shows at O(ε²).
+#[test]
+fn rigid_limit_on_a_support() {
+    use crate::rotor::body::{BodyAxis, BodyDof, BodyParams};
+    let base = |blade: BladeModel, lambda: f64| RotorParams {
+        blades: 2,
+        elements: 6,
+        blade_model: blade,
+        aerodynamics: Aerodynamics::QsLinear,
+        inflow: Inflow::Frozen,
+        frozen_inflow: Some(lambda),
+        kinematics: crate::rotor::Kinematics::Exact,
+        advance_ratio: 0.3,
+        flap_frequency: 1.0,
+        lag_frequency: 1e-9,
+        profile_drag: 0.0,
+        elastic: ElasticParams {
+            flap_modes: 1,
+            lag_modes: 1,
+            torsion_modes: 0,
+            basis: GalerkinBasis::Linear,
+            ..ElasticParams::default()
+        },
+        body: Some(BodyParams {
+            height: 0.3,
+            dofs: [(BodyAxis::X, 6.0, 0.6), (BodyAxis::Y, 4.0, 0.8)]
+                .into_iter()
+                .chain([(BodyAxis::Roll, 3.0, 0.5), (BodyAxis::Pitch, 5.0, 0.4)])
+                .map(|(axis, mass, frequency)| BodyDof {
+                    axis,
+                    mass,
+                    frequency,
+                    damping: 0.05,
+                })
+                .collect(),
+        }),
+        ..RotorParams::default()
+    };
+    let diff = |eps: f64| -> [f64; 6] {
+        let rigid = Rotor::new(base(BladeModel::FlapLag, eps));
+        let elastic = Rotor::new(base(BladeModel::Elastic, eps));
+        let (beta, beta_d, zeta, zeta_d) = (1.5 * eps, 0.4 * eps, -0.8 * eps, 0.3 * eps);
+        let body = [0.7, -0.5, 0.4, 0.9, -0.6, 0.3, 0.5, -0.8].map(|v| v * eps);
+        let c = [2.0 * eps, 0.7 * eps, -0.9 * eps, 0.0];
+        let mut worst = [0.0f64; 6];
+        for t in [0.0, 0.9, 2.3, 4.1] {
+            // The second blade at other deflections and rates.
+            let mut xr = vec![beta, beta_d, zeta, zeta_d];
+            xr.extend([-0.6 * eps, 0.9 * eps, 1.1 * eps, -0.7 * eps]);
+            let mut xe = vec![beta, -zeta, beta_d, -zeta_d];
+            xe.extend([-0.6 * eps, -1.1 * eps, 0.9 * eps, 0.7 * eps]);
+            xr.extend(body);
+            xe.extend(body);
+            let (r, _) = rhs(&rigid, t, &xr, &c);
+            let (e, _) = rhs(&elastic, t, &xe, &c);
+            for q in 0..2 {
+                worst[0] = worst[0].max((e[4 * q + 2] - r[4 * q + 1]).abs());
+                worst[1] = worst[1].max((-e[4 * q + 3] - r[4 * q + 3]).abs());
+            }
+            for k in 0..4 {
+                worst[2 + k] = worst[2 + k].max((e[8 + 2 * k + 1] - r[8 + 2 * k + 1]).abs());
+            }
+        }
+        worst
+    };
+    let (a, b) = (diff(0.02), diff(0.01));
+    for k in 0..6 {
+        let ratio = a[k] / b[k];
+        assert!(
+            (7.0..9.0).contains(&ratio),
+            "equation {k}: differences {} and {}, ratio {ratio}",
+            a[k],
+            b[k]
+        );
+    }
+}
