@@ -20,7 +20,8 @@ use criterion::{
     criterion_group, criterion_main, BenchmarkGroup, BenchmarkId, Criterion, Throughput,
 };
 use floquet_models::rotor::body::{BodyAxis, BodyDof, BodyParams};
-use floquet_models::rotor::{Rotor, RotorParams};
+use floquet_models::rotor::elastic::ElasticParams;
+use floquet_models::rotor::{BladeModel, Rotor, RotorParams};
 use floquet_shared::columns::{
     integrate_chunk, integrate_tangent_chunk, ChunkWorkspace, IntegrationPlan, CHUNK_WIDTH,
 };
@@ -259,12 +260,33 @@ fn bench_tangent(g: &mut BenchmarkGroup<'_, WallTime>, id: BenchmarkId, r: &Roto
 /// run, so the ratio is read off one report.
 fn body_overhead(c: &mut Criterion) {
     let mut g = c.benchmark_group("body_overhead");
-    for (q, e, mh) in [SIZES[0], SIZES[2]] {
-        let fixed = rotor(q, e, mh);
+    let rigid = |(q, e, mh): (usize, usize, usize)| RotorParams {
+        blades: q,
+        elements: e,
+        wake_harmonics: mh,
+        ..RotorParams::default()
+    };
+    // elastic-q3-e8-h2: 3 + 2 + 1 modes, ONERA, Peters-He Mh = 2 (M = 166).
+    let elastic = RotorParams {
+        blades: 3,
+        elements: 8,
+        wake_harmonics: 2,
+        blade_model: BladeModel::Elastic,
+        elastic: ElasticParams {
+            flap_modes: 3,
+            lag_modes: 2,
+            torsion_modes: 1,
+            ..ElasticParams::default()
+        },
+        ..RotorParams::default()
+    };
+    for (kind, base) in [
+        ("rigid", rigid(SIZES[0])),
+        ("rigid", rigid(SIZES[2])),
+        ("elastic", elastic),
+    ] {
+        let fixed = Rotor::new(base.clone());
         let body = Rotor::new(RotorParams {
-            blades: q,
-            elements: e,
-            wake_harmonics: mh,
             body: Some(BodyParams {
                 height: 0.25,
                 dofs: BodyAxis::ALL
@@ -277,13 +299,14 @@ fn body_overhead(c: &mut Criterion) {
                     })
                     .collect(),
             }),
-            ..RotorParams::default()
+            ..base
         });
         let m = fixed.states() + 4;
-        bench_block(&mut g, BenchmarkId::new("value/fixed/M", m), &fixed);
-        bench_block(&mut g, BenchmarkId::new("value/body/M", m), &body);
-        bench_tangent(&mut g, BenchmarkId::new("tangent/fixed/M", m), &fixed);
-        bench_tangent(&mut g, BenchmarkId::new("tangent/body/M", m), &body);
+        let id = |what: &str| BenchmarkId::new(format!("{what}/{kind}/M"), m);
+        bench_block(&mut g, id("value/fixed"), &fixed);
+        bench_block(&mut g, id("value/body"), &body);
+        bench_tangent(&mut g, id("tangent/fixed"), &fixed);
+        bench_tangent(&mut g, id("tangent/body"), &body);
     }
     g.finish();
 }

@@ -1001,6 +1001,10 @@ impl ElasticBlade {
         // Per bending coordinate: ∫ ∂r/∂q_i dx and ∫ r × ∂r/∂q_i dx.
         let mut g_int = [[zero; 3]; 2 * MAX_MODES];
         let mut h_int = [[zero; 3]; 2 * MAX_MODES];
+        // ∫ a_i dx and ∫ φ_i dx (G_i = −∫a_i e_a + ∫φ_i e_i).
+        let mut g_fore = [zero; 2 * MAX_MODES];
+        let mut g_mode = [0.0; 2 * MAX_MODES];
+        let (e_a, e_w) = ([cb, 0.0, sb], [-sb, 0.0, cb]);
         // ∫ r, ∫ |r|², ∫ r rᵀ (upper triangle), and the inertial field at q̈ = 0, b̈ = 0
         // and its moment.
         let (mut s_r, mut s_rr) = ([zero; 3], zero);
@@ -1059,22 +1063,29 @@ impl ElasticBlade {
             {
                 s_rrt[k] += r[a] * r[b] * wn;
             }
-            // ∂r/∂q_i: −I q e_a (foreshortening) plus the mode along e_w or e_v.
+            // ∂r/∂q_i = −a_i e_a + φ_i e_i: the foreshortening a_i = (I q)_i along the
+            // blade and the mode φ_i (W_i or V_j) along e_i (e_w or e_v), so that g·(2ω × v),
+            // ∫ g and ∫ r × g need e·(2ω × v) and r × e once per node.
+            let (ca, cw, cv) = (dot_c(cor, e_a), dot_c(cor, e_w), cor[1]);
+            // r × e = −(e × r).
+            let r_x = |e: [f64; 3]| scale_c(cross_c(e, r), -1.0);
+            let (ra, rw_, rv_) = (r_x(e_a), r_x(e_w), r_x([0.0, 1.0, 0.0]));
             for i in 0..nb {
-                let g = if i < nf {
-                    [
-                        -(aw[i] * cb) - D::c(nd.w[i] * sb),
-                        zero,
-                        D::c(nd.w[i] * cb) - aw[i] * sb,
-                    ]
+                let (a, phi, (c, re)) = if i < nf {
+                    (aw[i], nd.w[i], (cw, rw_))
                 } else {
-                    let j = i - nf;
-                    [-(av[j] * cb), D::c(nd.v[j]), -(av[j] * sb)]
+                    (av[i - nf], nd.v[i - nf], (cv, rv_))
                 };
-                force[i] -= dot3(g, cor) * wn;
-                g_int[i] = add(g_int[i], scale_c(g, wn));
-                h_int[i] = add(h_int[i], scale_c(cross(r, g), wn));
+                force[i] -= (c * phi - a * ca) * wn;
+                let aw_n = a * wn;
+                g_fore[i] += aw_n;
+                g_mode[i] += phi * wn;
+                h_int[i] = add(h_int[i], add(scale(ra, -aw_n), scale_c(re, phi * wn)));
             }
+        }
+        for i in 0..nb {
+            let dir = if i < nf { e_w } else { [0.0, 1.0, 0.0] };
+            g_int[i] = [0, 1, 2].map(|k| -(g_fore[i] * e_a[k]) + dir[k] * g_mode[i]);
         }
         // The blade's accelerations at b̈ = 0 and its inertial reaction with them.
         let (mut f_in, mut m_in) = (f_b, m_b);
