@@ -178,20 +178,7 @@ fn hover_flap_multipliers_are_the_constant_coefficient_exponents() {
             - alpha * ((beta * x).cosh() - (beta * x).cos()))
     };
     // ∫₀¹ T φ′² by the composite Simpson rule (2000 panels).
-    let n = 2000;
-    let kt: f64 = (0..=n)
-        .map(|i| {
-            let x = i as f64 / n as f64;
-            let w = if i == 0 || i == n {
-                1.0
-            } else if i % 2 == 1 {
-                4.0
-            } else {
-                2.0
-            };
-            w / (3.0 * n as f64) * 0.5 * (1.0 - x * x) * dphi(x).powi(2)
-        })
-        .sum();
+    let kt = simpson(|x| 0.5 * (1.0 - x * x) * dphi(x).powi(2), 2000);
     let k = kt + 0.0145 * beta.powi(4);
     let (r, w) = sys.stations();
     let c: f64 = r

@@ -189,6 +189,28 @@ pub fn modes<S: PeriodicSystem>(sys: &S, sol: &TrimSolution) -> Vec<Mode> {
     floquet_shared::stability::trim_modes(sys, sol).unwrap().0
 }
 
+/// ∫₀¹ f by the composite Simpson rule on `n` (even) panels: the tests' own quadrature,
+/// independent of the models' Gauss rules.
+pub fn simpson(f: impl Fn(f64) -> f64, n: usize) -> f64 {
+    assert!(
+        n.is_multiple_of(2),
+        "Simpson's rule needs an even panel count"
+    );
+    let s: f64 = (0..=n)
+        .map(|i| {
+            let w = if i == 0 || i == n {
+                1.0
+            } else if i % 2 == 1 {
+                4.0
+            } else {
+                2.0
+            };
+            w * f(i as f64 / n as f64)
+        })
+        .sum();
+    s / (3.0 * n as f64)
+}
+
 /// Largest distance from each of `a` to a distinct nearest member of `b`, relative to
 /// max(1, |a|) (greedy matching, closest pairs first).
 pub fn match_sets(a: &[c64], b: &[c64]) -> f64 {

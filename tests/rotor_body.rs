@@ -376,8 +376,12 @@ fn direct_lag_hub_monodromy(e: f64, blades: &[(f64, f64)], x: Axis, y: Axis) -> 
             ds[n + i] = acc[(i, 0)];
         }
     };
-    let dim = 2 * n;
-    let steps = 40_000;
+    rk4_monodromy(rhs, 2 * n, 40_000)
+}
+
+/// The monodromy over 2π of the linear s′ = f(ψ, s) of order `dim`, column by column, by
+/// `steps` RK4 steps of the tests' own integrator.
+fn rk4_monodromy(rhs: impl Fn(f64, &[f64], &mut [f64]), dim: usize, steps: usize) -> Mat<f64> {
     let h = 2.0 * PI / steps as f64;
     let mut phi = Mat::<f64>::zeros(dim, dim);
     for col in 0..dim {
@@ -1010,19 +1014,7 @@ fn direct_elastic_hub_monodromy(
     let p: Vec<f64> = (1..=nl)
         .map(|j| {
             let mode = CantileverMode::new(j);
-            let n = 2000;
-            let mut s = 0.0;
-            for i in 0..=n {
-                let w = if i == 0 || i == n {
-                    1.0
-                } else if i % 2 == 1 {
-                    4.0
-                } else {
-                    2.0
-                };
-                s += w * mode.eval(i as f64 / n as f64)[0];
-            }
-            len * s / (3.0 * n as f64)
+            len * simpson(|xi| mode.eval(xi)[0], 2000)
         })
         .collect();
     let qf = q as f64;
@@ -1080,25 +1072,7 @@ fn direct_elastic_hub_monodromy(
         ds[o + 2] = s[o + 3];
         ds[o + 3] = acc[(by, 0)];
     };
-    let dim = 2 * q * nq + 4;
-    let steps = 6_000;
-    let h = 2.0 * PI / steps as f64;
-    let mut phi = Mat::<f64>::zeros(dim, dim);
-    for col in 0..dim {
-        let mut s = vec![0.0; dim];
-        s[col] = 1.0;
-        let mut k1 = vec![0.0; dim];
-        let mut scratch = Rk4Scratch::new(dim);
-        for step in 0..steps {
-            let t = step as f64 * h;
-            rhs(t, &s, &mut k1);
-            rk4_step(&rhs, t, h, &mut s, &k1, &mut scratch);
-        }
-        for i in 0..dim {
-            phi[(i, col)] = s[i];
-        }
-    }
-    phi
+    rk4_monodromy(rhs, 2 * q * nq + 4, 6_000)
 }
 
 /// Elastic ground resonance: two soft-inplane hingeless blades (flap, two lag and a

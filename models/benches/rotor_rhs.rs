@@ -256,8 +256,9 @@ fn bench_tangent(g: &mut BenchmarkGroup<'_, WallTime>, id: BenchmarkId, r: &Roto
 }
 
 /// What a moving support with every degree of freedom (docs/rotor-body.md) adds to the
-/// value and tangent right-hand sides at M = 94 and 430: `fixed` and `body` per size, one
-/// run, so the ratio is read off one report.
+/// value and tangent right-hand sides of the rigid rotor at M = 94 and 430 and the elastic
+/// one at M = 166: `fixed` and `body` per model, one run, so the ratio is read off one
+/// report.
 fn body_overhead(c: &mut Criterion) {
     let mut g = c.benchmark_group("body_overhead");
     let rigid = |(q, e, mh): (usize, usize, usize)| RotorParams {

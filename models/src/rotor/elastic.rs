@@ -289,7 +289,8 @@ pub struct ElasticBlade {
     /// 2 ζ_m √(K_ii M_ii) per coordinate: the modal dampers (empty without damping).
     dampers: Vec<f64>,
     /// The span integrals of a moving support (docs/rotor-body.md §3.4): Gauss nodes on
-    /// the beam with their weights and the mode and foreshortening tables at each.
+    /// the beam with their weights and the mode and foreshortening tables at each (empty
+    /// until [`ElasticBlade::add_support_rule`]).
     inertia: Vec<(f64, Station)>,
 }
 
@@ -327,6 +328,19 @@ struct ModeBasis {
 }
 
 impl ModeBasis {
+    fn new(p: &ElasticParams, clamp: f64) -> ModeBasis {
+        let (nf, nl) = (p.flap_modes, p.lag_modes);
+        ModeBasis {
+            bending: (1..=nf.max(nl)).map(CantileverMode::new).collect(),
+            linear: p.basis == GalerkinBasis::Linear,
+            clamp,
+            len: 1.0 - clamp,
+            nf,
+            nl,
+            nt: p.torsion_modes,
+        }
+    }
+
     /// Every mode's value and derivatives at radius `xr`.
     fn values(&self, xr: f64) -> ModeValues {
         let (clamp, len, linear) = (self.clamp, self.len, self.linear);
@@ -407,15 +421,7 @@ impl ElasticBlade {
     pub fn new(p: &ElasticParams, clamp: f64, x: &[f64], points: usize) -> ElasticBlade {
         let (nf, nl, nt) = (p.flap_modes, p.lag_modes, p.torsion_modes);
         let len = 1.0 - clamp;
-        let basis = ModeBasis {
-            bending: (1..=nf.max(nl)).map(CantileverMode::new).collect(),
-            linear: p.basis == GalerkinBasis::Linear,
-            clamp,
-            len,
-            nf,
-            nl,
-            nt,
-        };
+        let basis = ModeBasis::new(p, clamp);
         let (g, gw) = gauss_legendre(points);
         let nodes: Vec<(f64, f64, ModeValues)> = g
             .iter()
@@ -460,15 +466,6 @@ impl ElasticBlade {
         }
         // Station tables: the integrals from the clamp to x_k by their own Gauss rule.
         b.stations = x.iter().map(|&xk| station(&basis, xk, &g, &gw)).collect();
-        let (gi, wi) = gauss_legendre(inertia_points(nf.max(nl)));
-        b.inertia = gi
-            .iter()
-            .zip(&wi)
-            .map(|(z, wz)| {
-                let xr = clamp + 0.5 * len * (z + 1.0);
-                (0.5 * len * wz, station(&basis, xr, &g, &gw))
-            })
-            .collect();
         if p.modal_damping != 0.0 {
             // Each coordinate's own vacuum frequency √(K_ii/M_ii) at zero pitch.
             b.dampers = (0..b.coordinates())
@@ -535,6 +532,24 @@ impl ElasticBlade {
                 }
             }
         }
+    }
+
+    /// The span rule of a moving support (docs/rotor-body.md §3.4): `inertia_points` Gauss
+    /// nodes on the beam with their mode and foreshortening tables (the latter by the
+    /// `points`-point rule of [`ElasticBlade::new`]). Built only for a rotor with a body.
+    pub fn add_support_rule(&mut self, points: usize) {
+        let basis = ModeBasis::new(&self.params, self.clamp);
+        let (g, gw) = gauss_legendre(points);
+        let (clamp, len) = (self.clamp, self.length);
+        let (gi, wi) = gauss_legendre(inertia_points(self.nf.max(self.nl)));
+        self.inertia = gi
+            .iter()
+            .zip(&wi)
+            .map(|(z, wz)| {
+                let xr = clamp + 0.5 * len * (z + 1.0);
+                (0.5 * len * wz, station(&basis, xr, &g, &gw))
+            })
+            .collect();
     }
 
     /// Generalized coordinates per blade, n_q = n_f + n_l + n_t.
@@ -984,6 +999,7 @@ impl ElasticBlade {
         force: &mut [D],
         body: BodyOut<'_, D>,
     ) {
+        debug_assert!(!self.inertia.is_empty(), "a body needs add_support_rule");
         let (nf, nl) = (self.nf, self.nl);
         let nq = self.coordinates();
         let nb = nf + nl;

@@ -778,7 +778,11 @@ impl Rotor {
         let blade = if p.blade_model == BladeModel::Elastic {
             let el = &p.elastic;
             let most = el.flap_modes.max(el.lag_modes).max(el.torsion_modes);
-            let beam = ElasticBlade::new(el, e, r, elastic::quadrature_points(most));
+            let points = elastic::quadrature_points(most);
+            let mut beam = ElasticBlade::new(el, e, r, points);
+            if p.body.is_some() {
+                beam.add_support_rule(points);
+            }
             RotorBlade::Elastic(ElasticRotorBlade { aero, beam })
         } else {
             let structure = (1..=p.blades)

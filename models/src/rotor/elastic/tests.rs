@@ -642,15 +642,12 @@ fn rotating_beam_limits() {
     assert!(last[0] - 1.0 < 0.01, "16 modes: {}", last[0]);
 }
 
-/// E6, the rigid limit: with one linear function per kind (W = V = x, a rigid rotation
-/// about the root, no bending stiffness, no torsion), quasi-steady loads in forward flight,
-/// the elastic right-hand side equals the rigid flap-lag blade's (exact kinematics, P_β = 1,
-/// ω_ζ = 0; q_w = β, q_v = −ζ) up to the third order the second-order ordering drops: the
-/// difference falls eightfold when the amplitudes, pitch and inflow are halved.
-#[test]
-fn rigid_limit_e6() {
-    let base = |blade: BladeModel, lambda: f64| RotorParams {
-        blades: 1,
+/// The rigid-limit rotor of E6: `blades` blades of `blade`, QS-linear loads at μ = 0.3 with
+/// frozen inflow λ, exact kinematics, no root springs (P_β = 1, ω_ζ ≈ 0); the elastic blade
+/// with one linear function per kind (a rigid rotation about the root) and no torsion.
+fn rigid_limit_params(blades: usize, blade: BladeModel, lambda: f64) -> RotorParams {
+    RotorParams {
+        blades,
         elements: 6,
         blade_model: blade,
         aerodynamics: Aerodynamics::QsLinear,
@@ -669,7 +666,17 @@ fn rigid_limit_e6() {
             ..ElasticParams::default()
         },
         ..RotorParams::default()
-    };
+    }
+}
+
+/// E6, the rigid limit: with one linear function per kind (W = V = x, a rigid rotation
+/// about the root, no bending stiffness, no torsion), quasi-steady loads in forward flight,
+/// the elastic right-hand side equals the rigid flap-lag blade's (exact kinematics, P_β = 1,
+/// ω_ζ = 0; q_w = β, q_v = −ζ) up to the third order the second-order ordering drops: the
+/// difference falls eightfold when the amplitudes, pitch and inflow are halved.
+#[test]
+fn rigid_limit_e6() {
+    let base = |blade: BladeModel, lambda: f64| rigid_limit_params(1, blade, lambda);
     let diff = |eps: f64| -> [f64; 2] {
         let rigid = Rotor::new(base(BladeModel::FlapLag, eps));
         let elastic = Rotor::new(base(BladeModel::Elastic, eps));
@@ -708,7 +715,9 @@ fn the_support_span_rule_matches_the_tensor_rule() {
             torsion_modes: 1,
             ..ElasticParams::default()
         };
-        let b = blade(&p, 0.05);
+        let mut b = blade(&p, 0.05);
+        assert!(b.inertia.is_empty(), "the fixed hub builds no span rule");
+        b.add_support_rule(quadrature_points(n));
         assert_eq!(b.inertia.len(), inertia_points(n));
         let mut worst: f64 = 0.0;
         let sum = |f: &dyn Fn(f64, &Station) -> f64| -> f64 {
@@ -774,24 +783,6 @@ fn the_support_span_rule_matches_the_tensor_rule() {
 fn rigid_limit_on_a_support() {
     use crate::rotor::body::{BodyAxis, BodyDof, BodyParams};
     let base = |blade: BladeModel, lambda: f64| RotorParams {
-        blades: 2,
-        elements: 6,
-        blade_model: blade,
-        aerodynamics: Aerodynamics::QsLinear,
-        inflow: Inflow::Frozen,
-        frozen_inflow: Some(lambda),
-        kinematics: crate::rotor::Kinematics::Exact,
-        advance_ratio: 0.3,
-        flap_frequency: 1.0,
-        lag_frequency: 1e-9,
-        profile_drag: 0.0,
-        elastic: ElasticParams {
-            flap_modes: 1,
-            lag_modes: 1,
-            torsion_modes: 0,
-            basis: GalerkinBasis::Linear,
-            ..ElasticParams::default()
-        },
         body: Some(BodyParams {
             height: 0.3,
             dofs: [(BodyAxis::X, 6.0, 0.6), (BodyAxis::Y, 4.0, 0.8)]
@@ -805,7 +796,7 @@ fn rigid_limit_on_a_support() {
                 })
                 .collect(),
         }),
-        ..RotorParams::default()
+        ..rigid_limit_params(2, blade, lambda)
     };
     let diff = |eps: f64| -> [f64; 6] {
         let rigid = Rotor::new(base(BladeModel::FlapLag, eps));
