@@ -47,17 +47,32 @@ impl BodyAxis {
         matches!(self, BodyAxis::Roll | BodyAxis::Pitch)
     }
 
-    /// The hub's acceleration and the body's angular acceleration (body axes) per unit
-    /// acceleration of this coordinate, the hub `height` above the pivot (§2):
-    /// the hub moves with (x + hθ, y − hφ, 0).
-    fn unit_acceleration(self, height: f64) -> ([f64; 3], [f64; 3]) {
+    /// The hub's acceleration and the body's angular acceleration per unit acceleration of
+    /// this coordinate, as the components (a_X, a_Y, α_X, α_Y) of [`HubAccel`], the hub
+    /// `height` above the pivot (§2): the hub moves with (x + hθ, y − hφ, 0).
+    fn unit_acceleration(self, height: f64) -> [f64; MAX_BODY] {
         match self {
-            BodyAxis::X => ([1.0, 0.0, 0.0], [0.0; 3]),
-            BodyAxis::Y => ([0.0, 1.0, 0.0], [0.0; 3]),
-            BodyAxis::Roll => ([0.0, -height, 0.0], [1.0, 0.0, 0.0]),
-            BodyAxis::Pitch => ([height, 0.0, 0.0], [0.0, 1.0, 0.0]),
+            BodyAxis::X => [1.0, 0.0, 0.0, 0.0],
+            BodyAxis::Y => [0.0, 1.0, 0.0, 0.0],
+            BodyAxis::Roll => [0.0, -height, 1.0, 0.0],
+            BodyAxis::Pitch => [height, 0.0, 0.0, 1.0],
         }
     }
+}
+
+/// The components of the hub's acceleration a_h and the body's angular acceleration α that
+/// a blade responds to (body axes; both lie in the X-Y plane): the blades' slopes are per
+/// unit of each (docs/rotor-body.md §5), the body turns its own accelerations into them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum HubAccel {
+    /// a_h along X.
+    X = 0,
+    /// a_h along Y.
+    Y = 1,
+    /// α about X.
+    RotX = 2,
+    /// α about Y.
+    RotY = 3,
 }
 
 /// One body degree of freedom: the support alone is a mass (or inertia) on a spring and
@@ -93,22 +108,60 @@ pub(crate) struct HubMotion<D> {
     pub rate: [D; 3],
     /// The body's attitude (φ, θ, 0): it turns the free stream seen in body axes.
     pub attitude: [D; 3],
-    /// Per body slot, the hub's and the body's unit accelerations (body axes).
-    pub unit: [([f64; 3], [f64; 3]); MAX_BODY],
-    /// Which slots are degrees of freedom.
-    pub present: [bool; MAX_BODY],
+    /// Whether the hub translates (a_X or a_Y can be nonzero) and whether the body turns
+    /// (α_X or α_Y): a blade computes the slopes of each pair only when it is needed.
+    pub translates: bool,
+    pub rotates: bool,
 }
 
-/// A blade's loads on the hub and its accelerations as functions of the body's
-/// accelerations b̈: value at b̈ = 0 plus a slope per body slot.
+/// A blade's loads on the hub and its accelerations as functions of the hub's
+/// accelerations: value at a_h = α = 0 plus a slope per [`HubAccel`] component.
 pub(crate) struct BodyOut<'a, D> {
-    /// Per structural coordinate of the blade, d(q̈)/d(b̈_slot).
+    /// Per structural coordinate of the blade, d(q̈)/d(component), by [`HubAccel`].
     pub accel_slope: &'a mut [[D; MAX_BODY]],
     /// Σ over the blades so far of the force and the moment about the hub centre on the
-    /// hub (body axes; force per m_b RΩ², moment per m_b R²Ω²) at b̈ = 0.
+    /// hub (body axes; force per m_b RΩ², moment per m_b R²Ω²) at a_h = α = 0.
     pub loads: &'a mut [D; 6],
-    /// Their slopes per body slot.
+    /// Their slopes per [`HubAccel`] component.
     pub load_slope: &'a mut [[D; 6]; MAX_BODY],
+}
+
+impl<D: Real> BodyOut<'_, D> {
+    /// Subtracts a blade's inertial reaction (force, moment; blade axes) per unit of the
+    /// components `k` = (along body X, along body Y), given it per unit along the blade's
+    /// x and y, from the load slopes.
+    #[inline(always)]
+    pub(crate) fn subtract_reaction(
+        &mut self,
+        k: [HubAccel; 2],
+        az: (f64, f64),
+        [(fx, mx), (fy, my)]: [([D; 3], [D; 3]); 2],
+    ) {
+        let turn = |a: [D; 3], b: [D; 3]| {
+            let (mut p, mut q) = (a, b);
+            for i in 0..3 {
+                (p[i], q[i]) = basis_to_body(a[i], b[i], az);
+            }
+            (to_body(p, az), to_body(q, az))
+        };
+        let (f_x, f_y) = turn(fx, fy);
+        let (m_x, m_y) = turn(mx, my);
+        let (kx, ky) = (k[0] as usize, k[1] as usize);
+        for i in 0..3 {
+            self.load_slope[kx][i] -= f_x[i];
+            self.load_slope[kx][3 + i] -= m_x[i];
+            self.load_slope[ky][i] -= f_y[i];
+            self.load_slope[ky][3 + i] -= m_y[i];
+        }
+    }
+}
+
+/// A slope per unit (a_h, α) along the blade's x and y axes, `(x, y)`, turned into the
+/// slopes per unit along body X and Y, for a blade at azimuth (sin ψ, cos ψ): body X is
+/// (cos ψ, −sin ψ) in blade axes, body Y is (sin ψ, cos ψ).
+#[inline(always)]
+pub(crate) fn basis_to_body<D: Real>(x: D, y: D, (s, c): (f64, f64)) -> (D, D) {
+    (x * c - y * s, x * s + y * c)
 }
 
 #[inline(always)]
@@ -196,19 +249,33 @@ impl BodyParams {
         let h = self.height;
         let [_, _, phi, theta] = pos;
         let [xd, yd, phid, thetad] = vel;
+        let rotates = present[BodyAxis::Roll.slot()] || present[BodyAxis::Pitch.slot()];
         HubMotion {
             velocity: [xd + thetad * h, yd - phid * h, zero],
             rate: [phid, thetad, zero],
             attitude: [phi, theta, zero],
-            unit: BodyAxis::ALL.map(|a| a.unit_acceleration(h)),
-            present,
+            translates: present[BodyAxis::X.slot()]
+                || present[BodyAxis::Y.slot()]
+                || (rotates && h != 0.0),
+            rotates,
         }
     }
 
+    /// Which [`HubAccel`] components the body's degrees of freedom can move.
+    pub(crate) fn hub_components(&self) -> [bool; MAX_BODY] {
+        let mut moved = [false; MAX_BODY];
+        for d in &self.dofs {
+            for (m, u) in moved.iter_mut().zip(d.axis.unit_acceleration(self.height)) {
+                *m |= u != 0.0;
+            }
+        }
+        moved
+    }
+
     /// The body's equations (docs/rotor-body.md §4) solved with the blades' (§5): from the
-    /// body states and the blades' summed hub loads and slopes, the body accelerations b̈
-    /// per slot. `rates[2i] = ẋ_i`, `rates[2i + 1] = ẍ_i` for the present degrees of
-    /// freedom.
+    /// body states and the blades' summed hub loads and slopes per [`HubAccel`] component,
+    /// the body accelerations b̈. `rates[2i] = ẋ_i`, `rates[2i + 1] = ẍ_i` for the present
+    /// degrees of freedom; returns the hub's accelerations by [`HubAccel`].
     #[inline(always)]
     pub(crate) fn accelerations<D: Real>(
         &self,
@@ -247,7 +314,17 @@ impl BodyParams {
             rhs[i] =
                 generalized(d.axis, f0, m0) - (xd * (2.0 * d.damping * w) + x * (w * w)) * d.mass;
             for (j, e) in self.dofs.iter().enumerate() {
-                let (fj, mj) = about_pivot(&slope[e.axis.slot()]);
+                // The loads' slope per unit b̈_j: Σ_k (unit component k) × slope_k.
+                let unit = e.axis.unit_acceleration(h);
+                let mut l = [zero; 6];
+                for (k, s) in slope.iter().enumerate() {
+                    if unit[k] != 0.0 {
+                        for (li, si) in l.iter_mut().zip(s) {
+                            *li += *si * unit[k];
+                        }
+                    }
+                }
+                let (fj, mj) = about_pivot(&l);
                 a[i][j] = -generalized(d.axis, fj, mj);
             }
             a[i][i] += D::c(d.mass);
@@ -257,7 +334,11 @@ impl BodyParams {
         for (i, d) in self.dofs.iter().enumerate() {
             rates[2 * i] = states[2 * i + 1];
             rates[2 * i + 1] = sol[i];
-            out[d.axis.slot()] = sol[i];
+            for (o, u) in out.iter_mut().zip(d.axis.unit_acceleration(h)) {
+                if u != 0.0 {
+                    *o += sol[i] * u;
+                }
+            }
         }
         out
     }

@@ -12,8 +12,8 @@
 
 use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
 use super::body::{
-    add, constant, cross, cross_c, dot as dot3, dot_c, scale, scale_c, to_blade, to_body, BodyOut,
-    HubMotion, MAX_BODY,
+    add, basis_to_body, cross, cross_c, dot as dot3, dot_c, scale, scale_c, to_blade, to_body,
+    BodyOut, HubAccel, HubMotion,
 };
 use super::gauss_legendre;
 use crate::{check, ParamError};
@@ -997,7 +997,7 @@ impl ElasticBlade {
         x: &[D],
         aero: ([D; 3], [D; 3]),
         force: &mut [D],
-        body: BodyOut<'_, D>,
+        mut body: BodyOut<'_, D>,
     ) {
         debug_assert!(!self.inertia.is_empty(), "a body needs add_support_rule");
         let (nf, nl) = (self.nf, self.nl);
@@ -1117,38 +1117,56 @@ impl ElasticBlade {
             body.loads[i] += f[i];
             body.loads[3 + i] += m[i];
         }
-        // Per unit body acceleration (a_h, α): the generalized force −(G_i·a_h + H_i·α),
-        // and the reaction ∫(a_h + α × r + r̈) dm and its moment.
+        // Per unit hub acceleration along the blade's x and y (a_h, then α): the
+        // generalized force −(G_i·a_h + H_i·α), and the reaction ∫(a_h + α × r + r̈) dm and
+        // its moment (at q̈ = 0: ℓ a_h and ∫ r × a_h; α × ∫ r and J α), then turned into
+        // body X and Y (§5).
         let rrt = |k: usize, l: usize| s_rrt[[[0, 1, 2], [1, 3, 4], [2, 4, 5]][k][l]];
-        for slot in 0..MAX_BODY {
-            if !hub.present[slot] {
-                continue;
-            }
-            let (ah, al) = hub.unit[slot];
-            let (ah, al) = (to_blade(ah, az), to_blade(al, az));
-            let mut fs = add(constant(scale_c(ah, mass)), cross_c(al, s_r));
-            // ∫ r × a_h + J α, J α = ∫|r|² α − ∫ r (r·α).
-            let ja = [0, 1, 2].map(|k| {
-                s_rr * al[k] - (rrt(k, 0) * al[0] + rrt(k, 1) * al[1] + rrt(k, 2) * al[2])
-            });
-            let mut ms = add(cross(s_r, constant(ah)), ja);
-            for i in 0..nq {
-                let s = if i < nb {
-                    -(dot_c(g_int[i], ah) + dot_c(h_int[i], al)) / self.mass(i)
-                } else {
-                    zero
-                };
-                body.accel_slope[i][slot] = s;
-                if i < nb {
-                    fs = add(fs, scale(g_int[i], s));
-                    ms = add(ms, scale(h_int[i], s));
+        let ell = D::c(mass);
+        let mut per_basis = |k: [HubAccel; 2], rotation: bool, react: [([D; 3], [D; 3]); 2]| {
+            let mut acc = [[zero; 2 * MAX_MODES]; 2];
+            let mut load = react;
+            for (b, (f, m)) in load.iter_mut().enumerate() {
+                for i in 0..nb {
+                    let g = if rotation { h_int[i][b] } else { g_int[i][b] };
+                    let s = -(g / self.mass(i));
+                    acc[b][i] = s;
+                    *f = add(*f, scale(g_int[i], s));
+                    *m = add(*m, scale(h_int[i], s));
                 }
             }
-            let (f, m) = (to_body(fs, az), to_body(ms, az));
-            for i in 0..3 {
-                body.load_slope[slot][i] -= f[i];
-                body.load_slope[slot][3 + i] -= m[i];
+            for i in 0..nb {
+                let (x, y) = basis_to_body(acc[0][i], acc[1][i], az);
+                body.accel_slope[i][k[0] as usize] = x;
+                body.accel_slope[i][k[1] as usize] = y;
             }
+            body.subtract_reaction(k, az, load);
+        };
+        if hub.translates {
+            per_basis(
+                [HubAccel::X, HubAccel::Y],
+                false,
+                [
+                    ([ell, zero, zero], [zero, s_r[2], -s_r[1]]),
+                    ([zero, ell, zero], [-s_r[2], zero, s_r[0]]),
+                ],
+            );
+        }
+        if hub.rotates {
+            per_basis(
+                [HubAccel::RotX, HubAccel::RotY],
+                true,
+                [
+                    (
+                        [zero, -s_r[2], s_r[1]],
+                        [s_rr - rrt(0, 0), -rrt(1, 0), -rrt(2, 0)],
+                    ),
+                    (
+                        [s_r[2], zero, -s_r[0]],
+                        [-rrt(0, 1), s_rr - rrt(1, 1), -rrt(2, 1)],
+                    ),
+                ],
+            );
         }
     }
 }

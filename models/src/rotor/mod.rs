@@ -430,13 +430,16 @@ fn tangent_blades(
         for (i, v) in ws.t_body_dx.iter().enumerate() {
             v.write_row(&mut dx, body0 + i);
         }
+        let moved = bp.hub_components();
         for b in 0..q {
             for i in 0..nc {
                 let row = b * rotor.blade_states + rotor.accel_row(i);
                 let slope = &ws.t_body_slope[b * nc + i];
                 let mut v = Lanes::from_row(dx.as_ref(), row);
-                for d in &bp.dofs {
-                    v += slope[d.axis.slot()] * acc[d.axis.slot()];
+                for k in 0..MAX_BODY {
+                    if moved[k] {
+                        v += slope[k] * acc[k];
+                    }
                 }
                 v.write_row(&mut dx, row);
             }
@@ -1431,12 +1434,15 @@ impl PeriodicSystem for Rotor {
                     &body_slope,
                     &mut dxj[body0..body0 + self.body_states],
                 );
+                let moved = bp.hub_components();
                 for b in 0..q {
                     for i in 0..nc {
                         let row = b * self.blade_states + self.accel_row(i);
                         let slope = &ws.body_slope[b * nc + i];
-                        for d in &bp.dofs {
-                            dxj[row] += slope[d.axis.slot()] * acc[d.axis.slot()];
+                        for k in 0..MAX_BODY {
+                            if moved[k] {
+                                dxj[row] += slope[k] * acc[k];
+                            }
                         }
                     }
                 }

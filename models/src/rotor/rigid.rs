@@ -6,7 +6,7 @@
 
 use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
 use super::body::{
-    add, constant, cross, cross_c, dot, dot_c, scale, scale_c, to_blade, to_body, MAX_BODY,
+    add, basis_to_body, constant, cross, cross_c, dot, scale, scale_c, to_blade, to_body, HubAccel,
 };
 use super::body::{BodyOut, HubMotion};
 use floquet_shared::dual::Real;
@@ -247,7 +247,7 @@ impl RigidBlade {
     /// forces of the body's rate, the rates, the blade's hub loads and their slopes per
     /// body acceleration. `s` holds the fixed-hub part of the blade's right-hand side.
     #[inline(always)]
-    fn on_support<D: Real>(&self, s: SupportTerms<'_, D>, dxj: &mut [D], body: BodyOut<'_, D>) {
+    fn on_support<D: Real>(&self, s: SupportTerms<'_, D>, dxj: &mut [D], mut body: BodyOut<'_, D>) {
         let zero = D::c(0.0);
         let e0 = self.hinge_offset;
         let (hub, rate, az) = (s.hub, s.rate, s.azimuth);
@@ -310,57 +310,91 @@ impl RigidBlade {
             body.loads[i] += f[i];
             body.loads[3 + i] += m[i];
         }
-        // The slopes per unit body acceleration (§5): a_h and α are constants, so X₀ is
-        // too; n·(α × u) = α·(u × n) with u × n = −t and u × u_ζ = −cβ n, and the inertial
-        // moment of unit β″, ζ″ is a e x̂ × v + j u × v (v = n, u_ζ).
+        // The slopes per unit hub acceleration (§5), first along the blade's own x and y
+        // (a_h = x̂, ŷ; α = x̂, ŷ: X₀ = a_h + α × e x̂ is a constant, so every product with
+        // it is a component), then turned into body X and Y. With u × n = −t and
+        // u × u_ζ = −cβ n: β″ slope −(σ n·X₀ − t·α), ζ″ slope −(σ u_ζ·X₀ − cβ n·α)/cβ²; the
+        // inertial force X₀ + a(α × u + n β″ + u_ζ ζ″) and moment e x̂ × X₀
+        // + a(e x̂ × (α × u) − X₀ × u) + j u × (α × u) + m_n β″ + m_ζ ζ″ (§3.3).
         let (u_n, u_uz) = (scale_c(t, -1.0), scale(n, -cb));
         let ex = |v: [D; 3]| [zero, v[2] * -e0, v[1] * e0]; // e x̂ × v
         let m_n = add(scale_c(ex(n), am), scale_c(u_n, jm));
         let m_z = add(scale_c(ex(u_z), am), scale_c(u_uz, jm));
         let inv_cb2 = cb2.rdiv(1.0);
-        for slot in 0..MAX_BODY {
-            if !hub.present[slot] {
-                continue;
+        let lag = self.lag;
+        // (β″, ζ″, force, moment) per unit component, from the two slopes and the parts of
+        // the force and moment without them.
+        let finish = |sb: D, sz: D, f0: [D; 3], m0: [D; 3]| -> Slope<D> {
+            let sz = if lag { sz } else { zero };
+            Slope {
+                accel: [sb, sz],
+                force: add(f0, scale_c(add(scale(n, sb), scale(u_z, sz)), am)),
+                moment: add(m0, add(scale(m_n, sb), scale(m_z, sz))),
             }
-            let (ah, al) = hub.unit[slot];
-            let (ah, al) = (to_blade(ah, az), to_blade(al, az));
-            let x0 = add(ah, cross(al, [e0, 0.0, 0.0]));
-            let sb_slope = -(dot_c(n, x0) * sigma + dot_c(u_n, al));
-            let sz_slope = if self.lag {
-                -(dot_c(u_z, x0) * sigma + dot_c(u_uz, al)) * inv_cb2
-            } else {
-                zero
-            };
-            body.accel_slope[0][slot] = sb_slope;
-            if self.lag {
-                body.accel_slope[1][slot] = sz_slope;
+        };
+        let uu = dot(u, u);
+        let one = D::c(1.0);
+        let mut out = |k: [HubAccel; 2], (x, y): (Slope<D>, Slope<D>)| {
+            let (kx, ky) = (k[0] as usize, k[1] as usize);
+            let (bx, by) = basis_to_body(x.accel[0], y.accel[0], az);
+            body.accel_slope[0][kx] = bx;
+            body.accel_slope[0][ky] = by;
+            if lag {
+                let (zx, zy) = basis_to_body(x.accel[1], y.accel[1], az);
+                body.accel_slope[1][kx] = zx;
+                body.accel_slope[1][ky] = zy;
             }
-            // X₁ = α × u + n β″ + u_ζ ζ″ in the inertial force and moment of §3.3.
-            let a_u = cross_c(al, u);
-            let fi = add(
-                constant(x0),
-                scale_c(add(a_u, add(scale(n, sb_slope), scale(u_z, sz_slope))), am),
+            body.subtract_reaction(k, az, [(x.force, x.moment), (y.force, y.moment)]);
+        };
+        if hub.translates {
+            // a_h = x̂: X₀ = x̂; a_h = ŷ: X₀ = ŷ.
+            let tx = finish(
+                n[0] * -sigma,
+                u_z[0] * inv_cb2 * -sigma,
+                [one, zero, zero],
+                [zero, u[2] * am, u[1] * -am],
             );
-            let mi = add(
-                add(
-                    constant(cross([e0, 0.0, 0.0], x0)),
-                    scale_c(
-                        add(cross_c([e0, 0.0, 0.0], a_u), scale_c(cross_c(x0, u), -1.0)),
-                        am,
-                    ),
-                ),
-                add(
-                    scale_c(cross(u, a_u), jm),
-                    add(scale(m_n, sb_slope), scale(m_z, sz_slope)),
-                ),
+            let ty = finish(
+                n[1] * -sigma,
+                u_z[1] * inv_cb2 * -sigma,
+                [zero, one, zero],
+                [u[2] * -am, zero, u[0] * am + e0],
             );
-            let (f, m) = (to_body(fi, az), to_body(mi, az));
-            for i in 0..3 {
-                body.load_slope[slot][i] -= f[i];
-                body.load_slope[slot][3 + i] -= m[i];
-            }
+            out([HubAccel::X, HubAccel::Y], (tx, ty));
+        }
+        if hub.rotates {
+            // α = x̂: X₀ = 0; α = ŷ: X₀ = (0, 0, −e).
+            let rx = finish(
+                t[0],
+                cb * n[0] * inv_cb2,
+                [zero, u[2] * -am, u[1] * am],
+                [
+                    (uu - u[0] * u[0]) * jm,
+                    u[1] * (-am * e0) - u[0] * u[1] * jm,
+                    u[2] * (-am * e0) - u[0] * u[2] * jm,
+                ],
+            );
+            let ry = finish(
+                n[2] * (sigma * e0) + t[1],
+                cb * n[1] * inv_cb2,
+                [u[2] * am, zero, u[0] * -am - e0],
+                [
+                    u[1] * (-am * e0) - u[0] * u[1] * jm,
+                    u[0] * (2.0 * am * e0) + (uu - u[1] * u[1]) * jm + e0 * e0,
+                    u[1] * u[2] * -jm,
+                ],
+            );
+            out([HubAccel::RotX, HubAccel::RotY], (rx, ry));
         }
     }
+}
+
+/// A rigid blade's response per unit hub acceleration component: (β″, ζ″) and the inertial
+/// force and moment, blade axes.
+struct Slope<D> {
+    accel: [D; 2],
+    force: [D; 3],
+    moment: [D; 3],
 }
 
 /// The fixed-hub part of a rigid blade's right-hand side that the support part uses.
