@@ -178,12 +178,6 @@ pub(crate) fn cross<D: Real>(a: [D; 3], b: [D; 3]) -> [D; 3] {
     ]
 }
 
-/// a·b with b constant (half the work of a dual product).
-#[inline(always)]
-pub(crate) fn dot_c<D: Real>(a: [D; 3], b: [f64; 3]) -> D {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
 /// a × b with a constant.
 #[inline(always)]
 pub(crate) fn cross_c<D: Real>(a: [f64; 3], b: [D; 3]) -> [D; 3] {

@@ -12,7 +12,7 @@
 
 use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
 use super::body::{
-    add, basis_to_body, cross, cross_c, dot as dot3, dot_c, scale, scale_c, to_blade, to_body,
+    add, basis_to_body, constant, cross, cross_c, dot as dot3, scale, scale_c, to_blade, to_body,
     BodyOut, HubAccel, HubMotion,
 };
 use super::gauss_legendre;
@@ -288,10 +288,31 @@ pub struct ElasticBlade {
     stations: Vec<Station>,
     /// 2 ζ_m √(K_ii M_ii) per coordinate: the modal dampers (empty without damping).
     dampers: Vec<f64>,
-    /// The span integrals of a moving support (docs/rotor-body.md §3.4): Gauss nodes on
-    /// the beam with their weights and the mode and foreshortening tables at each (empty
-    /// until [`ElasticBlade::add_support_rule`]).
-    inertia: Vec<(f64, Station)>,
+    /// The span tensors of a moving support (docs/rotor-body.md §3.4), built by
+    /// [`ElasticBlade::add_support_tensors`] for a rotor with a body.
+    support: Option<SupportTensors>,
+}
+
+/// The span integrals over the beam (x from the clamp e to 1, ξ = x − e, unit mass per
+/// length) that the blade on a moving support contracts with its state
+/// (docs/rotor-body.md §3.4). Bending coordinates are numbered flap then lag; φ_i is W_i
+/// or V_j; matrices are n_b × n_b row-major.
+#[derive(Clone, Debug)]
+struct SupportTensors {
+    /// ∫ 1, ∫ ξ, ∫ ξ².
+    ell: f64,
+    x1: f64,
+    x2: f64,
+    /// ∫ φ_i and ∫ ξ φ_i.
+    p1: Vec<f64>,
+    px: Vec<f64>,
+    /// ∫ φ_i φ_k (flap and lag alike, so the flap-lag products too).
+    m: Vec<f64>,
+    /// ∫ I_ik and ∫ ξ I_ik, the foreshortening kernel's integrals (zero across kinds): by
+    /// the order of integration swapped, ∫ f(s) (1 − s) ds and ∫ f(s) ½(ℓ² − (s − e)²) ds with
+    /// f = φ_i′ φ_k′.
+    a: Vec<f64>,
+    ax: Vec<f64>,
 }
 
 /// Gauss points used for the structural integrals: the integrands are products of up to
@@ -299,15 +320,6 @@ pub struct ElasticBlade {
 /// tensor exact to round-off for the mode counts allowed (tested against twice as many).
 pub fn quadrature_points(max_modes: usize) -> usize {
     16 * max_modes.max(1) + 32
-}
-
-/// Gauss points for the span integrals of a moving support: products of up to three
-/// mode functions (a shape, a foreshortening kernel and a displacement), a quarter of the
-/// tensors' rule because they are evaluated at every right-hand side; each integral is
-/// within 1e-13 of the tensors' rule for the mode counts allowed (tested; 3n + 4 points
-/// are not).
-pub fn inertia_points(max_modes: usize) -> usize {
-    4 * max_modes.max(1) + 8
 }
 
 /// An indexable product of matrices: the helper the tensor loops below fill.
@@ -459,7 +471,7 @@ impl ElasticBlade {
             mt: tensor(nt * nt),
             stations: Vec::new(),
             dampers: Vec::new(),
-            inertia: Vec::new(),
+            support: None,
         };
         for (xr, wq, m) in &nodes {
             b.add_node(*xr, *wq, m);
@@ -534,22 +546,50 @@ impl ElasticBlade {
         }
     }
 
-    /// The span rule of a moving support (docs/rotor-body.md §3.4): `inertia_points` Gauss
-    /// nodes on the beam with their mode and foreshortening tables (the latter by the
-    /// `points`-point rule of [`ElasticBlade::new`]). Built only for a rotor with a body.
-    pub fn add_support_rule(&mut self, points: usize) {
+    /// The span tensors of a moving support (docs/rotor-body.md §3.4) by the `points`-point
+    /// rule of [`ElasticBlade::new`]. Built only for a rotor with a body.
+    pub fn add_support_tensors(&mut self, points: usize) {
         let basis = ModeBasis::new(&self.params, self.clamp);
         let (g, gw) = gauss_legendre(points);
-        let (clamp, len) = (self.clamp, self.length);
-        let (gi, wi) = gauss_legendre(inertia_points(self.nf.max(self.nl)));
-        self.inertia = gi
-            .iter()
-            .zip(&wi)
-            .map(|(z, wz)| {
-                let xr = clamp + 0.5 * len * (z + 1.0);
-                (0.5 * len * wz, station(&basis, xr, &g, &gw))
-            })
-            .collect();
+        let (e, len, nf) = (self.clamp, self.length, self.nf);
+        let nb = nf + self.nl;
+        let mut t = SupportTensors {
+            ell: 0.0,
+            x1: 0.0,
+            x2: 0.0,
+            p1: tensor(nb),
+            px: tensor(nb),
+            m: tensor(nb * nb),
+            a: tensor(nb * nb),
+            ax: tensor(nb * nb),
+        };
+        for (z, wz) in g.iter().zip(&gw) {
+            let xr = e + 0.5 * len * (z + 1.0);
+            let (wq, xi) = (0.5 * len * wz, xr - e);
+            let m = basis.values(xr);
+            let (phi, slope): (Vec<f64>, Vec<f64>) =
+                m.w.iter()
+                    .chain(&m.v)
+                    .copied()
+                    .zip(m.wd.iter().chain(&m.vd).copied())
+                    .unzip();
+            t.ell += wq;
+            t.x1 += wq * xi;
+            t.x2 += wq * xi * xi;
+            for i in 0..nb {
+                t.p1[i] += wq * phi[i];
+                t.px[i] += wq * xi * phi[i];
+                for k in 0..nb {
+                    t.m[i * nb + k] += wq * phi[i] * phi[k];
+                    if (i < nf) == (k < nf) {
+                        let f = wq * slope[i] * slope[k];
+                        t.a[i * nb + k] += f * (1.0 - xr);
+                        t.ax[i * nb + k] += f * 0.5 * (len * len - xi * xi);
+                    }
+                }
+            }
+        }
+        self.support = Some(t);
     }
 
     /// Generalized coordinates per blade, n_q = n_f + n_l + n_t.
@@ -979,14 +1019,34 @@ impl Blade for ElasticRotorBlade {
     }
 }
 
+/// The span integrals of a blade on a moving support (docs/rotor-body.md §3.4), blade
+/// axes, to the elastic blade's ordering: blade deflections, rates and the body's rates
+/// and accelerations of first order, the foreshortening u of second, every equation to
+/// second order.
+pub(super) struct SpanTerms<D> {
+    /// ∫ ∂r/∂q_i · 2ω × v dx per bending coordinate (second order).
+    pub coriolis: [D; 2 * MAX_MODES],
+    /// G_i = ∫ ∂r/∂q_i dx and H_i = ∫ r × ∂r/∂q_i dx (first order: they multiply q̈ and
+    /// the body's accelerations).
+    pub g: [[D; 3]; 2 * MAX_MODES],
+    pub h: [[D; 3]; 2 * MAX_MODES],
+    /// ∫ r dx and ∫ r rᵀ dx (00, 01, 02, 11, 12, 22) to first order (they multiply the
+    /// body's accelerations).
+    pub r: [D; 3],
+    pub rrt: [D; 6],
+    /// The inertial field at q̈ = 0 and zero body acceleration,
+    /// A₀ = ü₀ e_a + 2ẑ × ṙ + ẑ × (ẑ × r) + 2ω × v, as ∫ A₀ dx and ∫ r × A₀ dx (second order).
+    pub force: [D; 3],
+    pub moment: [D; 3],
+}
+
 impl ElasticBlade {
     /// The beam on a moving support (docs/rotor-body.md §3.4): adds to the generalized
     /// forces `force` the Coriolis share of the body's rate, −∫ ∂r/∂q_i · 2ω × v dx, and
     /// returns to the body the blade's total hub loads (aerodynamic `aero`, force and
     /// moment about the hub centre in rotating axes, less the inertial reaction) and how
-    /// they and the blade's accelerations depend on the body's accelerations. Every span
-    /// integral is one Gauss rule over the beam, the same for the blade's equations and the
-    /// body's loads, with the position r(q) of (6.1) (foreshortening included).
+    /// they and the blade's accelerations depend on the hub's accelerations. The blade's
+    /// equations and the body's loads share one set of span integrals ([`SpanTerms`]).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn on_support<D: Real>(
@@ -999,116 +1059,19 @@ impl ElasticBlade {
         force: &mut [D],
         mut body: BodyOut<'_, D>,
     ) {
-        debug_assert!(!self.inertia.is_empty(), "a body needs add_support_rule");
-        let (nf, nl) = (self.nf, self.nl);
-        let nq = self.coordinates();
-        let nb = nf + nl;
-        let (qw, qv) = (&x[..nf], &x[nf..nb]);
-        let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nb]);
-        let (cb, sb, e0) = (self.cos_precone, self.sin_precone, self.clamp);
+        let nb = self.nf + self.nl;
         let zero = D::c(0.0);
-        let dot = |a: &[D], b: &[f64]| {
-            let mut s = zero;
-            for (x, y) in a.iter().zip(b) {
-                s += *x * *y;
-            }
-            s
-        };
-        // Per bending coordinate: ∫ ∂r/∂q_i dx and ∫ r × ∂r/∂q_i dx.
-        let mut g_int = [[zero; 3]; 2 * MAX_MODES];
-        let mut h_int = [[zero; 3]; 2 * MAX_MODES];
-        // ∫ a_i dx and ∫ φ_i dx (G_i = −∫a_i e_a + ∫φ_i e_i).
-        let mut g_fore = [zero; 2 * MAX_MODES];
-        let mut g_mode = [0.0; 2 * MAX_MODES];
-        let (e_a, e_w) = ([cb, 0.0, sb], [-sb, 0.0, cb]);
-        // ∫ r, ∫ |r|², ∫ r rᵀ (upper triangle), and the inertial field at q̈ = 0, b̈ = 0
-        // and its moment.
-        let (mut s_r, mut s_rr) = ([zero; 3], zero);
-        let mut s_rrt = [zero; 6];
-        let (mut f_b, mut m_b) = ([zero; 3], [zero; 3]);
-        let (mut aw, mut av) = ([zero; MAX_MODES], [zero; MAX_MODES]);
-        let (mut bw, mut bv) = ([zero; MAX_MODES], [zero; MAX_MODES]);
-        let mut mass = 0.0;
-        for (wn, nd) in &self.inertia {
-            let wn = *wn;
-            mass += wn;
-            let (w, wdot) = (dot(qw, &nd.w), dot(rw, &nd.w));
-            let (v, vdot) = (dot(qv, &nd.v), dot(rv, &nd.v));
-            for i in 0..nf {
-                aw[i] = dot(qw, &nd.iw[i * nf..(i + 1) * nf]);
-                bw[i] = dot(rw, &nd.iw[i * nf..(i + 1) * nf]);
-            }
-            for j in 0..nl {
-                av[j] = dot(qv, &nd.iv[j * nl..(j + 1) * nl]);
-                bv[j] = dot(rv, &nd.iv[j * nl..(j + 1) * nl]);
-            }
-            let mut u = zero;
-            let mut udot = zero;
-            let mut udd = zero;
-            for i in 0..nf {
-                u += qw[i] * aw[i];
-                udot += rw[i] * aw[i];
-                udd += rw[i] * bw[i];
-            }
-            for j in 0..nl {
-                u += qv[j] * av[j];
-                udot += rv[j] * av[j];
-                udd += rv[j] * bv[j];
-            }
-            // u = −½ qᵀI q, u̇ = −q̇ᵀI q, and ü's part without q̈: −q̇ᵀI q̇ (6.1).
-            let (u, udot, udd) = (u * -0.5, -udot, -udd);
-            let xe = u + (nd.x - e0);
-            let r = [xe * cb + e0 - w * sb, v, xe * sb + w * cb];
-            let rdot = [udot * cb - wdot * sb, vdot, udot * sb + wdot * cb];
-            // Velocity relative to the body (spin included) and 2ω × it.
-            let vrel = [rdot[0] - r[1], rdot[1] + r[0], rdot[2]];
-            let cor = scale_c(cross(rate, vrel), 2.0);
-            // Acceleration at q̈ = 0, b̈ = 0: ü e_a + 2ẑ × ṙ + ẑ × (ẑ × r) + 2ω × v.
-            let base = [
-                udd * cb - rdot[1] * 2.0 - r[0] + cor[0],
-                rdot[0] * 2.0 - r[1] + cor[1],
-                udd * sb + cor[2],
-            ];
-            f_b = add(f_b, scale_c(base, wn));
-            m_b = add(m_b, scale_c(cross(r, base), wn));
-            s_r = add(s_r, scale_c(r, wn));
-            s_rr += dot3(r, r) * wn;
-            for (k, (a, b)) in [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
-                .into_iter()
-                .enumerate()
-            {
-                s_rrt[k] += r[a] * r[b] * wn;
-            }
-            // ∂r/∂q_i = −a_i e_a + φ_i e_i: the foreshortening a_i = (I q)_i along the
-            // blade and the mode φ_i (W_i or V_j) along e_i (e_w or e_v), so that g·(2ω × v),
-            // ∫ g and ∫ r × g need e·(2ω × v) and r × e once per node.
-            let (ca, cw, cv) = (dot_c(cor, e_a), dot_c(cor, e_w), cor[1]);
-            // r × e = −(e × r).
-            let r_x = |e: [f64; 3]| scale_c(cross_c(e, r), -1.0);
-            let (ra, rw_, rv_) = (r_x(e_a), r_x(e_w), r_x([0.0, 1.0, 0.0]));
-            for i in 0..nb {
-                let (a, phi, (c, re)) = if i < nf {
-                    (aw[i], nd.w[i], (cw, rw_))
-                } else {
-                    (av[i - nf], nd.v[i - nf], (cv, rv_))
-                };
-                force[i] -= (c * phi - a * ca) * wn;
-                let aw_n = a * wn;
-                g_fore[i] += aw_n;
-                g_mode[i] += phi * wn;
-                h_int[i] = add(h_int[i], add(scale(ra, -aw_n), scale_c(re, phi * wn)));
-            }
-        }
+        let t = self.span_terms(x, rate);
         for i in 0..nb {
-            let dir = if i < nf { e_w } else { [0.0, 1.0, 0.0] };
-            g_int[i] = [0, 1, 2].map(|k| -(g_fore[i] * e_a[k]) + dir[k] * g_mode[i]);
+            force[i] -= t.coriolis[i];
         }
-        // The blade's accelerations at b̈ = 0 and its inertial reaction with them.
-        let (mut f_in, mut m_in) = (f_b, m_b);
+        // The blade's accelerations at zero body acceleration and its inertial reaction
+        // with them.
+        let (mut f_in, mut m_in) = (t.force, t.moment);
         for i in 0..nb {
             let a = force[i] / self.mass(i);
-            f_in = add(f_in, scale(g_int[i], a));
-            m_in = add(m_in, scale(h_int[i], a));
+            f_in = add(f_in, scale(t.g[i], a));
+            m_in = add(m_in, scale(t.h[i], a));
         }
         let (fa, ma) = aero;
         let f = to_body(add(fa, scale_c(f_in, -1.0)), az);
@@ -1119,20 +1082,21 @@ impl ElasticBlade {
         }
         // Per unit hub acceleration along the blade's x and y (a_h, then α): the
         // generalized force −(G_i·a_h + H_i·α), and the reaction ∫(a_h + α × r + r̈) dm and
-        // its moment (at q̈ = 0: ℓ a_h and ∫ r × a_h; α × ∫ r and J α), then turned into
-        // body X and Y (§5).
-        let rrt = |k: usize, l: usize| s_rrt[[[0, 1, 2], [1, 3, 4], [2, 4, 5]][k][l]];
-        let ell = D::c(mass);
+        // its moment (at q̈ = 0: ℓ a_h and ∫ r × a_h; α × ∫ r and J α,
+        // J = ∫(|r|² 1 − r rᵀ)), then turned into body X and Y (§5).
+        let (s_r, rr) = (t.r, t.rrt);
+        let s_rr = rr[0] + rr[3] + rr[5];
+        let ell = D::c(self.support.as_ref().map_or(0.0, |s| s.ell));
         let mut per_basis = |k: [HubAccel; 2], rotation: bool, react: [([D; 3], [D; 3]); 2]| {
             let mut acc = [[zero; 2 * MAX_MODES]; 2];
             let mut load = react;
             for (b, (f, m)) in load.iter_mut().enumerate() {
                 for i in 0..nb {
-                    let g = if rotation { h_int[i][b] } else { g_int[i][b] };
+                    let g = if rotation { t.h[i][b] } else { t.g[i][b] };
                     let s = -(g / self.mass(i));
                     acc[b][i] = s;
-                    *f = add(*f, scale(g_int[i], s));
-                    *m = add(*m, scale(h_int[i], s));
+                    *f = add(*f, scale(t.g[i], s));
+                    *m = add(*m, scale(t.h[i], s));
                 }
             }
             for i in 0..nb {
@@ -1157,16 +1121,194 @@ impl ElasticBlade {
                 [HubAccel::RotX, HubAccel::RotY],
                 true,
                 [
-                    (
-                        [zero, -s_r[2], s_r[1]],
-                        [s_rr - rrt(0, 0), -rrt(1, 0), -rrt(2, 0)],
-                    ),
-                    (
-                        [s_r[2], zero, -s_r[0]],
-                        [-rrt(0, 1), s_rr - rrt(1, 1), -rrt(2, 1)],
-                    ),
+                    ([zero, -s_r[2], s_r[1]], [s_rr - rr[0], -rr[1], -rr[2]]),
+                    ([s_r[2], zero, -s_r[0]], [-rr[1], s_rr - rr[3], -rr[4]]),
                 ],
             );
+        }
+    }
+
+    /// The span integrals of [`SpanTerms`] from the blade's state `x` and the body's rate
+    /// (blade axes), contracted from [`SupportTensors`] (docs/rotor-body.md §3.4, each term
+    /// there). r = r₀ + r₁ + u e_a with r₀ = e x̂ + ξ e_a, r₁ = w e_w + v ŷ; the velocity
+    /// relative to the body v = ṙ + ẑ × r, v₀ = (e + ξ cβ_p) ŷ.
+    #[inline(always)]
+    pub(super) fn span_terms<D: Real>(&self, x: &[D], rate: [D; 3]) -> SpanTerms<D> {
+        let t = self
+            .support
+            .as_ref()
+            .expect("a body needs add_support_tensors");
+        let (nf, nb, nq) = (self.nf, self.nf + self.nl, self.coordinates());
+        let (q, qd) = (&x[..nb], &x[nq..nq + nb]);
+        let (cb, sb, e) = (self.cos_precone, self.sin_precone, self.clamp);
+        let zero = D::c(0.0);
+        let kind = |i: usize| if i < nf { 0..nf } else { nf..nb };
+        // Products with a matrix over the columns `cols`, for every row.
+        let product = |m: &[f64], y: &[D], row_kind: bool, cols: std::ops::Range<usize>| {
+            let mut out = [zero; 2 * MAX_MODES];
+            for (i, o) in out[..nb].iter_mut().enumerate() {
+                let cols = if row_kind { kind(i) } else { cols.clone() };
+                let mut s = zero;
+                for k in cols {
+                    s += y[k] * m[i * nb + k];
+                }
+                *o = s;
+            }
+            out
+        };
+        let sum = |a: &[D], b: &[D], r: std::ops::Range<usize>| {
+            let mut s = zero;
+            for i in r {
+                s += a[i] * b[i];
+            }
+            s
+        };
+        let sum_c = |a: &[f64], b: &[D], r: std::ops::Range<usize>| {
+            let mut s = zero;
+            for i in r {
+                s += b[i] * a[i];
+            }
+            s
+        };
+        let (fl, lg) = (0..nf, nf..nb);
+        // (A q)_i = ∫ a_i, the foreshortening's slope; (A q̇)_i; (Aξ q)_i = ∫ ξ a_i.
+        let aq = product(&t.a, q, true, 0..0);
+        let aqd = product(&t.a, qd, true, 0..0);
+        let axq = product(&t.ax, q, true, 0..0);
+        // ∫ φ_i w, ∫ φ_i v, ∫ φ_i ẇ, ∫ φ_i v̇.
+        let (m_w, m_v) = (
+            product(&t.m, q, false, fl.clone()),
+            product(&t.m, q, false, lg.clone()),
+        );
+        let (m_wd, m_vd) = (
+            product(&t.m, qd, false, fl.clone()),
+            product(&t.m, qd, false, lg.clone()),
+        );
+        // ∫u, ∫u̇, ∫ü₀ (ü without q̈), ∫ξu, ∫ξu̇ (u = −½ qᵀI q).
+        let u = sum(q, &aq, 0..nb) * -0.5;
+        let u_d = -sum(qd, &aq, 0..nb);
+        let u_dd = -sum(qd, &aqd, 0..nb);
+        let xu = sum(q, &axq, 0..nb) * -0.5;
+        let xu_d = -sum(qd, &axq, 0..nb);
+        // ∫w, ∫v, ∫ξw, ∫ξv and their rates; ∫w², ∫wv, ∫wẇ, ∫wv̇, ∫vv̇.
+        let (pf, pl) = (sum_c(&t.p1, q, fl.clone()), sum_c(&t.p1, q, lg.clone()));
+        let (xf, xl) = (sum_c(&t.px, q, fl.clone()), sum_c(&t.px, q, lg.clone()));
+        let (pfd, pld) = (sum_c(&t.p1, qd, fl.clone()), sum_c(&t.p1, qd, lg.clone()));
+        let (xfd, xld) = (sum_c(&t.px, qd, fl.clone()), sum_c(&t.px, qd, lg.clone()));
+        let ww = sum(q, &m_w, fl.clone());
+        let wv = sum(q, &m_v, fl.clone());
+        let wwd = sum(q, &m_wd, fl.clone());
+        let wvd = sum(q, &m_vd, fl.clone());
+        let vvd = sum(q, &m_vd, lg.clone());
+        let (ea, ew) = ([cb, 0.0, sb], [-sb, 0.0, cb]);
+        // a e_w + b ŷ.
+        let bend = |a: D, b: D| [a * -sb, b, a * cb];
+        let zc = |v: [D; 3]| [-v[1], v[0], zero]; // ẑ × v
+        let (ell, x1, x2) = (t.ell, t.x1, t.x2);
+        // ∫r₀, ∫r₁, ∫ξr₁, ∫ṙ₁, ∫ξṙ₁.
+        let r0 = [ell * e + x1 * cb, 0.0, x1 * sb];
+        let (r1, r1x) = (bend(pf, pl), bend(xf, xl));
+        let (r1d, r1xd) = (bend(pfd, pld), bend(xfd, xld));
+        let s_r = add(constant(r0), r1);
+        // ∫A₀ = ∫ü₀ e_a + 2ẑ × ∫ṙ + ẑ × (ẑ × ∫r) + 2ω × ∫v, ∫v to first order.
+        let r_2 = add(s_r, [u * cb, zero, u * sb]);
+        let rd_2 = add(r1d, [u_d * cb, zero, u_d * sb]);
+        let v_1 = add(r1d, zc(s_r));
+        let force = [
+            u_dd * cb - rd_2[1] * 2.0 - r_2[0],
+            rd_2[0] * 2.0 - r_2[1],
+            u_dd * sb,
+        ];
+        let force = add(force, scale_c(cross(rate, v_1), 2.0));
+        // ∫ r × A₀ term by term (§3.4): ü₀ with r₀; 2 r × (ẑ × ṙ) over r₀ṙ₁, r₀ṙ₂, r₁ṙ₁;
+        // the centrifugal ∫ r × (ẑ × (ẑ × r)) = (∫r_z r_y, −∫r_z r_x, 0); and
+        // 2 ∫ r × (ω × v) = 2 Σ [ω (a·b) − a (b·ω)] over ∫ v rᵀ = Σ a bᵀ.
+        let mut moment = [zero, u_dd * (-sb * e), zero];
+        let zr1d = zc(r1d);
+        let rzr = add(
+            add([zero, zero, zr1d[1] * e], cross_c(ea, zc(r1xd))),
+            add(
+                [xu_d * (-sb * cb), zero, (u_d * e + xu_d * cb) * cb],
+                [wwd * (sb * cb), wvd * -cb, wwd * (sb * sb) + vvd],
+            ),
+        );
+        moment = add(moment, scale_c(rzr, 2.0));
+        let szy = xl * sb + wv * cb;
+        let szx = (u + x1) * (e * sb)
+            + pf * (e * cb)
+            + (xu * 2.0 + x2) * (sb * cb)
+            + xf * (cb * cb - sb * sb)
+            - ww * (sb * cb);
+        moment = add(moment, [szy, -szx, zero]);
+        let c0 = [
+            e * e * ell + e * cb * x1 + (e * x1 + cb * x2) * cb,
+            0.0,
+            (e * x1 + cb * x2) * sb,
+        ];
+        let c = add(constant(c0), bend(pf * e + xf * cb, pl * e + xl * cb));
+        let v1 = add(r1d, zc(r1));
+        let v1x = add(r1xd, zc(r1x));
+        let y_hat = constant([0.0, 1.0, 0.0]);
+        let mut wv_pairs = [zero; 3];
+        for (a, b) in [
+            (y_hat, c),
+            (scale_c(v1, e), constant([1.0, 0.0, 0.0])),
+            (v1x, constant(ea)),
+        ] {
+            let ab = dot3(a, b);
+            let bw = dot3(b, rate);
+            for k in 0..3 {
+                wv_pairs[k] += rate[k] * ab - a[k] * bw;
+            }
+        }
+        moment = add(moment, scale_c(wv_pairs, 2.0));
+        // ∫ r rᵀ to first order: ∫ r₀r₀ᵀ + e (x̂ ∫r₁ᵀ + ∫r₁ x̂ᵀ) + (e_a ∫ξr₁ᵀ + ∫ξr₁ e_aᵀ).
+        let upper = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
+        let r0m = [e, 0.0, 0.0];
+        let mut rrt = [zero; 6];
+        for (n, (k, l)) in upper.into_iter().enumerate() {
+            let s0 =
+                ell * r0m[k] * r0m[l] + x1 * (r0m[k] * ea[l] + ea[k] * r0m[l]) + x2 * ea[k] * ea[l];
+            rrt[n] =
+                D::c(s0) + (r1[l] * r0m[k] + r1[k] * r0m[l]) + (r1x[l] * ea[k] + r1x[k] * ea[l]);
+        }
+        // Per bending coordinate: G_i = ∫φ_i e_i − ∫a_i e_a; H_i = ∫φ_i (r₀ + r₁) × e_i
+        // − e ∫a_i x̂ × e_a; and ∫ g_i · 2ω × v = 2ω · [∫φ_i v × e_i − ∫a_i v₀ × e_a].
+        let mut g = [[zero; 3]; 2 * MAX_MODES];
+        let mut h = [[zero; 3]; 2 * MAX_MODES];
+        let mut coriolis = [zero; 2 * MAX_MODES];
+        let (y_ea, x_ea) = ([sb, 0.0, -cb], [0.0, -sb, 0.0]);
+        for i in 0..nb {
+            let dir = if i < nf { ew } else { [0.0, 1.0, 0.0] };
+            let (p1, px) = (t.p1[i], t.px[i]);
+            g[i] = [0, 1, 2].map(|k| D::c(p1 * dir[k]) - aq[i] * ea[k]);
+            let r_phi = add(
+                constant([e * p1 + px * cb, 0.0, px * sb]),
+                bend(m_w[i], m_v[i]),
+            );
+            h[i] = add(
+                scale_c(cross_c(dir, r_phi), -1.0),
+                scale_c(constant::<D>(x_ea), -e).map(|c| c * aq[i]),
+            );
+            let v_phi = [
+                -m_v[i] - m_wd[i] * sb,
+                m_vd[i] - m_w[i] * sb + D::c(e * p1 + cb * px),
+                m_wd[i] * cb,
+            ];
+            let k = add(
+                scale_c(cross_c(dir, v_phi), -1.0),
+                constant::<D>(y_ea).map(|c| c * (aq[i] * -e - axq[i] * cb)),
+            );
+            coriolis[i] = dot3(rate, k) * 2.0;
+        }
+        SpanTerms {
+            coriolis,
+            g,
+            h,
+            r: s_r,
+            rrt,
+            force,
+            moment,
         }
     }
 }

@@ -784,7 +784,7 @@ impl Rotor {
             let points = elastic::quadrature_points(most);
             let mut beam = ElasticBlade::new(el, e, r, points);
             if p.body.is_some() {
-                beam.add_support_rule(points);
+                beam.add_support_tensors(points);
             }
             RotorBlade::Elastic(ElasticRotorBlade { aero, beam })
         } else {

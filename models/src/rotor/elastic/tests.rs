@@ -703,7 +703,7 @@ fn rigid_limit_e6() {
     }
 }
 
-/// The support's span rule (`inertia_points`) against the tensors' far finer one: the
+/// The reference's span rule (`inertia_points`) against the tensors' far finer one: the
 /// mass, first moment, the mode masses and first moments and the foreshortening kernel
 /// (∫ x I^w(x) dx is the tension tensor K^T_w of §4) agree to 1e-13 for every mode count.
 #[test]
@@ -715,13 +715,16 @@ fn the_support_span_rule_matches_the_tensor_rule() {
             torsion_modes: 1,
             ..ElasticParams::default()
         };
-        let mut b = blade(&p, 0.05);
-        assert!(b.inertia.is_empty(), "the fixed hub builds no span rule");
-        b.add_support_rule(quadrature_points(n));
-        assert_eq!(b.inertia.len(), inertia_points(n));
+        let b = blade(&p, 0.05);
+        assert!(
+            b.support.is_none(),
+            "the fixed hub builds no support tensors"
+        );
+        let rule = span_rule(&b);
+        assert_eq!(rule.len(), inertia_points(n));
         let mut worst: f64 = 0.0;
         let sum = |f: &dyn Fn(f64, &Station) -> f64| -> f64 {
-            b.inertia.iter().map(|(w, st)| w * f(st.x, st)).sum()
+            rule.iter().map(|(w, st)| w * f(st.x, st)).sum()
         };
         worst = worst.max((sum(&|_, _| 1.0) - b.length).abs());
         worst = worst.max((sum(&|x, _| x * x) - (1.0 - 0.05f64.powi(3)) / 3.0).abs());
@@ -761,7 +764,7 @@ fn the_support_span_rule_matches_the_tensor_rule() {
             for l in 0..m {
                 for k in 0..m {
                     let f = |st: &Station| st.w[k] * st.iw[i * n + l] + st.v[k] * st.iv[i * n + l];
-                    let coarse: f64 = b.inertia.iter().map(|(w, st)| w * f(st)).sum();
+                    let coarse: f64 = rule.iter().map(|(w, st)| w * f(st)).sum();
                     let exact: f64 = fine.iter().map(|(w, st)| w * f(st)).sum();
                     worst = worst.max((coarse - exact).abs() / exact.abs().max(1.0));
                 }
@@ -779,6 +782,185 @@ fn the_support_span_rule_matches_the_tensor_rule() {
 /// and the body's states, the pitch and the inflow are halved. Two blades at different
 /// deflections: with one, the undeformed blade's centrifugal pull accelerates the body at
 /// O(1) and the second-order ∂r/∂q of the elastic kinematics shows at O(ε²).
+/// Gauss points of the span rule of [`exact_span_terms`]: products of up to three mode
+/// functions (a shape, a foreshortening kernel and a displacement) and the foreshortening
+/// squared; within 1e-13 of the tensors' rule for the mode counts allowed (tested below;
+/// 3n + 4 points are not).
+fn inertia_points(max_modes: usize) -> usize {
+    4 * max_modes.max(1) + 8
+}
+
+/// Gauss nodes on the beam with their weights and each node's mode and foreshortening
+/// table (the foreshortening I(x) by its own integral from the clamp).
+fn span_rule(b: &ElasticBlade) -> Vec<(f64, Station)> {
+    let points = quadrature_points(b.nf.max(b.nl).max(b.nt));
+    let basis = ModeBasis::new(&b.params, b.clamp);
+    let (g, gw) = gauss_legendre(points);
+    let (gi, wi) = gauss_legendre(inertia_points(b.nf.max(b.nl)));
+    gi.iter()
+        .zip(&wi)
+        .map(|(z, wz)| {
+            let xr = b.clamp + 0.5 * b.length * (z + 1.0);
+            (0.5 * b.length * wz, station(&basis, xr, &g, &gw))
+        })
+        .collect()
+}
+
+/// The span integrals of [`SpanTerms`] with nothing dropped: node by node on the span
+/// rule with the exact position r(q) = e x̂ + (x − e + u) e_a + w e_w + v ŷ, its rate, the
+/// relative velocity v = ṙ + ẑ × r and A₀ = ü₀ e_a + 2ẑ × ṙ + ẑ × (ẑ × r) + 2ω × v.
+fn exact_span_terms(b: &ElasticBlade, x: &[f64], rate: [f64; 3]) -> SpanTerms<f64> {
+    let (nf, nl) = (b.nf, b.nl);
+    let (nb, nq) = (nf + nl, b.coordinates());
+    let (qw, qv) = (&x[..nf], &x[nf..nb]);
+    let (rw, rv) = (&x[nq..nq + nf], &x[nq + nf..nq + nb]);
+    let (cb, sb, e0) = (b.cos_precone, b.sin_precone, b.clamp);
+    let dot = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| x * y).sum::<f64>();
+    let cr = |a: [f64; 3], c: [f64; 3]| {
+        [
+            a[1] * c[2] - a[2] * c[1],
+            a[2] * c[0] - a[0] * c[2],
+            a[0] * c[1] - a[1] * c[0],
+        ]
+    };
+    let (e_a, e_w, e_v) = ([cb, 0.0, sb], [-sb, 0.0, cb], [0.0, 1.0, 0.0]);
+    let mut t = SpanTerms {
+        coriolis: [0.0; 2 * MAX_MODES],
+        g: [[0.0; 3]; 2 * MAX_MODES],
+        h: [[0.0; 3]; 2 * MAX_MODES],
+        r: [0.0; 3],
+        rrt: [0.0; 6],
+        force: [0.0; 3],
+        moment: [0.0; 3],
+    };
+    for (wn, nd) in span_rule(b) {
+        let (w, wd) = (dot(qw, &nd.w), dot(rw, &nd.w));
+        let (v, vd) = (dot(qv, &nd.v), dot(rv, &nd.v));
+        // a_i = (I q)_i and (I q̇)_i.
+        let mut a = vec![0.0; nb];
+        let mut ad = vec![0.0; nb];
+        for i in 0..nf {
+            a[i] = dot(qw, &nd.iw[i * nf..(i + 1) * nf]);
+            ad[i] = dot(rw, &nd.iw[i * nf..(i + 1) * nf]);
+        }
+        for j in 0..nl {
+            a[nf + j] = dot(qv, &nd.iv[j * nl..(j + 1) * nl]);
+            ad[nf + j] = dot(rv, &nd.iv[j * nl..(j + 1) * nl]);
+        }
+        let q: Vec<f64> = qw.iter().chain(qv).copied().collect();
+        let qd: Vec<f64> = rw.iter().chain(rv).copied().collect();
+        let u = -0.5 * dot(&q, &a);
+        let u_d = -dot(&qd, &a);
+        let u_dd = -dot(&qd, &ad);
+        let s = nd.x - e0 + u;
+        let r = [e0 + s * cb - w * sb, v, s * sb + w * cb];
+        let rd = [u_d * cb - wd * sb, vd, u_d * sb + wd * cb];
+        let vrel = [rd[0] - r[1], rd[1] + r[0], rd[2]];
+        let cor = cr(rate, vrel).map(|c| 2.0 * c);
+        let base = [
+            u_dd * cb - 2.0 * rd[1] - r[0] + cor[0],
+            2.0 * rd[0] - r[1] + cor[1],
+            u_dd * sb + cor[2],
+        ];
+        let rb = cr(r, base);
+        for k in 0..3 {
+            t.force[k] += wn * base[k];
+            t.moment[k] += wn * rb[k];
+            t.r[k] += wn * r[k];
+        }
+        for (n, (k, l)) in [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)]
+            .into_iter()
+            .enumerate()
+        {
+            t.rrt[n] += wn * r[k] * r[l];
+        }
+        for i in 0..nb {
+            // ∂r/∂q_i = −a_i e_a + φ_i e_i.
+            let (phi, dir) = if i < nf {
+                (nd.w[i], e_w)
+            } else {
+                (nd.v[i - nf], e_v)
+            };
+            let g = [0, 1, 2].map(|k| phi * dir[k] - a[i] * e_a[k]);
+            let h = cr(r, g);
+            for k in 0..3 {
+                t.g[i][k] += wn * g[k];
+                t.h[i][k] += wn * h[k];
+                t.coriolis[i] += wn * g[k] * cor[k];
+            }
+        }
+    }
+    t
+}
+
+/// The support's span terms contracted from the tensors against the exact node-by-node
+/// integrals: with every blade deflection, rate and the body's rate scaled by ε, the
+/// first-order ones (G_i, H_i, ∫r, ∫rrᵀ) differ by O(ε²) and the second-order ones (the
+/// Coriolis generalized forces, ∫A₀, ∫r × A₀) by O(ε³): halving ε divides the difference
+/// by 4 and by 8. Precone, a clamp offset, flap and lag modes of both kinds, the linear
+/// basis too, and a body rate with every component.
+#[test]
+fn the_support_terms_equal_the_exact_integrals_to_the_blades_order() {
+    for (nf, nl, basis) in [
+        (3, 2, GalerkinBasis::Cantilever),
+        (1, 3, GalerkinBasis::Cantilever),
+        (1, 1, GalerkinBasis::Linear),
+    ] {
+        let p = ElasticParams {
+            flap_modes: nf,
+            lag_modes: nl,
+            torsion_modes: 1,
+            precone: 0.06,
+            basis,
+            ..ElasticParams::default()
+        };
+        let mut b = blade(&p, 0.08);
+        b.add_support_tensors(quadrature_points(nf.max(nl)));
+        let nq = b.coordinates();
+        let state = |eps: f64| -> (Vec<f64>, [f64; 3]) {
+            let mut x = vec![0.0; 2 * nq];
+            for (i, v) in x.iter_mut().enumerate() {
+                *v = eps * (0.9 - 0.37 * i as f64 + 0.05 * (i * i) as f64).sin();
+            }
+            (x, [0.8 * eps, -0.5 * eps, 0.3 * eps])
+        };
+        // Largest differences of the first- and second-order groups at ε.
+        let diff = |eps: f64| -> (f64, f64) {
+            let (x, rate) = state(eps);
+            let (o, r) = (b.span_terms(&x, rate), exact_span_terms(&b, &x, rate));
+            let d = |a: &[f64], c: &[f64]| {
+                a.iter()
+                    .zip(c)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f64::max)
+            };
+            let nb = nf + nl;
+            let mut first = d(&o.r, &r.r).max(d(&o.rrt, &r.rrt));
+            for i in 0..nb {
+                first = first.max(d(&o.g[i], &r.g[i])).max(d(&o.h[i], &r.h[i]));
+            }
+            let second = d(&o.coriolis[..nb], &r.coriolis[..nb])
+                .max(d(&o.force, &r.force))
+                .max(d(&o.moment, &r.moment));
+            (first, second)
+        };
+        let (a1, a2) = diff(0.02);
+        let (b1, b2) = diff(0.01);
+        let (r1, r2) = (a1 / b1, a2 / b2);
+        assert!(
+            (3.6..4.4).contains(&r1),
+            "{nf}/{nl}: first order {a1:.2e} / {b1:.2e}"
+        );
+        assert!(
+            (7.0..9.0).contains(&r2),
+            "{nf}/{nl}: second order {a2:.2e} / {b2:.2e}"
+        );
+        // At ε = 0 they are the same integrals (the undeflected blade at rest).
+        let (z1, z2) = diff(0.0);
+        assert!(z1 < 1e-13 && z2 < 1e-13, "{z1:.2e} {z2:.2e}");
+    }
+}
+
 #[test]
 fn rigid_limit_on_a_support() {
     use crate::rotor::body::{BodyAxis, BodyDof, BodyParams};
