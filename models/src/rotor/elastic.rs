@@ -1024,12 +1024,6 @@ impl Blade for ElasticRotorBlade {
 /// and accelerations of first order, the foreshortening u of second, every equation to
 /// second order.
 pub(super) struct SpanTerms<D> {
-    /// ∫ ∂r/∂q_i · 2ω × v dx per bending coordinate (second order).
-    pub coriolis: [D; 2 * MAX_MODES],
-    /// G_i = ∫ ∂r/∂q_i dx and H_i = ∫ r × ∂r/∂q_i dx (first order: they multiply q̈ and
-    /// the body's accelerations).
-    pub g: [[D; 3]; 2 * MAX_MODES],
-    pub h: [[D; 3]; 2 * MAX_MODES],
     /// ∫ r dx and ∫ r rᵀ dx (00, 01, 02, 11, 12, 22) to first order (they multiply the
     /// body's accelerations).
     pub r: [D; 3],
@@ -1038,6 +1032,16 @@ pub(super) struct SpanTerms<D> {
     /// A₀ = ü₀ e_a + 2ẑ × ṙ + ẑ × (ẑ × r) + 2ω × v, as ∫ A₀ dx and ∫ r × A₀ dx (second order).
     pub force: [D; 3],
     pub moment: [D; 3],
+}
+
+/// The span integrals of one bending coordinate i (blade axes).
+pub(super) struct CoordinateTerms<D> {
+    /// G_i = ∫ ∂r/∂q_i dx and H_i = ∫ r × ∂r/∂q_i dx (first order: they multiply q̈ and
+    /// the body's accelerations).
+    pub g: [D; 3],
+    pub h: [D; 3],
+    /// ∫ ∂r/∂q_i · 2ω × v dx (second order).
+    pub coriolis: D,
 }
 
 impl ElasticBlade {
@@ -1059,70 +1063,69 @@ impl ElasticBlade {
         force: &mut [D],
         mut body: BodyOut<'_, D>,
     ) {
-        let nb = self.nf + self.nl;
         let zero = D::c(0.0);
-        let t = self.span_terms(x, rate);
-        for i in 0..nb {
-            force[i] -= t.coriolis[i];
-        }
-        // The blade's accelerations at zero body acceleration and its inertial reaction
-        // with them.
-        let (mut f_in, mut m_in) = (t.force, t.moment);
-        for i in 0..nb {
-            let a = force[i] / self.mass(i);
-            f_in = add(f_in, scale(t.g[i], a));
-            m_in = add(m_in, scale(t.h[i], a));
-        }
+        let (translates, rotates) = (hub.translates, hub.rotates);
+        // Summed over the bending coordinates as they come: the inertial reaction of the
+        // blade's accelerations at zero body acceleration, Σ q̈_i (G_i, H_i), and per unit
+        // hub acceleration along the blade's x and y (a_h, then α) the generalized force
+        // −(G_i·a_h + H_i·α) / M_ii and its reaction Σ s_i (G_i, H_i) (§5).
+        let (mut f_q, mut m_q) = ([zero; 3], [zero; 3]);
+        let mut f_s = [[zero; 3]; 4];
+        let mut m_s = [[zero; 3]; 4];
+        let accel_slope = &mut *body.accel_slope;
+        let t = self.span_terms(x, rate, |i, c| {
+            force[i] -= c.coriolis;
+            let inv = 1.0 / self.mass(i);
+            let a = force[i] * inv;
+            f_q = add(f_q, scale(c.g, a));
+            m_q = add(m_q, scale(c.h, a));
+            let mut per = |b: usize, k: [HubAccel; 2], comp: [D; 3]| {
+                let (sx, sy) = (comp[0] * -inv, comp[1] * -inv);
+                for (j, s) in [sx, sy].into_iter().enumerate() {
+                    f_s[b + j] = add(f_s[b + j], scale(c.g, s));
+                    m_s[b + j] = add(m_s[b + j], scale(c.h, s));
+                }
+                let (x, y) = basis_to_body(sx, sy, az);
+                accel_slope[i][k[0] as usize] = x;
+                accel_slope[i][k[1] as usize] = y;
+            };
+            if translates {
+                per(0, [HubAccel::X, HubAccel::Y], c.g);
+            }
+            if rotates {
+                per(2, [HubAccel::RotX, HubAccel::RotY], c.h);
+            }
+        });
         let (fa, ma) = aero;
-        let f = to_body(add(fa, scale_c(f_in, -1.0)), az);
-        let m = to_body(add(ma, scale_c(m_in, -1.0)), az);
+        let f = to_body(add(fa, scale_c(add(t.force, f_q), -1.0)), az);
+        let m = to_body(add(ma, scale_c(add(t.moment, m_q), -1.0)), az);
         for i in 0..3 {
             body.loads[i] += f[i];
             body.loads[3 + i] += m[i];
         }
-        // Per unit hub acceleration along the blade's x and y (a_h, then α): the
-        // generalized force −(G_i·a_h + H_i·α), and the reaction ∫(a_h + α × r + r̈) dm and
-        // its moment (at q̈ = 0: ℓ a_h and ∫ r × a_h; α × ∫ r and J α,
-        // J = ∫(|r|² 1 − r rᵀ)), then turned into body X and Y (§5).
+        // The reaction at q̈ = 0: ℓ a_h and ∫ r × a_h; α × ∫ r and J α,
+        // J = ∫(|r|² 1 − r rᵀ); then turned into body X and Y.
         let (s_r, rr) = (t.r, t.rrt);
         let s_rr = rr[0] + rr[3] + rr[5];
         let ell = D::c(self.support.as_ref().map_or(0.0, |s| s.ell));
-        let mut per_basis = |k: [HubAccel; 2], rotation: bool, react: [([D; 3], [D; 3]); 2]| {
-            let mut acc = [[zero; 2 * MAX_MODES]; 2];
-            let mut load = react;
-            for (b, (f, m)) in load.iter_mut().enumerate() {
-                for i in 0..nb {
-                    let g = if rotation { t.h[i][b] } else { t.g[i][b] };
-                    let s = -(g / self.mass(i));
-                    acc[b][i] = s;
-                    *f = add(*f, scale(t.g[i], s));
-                    *m = add(*m, scale(t.h[i], s));
-                }
-            }
-            for i in 0..nb {
-                let (x, y) = basis_to_body(acc[0][i], acc[1][i], az);
-                body.accel_slope[i][k[0] as usize] = x;
-                body.accel_slope[i][k[1] as usize] = y;
-            }
-            body.subtract_reaction(k, az, load);
-        };
-        if hub.translates {
-            per_basis(
+        let react = |b: usize, f0: [D; 3], m0: [D; 3]| (add(f0, f_s[b]), add(m0, m_s[b]));
+        if translates {
+            body.subtract_reaction(
                 [HubAccel::X, HubAccel::Y],
-                false,
+                az,
                 [
-                    ([ell, zero, zero], [zero, s_r[2], -s_r[1]]),
-                    ([zero, ell, zero], [-s_r[2], zero, s_r[0]]),
+                    react(0, [ell, zero, zero], [zero, s_r[2], -s_r[1]]),
+                    react(1, [zero, ell, zero], [-s_r[2], zero, s_r[0]]),
                 ],
             );
         }
-        if hub.rotates {
-            per_basis(
+        if rotates {
+            body.subtract_reaction(
                 [HubAccel::RotX, HubAccel::RotY],
-                true,
+                az,
                 [
-                    ([zero, -s_r[2], s_r[1]], [s_rr - rr[0], -rr[1], -rr[2]]),
-                    ([s_r[2], zero, -s_r[0]], [-rr[1], s_rr - rr[3], -rr[4]]),
+                    react(2, [zero, -s_r[2], s_r[1]], [s_rr - rr[0], -rr[1], -rr[2]]),
+                    react(3, [s_r[2], zero, -s_r[0]], [-rr[1], s_rr - rr[3], -rr[4]]),
                 ],
             );
         }
@@ -1130,10 +1133,17 @@ impl ElasticBlade {
 
     /// The span integrals of [`SpanTerms`] from the blade's state `x` and the body's rate
     /// (blade axes), contracted from [`SupportTensors`] (docs/rotor-body.md §3.4, each term
-    /// there). r = r₀ + r₁ + u e_a with r₀ = e x̂ + ξ e_a, r₁ = w e_w + v ŷ; the velocity
-    /// relative to the body v = ṙ + ẑ × r, v₀ = (e + ξ cβ_p) ŷ.
+    /// there), and each bending coordinate's [`CoordinateTerms`] handed to `each` as it is
+    /// computed (no per-coordinate tables). r = r₀ + r₁ + u e_a with r₀ = e x̂ + ξ e_a,
+    /// r₁ = w e_w + v ŷ; the velocity relative to the body v = ṙ + ẑ × r,
+    /// v₀ = (e + ξ cβ_p) ŷ.
     #[inline(always)]
-    pub(super) fn span_terms<D: Real>(&self, x: &[D], rate: [D; 3]) -> SpanTerms<D> {
+    pub(super) fn span_terms<D: Real>(
+        &self,
+        x: &[D],
+        rate: [D; 3],
+        mut each: impl FnMut(usize, CoordinateTerms<D>),
+    ) -> SpanTerms<D> {
         let t = self
             .support
             .as_ref()
@@ -1142,64 +1152,54 @@ impl ElasticBlade {
         let (q, qd) = (&x[..nb], &x[nq..nq + nb]);
         let (cb, sb, e) = (self.cos_precone, self.sin_precone, self.clamp);
         let zero = D::c(0.0);
-        let kind = |i: usize| if i < nf { 0..nf } else { nf..nb };
-        // Products with a matrix over the columns `cols`, for every row.
-        let product = |m: &[f64], y: &[D], row_kind: bool, cols: std::ops::Range<usize>| {
-            let mut out = [zero; 2 * MAX_MODES];
-            for (i, o) in out[..nb].iter_mut().enumerate() {
-                let cols = if row_kind { kind(i) } else { cols.clone() };
-                let mut s = zero;
-                for k in cols {
-                    s += y[k] * m[i * nb + k];
-                }
-                *o = s;
-            }
-            out
-        };
-        let sum = |a: &[D], b: &[D], r: std::ops::Range<usize>| {
-            let mut s = zero;
-            for i in r {
-                s += a[i] * b[i];
-            }
-            s
-        };
-        let sum_c = |a: &[f64], b: &[D], r: std::ops::Range<usize>| {
-            let mut s = zero;
-            for i in r {
-                s += b[i] * a[i];
-            }
-            s
-        };
         let (fl, lg) = (0..nf, nf..nb);
-        // (A q)_i = ∫ a_i, the foreshortening's slope; (A q̇)_i; (Aξ q)_i = ∫ ξ a_i.
-        let aq = product(&t.a, q, true, 0..0);
-        let aqd = product(&t.a, qd, true, 0..0);
-        let axq = product(&t.ax, q, true, 0..0);
-        // ∫ φ_i w, ∫ φ_i v, ∫ φ_i ẇ, ∫ φ_i v̇.
-        let (m_w, m_v) = (
-            product(&t.m, q, false, fl.clone()),
-            product(&t.m, q, false, lg.clone()),
-        );
-        let (m_wd, m_vd) = (
-            product(&t.m, qd, false, fl.clone()),
-            product(&t.m, qd, false, lg.clone()),
-        );
-        // ∫u, ∫u̇, ∫ü₀ (ü without q̈), ∫ξu, ∫ξu̇ (u = −½ qᵀI q).
-        let u = sum(q, &aq, 0..nb) * -0.5;
-        let u_d = -sum(qd, &aq, 0..nb);
-        let u_dd = -sum(qd, &aqd, 0..nb);
-        let xu = sum(q, &axq, 0..nb) * -0.5;
-        let xu_d = -sum(qd, &axq, 0..nb);
-        // ∫w, ∫v, ∫ξw, ∫ξv and their rates; ∫w², ∫wv, ∫wẇ, ∫wv̇, ∫vv̇.
+        let kind = |i: usize| if i < nf { fl.clone() } else { lg.clone() };
+        // Row i of a matrix times y over the columns `cols`.
+        let row = |m: &[f64], y: &[D], i: usize, cols: std::ops::Range<usize>| {
+            let mut s = zero;
+            for k in cols {
+                s += y[k] * m[i * nb + k];
+            }
+            s
+        };
+        let sum_c = |a: &[f64], y: &[D], r: std::ops::Range<usize>| {
+            let mut s = zero;
+            for i in r {
+                s += y[i] * a[i];
+            }
+            s
+        };
+        // ∫u, ∫u̇, ∫ü₀ (ü without q̈), ∫ξu, ∫ξu̇ (u = −½ qᵀI q, a_i = (I q)_i), and ∫w²,
+        // ∫wv, ∫wẇ, ∫wv̇, ∫vv̇ (φ_i w, ... by the rows of ∫φφ).
+        let (mut u, mut u_d, mut u_dd, mut xu, mut xu_d) = (zero, zero, zero, zero, zero);
+        let (mut ww, mut wv, mut wwd, mut wvd, mut vvd) = (zero, zero, zero, zero, zero);
+        for i in 0..nb {
+            let (aq, aqd, axq) = (
+                row(&t.a, q, i, kind(i)),
+                row(&t.a, qd, i, kind(i)),
+                row(&t.ax, q, i, kind(i)),
+            );
+            u += q[i] * aq;
+            u_d += qd[i] * aq;
+            u_dd += qd[i] * aqd;
+            xu += q[i] * axq;
+            xu_d += qd[i] * axq;
+            if i < nf {
+                let m_vd = row(&t.m, qd, i, lg.clone());
+                ww += q[i] * row(&t.m, q, i, fl.clone());
+                wv += q[i] * row(&t.m, q, i, lg.clone());
+                wwd += q[i] * row(&t.m, qd, i, fl.clone());
+                wvd += q[i] * m_vd;
+            } else {
+                vvd += q[i] * row(&t.m, qd, i, lg.clone());
+            }
+        }
+        let (u, u_d, u_dd, xu, xu_d) = (u * -0.5, -u_d, -u_dd, xu * -0.5, -xu_d);
+        // ∫w, ∫v, ∫ξw, ∫ξv and their rates.
         let (pf, pl) = (sum_c(&t.p1, q, fl.clone()), sum_c(&t.p1, q, lg.clone()));
         let (xf, xl) = (sum_c(&t.px, q, fl.clone()), sum_c(&t.px, q, lg.clone()));
         let (pfd, pld) = (sum_c(&t.p1, qd, fl.clone()), sum_c(&t.p1, qd, lg.clone()));
         let (xfd, xld) = (sum_c(&t.px, qd, fl.clone()), sum_c(&t.px, qd, lg.clone()));
-        let ww = sum(q, &m_w, fl.clone());
-        let wv = sum(q, &m_v, fl.clone());
-        let wwd = sum(q, &m_wd, fl.clone());
-        let wvd = sum(q, &m_vd, fl.clone());
-        let vvd = sum(q, &m_vd, lg.clone());
         let (ea, ew) = ([cb, 0.0, sb], [-sb, 0.0, cb]);
         // a e_w + b ŷ.
         let bend = |a: D, b: D| [a * -sb, b, a * cb];
@@ -1248,10 +1248,9 @@ impl ElasticBlade {
         let c = add(constant(c0), bend(pf * e + xf * cb, pl * e + xl * cb));
         let v1 = add(r1d, zc(r1));
         let v1x = add(r1xd, zc(r1x));
-        let y_hat = constant([0.0, 1.0, 0.0]);
         let mut wv_pairs = [zero; 3];
         for (a, b) in [
-            (y_hat, c),
+            (constant([0.0, 1.0, 0.0]), c),
             (scale_c(v1, e), constant([1.0, 0.0, 0.0])),
             (v1x, constant(ea)),
         ] {
@@ -1274,37 +1273,38 @@ impl ElasticBlade {
         }
         // Per bending coordinate: G_i = ∫φ_i e_i − ∫a_i e_a; H_i = ∫φ_i (r₀ + r₁) × e_i
         // − e ∫a_i x̂ × e_a; and ∫ g_i · 2ω × v = 2ω · [∫φ_i v × e_i − ∫a_i v₀ × e_a].
-        let mut g = [[zero; 3]; 2 * MAX_MODES];
-        let mut h = [[zero; 3]; 2 * MAX_MODES];
-        let mut coriolis = [zero; 2 * MAX_MODES];
         let (y_ea, x_ea) = ([sb, 0.0, -cb], [0.0, -sb, 0.0]);
         for i in 0..nb {
             let dir = if i < nf { ew } else { [0.0, 1.0, 0.0] };
             let (p1, px) = (t.p1[i], t.px[i]);
-            g[i] = [0, 1, 2].map(|k| D::c(p1 * dir[k]) - aq[i] * ea[k]);
-            let r_phi = add(
-                constant([e * p1 + px * cb, 0.0, px * sb]),
-                bend(m_w[i], m_v[i]),
-            );
-            h[i] = add(
+            let (aq, axq) = (row(&t.a, q, i, kind(i)), row(&t.ax, q, i, kind(i)));
+            let (m_w, m_v) = (row(&t.m, q, i, fl.clone()), row(&t.m, q, i, lg.clone()));
+            let (m_wd, m_vd) = (row(&t.m, qd, i, fl.clone()), row(&t.m, qd, i, lg.clone()));
+            let g = [0, 1, 2].map(|k| D::c(p1 * dir[k]) - aq * ea[k]);
+            let r_phi = add(constant([e * p1 + px * cb, 0.0, px * sb]), bend(m_w, m_v));
+            let h = add(
                 scale_c(cross_c(dir, r_phi), -1.0),
-                scale_c(constant::<D>(x_ea), -e).map(|c| c * aq[i]),
+                scale_c(constant::<D>(x_ea), -e).map(|c| c * aq),
             );
             let v_phi = [
-                -m_v[i] - m_wd[i] * sb,
-                m_vd[i] - m_w[i] * sb + D::c(e * p1 + cb * px),
-                m_wd[i] * cb,
+                -m_v - m_wd * sb,
+                m_vd - m_w * sb + D::c(e * p1 + cb * px),
+                m_wd * cb,
             ];
             let k = add(
                 scale_c(cross_c(dir, v_phi), -1.0),
-                constant::<D>(y_ea).map(|c| c * (aq[i] * -e - axq[i] * cb)),
+                constant::<D>(y_ea).map(|c| c * (aq * -e - axq * cb)),
             );
-            coriolis[i] = dot3(rate, k) * 2.0;
+            each(
+                i,
+                CoordinateTerms {
+                    g,
+                    h,
+                    coriolis: dot3(rate, k) * 2.0,
+                },
+            );
         }
         SpanTerms {
-            coriolis,
-            g,
-            h,
             r: s_r,
             rrt,
             force,

@@ -806,10 +806,15 @@ fn span_rule(b: &ElasticBlade) -> Vec<(f64, Station)> {
         .collect()
 }
 
-/// The span integrals of [`SpanTerms`] with nothing dropped: node by node on the span
-/// rule with the exact position r(q) = e x̂ + (x − e + u) e_a + w e_w + v ŷ, its rate, the
-/// relative velocity v = ṙ + ẑ × r and A₀ = ü₀ e_a + 2ẑ × ṙ + ẑ × (ẑ × r) + 2ω × v.
-fn exact_span_terms(b: &ElasticBlade, x: &[f64], rate: [f64; 3]) -> SpanTerms<f64> {
+/// The span integrals of [`SpanTerms`] and the [`CoordinateTerms`] with nothing dropped:
+/// node by node on the span rule with the exact position
+/// r(q) = e x̂ + (x − e + u) e_a + w e_w + v ŷ, its rate, the relative velocity
+/// v = ṙ + ẑ × r and A₀ = ü₀ e_a + 2ẑ × ṙ + ẑ × (ẑ × r) + 2ω × v.
+fn exact_span_terms(
+    b: &ElasticBlade,
+    x: &[f64],
+    rate: [f64; 3],
+) -> (SpanTerms<f64>, Vec<CoordinateTerms<f64>>) {
     let (nf, nl) = (b.nf, b.nl);
     let (nb, nq) = (nf + nl, b.coordinates());
     let (qw, qv) = (&x[..nf], &x[nf..nb]);
@@ -824,10 +829,14 @@ fn exact_span_terms(b: &ElasticBlade, x: &[f64], rate: [f64; 3]) -> SpanTerms<f6
         ]
     };
     let (e_a, e_w, e_v) = ([cb, 0.0, sb], [-sb, 0.0, cb], [0.0, 1.0, 0.0]);
+    let mut c: Vec<CoordinateTerms<f64>> = (0..nb)
+        .map(|_| CoordinateTerms {
+            g: [0.0; 3],
+            h: [0.0; 3],
+            coriolis: 0.0,
+        })
+        .collect();
     let mut t = SpanTerms {
-        coriolis: [0.0; 2 * MAX_MODES],
-        g: [[0.0; 3]; 2 * MAX_MODES],
-        h: [[0.0; 3]; 2 * MAX_MODES],
         r: [0.0; 3],
         rrt: [0.0; 6],
         force: [0.0; 3],
@@ -884,13 +893,13 @@ fn exact_span_terms(b: &ElasticBlade, x: &[f64], rate: [f64; 3]) -> SpanTerms<f6
             let g = [0, 1, 2].map(|k| phi * dir[k] - a[i] * e_a[k]);
             let h = cr(r, g);
             for k in 0..3 {
-                t.g[i][k] += wn * g[k];
-                t.h[i][k] += wn * h[k];
-                t.coriolis[i] += wn * g[k] * cor[k];
+                c[i].g[k] += wn * g[k];
+                c[i].h[k] += wn * h[k];
+                c[i].coriolis += wn * g[k] * cor[k];
             }
         }
     }
-    t
+    (t, c)
 }
 
 /// The support's span terms contracted from the tensors against the exact node-by-node
@@ -927,21 +936,22 @@ fn the_support_terms_equal_the_exact_integrals_to_the_blades_order() {
         // Largest differences of the first- and second-order groups at ε.
         let diff = |eps: f64| -> (f64, f64) {
             let (x, rate) = state(eps);
-            let (o, r) = (b.span_terms(&x, rate), exact_span_terms(&b, &x, rate));
+            let mut oc = Vec::new();
+            let o = b.span_terms(&x, rate, |i, c| oc.push((i, c)));
+            let (r, rc) = exact_span_terms(&b, &x, rate);
             let d = |a: &[f64], c: &[f64]| {
                 a.iter()
                     .zip(c)
                     .map(|(x, y)| (x - y).abs())
                     .fold(0.0, f64::max)
             };
-            let nb = nf + nl;
+            assert_eq!(oc.len(), nf + nl);
             let mut first = d(&o.r, &r.r).max(d(&o.rrt, &r.rrt));
-            for i in 0..nb {
-                first = first.max(d(&o.g[i], &r.g[i])).max(d(&o.h[i], &r.h[i]));
+            let mut second = d(&o.force, &r.force).max(d(&o.moment, &r.moment));
+            for (i, c) in &oc {
+                first = first.max(d(&c.g, &rc[*i].g)).max(d(&c.h, &rc[*i].h));
+                second = second.max((c.coriolis - rc[*i].coriolis).abs());
             }
-            let second = d(&o.coriolis[..nb], &r.coriolis[..nb])
-                .max(d(&o.force, &r.force))
-                .max(d(&o.moment, &r.moment));
             (first, second)
         };
         let (a1, a2) = diff(0.02);
