@@ -774,14 +774,6 @@ fn the_support_span_rule_matches_the_tensor_rule() {
     }
 }
 
-/// E6 on a moving support: with one linear function per kind (a rigid rotation about the
-/// root) the elastic blade on a support with every degree of freedom equals the rigid
-/// flap-lag blade on it (docs/rotor-body.md §3.1-3.3, a separate derivation with closed-form
-/// span integrals), blade and body accelerations alike, up to the third order the elastic
-/// blade's second-order kinematics drop: the difference falls eightfold when the blade's
-/// and the body's states, the pitch and the inflow are halved. Two blades at different
-/// deflections: with one, the undeformed blade's centrifugal pull accelerates the body at
-/// O(1) and the second-order ∂r/∂q of the elastic kinematics shows at O(ε²).
 /// Gauss points of the span rule of [`exact_span_terms`]: products of up to three mode
 /// functions (a shape, a foreshortening kernel and a displacement) and the foreshortening
 /// squared; within 1e-13 of the tensors' rule for the mode counts allowed (tested below;
@@ -903,11 +895,14 @@ fn exact_span_terms(
 }
 
 /// The support's span terms contracted from the tensors against the exact node-by-node
-/// integrals: with every blade deflection, rate and the body's rate scaled by ε, the
-/// first-order ones (G_i, H_i, ∫r, ∫rrᵀ) differ by O(ε²) and the second-order ones (the
-/// Coriolis generalized forces, ∫A₀, ∫r × A₀) by O(ε³): halving ε divides the difference
-/// by 4 and by 8. Precone, a clamp offset, flap and lag modes of both kinds, the linear
-/// basis too, and a body rate with every component.
+/// integrals: with every blade deflection, rate and the body's rate scaled by ε, each
+/// component of a first-order term (G_i, H_i, ∫r, ∫rrᵀ) differs by O(ε²) or less and each
+/// component of a second-order one (the Coriolis generalized forces, ∫A₀, ∫r × A₀) by
+/// O(ε³) or less: halving ε divides every component's difference by at least 4 and 8 (a
+/// wrong term of the kept orders leaves a ratio of 2 or 4 in its component; at ε = 10⁻³ it
+/// shows unless its coefficient is below 10⁻³ of the dropped ones'). A large precone and
+/// clamp offset (so the e sin β_p terms are not small), flap and lag modes of both kinds,
+/// the linear basis too, and a body rate with every component.
 #[test]
 fn the_support_terms_equal_the_exact_integrals_to_the_blades_order() {
     for (nf, nl, basis) in [
@@ -919,11 +914,11 @@ fn the_support_terms_equal_the_exact_integrals_to_the_blades_order() {
             flap_modes: nf,
             lag_modes: nl,
             torsion_modes: 1,
-            precone: 0.06,
+            precone: 0.3,
             basis,
             ..ElasticParams::default()
         };
-        let mut b = blade(&p, 0.08);
+        let mut b = blade(&p, 0.3);
         b.add_support_tensors(quadrature_points(nf.max(nl)));
         let nq = b.coordinates();
         let state = |eps: f64| -> (Vec<f64>, [f64; 3]) {
@@ -933,44 +928,61 @@ fn the_support_terms_equal_the_exact_integrals_to_the_blades_order() {
             }
             (x, [0.8 * eps, -0.5 * eps, 0.3 * eps])
         };
-        // Largest differences of the first- and second-order groups at ε.
-        let diff = |eps: f64| -> (f64, f64) {
+        // Every component's difference, first-order group and second-order group.
+        let diff = |eps: f64| -> (Vec<f64>, Vec<f64>) {
             let (x, rate) = state(eps);
             let mut oc = Vec::new();
             let o = b.span_terms(&x, rate, |i, c| oc.push((i, c)));
             let (r, rc) = exact_span_terms(&b, &x, rate);
-            let d = |a: &[f64], c: &[f64]| {
-                a.iter()
-                    .zip(c)
-                    .map(|(x, y)| (x - y).abs())
-                    .fold(0.0, f64::max)
-            };
             assert_eq!(oc.len(), nf + nl);
-            let mut first = d(&o.r, &r.r).max(d(&o.rrt, &r.rrt));
-            let mut second = d(&o.force, &r.force).max(d(&o.moment, &r.moment));
+            let d = |a: &[f64], c: &[f64]| a.iter().zip(c).map(|(x, y)| (x - y).abs()).collect();
+            let mut first: Vec<f64> = d(&o.r, &r.r);
+            first.extend(d(&o.rrt, &r.rrt));
+            let mut second: Vec<f64> = d(&o.force, &r.force);
+            second.extend(d(&o.moment, &r.moment));
             for (i, c) in &oc {
-                first = first.max(d(&c.g, &rc[*i].g)).max(d(&c.h, &rc[*i].h));
-                second = second.max((c.coriolis - rc[*i].coriolis).abs());
+                first.extend(d(&c.g, &rc[*i].g));
+                first.extend(d(&c.h, &rc[*i].h));
+                second.push((c.coriolis - rc[*i].coriolis).abs());
             }
             (first, second)
         };
-        let (a1, a2) = diff(0.02);
-        let (b1, b2) = diff(0.01);
-        let (r1, r2) = (a1 / b1, a2 / b2);
-        assert!(
-            (3.6..4.4).contains(&r1),
-            "{nf}/{nl}: first order {a1:.2e} / {b1:.2e}"
-        );
-        assert!(
-            (7.0..9.0).contains(&r2),
-            "{nf}/{nl}: second order {a2:.2e} / {b2:.2e}"
-        );
+        let (a1, a2) = diff(1e-3);
+        let (b1, b2) = diff(5e-4);
+        for (group, a, c, least, floor) in [
+            ("first", &a1, &b1, 3.5, 1e-13),
+            ("second", &a2, &b2, 7.0, 1e-13),
+        ] {
+            let mut seen = 0;
+            for (k, (x, y)) in a.iter().zip(c.iter()).enumerate() {
+                // Components the contraction gets to round-off (nothing of the dropped
+                // orders in them) have nothing to halve.
+                if *x < floor {
+                    continue;
+                }
+                seen += 1;
+                assert!(
+                    x / y > least,
+                    "{nf}/{nl}: {group}-order component {k}: {x:.3e} / {y:.3e}"
+                );
+            }
+            assert!(seen > 0, "{nf}/{nl}: no {group}-order term was truncated");
+        }
         // At ε = 0 they are the same integrals (the undeflected blade at rest).
         let (z1, z2) = diff(0.0);
-        assert!(z1 < 1e-13 && z2 < 1e-13, "{z1:.2e} {z2:.2e}");
+        let worst = z1.iter().chain(&z2).fold(0.0f64, |m, v| m.max(*v));
+        assert!(worst < 1e-13, "{worst:.2e}");
     }
 }
 
+/// E6 on a moving support: with one linear function per kind (a rigid rotation about the
+/// root) the elastic blade on a support with every degree of freedom equals the rigid
+/// flap-lag blade on it (docs/rotor-body.md §3.1-3.3, a separate derivation with closed-form
+/// span integrals), blade and body accelerations alike, up to the third order the elastic
+/// blade's second-order kinematics drop: the difference falls eightfold when the blade's
+/// and the body's states, the pitch and the inflow are halved. Two blades at different
+/// deflections: with one, the undeformed blade's centrifugal pull accelerates the body at
+/// O(1) and the second-order ∂r/∂q of the elastic kinematics shows at O(ε²).
 #[test]
 fn rigid_limit_on_a_support() {
     use crate::rotor::body::{BodyAxis, BodyDof, BodyParams};
