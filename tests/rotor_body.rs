@@ -685,23 +685,7 @@ fn fast_equals_classical_with_a_body() {
     for text in [vacuum, trimmed_with_body()] {
         let sys = rotor(&text);
         // One fixed grid for both: the comparison is of the theories, not the integrator.
-        let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, 360));
-        let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, 360));
-        let dc = f
-            .controls()
-            .iter()
-            .zip(c.controls())
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        assert!(dc < 1e-8, "controls differ by {dc:.2e}");
-        let q = sys.symmetry().blades() as i32;
-        let zf: Vec<c64> = modes(&sys, &f)
-            .iter()
-            .map(|m| m.eigenvalue.powi(q))
-            .collect();
-        let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
-        let d = match_sets(&zf, &zc);
-        assert!(d < 1e-8, "multipliers differ by {d:.2e}");
+        fast_equals_classical(&sys, 360);
     }
 }
 
@@ -1208,8 +1192,14 @@ pitch = { inertia = 25.0, frequency = 0.35, damping = 0.01 }
     let r = check_system(&sys).unwrap_or_else(|e| panic!("{e}"));
     let d = r.tangent_defect.expect("the rotor has a tangent");
     assert!(d < 1e-8, "tangent defect {d:.2e}");
-    let f = trim(&sys, &setup(Theory::Fast, Method::Rk4, 240));
-    let c = trim(&sys, &setup(Theory::Classical, Method::Rk4, 240));
+    fast_equals_classical(&sys, 240);
+}
+
+/// Fast and classical trims on one fixed RK4 grid of `steps` per rev: the same controls and
+/// the same multipliers (the fast z̄^Q against the classical z) to 1e-8.
+fn fast_equals_classical(sys: &Rotor, steps: usize) {
+    let f = trim(sys, &setup(Theory::Fast, Method::Rk4, steps));
+    let c = trim(sys, &setup(Theory::Classical, Method::Rk4, steps));
     let dc = f
         .controls()
         .iter()
@@ -1218,11 +1208,11 @@ pitch = { inertia = 25.0, frequency = 0.35, damping = 0.01 }
         .fold(0.0, f64::max);
     assert!(dc < 1e-8, "controls differ by {dc:.2e}");
     let q = sys.symmetry().blades() as i32;
-    let zf: Vec<c64> = modes(&sys, &f)
+    let zf: Vec<c64> = modes(sys, &f)
         .iter()
         .map(|m| m.eigenvalue.powi(q))
         .collect();
-    let zc: Vec<c64> = modes(&sys, &c).iter().map(|m| m.eigenvalue).collect();
+    let zc: Vec<c64> = modes(sys, &c).iter().map(|m| m.eigenvalue).collect();
     let d = match_sets(&zf, &zc);
     assert!(d < 1e-8, "multipliers differ by {d:.2e}");
 }

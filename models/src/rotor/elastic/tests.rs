@@ -645,6 +645,20 @@ fn rotating_beam_limits() {
 /// The rigid-limit rotor of E6: `blades` blades of `blade`, QS-linear loads at μ = 0.3 with
 /// frozen inflow λ, exact kinematics, no root springs (P_β = 1, ω_ζ ≈ 0); the elastic blade
 /// with one linear function per kind (a rigid rotation about the root) and no torsion.
+/// Differences per equation at ε and ε/2 that fall eightfold (to within 7-9): the two
+/// models agree up to the third order.
+fn assert_third_order(a: &[f64], b: &[f64]) {
+    for k in 0..a.len() {
+        let ratio = a[k] / b[k];
+        assert!(
+            (7.0..9.0).contains(&ratio),
+            "equation {k}: differences {} and {}, ratio {ratio}",
+            a[k],
+            b[k]
+        );
+    }
+}
+
 fn rigid_limit_params(blades: usize, blade: BladeModel, lambda: f64) -> RotorParams {
     RotorParams {
         blades,
@@ -691,16 +705,7 @@ fn rigid_limit_e6() {
         }
         worst
     };
-    let (a, b) = (diff(0.02), diff(0.01));
-    for k in 0..2 {
-        let ratio = a[k] / b[k];
-        assert!(
-            (7.0..9.0).contains(&ratio),
-            "equation {k}: differences {} and {}, ratio {ratio}",
-            a[k],
-            b[k]
-        );
-    }
+    assert_third_order(&diff(0.02), &diff(0.01));
 }
 
 /// The reference's span rule (`inertia_points`) against the tensors' far finer one: the
@@ -1029,14 +1034,5 @@ fn rigid_limit_on_a_support() {
         }
         worst
     };
-    let (a, b) = (diff(0.02), diff(0.01));
-    for k in 0..6 {
-        let ratio = a[k] / b[k];
-        assert!(
-            (7.0..9.0).contains(&ratio),
-            "equation {k}: differences {} and {}, ratio {ratio}",
-            a[k],
-            b[k]
-        );
-    }
+    assert_third_order(&diff(0.02), &diff(0.01));
 }
