@@ -585,3 +585,16 @@ fn support_results_do_not_depend_on_the_worker_count() {
         }
     }
 }
+
+/// Several rotors on one body (docs/rotorcraft.md: a main rotor and a tail rotor at 9/2 on a
+/// body with x, y, roll and pitch): the same bits from 0 to 3 workers.
+#[test]
+fn rotorcraft_results_do_not_depend_on_the_worker_count() {
+    let name = "main-and-tail-rotor.toml";
+    let p = case_path(name);
+    let (_, base) = run_json(&["analyze", &p, "--workers", "0"], &format!("{name}-0"));
+    for w in ["1", "2", "3"] {
+        let (_, v) = run_json(&["analyze", &p, "--workers", w], &format!("{name}-{w}"));
+        assert_eq!(v, base, "{name} with {w} workers differs from in-process");
+    }
+}

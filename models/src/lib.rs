@@ -9,6 +9,7 @@ pub mod case;
 pub mod duffing;
 pub mod linear;
 pub mod rotor;
+pub mod rotorcraft;
 pub mod sweep;
 
 /// A parameter a model refuses: its case key and what was expected.

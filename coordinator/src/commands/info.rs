@@ -44,7 +44,8 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
     let fixed = match &case.system {
         CaseSystem::Rotor(r) => match r.params().trim_mode {
             floquet_models::rotor::TrimMode::Fixed(c) => Some(c),
-            floquet_models::rotor::TrimMode::Propulsive => None,
+            floquet_models::rotor::TrimMode::Propulsive
+            | floquet_models::rotor::TrimMode::Thrust { .. } => None,
         },
         _ => None,
     };
@@ -55,6 +56,13 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
             .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
             .collect::<serde_json::Map<_, _>>()
             .into();
+    }
+    let craft = match &case.system {
+        CaseSystem::Rotorcraft(c) => Some(rotorcraft_json(c)),
+        _ => None,
+    };
+    if let Some(c) = &craft {
+        info["rotorcraft"] = c.clone();
     }
     if let Some(f) = &blade_frequencies {
         info["blade_frequencies"] = f
@@ -126,6 +134,26 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
             };
             outln!("shared        {}{more}", shown.join(", "));
         }
+        if let Some(c) = &craft {
+            for r in c["rotors"].as_array().into_iter().flatten() {
+                outln!(
+                    "rotor {}       \"{}\": speed {} ({}), hub at {}, shaft {}, radius {}, blade mass {}, trim {}; blades at states {}..{}, wake at {}..{}",
+                    r["rotor"],
+                    r["name"].as_str().unwrap_or(""),
+                    r["speed"].as_str().unwrap_or(""),
+                    r["sense"].as_str().unwrap_or(""),
+                    r["position"],
+                    r["shaft"],
+                    r["radius"],
+                    r["mass"],
+                    r["trim"].as_str().unwrap_or(""),
+                    r["blade_states"][0],
+                    r["blade_states"][1],
+                    r["wake_states"][0],
+                    r["wake_states"][1],
+                );
+            }
+        }
         if !controls.is_empty() {
             outln!("controls      {}", controls.join(", "));
         }
@@ -178,4 +206,38 @@ pub fn list_cases() -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// A rotorcraft's rotors as `floquet info` reports them.
+fn rotorcraft_json(c: &floquet_models::rotorcraft::Rotorcraft) -> serde_json::Value {
+    use floquet_models::rotor::TrimMode;
+    let rotors: Vec<serde_json::Value> = c
+        .params()
+        .rotors
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let (blades, wake) = c.rotor_states(i);
+            let trim = match r.rotor.trim_mode {
+                TrimMode::Propulsive => "propulsive",
+                TrimMode::Thrust { .. } => "thrust",
+                TrimMode::Fixed(_) => "none",
+            };
+            serde_json::json!({
+                "rotor": i + 1,
+                "name": r.name,
+                "speed": r.speed.text(),
+                "sense": if r.speed.value() > 0.0 { "counterclockwise about the shaft" } else { "clockwise about the shaft" },
+                "position": r.position,
+                "shaft": r.shaft,
+                "radius": r.radius,
+                "mass": r.mass,
+                "trim": trim,
+                "blades": r.rotor.blades,
+                "blade_states": [blades.start, blades.end],
+                "wake_states": [wake.start, wake.end],
+            })
+        })
+        .collect();
+    serde_json::json!({ "rotors": rotors, "advance_ratio": c.params().advance_ratio })
 }

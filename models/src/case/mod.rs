@@ -7,6 +7,7 @@ use crate::check;
 use crate::duffing::DuffingRing;
 use crate::linear::LinearSystem;
 use crate::rotor::{Rotor, RotorParams};
+use crate::rotorcraft::Rotorcraft;
 use faer::Mat;
 use floquet_shared::integrate::{IntegrationConfig, Method};
 use floquet_shared::permutation::BladeShift;
@@ -42,6 +43,8 @@ pub enum CaseSystem {
     Linear(LinearSystem),
     Duffing(DuffingRing),
     Rotor(Rotor),
+    /// Several rotors on one aircraft (`[[rotors]]`, docs/rotorcraft.md).
+    Rotorcraft(Rotorcraft),
 }
 
 /// What a case file's `kind` names: which model it builds.
@@ -119,6 +122,7 @@ macro_rules! with_system {
             $crate::case::CaseSystem::Linear($s) => $body,
             $crate::case::CaseSystem::Duffing($s) => $body,
             $crate::case::CaseSystem::Rotor($s) => $body,
+            $crate::case::CaseSystem::Rotorcraft($s) => $body,
         }
     };
 }
@@ -129,7 +133,7 @@ impl Case {
         match &self.system {
             CaseSystem::Linear(_) => CaseKind::Linear,
             CaseSystem::Duffing(_) => CaseKind::Duffing,
-            CaseSystem::Rotor(_) => CaseKind::Rotor,
+            CaseSystem::Rotor(_) | CaseSystem::Rotorcraft(_) => CaseKind::Rotor,
         }
     }
 
@@ -217,14 +221,24 @@ use rotor::parse_rotor;
 
 struct Ctx<'a> {
     origin: &'a str,
+    /// Prepended to every key (`rotors[2].`: one rotor of a rotorcraft).
+    prefix: String,
 }
 
 impl Ctx<'_> {
     fn err(&self, key: impl Into<String>, message: impl Into<String>) -> CaseError {
         CaseError {
             origin: self.origin.to_string(),
-            key: Some(key.into()),
+            key: Some(format!("{}{}", self.prefix, key.into())),
             message: message.into(),
+        }
+    }
+
+    /// The same file, keys under `prefix`.
+    fn within(&self, prefix: String) -> Ctx<'_> {
+        Ctx {
+            origin: self.origin,
+            prefix,
         }
     }
 
@@ -489,7 +503,10 @@ pub use crate::linear::SYMMETRY_TOLERANCE;
 
 /// Parses and validates a case. `origin` names the file (or built-in) in messages.
 pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
-    let cx = Ctx { origin };
+    let cx = Ctx {
+        origin,
+        prefix: String::new(),
+    };
     let table: toml::Table = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
     let kind = match table.get("kind") {
         None => {

@@ -48,32 +48,49 @@ impl BodyAxis {
     }
 
     /// The hub's acceleration and the body's angular acceleration per unit acceleration of
-    /// this coordinate, as the components (a_X, a_Y, α_X, α_Y) of [`HubAccel`], the hub
-    /// `height` above the pivot (§2): the hub moves with (x + hθ, y − hφ, 0).
-    fn unit_acceleration(self, height: f64) -> [f64; MAX_BODY] {
+    /// this coordinate, as the components of [`HubAccel`], for a hub at `p` from the pivot
+    /// (body axes, §2; docs/rotorcraft.md §3): a_h = (x″, y″, 0) + α × p.
+    pub(crate) fn unit_acceleration_at(self, p: [f64; 3]) -> [f64; HUB_COMPONENTS] {
         match self {
-            BodyAxis::X => [1.0, 0.0, 0.0, 0.0],
-            BodyAxis::Y => [0.0, 1.0, 0.0, 0.0],
-            BodyAxis::Roll => [0.0, -height, 1.0, 0.0],
-            BodyAxis::Pitch => [height, 0.0, 0.0, 1.0],
+            BodyAxis::X => [1.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+            BodyAxis::Y => [0.0, 1.0, 0.0, 0.0, 0.0, 0.0],
+            // X × p, Y × p.
+            BodyAxis::Roll => [0.0, -p[2], p[1], 1.0, 0.0, 0.0],
+            BodyAxis::Pitch => [p[2], 0.0, -p[0], 0.0, 1.0, 0.0],
         }
+    }
+
+    /// [`Self::unit_acceleration_at`] for the hub `height` above the pivot: the hub moves
+    /// with (x + hθ, y − hφ, 0).
+    fn unit_acceleration(self, height: f64) -> [f64; HUB_COMPONENTS] {
+        self.unit_acceleration_at([0.0, 0.0, height])
     }
 }
 
 /// The components of the hub's acceleration a_h and the body's angular acceleration α that
-/// a blade responds to (body axes; both lie in the X-Y plane): the blades' slopes are per
-/// unit of each (docs/rotor-body.md §5), the body turns its own accelerations into them.
+/// a blade responds to (the rotor's hub axes: x, y in the disk plane, z along the shaft):
+/// the blades' slopes are per unit of each (docs/rotor-body.md §5), the body turns its own
+/// accelerations into them. A rotor on its own support moves in its disk plane only (X, Y,
+/// RotX, RotY); a rotor of a rotorcraft can also heave along its shaft and turn about it
+/// (docs/rotorcraft.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum HubAccel {
     /// a_h along X.
     X = 0,
     /// a_h along Y.
     Y = 1,
+    /// a_h along the shaft Z.
+    Z = 2,
     /// α about X.
-    RotX = 2,
+    RotX = 3,
     /// α about Y.
-    RotY = 3,
+    RotY = 4,
+    /// α about the shaft Z.
+    RotZ = 5,
 }
+
+/// The number of [`HubAccel`] components.
+pub const HUB_COMPONENTS: usize = 6;
 
 /// One body degree of freedom: the support alone is a mass (or inertia) on a spring and
 /// a damper to ground.
@@ -86,6 +103,31 @@ pub struct BodyDof {
     pub frequency: f64,
     /// C / (2√(KM)).
     pub damping: f64,
+}
+
+impl BodyDof {
+    /// Its size, frequency and damping, each named by its case key (`body.x.mass`).
+    pub(crate) fn validate(&self) -> Result<(), crate::ParamError> {
+        use crate::check;
+        let key = |k: &str| format!("body.{}.{k}", self.axis.name());
+        let size = if self.axis.rotation() {
+            "inertia"
+        } else {
+            "mass"
+        };
+        check::positive(&key(size), self.mass)?;
+        check::within(&key(size), self.mass, 0.0, true, 1e6, size)?;
+        check::within(
+            &key("frequency"),
+            self.frequency,
+            0.0,
+            true,
+            100.0,
+            "ω per rev",
+        )?;
+        check::within(&key("damping"), self.damping, 0.0, false, 10.0, "ζ")?;
+        Ok(())
+    }
 }
 
 /// `[body]`: the support's degrees of freedom (in [`BodyAxis`] order) and the pivot.
@@ -108,22 +150,25 @@ pub(crate) struct HubMotion<D> {
     pub rate: [D; 3],
     /// The body's attitude (φ, θ, 0): it turns the free stream seen in body axes.
     pub attitude: [D; 3],
-    /// Whether the hub translates (a_X or a_Y can be nonzero) and whether the body turns
-    /// (α_X or α_Y): a blade computes the slopes of each pair only when it is needed.
+    /// Whether the hub translates in its disk plane (a_X or a_Y can be nonzero), heaves
+    /// along its shaft (a_Z), tilts (α_X or α_Y) or turns about its shaft (α_Z): a blade
+    /// computes the slopes of each only when it is needed.
     pub translates: bool,
+    pub heaves: bool,
     pub rotates: bool,
+    pub yaws: bool,
 }
 
 /// A blade's loads on the hub and its accelerations as functions of the hub's
 /// accelerations: value at a_h = α = 0 plus a slope per [`HubAccel`] component.
 pub(crate) struct BodyOut<'a, D> {
     /// Per structural coordinate of the blade, d(q̈)/d(component), by [`HubAccel`].
-    pub accel_slope: &'a mut [[D; MAX_BODY]],
+    pub accel_slope: &'a mut [[D; HUB_COMPONENTS]],
     /// Σ over the blades so far of the force and the moment about the hub centre on the
     /// hub (body axes; force per m_b RΩ², moment per m_b R²Ω²) at a_h = α = 0.
     pub loads: &'a mut [D; 6],
     /// Their slopes per [`HubAccel`] component.
-    pub load_slope: &'a mut [[D; 6]; MAX_BODY],
+    pub load_slope: &'a mut [[D; 6]; HUB_COMPONENTS],
 }
 
 impl<D: Real> BodyOut<'_, D> {
@@ -152,6 +197,23 @@ impl<D: Real> BodyOut<'_, D> {
             self.load_slope[kx][3 + i] -= m_x[i];
             self.load_slope[ky][i] -= f_y[i];
             self.load_slope[ky][3 + i] -= m_y[i];
+        }
+    }
+
+    /// Subtracts a blade's inertial reaction (force, moment; blade axes) per unit of the
+    /// shaft component `k` (Z or RotZ: the blade's z is the hub's) from the load slopes.
+    #[inline(always)]
+    pub(crate) fn subtract_axial_reaction(
+        &mut self,
+        k: HubAccel,
+        az: (f64, f64),
+        (f, m): ([D; 3], [D; 3]),
+    ) {
+        let (f, m) = (to_body(f, az), to_body(m, az));
+        let k = k as usize;
+        for i in 0..3 {
+            self.load_slope[k][i] -= f[i];
+            self.load_slope[k][3 + i] -= m[i];
         }
     }
 }
@@ -251,13 +313,15 @@ impl BodyParams {
             translates: present[BodyAxis::X.slot()]
                 || present[BodyAxis::Y.slot()]
                 || (rotates && h != 0.0),
+            heaves: false,
             rotates,
+            yaws: false,
         }
     }
 
     /// Which [`HubAccel`] components the body's degrees of freedom can move.
-    pub(crate) fn hub_components(&self) -> [bool; MAX_BODY] {
-        let mut moved = [false; MAX_BODY];
+    pub(crate) fn hub_components(&self) -> [bool; HUB_COMPONENTS] {
+        let mut moved = [false; HUB_COMPONENTS];
         for d in &self.dofs {
             for (m, u) in moved.iter_mut().zip(d.axis.unit_acceleration(self.height)) {
                 *m |= u != 0.0;
@@ -275,9 +339,9 @@ impl BodyParams {
         &self,
         states: &[D],
         loads: &[D; 6],
-        slope: &[[D; 6]; MAX_BODY],
+        slope: &[[D; 6]; HUB_COMPONENTS],
         rates: &mut [D],
-    ) -> [D; MAX_BODY] {
+    ) -> [D; HUB_COMPONENTS] {
         let h = self.height;
         let zero = D::c(0.0);
         let hub = self.hub_motion(states);
@@ -292,21 +356,10 @@ impl BodyParams {
         // ground's axes; the slopes' share of that is second order (angle × b̈), dropped.
         let (f0, m0) = about_pivot(loads);
         let (f0, m0) = (add(f0, cross(att, f0)), add(m0, cross(att, m0)));
-        let generalized = |axis: BodyAxis, f: [D; 3], m: [D; 3]| match axis {
-            BodyAxis::X => f[0],
-            BodyAxis::Y => f[1],
-            BodyAxis::Roll => m[0],
-            BodyAxis::Pitch => m[1],
-        };
-        let n = self.dofs.len();
-        // (diag(m) − Λ) b̈ = G − m (2ζω ẋ + ω² x), over the present degrees of freedom.
-        let mut a = [[zero; MAX_BODY]; MAX_BODY];
-        let mut rhs = [zero; MAX_BODY];
+        let mut g = [zero; MAX_BODY];
+        let mut lam = [[zero; MAX_BODY]; MAX_BODY];
         for (i, d) in self.dofs.iter().enumerate() {
-            let (x, xd) = (states[2 * i], states[2 * i + 1]);
-            let w = d.frequency;
-            rhs[i] =
-                generalized(d.axis, f0, m0) - (xd * (2.0 * d.damping * w) + x * (w * w)) * d.mass;
+            g[i] = generalized(d.axis, f0, m0);
             for (j, e) in self.dofs.iter().enumerate() {
                 // The loads' slope per unit b̈_j: Σ_k (unit component k) × slope_k.
                 let unit = e.axis.unit_acceleration(h);
@@ -319,15 +372,12 @@ impl BodyParams {
                     }
                 }
                 let (fj, mj) = about_pivot(&l);
-                a[i][j] = -generalized(d.axis, fj, mj);
+                lam[i][j] = generalized(d.axis, fj, mj);
             }
-            a[i][i] += D::c(d.mass);
         }
-        let sol = solve_small(&mut a, &mut rhs, n);
-        let mut out = [zero; MAX_BODY];
+        let sol = solve_dofs(&self.dofs, states, &g, &lam, rates);
+        let mut out = [zero; HUB_COMPONENTS];
         for (i, d) in self.dofs.iter().enumerate() {
-            rates[2 * i] = states[2 * i + 1];
-            rates[2 * i + 1] = sol[i];
             for (o, u) in out.iter_mut().zip(d.axis.unit_acceleration(h)) {
                 if u != 0.0 {
                     *o += sol[i] * u;
@@ -336,6 +386,52 @@ impl BodyParams {
         }
         out
     }
+}
+
+/// The generalized force of a body degree of freedom from the force and the moment about
+/// the pivot (body axes; virtual work: x → F_X, y → F_Y, roll → M_X, pitch → M_Y).
+#[inline(always)]
+pub(crate) fn generalized<D: Real>(axis: BodyAxis, f: [D; 3], m: [D; 3]) -> D {
+    match axis {
+        BodyAxis::X => f[0],
+        BodyAxis::Y => f[1],
+        BodyAxis::Roll => m[0],
+        BodyAxis::Pitch => m[1],
+    }
+}
+
+/// The body's equations (docs/rotor-body.md §4) with the blades' reaction:
+/// (diag(m) − Λ) b̈ = G − m (2ζω ẋ + ω² x) over the degrees of freedom `dofs` (states
+/// x, ẋ of each in order), G the generalized forces of the loads at b̈ = 0 and Λ_ij the
+/// generalized force i of the loads' slope per unit b̈_j. Writes `rates` (ẋ, ẍ of each)
+/// and returns b̈.
+#[inline(always)]
+pub(crate) fn solve_dofs<D: Real>(
+    dofs: &[BodyDof],
+    states: &[D],
+    g: &[D; MAX_BODY],
+    lam: &[[D; MAX_BODY]; MAX_BODY],
+    rates: &mut [D],
+) -> [D; MAX_BODY] {
+    let zero = D::c(0.0);
+    let n = dofs.len();
+    let mut a = [[zero; MAX_BODY]; MAX_BODY];
+    let mut rhs = [zero; MAX_BODY];
+    for (i, d) in dofs.iter().enumerate() {
+        let (x, xd) = (states[2 * i], states[2 * i + 1]);
+        let w = d.frequency;
+        rhs[i] = g[i] - (xd * (2.0 * d.damping * w) + x * (w * w)) * d.mass;
+        for j in 0..n {
+            a[i][j] = -lam[i][j];
+        }
+        a[i][i] += D::c(d.mass);
+    }
+    let sol = solve_small(&mut a, &mut rhs, n);
+    for i in 0..n {
+        rates[2 * i] = states[2 * i + 1];
+        rates[2 * i + 1] = sol[i];
+    }
+    sol
 }
 
 /// Gaussian elimination with partial pivoting (by value) on the leading n × n block: the

@@ -13,7 +13,7 @@
 use super::blade::{Blade, BladeAero, BladeIn, BladeOut};
 use super::body::{
     add, basis_to_body, constant, cross, cross_c, dot as dot3, scale, scale_c, to_blade, to_body,
-    BodyOut, HubAccel, HubMotion,
+    BodyOut, HubAccel, HubMotion, HUB_COMPONENTS,
 };
 use super::gauss_legendre;
 use crate::{check, ParamError};
@@ -1064,14 +1064,13 @@ impl ElasticBlade {
         mut body: BodyOut<'_, D>,
     ) {
         let zero = D::c(0.0);
-        let (translates, rotates) = (hub.translates, hub.rotates);
         // Summed over the bending coordinates as they come: the inertial reaction of the
         // blade's accelerations at zero body acceleration, Σ q̈_i (G_i, H_i), and per unit
-        // hub acceleration along the blade's x and y (a_h, then α) the generalized force
-        // −(G_i·a_h + H_i·α) / M_ii and its reaction Σ s_i (G_i, H_i) (§5).
+        // hub acceleration component (a_h along the blade's x, y, z, then α) the
+        // generalized force −(G_i·a_h + H_i·α) / M_ii and its reaction Σ s_i (G_i, H_i) (§5).
         let (mut f_q, mut m_q) = ([zero; 3], [zero; 3]);
-        let mut f_s = [[zero; 3]; 4];
-        let mut m_s = [[zero; 3]; 4];
+        let mut f_s = [[zero; 3]; HUB_COMPONENTS];
+        let mut m_s = [[zero; 3]; HUB_COMPONENTS];
         let accel_slope = &mut *body.accel_slope;
         let t = self.span_terms(x, rate, |i, c| {
             force[i] -= c.coriolis;
@@ -1079,21 +1078,39 @@ impl ElasticBlade {
             let a = force[i] * inv;
             f_q = add(f_q, scale(c.g, a));
             m_q = add(m_q, scale(c.h, a));
-            let mut per = |b: usize, k: [HubAccel; 2], comp: [D; 3]| {
-                let (sx, sy) = (comp[0] * -inv, comp[1] * -inv);
-                for (j, s) in [sx, sy].into_iter().enumerate() {
-                    f_s[b + j] = add(f_s[b + j], scale(c.g, s));
-                    m_s[b + j] = add(m_s[b + j], scale(c.h, s));
+            let mut per = |k: [HubAccel; 3], comp: [D; 3], plane: bool, axial: bool| {
+                let s = [comp[0] * -inv, comp[1] * -inv, comp[2] * -inv];
+                for (j, &kj) in k.iter().enumerate() {
+                    if (j < 2 && plane) || (j == 2 && axial) {
+                        let kj = kj as usize;
+                        f_s[kj] = add(f_s[kj], scale(c.g, s[j]));
+                        m_s[kj] = add(m_s[kj], scale(c.h, s[j]));
+                    }
                 }
-                let (x, y) = basis_to_body(sx, sy, az);
-                accel_slope[i][k[0] as usize] = x;
-                accel_slope[i][k[1] as usize] = y;
+                if plane {
+                    let (x, y) = basis_to_body(s[0], s[1], az);
+                    accel_slope[i][k[0] as usize] = x;
+                    accel_slope[i][k[1] as usize] = y;
+                }
+                if axial {
+                    accel_slope[i][k[2] as usize] = s[2];
+                }
             };
-            if translates {
-                per(0, [HubAccel::X, HubAccel::Y], c.g);
+            if hub.translates || hub.heaves {
+                per(
+                    [HubAccel::X, HubAccel::Y, HubAccel::Z],
+                    c.g,
+                    hub.translates,
+                    hub.heaves,
+                );
             }
-            if rotates {
-                per(2, [HubAccel::RotX, HubAccel::RotY], c.h);
+            if hub.rotates || hub.yaws {
+                per(
+                    [HubAccel::RotX, HubAccel::RotY, HubAccel::RotZ],
+                    c.h,
+                    hub.rotates,
+                    hub.yaws,
+                );
             }
         });
         let (fa, ma) = aero;
@@ -1104,29 +1121,58 @@ impl ElasticBlade {
             body.loads[3 + i] += m[i];
         }
         // The reaction at q̈ = 0: ℓ a_h and ∫ r × a_h; α × ∫ r and J α,
-        // J = ∫(|r|² 1 − r rᵀ); then turned into body X and Y.
+        // J = ∫(|r|² 1 − r rᵀ); the disk-plane pairs turned into body X and Y, the shaft
+        // components as they are.
         let (s_r, rr) = (t.r, t.rrt);
         let s_rr = rr[0] + rr[3] + rr[5];
         let ell = D::c(self.support.as_ref().map_or(0.0, |s| s.ell));
-        let react = |b: usize, f0: [D; 3], m0: [D; 3]| (add(f0, f_s[b]), add(m0, m_s[b]));
-        if translates {
+        let react = |k: HubAccel, f0: [D; 3], m0: [D; 3]| {
+            (add(f0, f_s[k as usize]), add(m0, m_s[k as usize]))
+        };
+        if hub.translates {
             body.subtract_reaction(
                 [HubAccel::X, HubAccel::Y],
                 az,
                 [
-                    react(0, [ell, zero, zero], [zero, s_r[2], -s_r[1]]),
-                    react(1, [zero, ell, zero], [-s_r[2], zero, s_r[0]]),
+                    react(HubAccel::X, [ell, zero, zero], [zero, s_r[2], -s_r[1]]),
+                    react(HubAccel::Y, [zero, ell, zero], [-s_r[2], zero, s_r[0]]),
                 ],
             );
         }
-        if rotates {
+        if hub.rotates {
             body.subtract_reaction(
                 [HubAccel::RotX, HubAccel::RotY],
                 az,
                 [
-                    react(2, [zero, -s_r[2], s_r[1]], [s_rr - rr[0], -rr[1], -rr[2]]),
-                    react(3, [s_r[2], zero, -s_r[0]], [-rr[1], s_rr - rr[3], -rr[4]]),
+                    react(
+                        HubAccel::RotX,
+                        [zero, -s_r[2], s_r[1]],
+                        [s_rr - rr[0], -rr[1], -rr[2]],
+                    ),
+                    react(
+                        HubAccel::RotY,
+                        [s_r[2], zero, -s_r[0]],
+                        [-rr[1], s_rr - rr[3], -rr[4]],
+                    ),
                 ],
+            );
+        }
+        if hub.heaves {
+            body.subtract_axial_reaction(
+                HubAccel::Z,
+                az,
+                react(HubAccel::Z, [zero, zero, ell], [s_r[1], -s_r[0], zero]),
+            );
+        }
+        if hub.yaws {
+            body.subtract_axial_reaction(
+                HubAccel::RotZ,
+                az,
+                react(
+                    HubAccel::RotZ,
+                    [-s_r[1], s_r[0], zero],
+                    [-rr[2], -rr[4], s_rr - rr[5]],
+                ),
             );
         }
     }

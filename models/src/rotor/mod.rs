@@ -27,7 +27,7 @@ pub mod wake;
 use crate::{check, ParamError};
 use airfoil::Airfoil;
 use blade::{Blade, BladeAero, BladeIn, BladeOut, BladeStations, SectionAero};
-use body::{BodyOut, BodyParams, MAX_BODY};
+use body::{BodyOut, BodyParams, HubMotion, HUB_COMPONENTS};
 use elastic::{ElasticBlade, ElasticParams, ElasticRotorBlade};
 use faer::linalg::matmul::matmul;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
@@ -102,6 +102,10 @@ pub enum TrimMode {
     Propulsive,
     /// Controls fixed at (θ0, θ1c, θ1s, αs) (rad): the periodic orbit only.
     Fixed([f64; 4]),
+    /// The collective is the unknown, trimmed to the thrust coefficient `target`; the
+    /// cyclics and the shaft tilt stay at `fixed` (a tail rotor; `fixed[0]` is the
+    /// collective's start).
+    Thrust { target: f64, fixed: [f64; 4] },
 }
 
 /// `[[blade_override]]`: one blade's own dampers and frequencies (dissimilar blades).
@@ -148,6 +152,10 @@ pub struct RotorParams {
     pub lag_damping: f64,
     /// A moving support (docs/rotor-body.md); None = the fixed hub.
     pub body: Option<BodyParams>,
+    /// The free stream's component through the disk beyond μ tan α_s (per ΩR, positive
+    /// down through it): a rotorcraft's rotor on a shaft tilted in the body's X-Z plane
+    /// (docs/rotorcraft.md §2); zero for an isolated rotor.
+    pub axial_inflow: f64,
     /// Blades whose dampers or frequencies differ from `[blade]`'s.
     pub blade_overrides: Vec<BladeOverride>,
     /// The elastic blade (read with `blade_model = Elastic` only).
@@ -196,6 +204,7 @@ impl Default for RotorParams {
             flap_damping: 0.0,
             lag_damping: 0.0,
             body: None,
+            axial_inflow: 0.0,
             blade_overrides: Vec::new(),
             elastic: ElasticParams::default(),
             wake_solve: WakeSolve::Block,
@@ -299,6 +308,9 @@ pub struct Rotor {
     body_states: usize,
     /// Whether some blade's structure differs from the others' (no fast theory).
     dissimilar: bool,
+    /// Whether the hub moves with a rotorcraft's body whose states are not the rotor's
+    /// (`crate::rotorcraft`): the blades then compute their hub loads and slopes.
+    external_support: bool,
 }
 
 /// Scratch for one block width.
@@ -338,8 +350,8 @@ pub struct RotorWorkspace {
     skew_dot: Vec<f64>,
     /// On a moving support, per blade and structural coordinate: d(q̈)/d(b̈) (value and
     /// tangent right-hand sides), and the body's states and rates on [`Lanes`].
-    body_slope: Vec<[f64; MAX_BODY]>,
-    t_body_slope: Vec<[Lanes; MAX_BODY]>,
+    body_slope: Vec<[f64; HUB_COMPONENTS]>,
+    t_body_slope: Vec<[Lanes; HUB_COMPONENTS]>,
     t_body_x: Vec<Lanes>,
     t_body_dx: Vec<Lanes>,
 }
@@ -357,6 +369,7 @@ type Lanes = Dual<CHUNK_WIDTH>;
     "x86_64+avx2+fma",
     "aarch64+neon"
 ))]
+#[allow(clippy::too_many_arguments)]
 fn tangent_blades(
     rotor: &Rotor,
     x: MatRef<'_, f64>,
@@ -365,6 +378,9 @@ fn tangent_blades(
     mut dx: MatMut<'_, f64>,
     mut h: MatMut<'_, f64>,
     ws: &mut RotorWorkspace,
+    hub: Option<&HubMotion<Lanes>>,
+    body_loads: &mut [Lanes; 6],
+    body_slope: &mut [[Lanes; 6]; HUB_COMPONENTS],
 ) {
     let (q, e) = (rotor.params.blades, rotor.params.elements);
     let pitch = (
@@ -373,18 +389,6 @@ fn tangent_blades(
         rotor.control_lanes(c, 2),
     );
     let mut loads = [Lanes::c(0.0); 5];
-    let body0 = rotor.body0();
-    for (i, v) in ws.t_body_x.iter_mut().enumerate() {
-        *v = Lanes::from_row(x, body0 + i);
-    }
-    let hub = rotor
-        .params
-        .body
-        .as_ref()
-        .map(|bp| bp.hub_motion(&ws.t_body_x));
-    let zero = Lanes::c(0.0);
-    let mut body_loads = [zero; 6];
-    let mut body_slope = [[zero; 6]; MAX_BODY];
     let nc = rotor.coordinates();
     for b in 0..q {
         let o = b * rotor.blade_states;
@@ -403,12 +407,12 @@ fn tangent_blades(
             advance_ratio: rotor.params.advance_ratio,
             inflow: &ws.t_inflow,
             x: &ws.t_x,
-            hub: hub.as_ref(),
+            hub,
         };
-        let body = hub.as_ref().map(|_| BodyOut {
+        let body = hub.map(|_| BodyOut {
             accel_slope: &mut ws.t_body_slope[b * nc..(b + 1) * nc],
-            loads: &mut body_loads,
-            load_slope: &mut body_slope,
+            loads: &mut *body_loads,
+            load_slope: &mut *body_slope,
         });
         let out = BladeOut {
             dx: &mut ws.t_dx,
@@ -423,26 +427,6 @@ fn tangent_blades(
         let mut fz = ws.fz.as_mut();
         for (k, v) in ws.t_fz.iter().enumerate() {
             v.write_row(&mut fz, b * e + k);
-        }
-    }
-    if let Some(bp) = &rotor.params.body {
-        let acc = bp.accelerations(&ws.t_body_x, &body_loads, &body_slope, &mut ws.t_body_dx);
-        for (i, v) in ws.t_body_dx.iter().enumerate() {
-            v.write_row(&mut dx, body0 + i);
-        }
-        let moved = bp.hub_components();
-        for b in 0..q {
-            for i in 0..nc {
-                let row = b * rotor.blade_states + rotor.accel_row(i);
-                let slope = &ws.t_body_slope[b * nc + i];
-                let mut v = Lanes::from_row(dx.as_ref(), row);
-                for k in 0..MAX_BODY {
-                    if moved[k] {
-                        v += slope[k] * acc[k];
-                    }
-                }
-                v.write_row(&mut dx, row);
-            }
         }
     }
     for (i, v) in loads.into_iter().enumerate() {
@@ -529,7 +513,7 @@ impl RotorParams {
             "f/(πR²)",
         )?;
         check::within("blade.lock_number", p.lock_number, 0.0, false, 100.0, "γ")?;
-        if p.lock_number == 0.0 && p.trim_mode == TrimMode::Propulsive {
+        if p.lock_number == 0.0 && !matches!(p.trim_mode, TrimMode::Fixed(_)) {
             return Err(check::err(
                 "blade.lock_number",
                 "lock_number = 0 is a rotor in vacuum, which cannot be trimmed: give [trim] \
@@ -679,7 +663,10 @@ impl RotorParams {
                 }
             }
         }
-        if let TrimMode::Fixed(c) = p.trim_mode {
+        if let TrimMode::Thrust { target, .. } = p.trim_mode {
+            check::within("flight.thrust_coefficient", target, -0.1, false, 0.1, "C_T")?;
+        }
+        if let TrimMode::Fixed(c) | TrimMode::Thrust { fixed: c, .. } = p.trim_mode {
             for (name, v) in CONTROL_NAMES.iter().zip(c) {
                 check::within(
                     &format!("controls.{name}"),
@@ -694,19 +681,7 @@ impl RotorParams {
         if let Some(b) = &p.body {
             check::within("body.height", b.height, -10.0, false, 10.0, "h/R")?;
             for d in &b.dofs {
-                let key = |k: &str| format!("body.{}.{k}", d.axis.name());
-                let size = if d.axis.rotation() { "inertia" } else { "mass" };
-                check::positive(&key(size), d.mass)?;
-                check::within(&key(size), d.mass, 0.0, true, 1e6, size)?;
-                check::within(
-                    &key("frequency"),
-                    d.frequency,
-                    0.0,
-                    true,
-                    100.0,
-                    "ω per rev",
-                )?;
-                check::within(&key("damping"), d.damping, 0.0, false, 10.0, "ζ")?;
+                d.validate()?;
             }
         }
         Ok(())
@@ -726,6 +701,14 @@ impl Rotor {
     pub fn try_new(p: RotorParams) -> Result<Rotor, ParamError> {
         p.validate()?;
         Ok(Rotor::build(p))
+    }
+
+    /// One rotor of a rotorcraft (`crate::rotorcraft`): the body's states are the
+    /// rotorcraft's, and with `on_support` the blades return their hub loads and slopes.
+    pub(crate) fn for_rotorcraft(p: RotorParams, on_support: bool) -> Result<Rotor, ParamError> {
+        let mut r = Rotor::try_new(p)?;
+        r.external_support = on_support;
+        Ok(r)
     }
 
     /// Builds the model; panics with the parameter's error when one is out of range (use
@@ -854,6 +837,7 @@ impl Rotor {
             shift: BladeShift::new(p.blades, blade_states, n),
             body_states,
             dissimilar,
+            external_support: false,
             blade,
             blade_states,
             structural_states,
@@ -1171,290 +1155,175 @@ impl Rotor {
     }
 }
 
-/// The moving support's part of the assembly (docs/rotor-body.md §5).
-impl Rotor {
-    /// The body coordinate with the mode's largest amplitude weighted by the square root of
-    /// its mass (blades included: the kinetic-energy scale), "body x", ..., and its ratio
-    /// to the largest blade displacement `blade` weighted by √(I_b/(m_b R²)).
-    fn body_mode(&self, v: &[faer::c64], blade: f64) -> Option<(String, f64)> {
-        let bp = self.params.body.as_ref()?;
-        let (q, e) = (self.params.blades as f64, self.params.hinge_offset);
-        // A blade's mass and ∫r² dm (per m_b, m_b R²) and the mass of its displacement
-        // coordinates: the rigid blade is m_b from e to 1 and moves by angles (I_b / m_b R²);
-        // the elastic beam from the clamp is (1 − e) m_b with m_b = mR, its modal masses ℓ.
-        let (blade_mass, r2, blade_weight) = match self.blade.elastic() {
-            Some(el) => (el.length, (1.0 - e.powi(3)) / 3.0, el.length.sqrt()),
-            None => (
-                1.0,
-                e * e + e * (1.0 - e) + (1.0 - e).powi(2) / 3.0,
-                ((1.0 - e).powi(2) / 3.0).sqrt(),
-            ),
-        };
-        let body0 = self.body0();
-        let (mut best, mut name) = (0.0, None);
-        for (i, d) in bp.dofs.iter().enumerate() {
-            let mass = if d.axis.rotation() {
-                d.mass + q * (bp.height * bp.height * blade_mass + 0.5 * r2)
-            } else {
-                d.mass + q * blade_mass
-            };
-            let a = v[body0 + 2 * i].norm() * mass.sqrt();
-            if a > best {
-                best = a;
-                name = Some(format!("body {}", d.axis.name()));
-            }
-        }
-        let blade = blade * blade_weight;
-        name.map(|n| {
-            (
-                n,
-                if blade > 0.0 {
-                    best / blade
-                } else {
-                    f64::INFINITY
-                },
-            )
-        })
-    }
-
-    /// The first body state.
-    fn body0(&self) -> usize {
-        self.params.blades * self.blade_states + self.wake_state_count
-    }
-
-    /// Structural coordinates per blade (the rows whose accelerations the body moves).
-    fn coordinates(&self) -> usize {
-        self.structural_states / 2
-    }
-
-    /// The rate row of coordinate i's acceleration within a blade's block.
-    fn accel_row(&self, i: usize) -> usize {
-        match self.blade.elastic() {
-            Some(_) => self.coordinates() + i,
-            None => 2 * i + 1,
-        }
-    }
-
-    fn body_slope_len(&self) -> usize {
-        if self.body_states == 0 {
-            0
-        } else {
-            self.params.blades * self.coordinates()
-        }
-    }
-
-    /// Control k of column j: the column's, or the case's fixed one.
-    fn control(&self, c: MatRef<'_, f64>, k: usize, j: usize) -> f64 {
-        match self.params.trim_mode {
-            TrimMode::Propulsive => c[(k, j)],
-            TrimMode::Fixed(v) => v[k],
-        }
-    }
-
-    /// Control k of a tangent block (fixed controls have no directions).
-    fn control_lanes(&self, c: MatRef<'_, f64>, k: usize) -> Lanes {
-        match self.params.trim_mode {
-            TrimMode::Propulsive => Lanes::from_row(c, k),
-            TrimMode::Fixed(v) => Lanes::c(v[k]),
-        }
-    }
-
-    /// Whether the blades are not all alike (an override changes one).
-    pub fn dissimilar(&self) -> bool {
-        self.dissimilar
-    }
+/// Column j of a block as a slice (faer columns are contiguous).
+fn column(x: MatRef<'_, f64>, j: usize) -> &[f64] {
+    x.col(j).try_as_col_major().expect("contiguous").as_slice()
 }
 
-impl PeriodicSystem for Rotor {
-    type Workspace = RotorWorkspace;
+fn column_mut(x: MatMut<'_, f64>, j: usize) -> &mut [f64] {
+    x.col_mut(j)
+        .try_as_col_major_mut()
+        .expect("contiguous")
+        .as_slice_mut()
+}
 
-    fn states(&self) -> usize {
-        self.params.blades * self.blade_states + self.wake_state_count + self.body_states
+/// The right-hand side in its phases, so that a rotorcraft (`crate::rotorcraft`) can run
+/// several rotors' blades before one body solve: the block's azimuths and induced inflow,
+/// each column's blades (with the hub's motion and the blades' hub loads and slopes when
+/// the hub moves), each blade's share of the body's accelerations, the wake.
+impl Rotor {
+    /// The blade azimuths at t and the induced inflow at every station of the block.
+    pub(crate) fn begin_block(&self, t: f64, x: MatRef<'_, f64>, ws: &mut RotorWorkspace) {
+        self.set_azimuths(t, ws);
+        self.station_inflow(t, x, ws);
     }
 
-    fn controls(&self) -> usize {
-        match self.params.trim_mode {
-            TrimMode::Propulsive => 4,
-            TrimMode::Fixed(_) => 0,
-        }
-    }
-
-    fn trim_integrands(&self) -> usize {
-        5
-    }
-
-    fn symmetry(&self) -> &BladeShift {
-        &self.shift
-    }
-
-    fn workspace(&self, width: usize) -> RotorWorkspace {
-        let qe = self.params.blades * self.params.elements;
-        let (nc, ns) = match &self.peters_he {
-            Some(ph) => (ph.cos_count, ph.len() - ph.cos_count),
-            None => (0, 0),
-        };
-        RotorWorkspace {
-            s: Mat::zeros(qe, self.wake_state_count),
-            s_t: f64::NAN,
-            lam: Mat::zeros(qe, width),
-            fz: Mat::zeros(qe, width),
-            tau: Mat::zeros(self.wake_state_count, width),
-            trig: vec![(0.0, 0.0); self.params.wake_harmonics + 1],
-            azimuth: vec![(0.0, 0.0, 0.0); self.params.blades],
-            skew: vec![0.0; width],
-            lambda_f: vec![0.0; width],
-            alpha_s: vec![f64::NAN; width],
-            flow: vec![(0.0, 0.0); width],
-            yc: Mat::zeros(nc, width),
-            ys: Mat::zeros(ns, width),
-            gain_c: self
-                .peters_he
-                .as_ref()
-                .map(|ph| GainSolver::new(&ph.gain_c, width)),
-            gain_s: self
-                .peters_he
-                .as_ref()
-                .map(|ph| GainSolver::new(&ph.gain_s, width)),
-            gain_c1: self
-                .peters_he
-                .as_ref()
-                .map(|ph| GainSolver::new(&ph.gain_c, 1)),
-            gain_s1: self
-                .peters_he
-                .as_ref()
-                .map(|ph| GainSolver::new(&ph.gain_s, 1)),
-            t_x: vec![Lanes::c(0.0); self.blade_states],
-            t_dx: vec![Lanes::c(0.0); self.blade_states],
-            t_inflow: vec![Lanes::c(0.0); self.params.elements],
-            t_fz: vec![Lanes::c(0.0); self.params.elements],
-            skew_dot: vec![0.0; CHUNK_WIDTH],
-            body_slope: vec![[0.0; MAX_BODY]; self.body_slope_len()],
-            t_body_slope: vec![[Lanes::c(0.0); MAX_BODY]; self.body_slope_len()],
-            t_body_x: vec![Lanes::c(0.0); self.body_states],
-            t_body_dx: vec![Lanes::c(0.0); self.body_states],
-        }
-    }
-
-    fn rhs_block(
+    /// Column j's blades: their rates into `dx`, element forces into the workspace, the
+    /// five rotor loads into column j of `h`; on a moving hub (`hub`), the blades' summed
+    /// hub loads and their slopes per [`HubAccel`](body::HubAccel) component into `body`
+    /// and each blade coordinate's acceleration slopes into the workspace.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn blades_column(
         &self,
-        t: f64,
+        j: usize,
         x: MatRef<'_, f64>,
         c: MatRef<'_, f64>,
-        mut dx: MatMut<'_, f64>,
+        dx: MatMut<'_, f64>,
         mut h: MatMut<'_, f64>,
         ws: &mut RotorWorkspace,
+        hub: Option<&HubMotion<f64>>,
+        (body_loads, body_slope): (&mut [f64; 6], &mut [[f64; 6]; HUB_COMPONENTS]),
     ) {
         let p = &self.params;
         let (q, e) = (p.blades, p.elements);
-        let width = x.ncols();
-        let wake0 = q * self.blade_states;
         let mu = p.advance_ratio;
-        self.set_azimuths(t, ws);
-        self.station_inflow(t, x, ws);
-        for j in 0..width {
-            // Column j of the block as slices (faer columns are contiguous).
-            let xj = x.col(j).try_as_col_major().expect("contiguous").as_slice();
-            let dxj = dx
-                .as_mut()
-                .col_mut(j)
-                .try_as_col_major_mut()
-                .expect("contiguous")
-                .as_slice_mut();
-            let alpha_s = self.control(c, 3, j);
-            let changed = alpha_s.to_bits() != ws.alpha_s[j].to_bits() || !alpha_s.is_finite();
-            if changed {
-                ws.lambda_f[j] = mu * alpha_s.tan();
-                ws.alpha_s[j] = alpha_s;
-            }
-            let lambda_f = ws.lambda_f[j];
-            let lam = ws
-                .lam
-                .as_mut()
-                .col_mut(j)
-                .try_as_col_major_mut()
-                .expect("contiguous")
-                .as_slice_mut();
-            // Frozen inflow depends on the column's controls only (its momentum-theory
-            // Newton iteration runs again only when they change); the other inflows wrote
-            // this column above.
-            if p.inflow == Inflow::Frozen && changed {
-                lam.fill(self.frozen_lambda(lambda_f));
-            }
-            let fz = ws
-                .fz
-                .as_mut()
-                .col_mut(j)
-                .try_as_col_major_mut()
-                .expect("contiguous")
-                .as_slice_mut();
-            let mut loads = [0.0; 5];
-            let body0 = self.body0();
-            let hub = p
-                .body
-                .as_ref()
-                .map(|bp| bp.hub_motion(&xj[body0..body0 + self.body_states]));
-            let mut body_loads = [0.0; 6];
-            let mut body_slope = [[0.0; 6]; MAX_BODY];
-            let nc = self.coordinates();
-            for b in 0..q {
-                let o = b * self.blade_states;
-                let (_, sp, cp) = ws.azimuth[b];
-                let input = BladeIn {
-                    index: b,
-                    azimuth: (sp, cp),
-                    pitch: (
-                        self.control(c, 0, j),
-                        self.control(c, 1, j),
-                        self.control(c, 2, j),
-                    ),
-                    lambda_f,
-                    advance_ratio: self.params.advance_ratio,
-                    inflow: &lam[b * e..(b + 1) * e],
-                    x: &xj[o..o + self.blade_states],
-                    hub: hub.as_ref(),
-                };
-                let body = hub.as_ref().map(|_| BodyOut {
-                    accel_slope: &mut ws.body_slope[b * nc..(b + 1) * nc],
-                    loads: &mut body_loads,
-                    load_slope: &mut body_slope,
-                });
-                let out = BladeOut {
-                    dx: &mut dxj[o..o + self.blade_states],
-                    fz: &mut fz[b * e..(b + 1) * e],
-                    loads: &mut loads,
-                    body,
-                };
-                self.blade.rates(input, out);
-            }
-            if let Some(bp) = &p.body {
-                // The body's accelerations, then each blade's share of them (§5).
-                let acc = bp.accelerations(
-                    &xj[body0..body0 + self.body_states],
-                    &body_loads,
-                    &body_slope,
-                    &mut dxj[body0..body0 + self.body_states],
-                );
-                let moved = bp.hub_components();
-                for b in 0..q {
-                    for i in 0..nc {
-                        let row = b * self.blade_states + self.accel_row(i);
-                        let slope = &ws.body_slope[b * nc + i];
-                        for k in 0..MAX_BODY {
-                            if moved[k] {
-                                dxj[row] += slope[k] * acc[k];
-                            }
-                        }
+        let xj = column(x, j);
+        let dxj = column_mut(dx, j);
+        let alpha_s = self.control(c, 3, j);
+        let changed = alpha_s.to_bits() != ws.alpha_s[j].to_bits() || !alpha_s.is_finite();
+        if changed {
+            ws.lambda_f[j] = self.free_stream_inflow(mu * alpha_s.tan());
+            ws.alpha_s[j] = alpha_s;
+        }
+        let lambda_f = ws.lambda_f[j];
+        let lam = column_mut(ws.lam.as_mut(), j);
+        // Frozen inflow depends on the column's controls only (its momentum-theory
+        // Newton iteration runs again only when they change); the other inflows wrote
+        // this column in `begin_block`.
+        if p.inflow == Inflow::Frozen && changed {
+            lam.fill(self.frozen_lambda(lambda_f));
+        }
+        let fz = column_mut(ws.fz.as_mut(), j);
+        let mut loads = [0.0; 5];
+        let nc = self.coordinates();
+        for b in 0..q {
+            let o = b * self.blade_states;
+            let (_, sp, cp) = ws.azimuth[b];
+            let input = BladeIn {
+                index: b,
+                azimuth: (sp, cp),
+                pitch: (
+                    self.control(c, 0, j),
+                    self.control(c, 1, j),
+                    self.control(c, 2, j),
+                ),
+                lambda_f,
+                advance_ratio: p.advance_ratio,
+                inflow: &lam[b * e..(b + 1) * e],
+                x: &xj[o..o + self.blade_states],
+                hub,
+            };
+            let body = hub.map(|_| BodyOut {
+                accel_slope: &mut ws.body_slope[b * nc..(b + 1) * nc],
+                loads: &mut *body_loads,
+                load_slope: &mut *body_slope,
+            });
+            let out = BladeOut {
+                dx: &mut dxj[o..o + self.blade_states],
+                fz: &mut fz[b * e..(b + 1) * e],
+                loads: &mut loads,
+                body,
+            };
+            self.blade.rates(input, out);
+        }
+        for (i, v) in loads.iter().enumerate() {
+            h[(i, j)] = *v;
+        }
+    }
+
+    /// Adds each blade coordinate's share of the hub's accelerations `acc` (by
+    /// [`HubAccel`](body::HubAccel) component; `moved` the components that can be nonzero)
+    /// to its acceleration in the column's rates `dxj` (§5).
+    pub(crate) fn add_body_share(
+        &self,
+        dxj: &mut [f64],
+        ws: &RotorWorkspace,
+        acc: &[f64; HUB_COMPONENTS],
+        moved: &[bool; HUB_COMPONENTS],
+    ) {
+        let nc = self.coordinates();
+        for b in 0..self.params.blades {
+            for i in 0..nc {
+                let row = b * self.blade_states + self.accel_row(i);
+                let slope = &ws.body_slope[b * nc + i];
+                for k in 0..HUB_COMPONENTS {
+                    if moved[k] {
+                        dxj[row] += slope[k] * acc[k];
                     }
                 }
             }
-            for (i, v) in loads.iter().enumerate() {
-                h[(i, j)] = *v;
+        }
+    }
+
+    /// The tangent version of [`Self::add_body_share`]: every row of the block's point and
+    /// directions.
+    pub(crate) fn add_body_share_tangent(
+        &self,
+        dx: &mut MatMut<'_, f64>,
+        ws: &RotorWorkspace,
+        acc: &[Lanes; HUB_COMPONENTS],
+        moved: &[bool; HUB_COMPONENTS],
+    ) {
+        let nc = self.coordinates();
+        for b in 0..self.params.blades {
+            for i in 0..nc {
+                let row = b * self.blade_states + self.accel_row(i);
+                let slope = &ws.t_body_slope[b * nc + i];
+                let mut v = Lanes::from_row(dx.as_ref(), row);
+                for k in 0..HUB_COMPONENTS {
+                    if moved[k] {
+                        v += slope[k] * acc[k];
+                    }
+                }
+                v.write_row(dx, row);
             }
         }
+    }
+
+    /// The free stream's inflow λ_f through the disk: μ tan α_s, plus the axial free stream
+    /// of a rotorcraft's tilted shaft (docs/rotorcraft.md §2; exactly μ tan α_s otherwise).
+    fn free_stream_inflow<D: Real>(&self, tilt: D) -> D {
+        if self.params.axial_inflow == 0.0 {
+            tilt
+        } else {
+            tilt + D::c(self.params.axial_inflow)
+        }
+    }
+
+    /// The wake's rates of every column of the block, from the element forces the blade
+    /// loop left in the workspace (τ = Sᵀ (w f_Z), then the wake equations per column).
+    pub(crate) fn wake_block(
+        &self,
+        x: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        ws: &mut RotorWorkspace,
+    ) {
+        let p = &self.params;
+        let width = x.ncols();
+        let wake0 = p.blades * self.blade_states;
         if self.wake_state_count == 0 {
             return;
         }
-        // Wake forcing τ = Sᵀ (w f_Z), then the wake equations per column.
         matmul(
             ws.tau.as_mut().subcols_mut(0, width),
             Accum::Replace,
@@ -1487,48 +1356,44 @@ impl PeriodicSystem for Rotor {
         }
     }
 
-    fn fast_unsupported(&self) -> Option<String> {
-        self.dissimilar.then(|| {
-            "the blades are not identical ([[blade_override]] gives one its own dampers or \
-             frequencies), so there is no blade symmetry"
-                .to_string()
-        })
-    }
-
-    fn tangent_unsupported(&self) -> Option<String> {
-        if self.params.inflow == Inflow::PetersHe && self.params.mean_inflow == MeanInflow::Momentum
-        {
-            return Some("the momentum mean inflow's fixed point has no tangent model yet".into());
+    /// The mean induced inflow λ₀ of a column as (row of the rotor's state vector, factor):
+    /// √3 α₁⁰ (Peters-He), λ₀ (Pitt-Peters, dynamic uniform); None for a frozen inflow,
+    /// which has no state (a rotorcraft's inflow interference, docs/rotorcraft.md §4).
+    pub(crate) fn mean_inflow_state(&self) -> Option<(usize, f64)> {
+        let wake0 = self.params.blades * self.blade_states;
+        match self.params.inflow {
+            Inflow::PetersHe => Some((wake0, 3f64.sqrt())),
+            Inflow::PittPeters | Inflow::DynamicUniform => Some((wake0, 1.0)),
+            Inflow::Frozen => None,
         }
-        None
     }
 
-    /// The rotor's variational equations: the blade loop (rigid or elastic), sections and inflow
-    /// models run once on [`Dual`] numbers carrying the chunk's directions; the parts that
-    /// are linear in the states (λ_i = S(ψ) X_w, τ = Sᵀ f_Z) are the same products over the
-    /// block's 1 + L columns; the Peters-He gain solve is differentiated with one
-    /// factorization at the point's skew (`GainSolver::solve_tangent`).
-    fn tangent_block(
+    /// Adds `v[j]` to the induced inflow at every station of column j (the block after
+    /// `begin_block`; a rotorcraft's interference).
+    pub(crate) fn add_station_inflow(&self, v: &[f64], ws: &mut RotorWorkspace) {
+        for (j, &vj) in v.iter().enumerate() {
+            if vj != 0.0 {
+                for l in column_mut(ws.lam.as_mut(), j) {
+                    *l += vj;
+                }
+            }
+        }
+    }
+
+    /// The tangent block's azimuths, induced inflow (and a frozen inflow's tangent) and
+    /// λ_f with its directions.
+    pub(crate) fn tangent_begin(
         &self,
         t: f64,
         x: MatRef<'_, f64>,
         c: MatRef<'_, f64>,
-        mut dx: MatMut<'_, f64>,
-        mut h: MatMut<'_, f64>,
         ws: &mut RotorWorkspace,
-    ) {
-        const L: usize = CHUNK_WIDTH;
-        assert_eq!(
-            x.ncols(),
-            1 + L,
-            "a tangent block is a point and {L} directions"
-        );
+    ) -> Lanes {
         let p = &self.params;
         let (q, e) = (p.blades, p.elements);
-        let wake0 = q * self.blade_states;
         self.set_azimuths(t, ws);
         self.station_inflow(t, x, ws);
-        let lambda_f = self.control_lanes(c, 3).tan() * p.advance_ratio;
+        let lambda_f = self.free_stream_inflow(self.control_lanes(c, 3).tan() * p.advance_ratio);
         if p.inflow == Inflow::Frozen {
             let (l0, slope) = (
                 self.frozen_lambda(lambda_f.re),
@@ -1540,7 +1405,19 @@ impl PeriodicSystem for Rotor {
                 frozen.write_row(&mut lam, row);
             }
         }
-        tangent_blades(self, x, c, lambda_f, dx.as_mut(), h.as_mut(), ws);
+        lambda_f
+    }
+
+    /// The tangent block's wake rates from the element forces of `tangent_blades`.
+    pub(crate) fn tangent_wake(
+        &self,
+        x: MatRef<'_, f64>,
+        lambda_f: Lanes,
+        mut dx: MatMut<'_, f64>,
+        ws: &mut RotorWorkspace,
+    ) {
+        let p = &self.params;
+        let wake0 = p.blades * self.blade_states;
         if self.wake_state_count == 0 {
             return;
         }
@@ -1608,6 +1485,306 @@ impl PeriodicSystem for Rotor {
         }
     }
 
+    /// The tangent version of [`Self::blades_column`] over the whole tangent block.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn tangent_blades(
+        &self,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        lambda_f: Lanes,
+        dx: MatMut<'_, f64>,
+        h: MatMut<'_, f64>,
+        ws: &mut RotorWorkspace,
+        hub: Option<&HubMotion<Lanes>>,
+        body_loads: &mut [Lanes; 6],
+        body_slope: &mut [[Lanes; 6]; HUB_COMPONENTS],
+    ) {
+        tangent_blades(self, x, c, lambda_f, dx, h, ws, hub, body_loads, body_slope);
+    }
+
+    /// Whether the blades compute their hub loads and slopes (a moving hub).
+    fn on_support(&self) -> bool {
+        self.body_states > 0 || self.external_support
+    }
+}
+
+/// The moving support's part of the assembly (docs/rotor-body.md §5).
+impl Rotor {
+    /// The body coordinate with the mode's largest amplitude weighted by the square root of
+    /// its mass (blades included: the kinetic-energy scale), "body x", ..., and its ratio
+    /// to the largest blade displacement `blade` weighted by √(I_b/(m_b R²)).
+    fn body_mode(&self, v: &[faer::c64], blade: f64) -> Option<(String, f64)> {
+        let bp = self.params.body.as_ref()?;
+        let (q, e) = (self.params.blades as f64, self.params.hinge_offset);
+        // A blade's mass and ∫r² dm (per m_b, m_b R²) and the mass of its displacement
+        // coordinates: the rigid blade is m_b from e to 1 and moves by angles (I_b / m_b R²);
+        // the elastic beam from the clamp is (1 − e) m_b with m_b = mR, its modal masses ℓ.
+        let (blade_mass, r2, blade_weight) = match self.blade.elastic() {
+            Some(el) => (el.length, (1.0 - e.powi(3)) / 3.0, el.length.sqrt()),
+            None => (
+                1.0,
+                e * e + e * (1.0 - e) + (1.0 - e).powi(2) / 3.0,
+                ((1.0 - e).powi(2) / 3.0).sqrt(),
+            ),
+        };
+        let body0 = self.body0();
+        let (mut best, mut name) = (0.0, None);
+        for (i, d) in bp.dofs.iter().enumerate() {
+            let mass = if d.axis.rotation() {
+                d.mass + q * (bp.height * bp.height * blade_mass + 0.5 * r2)
+            } else {
+                d.mass + q * blade_mass
+            };
+            let a = v[body0 + 2 * i].norm() * mass.sqrt();
+            if a > best {
+                best = a;
+                name = Some(format!("body {}", d.axis.name()));
+            }
+        }
+        let blade = blade * blade_weight;
+        name.map(|n| {
+            (
+                n,
+                if blade > 0.0 {
+                    best / blade
+                } else {
+                    f64::INFINITY
+                },
+            )
+        })
+    }
+
+    /// The first body state.
+    fn body0(&self) -> usize {
+        self.params.blades * self.blade_states + self.wake_state_count
+    }
+
+    /// Structural coordinates per blade (the rows whose accelerations the body moves).
+    fn coordinates(&self) -> usize {
+        self.structural_states / 2
+    }
+
+    /// The rate row of coordinate i's acceleration within a blade's block.
+    fn accel_row(&self, i: usize) -> usize {
+        match self.blade.elastic() {
+            Some(_) => self.coordinates() + i,
+            None => 2 * i + 1,
+        }
+    }
+
+    fn body_slope_len(&self) -> usize {
+        if !self.on_support() {
+            0
+        } else {
+            self.params.blades * self.coordinates()
+        }
+    }
+
+    /// Control k of column j: the column's, or the case's fixed one.
+    fn control(&self, c: MatRef<'_, f64>, k: usize, j: usize) -> f64 {
+        match self.params.trim_mode {
+            TrimMode::Propulsive => c[(k, j)],
+            TrimMode::Thrust { .. } if k == 0 => c[(0, j)],
+            TrimMode::Fixed(v) | TrimMode::Thrust { fixed: v, .. } => v[k],
+        }
+    }
+
+    /// Control k of a tangent block (fixed controls have no directions).
+    fn control_lanes(&self, c: MatRef<'_, f64>, k: usize) -> Lanes {
+        match self.params.trim_mode {
+            TrimMode::Propulsive => Lanes::from_row(c, k),
+            TrimMode::Thrust { .. } if k == 0 => Lanes::from_row(c, 0),
+            TrimMode::Fixed(v) | TrimMode::Thrust { fixed: v, .. } => Lanes::c(v[k]),
+        }
+    }
+
+    /// Whether the blades are not all alike (an override changes one).
+    pub fn dissimilar(&self) -> bool {
+        self.dissimilar
+    }
+}
+
+impl PeriodicSystem for Rotor {
+    type Workspace = RotorWorkspace;
+
+    fn states(&self) -> usize {
+        self.params.blades * self.blade_states + self.wake_state_count + self.body_states
+    }
+
+    fn controls(&self) -> usize {
+        match self.params.trim_mode {
+            TrimMode::Propulsive => 4,
+            TrimMode::Thrust { .. } => 1,
+            TrimMode::Fixed(_) => 0,
+        }
+    }
+
+    fn trim_integrands(&self) -> usize {
+        5
+    }
+
+    fn symmetry(&self) -> &BladeShift {
+        &self.shift
+    }
+
+    fn workspace(&self, width: usize) -> RotorWorkspace {
+        let qe = self.params.blades * self.params.elements;
+        let (nc, ns) = match &self.peters_he {
+            Some(ph) => (ph.cos_count, ph.len() - ph.cos_count),
+            None => (0, 0),
+        };
+        RotorWorkspace {
+            s: Mat::zeros(qe, self.wake_state_count),
+            s_t: f64::NAN,
+            lam: Mat::zeros(qe, width),
+            fz: Mat::zeros(qe, width),
+            tau: Mat::zeros(self.wake_state_count, width),
+            trig: vec![(0.0, 0.0); self.params.wake_harmonics + 1],
+            azimuth: vec![(0.0, 0.0, 0.0); self.params.blades],
+            skew: vec![0.0; width],
+            lambda_f: vec![0.0; width],
+            alpha_s: vec![f64::NAN; width],
+            flow: vec![(0.0, 0.0); width],
+            yc: Mat::zeros(nc, width),
+            ys: Mat::zeros(ns, width),
+            gain_c: self
+                .peters_he
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_c, width)),
+            gain_s: self
+                .peters_he
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_s, width)),
+            gain_c1: self
+                .peters_he
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_c, 1)),
+            gain_s1: self
+                .peters_he
+                .as_ref()
+                .map(|ph| GainSolver::new(&ph.gain_s, 1)),
+            t_x: vec![Lanes::c(0.0); self.blade_states],
+            t_dx: vec![Lanes::c(0.0); self.blade_states],
+            t_inflow: vec![Lanes::c(0.0); self.params.elements],
+            t_fz: vec![Lanes::c(0.0); self.params.elements],
+            skew_dot: vec![0.0; CHUNK_WIDTH],
+            body_slope: vec![[0.0; HUB_COMPONENTS]; self.body_slope_len()],
+            t_body_slope: vec![[Lanes::c(0.0); HUB_COMPONENTS]; self.body_slope_len()],
+            t_body_x: vec![Lanes::c(0.0); self.body_states],
+            t_body_dx: vec![Lanes::c(0.0); self.body_states],
+        }
+    }
+
+    fn rhs_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        mut h: MatMut<'_, f64>,
+        ws: &mut RotorWorkspace,
+    ) {
+        self.begin_block(t, x, ws);
+        let body0 = self.body0();
+        let body = self.params.body.as_ref();
+        for j in 0..x.ncols() {
+            let xj = column(x, j);
+            let hub = body.map(|bp| bp.hub_motion(&xj[body0..body0 + self.body_states]));
+            let mut body_loads = [0.0; 6];
+            let mut body_slope = [[0.0; 6]; HUB_COMPONENTS];
+            self.blades_column(
+                j,
+                x,
+                c,
+                dx.as_mut(),
+                h.as_mut(),
+                ws,
+                hub.as_ref(),
+                (&mut body_loads, &mut body_slope),
+            );
+            if let Some(bp) = body {
+                // The body's accelerations, then each blade's share of them (§5).
+                let dxj = column_mut(dx.as_mut(), j);
+                let acc = bp.accelerations(
+                    &xj[body0..body0 + self.body_states],
+                    &body_loads,
+                    &body_slope,
+                    &mut dxj[body0..body0 + self.body_states],
+                );
+                self.add_body_share(dxj, ws, &acc, &bp.hub_components());
+            }
+        }
+        self.wake_block(x, dx, ws);
+    }
+
+    fn fast_unsupported(&self) -> Option<String> {
+        self.dissimilar.then(|| {
+            "the blades are not identical ([[blade_override]] gives one its own dampers or \
+             frequencies), so there is no blade symmetry"
+                .to_string()
+        })
+    }
+
+    fn tangent_unsupported(&self) -> Option<String> {
+        if self.params.inflow == Inflow::PetersHe && self.params.mean_inflow == MeanInflow::Momentum
+        {
+            return Some("the momentum mean inflow's fixed point has no tangent model yet".into());
+        }
+        None
+    }
+
+    /// The rotor's variational equations: the blade loop (rigid or elastic), sections and inflow
+    /// models run once on [`Dual`] numbers carrying the chunk's directions; the parts that
+    /// are linear in the states (λ_i = S(ψ) X_w, τ = Sᵀ f_Z) are the same products over the
+    /// block's 1 + L columns; the Peters-He gain solve is differentiated with one
+    /// factorization at the point's skew (`GainSolver::solve_tangent`).
+    fn tangent_block(
+        &self,
+        t: f64,
+        x: MatRef<'_, f64>,
+        c: MatRef<'_, f64>,
+        mut dx: MatMut<'_, f64>,
+        mut h: MatMut<'_, f64>,
+        ws: &mut RotorWorkspace,
+    ) {
+        const L: usize = CHUNK_WIDTH;
+        assert_eq!(
+            x.ncols(),
+            1 + L,
+            "a tangent block is a point and {L} directions"
+        );
+        let lambda_f = self.tangent_begin(t, x, c, ws);
+        let body0 = self.body0();
+        for (i, v) in ws.t_body_x.iter_mut().enumerate() {
+            *v = Lanes::from_row(x, body0 + i);
+        }
+        let body = self.params.body.as_ref();
+        let hub = body.map(|bp| bp.hub_motion(&ws.t_body_x));
+        let zero = Lanes::c(0.0);
+        let mut body_loads = [zero; 6];
+        let mut body_slope = [[zero; 6]; HUB_COMPONENTS];
+        tangent_blades(
+            self,
+            x,
+            c,
+            lambda_f,
+            dx.as_mut(),
+            h.as_mut(),
+            ws,
+            hub.as_ref(),
+            &mut body_loads,
+            &mut body_slope,
+        );
+        if let Some(bp) = body {
+            let acc = bp.accelerations(&ws.t_body_x, &body_loads, &body_slope, &mut ws.t_body_dx);
+            for (i, v) in ws.t_body_dx.iter().enumerate() {
+                v.write_row(&mut dx, body0 + i);
+            }
+            self.add_body_share_tangent(&mut dx, ws, &acc, &bp.hub_components());
+        }
+        self.tangent_wake(x, lambda_f, dx, ws);
+    }
+
     fn trim_error_tangent(
         &self,
         means: &[f64],
@@ -1617,8 +1794,13 @@ impl PeriodicSystem for Rotor {
         ddelta: &mut [f64],
     ) {
         let p = &self.params;
-        if let TrimMode::Fixed(_) = p.trim_mode {
-            return;
+        match p.trim_mode {
+            TrimMode::Fixed(_) => return,
+            TrimMode::Thrust { .. } => {
+                ddelta[0] = dmeans[0];
+                return;
+            }
+            TrimMode::Propulsive => {}
         }
         let (ct, ch) = (means[0], means[1]);
         let (dct, dch, dcl, dcm) = (dmeans[0], dmeans[1], dmeans[3], dmeans[4]);
@@ -1643,8 +1825,13 @@ impl PeriodicSystem for Rotor {
 
     fn trim_error(&self, means: &[f64], c: &[f64], delta: &mut [f64]) {
         let p = &self.params;
-        if let TrimMode::Fixed(_) = p.trim_mode {
-            return;
+        match p.trim_mode {
+            TrimMode::Fixed(_) => return,
+            TrimMode::Thrust { target, .. } => {
+                delta[0] = means[0] - target;
+                return;
+            }
+            TrimMode::Propulsive => {}
         }
         let (ct, ch, cl, cm) = (means[0], means[1], means[3], means[4]);
         let a_s = c[3];
@@ -1678,8 +1865,10 @@ impl PeriodicSystem for Rotor {
             Inflow::PittPeters | Inflow::DynamicUniform => x[w0] = lmom,
             Inflow::Frozen => {}
         }
-        if let TrimMode::Fixed(_) = p.trim_mode {
-            return (x, Vec::new());
+        match p.trim_mode {
+            TrimMode::Fixed(_) => return (x, Vec::new()),
+            TrimMode::Thrust { fixed, .. } => return (x, vec![fixed[0]]),
+            TrimMode::Propulsive => {}
         }
         let c = [
             8f64,
@@ -1747,6 +1936,7 @@ impl PeriodicSystem for Rotor {
     fn control_names(&self) -> Vec<String> {
         match self.params.trim_mode {
             TrimMode::Propulsive => CONTROL_NAMES.map(String::from).to_vec(),
+            TrimMode::Thrust { .. } => vec![CONTROL_NAMES[0].to_string()],
             TrimMode::Fixed(_) => Vec::new(),
         }
     }
@@ -1757,8 +1947,10 @@ impl PeriodicSystem for Rotor {
 
     /// The four trim equations of §7 in their order in `trim_error`.
     fn trim_equation_names(&self) -> Vec<String> {
-        if let TrimMode::Fixed(_) = self.params.trim_mode {
-            return Vec::new();
+        match self.params.trim_mode {
+            TrimMode::Fixed(_) => return Vec::new(),
+            TrimMode::Thrust { .. } => return vec!["thrust".to_string()],
+            TrimMode::Propulsive => {}
         }
         [
             "vertical_force",

@@ -386,6 +386,39 @@ impl RigidBlade {
             );
             out([HubAccel::RotX, HubAccel::RotY], (rx, ry));
         }
+        // The shaft components (a rotor of a rotorcraft, docs/rotorcraft.md §3), whose blade
+        // axis z is the hub's (no turn): a_h = ẑ gives X₀ = ẑ, β″ slope −σ n_z (ζ″: u_ζ has
+        // no z); α = ẑ gives X₀ = ẑ × e x̂ = e ŷ, β″ slope −σ e n_y, ζ″ slope
+        // −(σ e u_ζ,y − cβ n_z)/cβ²; force and moment as above.
+        let mut axial = |k: HubAccel, s: Slope<D>| {
+            body.accel_slope[0][k as usize] = s.accel[0];
+            if lag {
+                body.accel_slope[1][k as usize] = s.accel[1];
+            }
+            body.subtract_axial_reaction(k, az, (s.force, s.moment));
+        };
+        if hub.heaves {
+            let tz = finish(
+                n[2] * -sigma,
+                zero,
+                [zero, zero, one],
+                [u[1] * am, u[0] * -am - e0, zero],
+            );
+            axial(HubAccel::Z, tz);
+        }
+        if hub.yaws {
+            let rz = finish(
+                n[1] * -(sigma * e0),
+                (u_z[1] * -(sigma * e0) + cb * n[2]) * inv_cb2,
+                [u[1] * -am, u[0] * am + e0, zero],
+                [
+                    u[2] * (-am * e0) - u[0] * u[2] * jm,
+                    u[1] * u[2] * -jm,
+                    u[0] * (2.0 * am * e0) + (uu - u[2] * u[2]) * jm + e0 * e0,
+                ],
+            );
+            axial(HubAccel::RotZ, rz);
+        }
     }
 }
 
