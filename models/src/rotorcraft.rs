@@ -1001,3 +1001,128 @@ impl Rotorcraft {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rotor::elastic::tests::{assert_third_order, rigid_limit_params};
+    use crate::rotor::BladeModel;
+
+    fn rhs(sys: &Rotorcraft, t: f64, x: &[f64]) -> Vec<f64> {
+        let n = sys.states();
+        let mut ws = sys.workspace(1);
+        let xm = Mat::from_fn(n, 1, |i, _| x[i]);
+        let cm = Mat::<f64>::zeros(sys.controls(), 1);
+        let mut dx = Mat::zeros(n, 1);
+        let mut h = Mat::zeros(sys.trim_integrands(), 1);
+        sys.rhs_block(
+            t,
+            xm.as_ref(),
+            cm.as_ref(),
+            dx.as_mut(),
+            h.as_mut(),
+            &mut ws,
+        );
+        (0..n).map(|i| dx[(i, 0)]).collect()
+    }
+
+    /// The elastic blade in its rigid limit (one linear function per kind, no stiffness,
+    /// no torsion: docs/elastic-blade.md E6) on the hubs of a rotorcraft equals the rigid
+    /// flap-lag blade, rates and body accelerations alike, to the third order the elastic
+    /// blade's second-order kinematics drop (the difference falls eightfold when every
+    /// state, the pitch and the inflow are halved): a main rotor off the pivot and a
+    /// clockwise tail rotor on a shaft along +Y, whose hub heaves along its shaft (body y,
+    /// roll) and turns about it (pitch): between them every one of the six hub components.
+    #[test]
+    fn the_elastic_blade_is_the_rigid_one_on_every_hub_component() {
+        let craft = |blade: BladeModel, eps: f64| {
+            let rotor = || RotorParams {
+                trim_mode: TrimMode::Fixed([2.0 * eps, 0.7 * eps, -0.9 * eps, 0.0]),
+                ..rigid_limit_params(2, blade, eps)
+            };
+            let place = |name: &str, speed, position, shaft, radius, mass| RotorPlacement {
+                name: name.into(),
+                speed,
+                position,
+                shaft,
+                radius,
+                mass,
+                start: None,
+                rotor: rotor(),
+            };
+            Rotorcraft::try_new(RotorcraftParams {
+                rotors: vec![
+                    place(
+                        "main",
+                        Ratio::int(1),
+                        [0.1, -0.05, 0.3],
+                        [0.0, 0.0, 1.0],
+                        1.0,
+                        1.0,
+                    ),
+                    place(
+                        "tail",
+                        Ratio::new(-3, 2).unwrap(),
+                        [1.2, 0.1, 0.2],
+                        [0.0, 1.0, 0.0],
+                        0.5,
+                        0.3,
+                    ),
+                ],
+                advance_ratio: 0.3,
+                body: [(BodyAxis::X, 6.0, 0.6), (BodyAxis::Y, 4.0, 0.8)]
+                    .into_iter()
+                    .chain([(BodyAxis::Roll, 3.0, 0.5), (BodyAxis::Pitch, 5.0, 0.4)])
+                    .map(|(axis, mass, frequency)| BodyDof {
+                        axis,
+                        mass,
+                        frequency,
+                        damping: 0.05,
+                    })
+                    .collect(),
+                interference: None,
+            })
+            .unwrap()
+        };
+        let diff = |eps: f64| -> [f64; 6] {
+            let rigid = craft(BladeModel::FlapLag, eps);
+            let elastic = craft(BladeModel::Elastic, eps);
+            // The tail's hub moves in every component but the rate about its own y (body
+            // Z: no yaw); the main rotor's tilts about both disk axes.
+            assert_eq!(
+                elastic.parts[1].moved,
+                [true, true, true, true, false, true]
+            );
+            assert!(elastic.parts[0].moved[4]);
+            // Four blades at their own deflections and rates (β, β′, ζ, ζ′).
+            let blades = [
+                [1.5, 0.4, -0.8, 0.3],
+                [-0.6, 0.9, 1.1, -0.7],
+                [0.8, -0.5, 0.6, 0.4],
+                [-1.2, 0.3, -0.4, 0.9],
+            ];
+            let body = [0.7, -0.5, 0.4, 0.9, -0.6, 0.3, 0.5, -0.8].map(|v| v * eps);
+            let mut worst = [0.0f64; 6];
+            for t in [0.0, 0.9, 2.3, 4.1] {
+                let (mut xr, mut xe) = (Vec::new(), Vec::new());
+                for [b, bd, z, zd] in blades.map(|s| s.map(|v| v * eps)) {
+                    xr.extend([b, bd, z, zd]);
+                    // q_w = β, q_v = −ζ.
+                    xe.extend([b, -z, bd, -zd]);
+                }
+                xr.extend(body);
+                xe.extend(body);
+                let (r, e) = (rhs(&rigid, t, &xr), rhs(&elastic, t, &xe));
+                for q in 0..4 {
+                    worst[0] = worst[0].max((e[4 * q + 2] - r[4 * q + 1]).abs());
+                    worst[1] = worst[1].max((-e[4 * q + 3] - r[4 * q + 3]).abs());
+                }
+                for k in 0..4 {
+                    worst[2 + k] = worst[2 + k].max((e[16 + 2 * k + 1] - r[16 + 2 * k + 1]).abs());
+                }
+            }
+            worst
+        };
+        assert_third_order(&diff(0.02), &diff(0.01));
+    }
+}

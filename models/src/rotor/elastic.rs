@@ -1360,4 +1360,4 @@ impl ElasticBlade {
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;

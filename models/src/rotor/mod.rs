@@ -700,13 +700,14 @@ impl Rotor {
     /// Builds the model from validated parameters ([`RotorParams::validate`]).
     pub fn try_new(p: RotorParams) -> Result<Rotor, ParamError> {
         p.validate()?;
-        Ok(Rotor::build(p))
+        Ok(Rotor::build(p, false))
     }
 
     /// One rotor of a rotorcraft (`crate::rotorcraft`): the body's states are the
     /// rotorcraft's, and with `on_support` the blades return their hub loads and slopes.
     pub(crate) fn for_rotorcraft(p: RotorParams, on_support: bool) -> Result<Rotor, ParamError> {
-        let mut r = Rotor::try_new(p)?;
+        p.validate()?;
+        let mut r = Rotor::build(p, on_support);
         r.external_support = on_support;
         Ok(r)
     }
@@ -717,7 +718,9 @@ impl Rotor {
         Rotor::try_new(p).unwrap_or_else(|e| panic!("invalid rotor parameters: {e}"))
     }
 
-    fn build(p: RotorParams) -> Rotor {
+    /// `external_support`: the hub moves with a rotorcraft's body (the blades need their
+    /// support terms though `p.body` is None).
+    fn build(p: RotorParams, external_support: bool) -> Rotor {
         let e = p.hinge_offset;
         let len = 1.0 - e;
         let (from_hinge, weight): (Vec<f64>, Vec<f64>) = match p.stations {
@@ -766,7 +769,7 @@ impl Rotor {
             let most = el.flap_modes.max(el.lag_modes).max(el.torsion_modes);
             let points = elastic::quadrature_points(most);
             let mut beam = ElasticBlade::new(el, e, r, points);
-            if p.body.is_some() {
+            if p.body.is_some() || external_support {
                 beam.add_support_tensors(points);
             }
             RotorBlade::Elastic(ElasticRotorBlade { aero, beam })

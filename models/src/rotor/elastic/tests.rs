@@ -647,7 +647,7 @@ fn rotating_beam_limits() {
 /// with one linear function per kind (a rigid rotation about the root) and no torsion.
 /// Differences per equation at ε and ε/2 that fall eightfold (to within 7-9): the two
 /// models agree up to the third order.
-fn assert_third_order(a: &[f64], b: &[f64]) {
+pub(crate) fn assert_third_order(a: &[f64], b: &[f64]) {
     for k in 0..a.len() {
         let ratio = a[k] / b[k];
         assert!(
@@ -659,7 +659,7 @@ fn assert_third_order(a: &[f64], b: &[f64]) {
     }
 }
 
-fn rigid_limit_params(blades: usize, blade: BladeModel, lambda: f64) -> RotorParams {
+pub(crate) fn rigid_limit_params(blades: usize, blade: BladeModel, lambda: f64) -> RotorParams {
     RotorParams {
         blades,
         elements: 6,
