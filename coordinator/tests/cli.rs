@@ -167,6 +167,63 @@ fn assert_input_error(o: &Output, needles: &[&str]) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// A rotorcraft case's bad keys (docs/cases.md, "Several rotors"): exit 2 naming the key.
+#[test]
+fn bad_rotorcraft_input_exits_2_naming_the_key() {
+    let base = std::fs::read_to_string(case_path("tandem.toml")).unwrap();
+    let cases: [(&str, String, &[&str]); 8] = [
+        (
+            "zero-speed",
+            base.replacen("speed = -1", "speed = 0", 1),
+            &["rotors[2].speed", "stand still"],
+        ),
+        (
+            "shaft",
+            base.replacen(
+                "position = [0.9, 0.0, 0.25]",
+                "position = [0.9, 0.0, 0.25]\nshaft = [0.0, 0.1, 1.0]",
+                1,
+            ),
+            &["rotors[2].shaft", "unit vector"],
+        ),
+        (
+            "interference",
+            format!("interference = [[0.0, 1.0, 0.0]]\n{base}"),
+            &["interference", "2 × 2"],
+        ),
+        (
+            "diagonal",
+            format!("interference = [[0.5, 0.0], [0.0, 0.0]]\n{base}"),
+            &["interference[0][0]", "diagonal"],
+        ),
+        (
+            "unknown",
+            base.replacen("name = \"aft\"", "name = \"aft\"\nsped = 2", 1),
+            &["sped", "unknown field"],
+        ),
+        (
+            "speed-text",
+            base.replacen("speed = -1", "speed = \"fast\"", 1),
+            &["rotors[2].speed", "\"p/q\""],
+        ),
+        (
+            "key-in-rotor",
+            base.replacen("lock_number = 6.0", "lock_number = -6.0", 1),
+            &["rotors[1].blade.lock_number"],
+        ),
+        (
+            "height",
+            base.replacen("[body]", "[body]\nheight = 0.2", 1),
+            &["body.height", "position"],
+        ),
+    ];
+    for (tag, text, needles) in cases {
+        let p = write_temp(&format!("craft-{tag}.toml"), &text);
+        assert_input_error(&floquet(&["analyze", p.to_str().unwrap()]), needles);
+        let _ = std::fs::remove_file(p);
+    }
+}
+
 #[test]
 fn bad_input_exits_2_with_a_clear_message() {
     assert_input_error(

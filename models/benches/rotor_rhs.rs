@@ -13,6 +13,9 @@
 //! - `faer_matmul/n`: this machine's rate for faer's dense product (n × n times n × 8 and
 //!   n × n × n, sequential), the reference the GFLOP/s above compare with.
 //!
+//! - `body_overhead`, `rotorcraft_overhead`: what a moving support and what several rotors
+//!   on one body add.
+//!
 //! `cargo bench -p floquet-models --bench rotor_rhs` (one group: `-- body_overhead`)
 
 use criterion::measurement::WallTime;
@@ -312,6 +315,139 @@ fn body_overhead(c: &mut Criterion) {
     g.finish();
 }
 
+/// A chunk of any system: its initial guess in every column, column j > 0 with one state
+/// (or control) moved by the forward-difference step, and its tangent chunk (the point and
+/// CHUNK_WIDTH unit directions).
+fn any_chunk<S: PeriodicSystem>(sys: &S) -> [(Vec<f64>, Vec<f64>); 2] {
+    let (n, nc) = (sys.states(), sys.controls());
+    let (x0, c0) = sys.initial_guess();
+    let (mut x, mut cc) = (Vec::new(), Vec::new());
+    for j in 0..CHUNK_WIDTH {
+        let (mut xj, cj) = (x0.clone(), c0.clone());
+        if j > 0 {
+            xj[j * 3 % n] += 1e-7;
+        }
+        x.extend(xj);
+        cc.extend(cj);
+    }
+    let w = 1 + CHUNK_WIDTH;
+    let (mut xt, mut ct) = (vec![0.0; n * w], vec![0.0; nc * w]);
+    xt[..n].copy_from_slice(&x0);
+    ct[..nc].copy_from_slice(&c0);
+    for j in 1..w {
+        let i = (j * 37) % (n + nc);
+        if i < n {
+            xt[j * n + i] = 1.0;
+        } else {
+            ct[j * nc + i - n] = 1.0;
+        }
+    }
+    [(x, cc), (xt, ct)]
+}
+
+/// One value (`tangent` false) or tangent block right-hand side of any system.
+fn bench_any<S: PeriodicSystem>(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    id: BenchmarkId,
+    sys: &S,
+    tangent: bool,
+) {
+    let (n, nc, k) = (sys.states(), sys.controls(), sys.trim_integrands());
+    let [value, tan] = any_chunk(sys);
+    let (w, (x, cc)) = if tangent {
+        (1 + CHUNK_WIDTH, tan)
+    } else {
+        (CHUNK_WIDTH, value)
+    };
+    let mut dx = vec![0.0; n * w];
+    let mut h = vec![0.0; k * w];
+    let mut ws = sys.workspace(w);
+    let mut t = 0.0;
+    g.bench_function(id, |b| {
+        b.iter(|| {
+            t += 1e-3;
+            let args = (
+                MatRef::from_column_major_slice(&x, n, w),
+                MatRef::from_column_major_slice(&cc, nc, w),
+                MatMut::from_column_major_slice_mut(&mut dx, n, w),
+                MatMut::from_column_major_slice_mut(&mut h, k, w),
+            );
+            if tangent {
+                sys.tangent_block(t, args.0, args.1, args.2, args.3, &mut ws);
+            } else {
+                sys.rhs_block(t, args.0, args.1, args.2, args.3, &mut ws);
+            }
+        })
+    });
+}
+
+/// What composing rotors into a rotorcraft costs (docs/rotorcraft.md): a coaxial pair of
+/// three-bladed ONERA + Peters-He rotors (E = 10, Mh = 4) against the two rotors alone, both
+/// without a body (`pair/fixed` against `upper/fixed` + `lower/fixed`) and on a body with
+/// x, y, roll and pitch (`pair/body` against each rotor on its own such body), value and
+/// tangent right-hand sides, one run.
+fn rotorcraft_overhead(c: &mut Criterion) {
+    use floquet_models::rotorcraft::{RotorPlacement, Rotorcraft, RotorcraftParams};
+    use floquet_shared::permutation::Ratio;
+    let mut g = c.benchmark_group("rotorcraft_overhead");
+    let own = RotorParams {
+        blades: 3,
+        elements: 10,
+        wake_harmonics: 4,
+        advance_ratio: 0.2,
+        weight_coefficient: 0.0025,
+        ..RotorParams::default()
+    };
+    let dofs: Vec<BodyDof> = BodyAxis::ALL
+        .iter()
+        .map(|&axis| BodyDof {
+            axis,
+            mass: 100.0,
+            frequency: 0.5,
+            damping: 0.02,
+        })
+        .collect();
+    let craft = |dofs: Vec<BodyDof>| {
+        let place = |name: &str, speed: i64, z: f64| RotorPlacement {
+            name: name.into(),
+            speed: Ratio::int(speed),
+            position: [0.0, 0.0, z],
+            shaft: [0.0, 0.0, 1.0],
+            radius: 1.0,
+            mass: 1.0,
+            start: None,
+            rotor: own.clone(),
+        };
+        Rotorcraft::try_new(RotorcraftParams {
+            rotors: vec![place("upper", 1, 0.09), place("lower", -1, -0.09)],
+            advance_ratio: 0.2,
+            body: dofs,
+            interference: None,
+        })
+        .expect("valid")
+    };
+    let alone = |height: f64, body: bool| {
+        Rotor::new(RotorParams {
+            body: body.then(|| BodyParams {
+                height,
+                dofs: dofs.clone(),
+            }),
+            ..own.clone()
+        })
+    };
+    for tangent in [false, true] {
+        let kind = if tangent { "tangent" } else { "value" };
+        let id = |what: &str| BenchmarkId::new(format!("{kind}/{what}"), "coaxial");
+        bench_any(&mut g, id("pair/fixed"), &craft(Vec::new()), tangent);
+        bench_any(&mut g, id("upper/fixed"), &alone(0.09, false), tangent);
+        bench_any(&mut g, id("lower/fixed"), &alone(-0.09, false), tangent);
+        bench_any(&mut g, id("pair/body"), &craft(dofs.clone()), tangent);
+        bench_any(&mut g, id("upper/body"), &alone(0.09, true), tangent);
+        bench_any(&mut g, id("lower/body"), &alone(-0.09, true), tangent);
+    }
+    g.finish();
+}
+
 /// One tangent chunk integrated across ΔT (a worker's task in an exact Jacobian batch). The
 /// gain factorizations of the point's trajectory are cached per worker
 /// (`gain_solve::FactorCache`), so after the first chunk of a batch every chunk reuses
@@ -378,6 +514,6 @@ fn faer_rate(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
-    targets = rhs, rhs_vs_harmonics, chunk_over_dt, tangent_rhs, tangent_chunk_over_dt, faer_rate, body_overhead
+    targets = rhs, rhs_vs_harmonics, chunk_over_dt, tangent_rhs, tangent_chunk_over_dt, faer_rate, body_overhead, rotorcraft_overhead
 }
 criterion_main!(benches);
