@@ -194,7 +194,7 @@ fn bad_rotorcraft_input_exits_2_naming_the_key() {
         (
             "diagonal",
             format!("interference = [[0.5, 0.0], [0.0, 0.0]]\n{base}"),
-            &["interference[0][0]", "diagonal"],
+            &["interference[1][1]", "diagonal"],
         ),
         (
             "unknown",

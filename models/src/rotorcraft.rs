@@ -214,12 +214,37 @@ impl RotorcraftParams {
                 ));
             }
             check::within(&key("radius"), p.radius, 0.01, false, 10.0, "R_r/R")?;
-            check::within(&key("mass"), p.mass, 0.0, false, 100.0, "m_b,r/m_b")?;
+            check::within(&key("mass"), p.mass, 0.0, true, 100.0, "m_b,r/m_b")?;
             if i == 0 && p.mass != 1.0 {
                 return Err(check::err(
                     &key("mass"),
                     "rotor 1's blade is the unit of mass: its mass is 1 (give the others' \
                      relative to it)",
+                ));
+            }
+            // The free stream in the rotor's own units (§2): within the rotor's own range.
+            let (sigma, n_x) = (p.speed.value().abs(), p.shaft[0]);
+            let own = self.advance_ratio * (1.0 - n_x * n_x).max(0.0).sqrt() / (sigma * p.radius);
+            if own > 1.0 {
+                return Err(check::err(
+                    "flight.advance_ratio",
+                    format!(
+                        "rotor {} sees the flight speed as its own advance ratio μ/(|s| R_r/R) = \
+                         {} / ({} · {}) = {}, above 1: raise its speed or radius, or lower μ",
+                        i + 1,
+                        self.advance_ratio,
+                        sigma,
+                        p.radius,
+                        crate::compact(own)
+                    ),
+                ));
+            }
+            if n_x != 0.0 && matches!(p.rotor.trim_mode, TrimMode::Propulsive) {
+                return Err(check::err(
+                    &key("shaft"),
+                    "a propulsive trim's shaft tilt (controls.shaft_tilt) is the disk's whole \
+                     angle to the flight path: give a shaft without an X component and let the \
+                     trim tilt it, or trim this rotor with trim = \"thrust\" or \"none\"",
                 ));
             }
             if p.rotor.body.is_some() {
@@ -252,7 +277,8 @@ impl RotorcraftParams {
             }
             for (i, row) in k.iter().enumerate() {
                 for (j, &v) in row.iter().enumerate() {
-                    let key = format!("interference[{i}][{j}]");
+                    // Rows and columns numbered like the rotors, from 1.
+                    let key = format!("interference[{}][{}]", i + 1, j + 1);
                     check::within(&key, v, -10.0, true, 10.0, "K_ij")?;
                     if i == j && v != 0.0 {
                         return Err(check::err(
@@ -1024,6 +1050,75 @@ mod tests {
             &mut ws,
         );
         (0..n).map(|i| dx[(i, 0)]).collect()
+    }
+
+    /// A rotor whose shaft leans forward by τ, at zero shaft tilt α_s, sees the flight
+    /// speed as an isolated rotor at μ cos τ with α_s = τ does (docs/rotorcraft.md §2: the
+    /// in-plane μ√(1 − n_x²) and the axial −μ n_x): the same right-hand side, to round-off,
+    /// at a state away from the trim; and a clockwise copy of it is its mirror image
+    /// (the same own-frame right-hand side).
+    #[test]
+    fn a_leaning_shaft_is_a_shaft_tilt() {
+        let (mu, tau) = (0.25, 0.12f64);
+        let own = |alpha_s: f64, mu: f64| RotorParams {
+            blades: 3,
+            elements: 4,
+            aerodynamics: crate::rotor::Aerodynamics::QsLinear,
+            inflow: crate::rotor::Inflow::DynamicUniform,
+            hinge_offset: 0.05,
+            advance_ratio: mu,
+            trim_mode: TrimMode::Fixed([0.15, 0.02, -0.05, alpha_s]),
+            ..RotorParams::default()
+        };
+        let craft = |speed: i64| {
+            Rotorcraft::try_new(RotorcraftParams {
+                rotors: vec![RotorPlacement {
+                    name: "leaning".into(),
+                    speed: Ratio::int(speed),
+                    position: [0.0; 3],
+                    shaft: [-tau.sin(), 0.0, tau.cos()],
+                    radius: 1.0,
+                    mass: 1.0,
+                    start: None,
+                    rotor: own(0.0, 0.0),
+                }],
+                advance_ratio: mu,
+                body: Vec::new(),
+                interference: None,
+            })
+            .unwrap()
+        };
+        let alone = Rotor::new(own(tau, mu * tau.cos()));
+        let n = alone.states();
+        let x: Vec<f64> = (0..n).map(|i| 0.01 * ((i * 7 % 11) as f64 - 5.0)).collect();
+        let mut xa = Mat::from_fn(n, 1, |i, _| x[i]);
+        xa[(n - 1, 0)] = 0.03;
+        let c = Mat::<f64>::zeros(0, 1);
+        for speed in [1, -1] {
+            let sys = craft(speed);
+            let t = 0.7;
+            let mut ws = alone.workspace(1);
+            let (mut da, mut ha) = (Mat::zeros(n, 1), Mat::zeros(5, 1));
+            alone.rhs_block(
+                t,
+                xa.as_ref(),
+                c.as_ref(),
+                da.as_mut(),
+                ha.as_mut(),
+                &mut ws,
+            );
+            let xc: Vec<f64> = (0..n).map(|i| xa[(i, 0)]).collect();
+            let dc = rhs(&sys, t, &xc);
+            let scale = (0..n).map(|i| da[(i, 0)].abs()).fold(0.0, f64::max);
+            for i in 0..n {
+                assert!(
+                    (dc[i] - da[(i, 0)]).abs() <= 1e-13 * scale,
+                    "speed {speed}, state {i}: {} against {}",
+                    dc[i],
+                    da[(i, 0)]
+                );
+            }
+        }
     }
 
     /// The elastic blade in its rigid limit (one linear function per kind, no stiffness,

@@ -810,12 +810,17 @@ pub(super) fn parse_rotorcraft(cx: &Ctx, text: &str) -> Result<Case, CaseError> 
         let fixed = [0, 1, 2, 3].map(|k| given(k).unwrap_or(0.0));
         let mut start = None;
         if mode == 1 {
-            if f.weight_coefficient.is_some() || f.flat_plate_area.is_some() {
-                return Err(rx.err(
-                    "flight.weight_coefficient",
-                    "trim = \"thrust\" trims the collective to flight.thrust_coefficient \
-                     (weight and drag shares go with trim = \"propulsive\")",
-                ));
+            for (key, given) in [
+                ("flight.weight_coefficient", f.weight_coefficient.is_some()),
+                ("flight.flat_plate_area", f.flat_plate_area.is_some()),
+            ] {
+                if given {
+                    return Err(rx.err(
+                        key,
+                        "trim = \"thrust\" trims the collective to flight.thrust_coefficient \
+                         (weight and drag shares go with trim = \"propulsive\")",
+                    ));
+                }
             }
             let target = f.thrust_coefficient.ok_or_else(|| {
                 rx.err(
@@ -826,6 +831,8 @@ pub(super) fn parse_rotorcraft(cx: &Ctx, text: &str) -> Result<Case, CaseError> 
             let mut fixed = fixed;
             fixed[0] = given(0).unwrap_or(8f64.to_radians());
             p.trim_mode = TrimMode::Thrust { target, fixed };
+            // The thrust a momentum-theory inflow (frozen, and the start) is formed from.
+            p.weight_coefficient = target;
         } else {
             if f.thrust_coefficient.is_some() {
                 return Err(rx.err("flight.thrust_coefficient", "goes with trim = \"thrust\""));
@@ -836,6 +843,10 @@ pub(super) fn parse_rotorcraft(cx: &Ctx, text: &str) -> Result<Case, CaseError> 
             if mode == 2 {
                 p.trim_mode = TrimMode::Fixed(fixed);
             } else if controls.is_some() {
+                // Missing ones from the rotor's own start (8°, 2°, −4°, 6° or 0 in hover).
+                let tilt = if advance_ratio > 0.0 { 6.0 } else { 0.0 };
+                let own = [8.0f64, 2.0, -4.0, tilt].map(f64::to_radians);
+                let fixed = [0, 1, 2, 3].map(|k| given(k).unwrap_or(own[k]));
                 start = Some(fixed);
                 for (k, name) in CONTROL_NAMES.iter().enumerate() {
                     crate::check::within(
