@@ -48,6 +48,27 @@ pub fn with_key(text: &str, key: &str, v: KeyValue) -> Result<String, String> {
     let parts: Vec<&str> = key.split('.').collect();
     let mut t = &mut doc;
     for p in &parts[..parts.len() - 1] {
+        // `rotors[2]`: entry 2 (from 1, as error messages number them) of an array of
+        // tables such as a rotorcraft's [[rotors]].
+        if let Some((name, index)) = p.strip_suffix(']').and_then(|q| q.split_once('[')) {
+            let n: usize = index
+                .parse()
+                .map_err(|_| format!("{p}: expected {name}[N] with N a whole number from 1"))?;
+            let entries = match t.get_mut(name) {
+                Some(toml::Value::Array(a)) => a,
+                _ => return Err(format!("{name} is not an array of sections ([[{name}]])")),
+            };
+            let count = entries.len();
+            t = match n.checked_sub(1).and_then(|i| entries.get_mut(i)) {
+                Some(toml::Value::Table(tt)) => tt,
+                _ => {
+                    return Err(format!(
+                        "{p}: the case has {count} [[{name}]] entries, from 1"
+                    ))
+                }
+            };
+            continue;
+        }
         let entry = t
             .entry(p.to_string())
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
@@ -300,5 +321,23 @@ mod tests {
         assert!(e.starts_with("rotor.inflow is not a numeric key"), "{e}");
         let e = with_key(text, "kind.x", KeyValue::Float(1.0)).unwrap_err();
         assert_eq!(e, "kind is not a section");
+    }
+
+    /// `rotors[2].blade.lock_number` sets the second [[rotors]] entry's key and no other;
+    /// an index outside the entries, or a name that holds no array, is refused.
+    #[test]
+    fn with_key_reaches_one_rotor_of_a_rotorcraft() {
+        let text = "kind = \"rotor\"\n[[rotors]]\n[rotors.blade]\nlock_number = 5.0\n[[rotors]]\n[rotors.blade]\nlock_number = 5.0\n";
+        let t = with_key(text, "rotors[2].blade.lock_number", KeyValue::Float(7.0)).unwrap();
+        let doc: toml::Table = toml::from_str(&t).unwrap();
+        let rotors = doc["rotors"].as_array().unwrap();
+        assert_eq!(rotors[0]["blade"]["lock_number"], toml::Value::Float(5.0));
+        assert_eq!(rotors[1]["blade"]["lock_number"], toml::Value::Float(7.0));
+        let e = with_key(text, "rotors[3].blade.lock_number", KeyValue::Float(7.0)).unwrap_err();
+        assert_eq!(e, "rotors[3]: the case has 2 [[rotors]] entries, from 1");
+        let e = with_key(text, "rotors[0].blade.lock_number", KeyValue::Float(7.0)).unwrap_err();
+        assert!(e.starts_with("rotors[0]"), "{e}");
+        let e = with_key(text, "kind[1].x", KeyValue::Float(1.0)).unwrap_err();
+        assert_eq!(e, "kind is not an array of sections ([[kind]])");
     }
 }

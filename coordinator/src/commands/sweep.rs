@@ -79,13 +79,17 @@ fn parse_set(spec: &str) -> Result<(String, Vec<Value>), Failure> {
         )));
     };
     let key = key.trim();
-    let ok_key = !key.is_empty()
-        && key
-            .split('.')
-            .all(|p| !p.is_empty() && p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'));
+    // A part is a name, or a name and an entry number of an array of sections (`rotors[2]`).
+    let name = |p: &str| !p.is_empty() && p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+    let part = |p: &str| match p.strip_suffix(']').and_then(|q| q.split_once('[')) {
+        Some((n, i)) => name(n) && !i.is_empty() && i.chars().all(|c| c.is_ascii_digit()),
+        None => name(p),
+    };
+    let ok_key = !key.is_empty() && key.split('.').all(part);
     if !ok_key {
         return Err(Failure::input(format!(
-            "--set {spec}: expected a dotted case key such as flight.advance_ratio, found \"{key}\""
+            "--set {spec}: expected a dotted case key such as flight.advance_ratio or \
+             rotors[2].blade.lock_number, found \"{key}\""
         )));
     }
     if vals.contains(':') {
