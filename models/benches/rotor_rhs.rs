@@ -258,6 +258,19 @@ fn bench_tangent(g: &mut BenchmarkGroup<'_, WallTime>, id: BenchmarkId, r: &Roto
     });
 }
 
+/// The benches' support: every degree of freedom, mass (or inertia) 100, 0.5 per rev, 2 %.
+fn every_dof() -> Vec<BodyDof> {
+    BodyAxis::ALL
+        .iter()
+        .map(|&axis| BodyDof {
+            axis,
+            mass: 100.0,
+            frequency: 0.5,
+            damping: 0.02,
+        })
+        .collect()
+}
+
 /// What a moving support with every degree of freedom (docs/rotor-body.md) adds to the
 /// value and tangent right-hand sides of the rigid rotor at M = 94 and 430 and the elastic
 /// one at M = 166: `fixed` and `body` per model, one run, so the ratio is read off one
@@ -293,15 +306,7 @@ fn body_overhead(c: &mut Criterion) {
         let body = Rotor::new(RotorParams {
             body: Some(BodyParams {
                 height: 0.25,
-                dofs: BodyAxis::ALL
-                    .iter()
-                    .map(|&axis| BodyDof {
-                        axis,
-                        mass: 100.0,
-                        frequency: 0.5,
-                        damping: 0.02,
-                    })
-                    .collect(),
+                dofs: every_dof(),
             }),
             ..base
         });
@@ -398,15 +403,7 @@ fn rotorcraft_overhead(c: &mut Criterion) {
         weight_coefficient: 0.0025,
         ..RotorParams::default()
     };
-    let dofs: Vec<BodyDof> = BodyAxis::ALL
-        .iter()
-        .map(|&axis| BodyDof {
-            axis,
-            mass: 100.0,
-            frequency: 0.5,
-            damping: 0.02,
-        })
-        .collect();
+    let dofs = every_dof();
     let craft = |dofs: Vec<BodyDof>| {
         let place = |name: &str, speed: i64, z: f64| RotorPlacement {
             name: name.into(),

@@ -21,9 +21,10 @@
 //!   +k_r places over ΔT whatever its sense).
 
 use crate::rotor::body::{
-    add, cross, generalized, solve_dofs, BodyAxis, BodyDof, HubMotion, HUB_COMPONENTS, MAX_BODY,
+    add, cross, cross_c, dot, generalized, scale_c, solve_dofs, BodyAxis, BodyDof, HubMotion,
+    HUB_COMPONENTS, MAX_BODY,
 };
-use crate::rotor::{Rotor, RotorParams, RotorWorkspace, TrimMode};
+use crate::rotor::{column_mut, Rotor, RotorParams, RotorWorkspace, TrimMode};
 use crate::{check, ParamError};
 use faer::{Mat, MatMut, MatRef};
 use floquet_shared::columns::CHUNK_WIDTH;
@@ -57,6 +58,18 @@ pub struct RotorPlacement {
     /// The rotor in its own units; its `advance_ratio` and `axial_inflow` are set from the
     /// vehicle's (`RotorcraftParams::advance_ratio`) and its `body` must be None.
     pub rotor: RotorParams,
+}
+
+impl RotorPlacement {
+    /// The vehicle's free stream (μ, 0, 0) in the rotor's own frame and units (§2): the
+    /// disk-plane part lies along own x (a_r), μ√(1 − n_x²)/(σρ), and the axial part
+    /// through the disk, −μ n_x/(σρ), positive down through it.
+    fn own_free_stream(&self, mu: f64) -> (f64, f64) {
+        let n_x = self.shaft[0];
+        let own = mu / (self.speed.value().abs() * self.radius);
+        let axial = if n_x == 0.0 { 0.0 } else { -own * n_x };
+        (own * (1.0 - n_x * n_x).max(0.0).sqrt(), axial)
+    }
 }
 
 /// Everything a rotorcraft case sets.
@@ -128,26 +141,14 @@ struct PartWorkspace {
     dx: Mat<f64>,
 }
 
-fn dot3(a: [f64; 3], b: [f64; 3]) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-fn cross3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
 /// A rotor's hub axes in body axes (docs/rotorcraft.md §1): the azimuth zero a (body +X
 /// projected onto the disk; body +Z for a shaft along X), b = n × a.
 pub fn hub_axes(shaft: [f64; 3]) -> ([f64; 3], [f64; 3]) {
     let n = shaft;
     let project = |v: [f64; 3]| {
-        let d = dot3(v, n);
+        let d = dot(v, n);
         let p = [v[0] - d * n[0], v[1] - d * n[1], v[2] - d * n[2]];
-        let l = dot3(p, p).sqrt();
+        let l = dot(p, p).sqrt();
         (l, [p[0] / l, p[1] / l, p[2] / l])
     };
     let (l, a) = project([1.0, 0.0, 0.0]);
@@ -159,7 +160,7 @@ pub fn hub_axes(shaft: [f64; 3]) -> ([f64; 3], [f64; 3]) {
     // Exact zeros where they are zero (an axis-aligned shaft gives exact axes).
     let clean = |v: [f64; 3]| v.map(|c| if c.abs() < 1e-15 { 0.0 } else { c });
     let a = clean(a);
-    (a, clean(cross3(n, a)))
+    (a, clean(cross(n, a)))
 }
 
 impl RotorcraftParams {
@@ -206,7 +207,7 @@ impl RotorcraftParams {
                     "R",
                 )?;
             }
-            let norm = dot3(p.shaft, p.shaft).sqrt();
+            let norm = dot(p.shaft, p.shaft).sqrt();
             if !norm.is_finite() || (norm - 1.0).abs() > 1e-9 {
                 return Err(check::err(
                     &key("shaft"),
@@ -224,7 +225,7 @@ impl RotorcraftParams {
             }
             // The free stream in the rotor's own units (§2): within the rotor's own range.
             let (sigma, n_x) = (p.speed.value().abs(), p.shaft[0]);
-            let own = self.advance_ratio * (1.0 - n_x * n_x).max(0.0).sqrt() / (sigma * p.radius);
+            let (own, _) = p.own_free_stream(self.advance_ratio);
             if own > 1.0 {
                 return Err(check::err(
                     "flight.advance_ratio",
@@ -333,10 +334,7 @@ impl Rotorcraft {
             let mut rp = pl.rotor.clone();
             // The vehicle's free stream (μ, 0, 0) in the rotor's own frame and units: the
             // disk-plane part lies along own x (a_r), the axial part along n_r (§2).
-            let n_x = pl.shaft[0];
-            let own = p.advance_ratio / (sigma * rho);
-            rp.advance_ratio = own * (1.0 - n_x * n_x).max(0.0).sqrt();
-            rp.axial_inflow = if n_x == 0.0 { 0.0 } else { -own * n_x };
+            (rp.advance_ratio, rp.axial_inflow) = pl.own_free_stream(p.advance_ratio);
             let rotor = Rotor::for_rotorcraft(rp, on_support).map_err(|e| in_rotor(r, e))?;
             let blade_len = rotor.params().blades * rotor.states_per_blade();
             let wake_len = rotor.wake_states();
@@ -349,8 +347,8 @@ impl Rotorcraft {
                 let u = d.axis.unit_acceleration_at(pl.position);
                 let (acc, rot) = ([u[0], u[1], u[2]], [u[3], u[4], u[5]]);
                 for i in 0..3 {
-                    let v = dot3(frame[i], acc) / (sigma * sigma * rho);
-                    let w = sign * dot3(frame[i], rot) / (sigma * sigma);
+                    let v = dot(frame[i], acc) / (sigma * sigma * rho);
+                    let w = sign * dot(frame[i], rot) / (sigma * sigma);
                     unit_own[j][i] = if v.abs() < 1e-15 { 0.0 } else { v };
                     unit_own[j][3 + i] = if w.abs() < 1e-15 { 0.0 } else { w };
                 }
@@ -467,13 +465,8 @@ impl Rotorcraft {
         let [xd, yd, phid, thetad] = vel;
         let [_, _, phi, theta] = pos;
         let omega = [phid, thetad, zero];
-        let p = part.position;
         // v_h = v_P + ω × p.
-        let wp = [
-            omega[1] * p[2] - omega[2] * p[1],
-            omega[2] * p[0] - omega[0] * p[2],
-            omega[0] * p[1] - omega[1] * p[0],
-        ];
+        let wp = scale_c(cross_c(part.position, omega), -1.0);
         let v = [xd + wp[0], yd + wp[1], wp[2]];
         let att = [phi, theta, zero];
         let (vs, ws) = (1.0 / (part.sigma * part.rho), part.sign / part.sigma);
@@ -502,13 +495,7 @@ impl Rotorcraft {
         };
         let force = body([l[0], l[1], l[2]], part.force_scale);
         let moment = body([l[3], l[4], l[5]], part.moment_scale);
-        let p = part.position;
-        let pf = [
-            force[2] * p[1] - force[1] * p[2],
-            force[0] * p[2] - force[2] * p[0],
-            force[1] * p[0] - force[0] * p[1],
-        ];
-        (force, add(moment, pf))
+        (force, add(moment, cross_c(part.position, force)))
     }
 
     /// The body's equations with every rotor's blades (docs/rotorcraft.md §3): from the
@@ -716,13 +703,7 @@ impl PeriodicSystem for Rotorcraft {
                     dx[(self.body0 + i, j)] = body_dx[i];
                 }
                 for (r, (part, pw)) in self.parts.iter().zip(&mut ws.parts).enumerate() {
-                    let col = pw
-                        .dx
-                        .as_mut()
-                        .col_mut(j)
-                        .try_as_col_major_mut()
-                        .expect("contiguous")
-                        .as_slice_mut();
+                    let col = column_mut(pw.dx.as_mut(), j);
                     part.rotor.add_body_share(col, &pw.ws, &acc[r], &part.moved);
                 }
             }
@@ -783,7 +764,8 @@ impl PeriodicSystem for Rotorcraft {
         let mut slopes = [[[zero; 6]; HUB_COMPONENTS]; MAX_ROTORS];
         for (r, (part, pw)) in self.parts.iter().zip(&mut ws.parts).enumerate() {
             let hub = (nb > 0).then(|| self.hub_motion(part, &ws.t_body_x));
-            part.rotor.tangent_blades(
+            crate::rotor::tangent_blades(
+                &part.rotor,
                 pw.x.as_ref(),
                 c.subrows(part.control0, part.controls),
                 lambda_f[r],
@@ -1031,7 +1013,9 @@ impl Rotorcraft {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rotor::elastic::tests::{assert_third_order, rigid_limit_params};
+    use crate::rotor::elastic::tests::{
+        assert_third_order, rigid_limit_params, rigid_limit_support,
+    };
     use crate::rotor::BladeModel;
 
     fn rhs(sys: &Rotorcraft, t: f64, x: &[f64]) -> Vec<f64> {
@@ -1165,16 +1149,7 @@ mod tests {
                     ),
                 ],
                 advance_ratio: 0.3,
-                body: [(BodyAxis::X, 6.0, 0.6), (BodyAxis::Y, 4.0, 0.8)]
-                    .into_iter()
-                    .chain([(BodyAxis::Roll, 3.0, 0.5), (BodyAxis::Pitch, 5.0, 0.4)])
-                    .map(|(axis, mass, frequency)| BodyDof {
-                        axis,
-                        mass,
-                        frequency,
-                        damping: 0.05,
-                    })
-                    .collect(),
+                body: rigid_limit_support(),
                 interference: None,
             })
             .unwrap()

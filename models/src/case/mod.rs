@@ -529,7 +529,7 @@ pub fn parse_case(text: &str, origin: &str) -> Result<Case, CaseError> {
     match CaseKind::from_name(&kind) {
         Some(CaseKind::Linear) => parse_linear(&cx, text),
         Some(CaseKind::Duffing) => parse_duffing(&cx, text),
-        Some(CaseKind::Rotor) => parse_rotor(&cx, text),
+        Some(CaseKind::Rotor) => parse_rotor(&cx, text, &table),
         None => Err(cx.err(
             "kind",
             format!("expected \"linear\", \"duffing\" or \"rotor\", found \"{kind}\""),

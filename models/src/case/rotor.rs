@@ -155,9 +155,10 @@ fn whole(
     }
 }
 
-pub(super) fn parse_rotor(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
-    if is_rotorcraft(text) {
-        return parse_rotorcraft(cx, text);
+/// `table` is the file as parsed once by `parse_case`: `[[rotors]]` makes it a rotorcraft.
+pub(super) fn parse_rotor(cx: &Ctx, text: &str, table: &toml::Table) -> Result<Case, CaseError> {
+    if table.contains_key("rotors") {
+        return parse_rotorcraft(cx, text, table);
     }
     let t: RotorCaseToml = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
     let baseline = match t.defaults.as_deref() {
@@ -629,13 +630,6 @@ struct RotorEntryToml {
     controls: Option<ControlsToml>,
 }
 
-/// Whether a rotor case holds `[[rotors]]` (a rotorcraft) rather than one `[rotor]`.
-pub(super) fn is_rotorcraft(text: &str) -> bool {
-    toml::from_str::<toml::Table>(text)
-        .map(|t| t.contains_key("rotors"))
-        .unwrap_or(false)
-}
-
 /// A three-vector key.
 fn vector3(
     cx: &Ctx,
@@ -656,8 +650,7 @@ fn vector3(
     }
 }
 
-pub(super) fn parse_rotorcraft(cx: &Ctx, text: &str) -> Result<Case, CaseError> {
-    let table: toml::Table = toml::from_str(text).map_err(|e| cx.toml_err(e))?;
+fn parse_rotorcraft(cx: &Ctx, text: &str, table: &toml::Table) -> Result<Case, CaseError> {
     for single in [
         "rotor",
         "blade",
@@ -847,18 +840,8 @@ pub(super) fn parse_rotorcraft(cx: &Ctx, text: &str) -> Result<Case, CaseError> 
                 let tilt = if advance_ratio > 0.0 { 6.0 } else { 0.0 };
                 let own = [8.0f64, 2.0, -4.0, tilt].map(f64::to_radians);
                 let fixed = [0, 1, 2, 3].map(|k| given(k).unwrap_or(own[k]));
+                crate::rotor::check_controls(fixed).map_err(|e| rx.param(e))?;
                 start = Some(fixed);
-                for (k, name) in CONTROL_NAMES.iter().enumerate() {
-                    crate::check::within(
-                        &format!("controls.{name}"),
-                        fixed[k],
-                        -1.0,
-                        false,
-                        1.0,
-                        "angle (rad)",
-                    )
-                    .map_err(|e| rx.param(e))?;
-                }
             }
         }
         rotors.push(RotorPlacement {

@@ -370,7 +370,7 @@ type Lanes = Dual<CHUNK_WIDTH>;
     "aarch64+neon"
 ))]
 #[allow(clippy::too_many_arguments)]
-fn tangent_blades(
+pub(crate) fn tangent_blades(
     rotor: &Rotor,
     x: MatRef<'_, f64>,
     c: MatRef<'_, f64>,
@@ -667,16 +667,7 @@ impl RotorParams {
             check::within("flight.thrust_coefficient", target, -0.1, false, 0.1, "C_T")?;
         }
         if let TrimMode::Fixed(c) | TrimMode::Thrust { fixed: c, .. } = p.trim_mode {
-            for (name, v) in CONTROL_NAMES.iter().zip(c) {
-                check::within(
-                    &format!("controls.{name}"),
-                    v,
-                    -1.0,
-                    false,
-                    1.0,
-                    "angle (rad)",
-                )?;
-            }
+            check_controls(c)?;
         }
         if let Some(b) = &p.body {
             check::within("body.height", b.height, -10.0, false, 10.0, "h/R")?;
@@ -686,6 +677,22 @@ impl RotorParams {
         }
         Ok(())
     }
+}
+
+/// Four controls (θ0, θ1c, θ1s, α_s; rad), each within ±1 rad, named by its key
+/// (`controls.collective`, ...).
+pub(crate) fn check_controls(c: [f64; 4]) -> Result<(), ParamError> {
+    for (name, v) in CONTROL_NAMES.iter().zip(c) {
+        check::within(
+            &format!("controls.{name}"),
+            v,
+            -1.0,
+            false,
+            1.0,
+            "angle (rad)",
+        )?;
+    }
+    Ok(())
 }
 
 /// The rotor's controls, in the order of the control vector.
@@ -1163,7 +1170,7 @@ fn column(x: MatRef<'_, f64>, j: usize) -> &[f64] {
     x.col(j).try_as_col_major().expect("contiguous").as_slice()
 }
 
-fn column_mut(x: MatMut<'_, f64>, j: usize) -> &mut [f64] {
+pub(crate) fn column_mut(x: MatMut<'_, f64>, j: usize) -> &mut [f64] {
     x.col_mut(j)
         .try_as_col_major_mut()
         .expect("contiguous")
@@ -1486,23 +1493,6 @@ impl Rotor {
             }
             Inflow::Frozen => {}
         }
-    }
-
-    /// The tangent version of [`Self::blades_column`] over the whole tangent block.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn tangent_blades(
-        &self,
-        x: MatRef<'_, f64>,
-        c: MatRef<'_, f64>,
-        lambda_f: Lanes,
-        dx: MatMut<'_, f64>,
-        h: MatMut<'_, f64>,
-        ws: &mut RotorWorkspace,
-        hub: Option<&HubMotion<Lanes>>,
-        body_loads: &mut [Lanes; 6],
-        body_slope: &mut [[Lanes; 6]; HUB_COMPONENTS],
-    ) {
-        tangent_blades(self, x, c, lambda_f, dx, h, ws, hub, body_loads, body_slope);
     }
 
     /// Whether the blades compute their hub loads and slopes (a moving hub).

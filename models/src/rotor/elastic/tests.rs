@@ -659,6 +659,22 @@ pub(crate) fn assert_third_order(a: &[f64], b: &[f64]) {
     }
 }
 
+/// The rigid-limit tests' light support: every degree of freedom, 5 % damping (light, so
+/// that the blades move it at O(1)).
+pub(crate) fn rigid_limit_support() -> Vec<crate::rotor::body::BodyDof> {
+    use crate::rotor::body::{BodyAxis, BodyDof};
+    [(BodyAxis::X, 6.0, 0.6), (BodyAxis::Y, 4.0, 0.8)]
+        .into_iter()
+        .chain([(BodyAxis::Roll, 3.0, 0.5), (BodyAxis::Pitch, 5.0, 0.4)])
+        .map(|(axis, mass, frequency)| BodyDof {
+            axis,
+            mass,
+            frequency,
+            damping: 0.05,
+        })
+        .collect()
+}
+
 pub(crate) fn rigid_limit_params(blades: usize, blade: BladeModel, lambda: f64) -> RotorParams {
     RotorParams {
         blades,
@@ -990,20 +1006,11 @@ fn the_support_terms_equal_the_exact_integrals_to_the_blades_order() {
 /// O(1) and the second-order ∂r/∂q of the elastic kinematics shows at O(ε²).
 #[test]
 fn rigid_limit_on_a_support() {
-    use crate::rotor::body::{BodyAxis, BodyDof, BodyParams};
+    use crate::rotor::body::BodyParams;
     let base = |blade: BladeModel, lambda: f64| RotorParams {
         body: Some(BodyParams {
             height: 0.3,
-            dofs: [(BodyAxis::X, 6.0, 0.6), (BodyAxis::Y, 4.0, 0.8)]
-                .into_iter()
-                .chain([(BodyAxis::Roll, 3.0, 0.5), (BodyAxis::Pitch, 5.0, 0.4)])
-                .map(|(axis, mass, frequency)| BodyDof {
-                    axis,
-                    mass,
-                    frequency,
-                    damping: 0.05,
-                })
-                .collect(),
+            dofs: rigid_limit_support(),
         }),
         ..rigid_limit_params(2, blade, lambda)
     };
