@@ -5,6 +5,7 @@ use floquet_models::case::Case;
 use floquet_shared::analysis::Analysis;
 use floquet_shared::shooting::JacobianUpdate;
 use floquet_shared::shooting::{IterationRecord, ShootingSetup, TrimSolution};
+use crate::exit::Failure;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -156,6 +157,30 @@ pub struct ModeReport {
     pub frame_frequency: FrameReport,
     /// The member the human table shows: one of each conjugate pair, every real one.
     pub primary: bool,
+    /// The right eigenvector over the displacement states, scaled so that its largest
+    /// entry has amplitude 1 and phase 0 (`floquet_shared::shape`).
+    pub shape: Vec<ShapeReport>,
+    /// The multiblade components of every blade displacement of every rotor with Q ≥ 3.
+    pub multiblade: Vec<MultibladeReport>,
+}
+
+#[derive(Serialize)]
+pub struct ShapeReport {
+    pub state: String,
+    pub amplitude: f64,
+    /// Degrees, in (−180, 180].
+    pub phase: f64,
+}
+
+#[derive(Serialize)]
+pub struct MultibladeReport {
+    /// The blade coordinate, named as blade 1's state without `blade1.` (`beta`,
+    /// `rotor2.zeta`).
+    pub dof: String,
+    /// "collective", "cosine", "sine", "cosine 2", …, "differential".
+    pub component: String,
+    pub amplitude: f64,
+    pub phase: f64,
 }
 
 #[derive(Serialize)]
@@ -223,6 +248,48 @@ pub struct Names {
     pub states: Vec<String>,
     pub controls: Vec<String>,
     pub outputs: Vec<String>,
+    /// The states mode shapes are reported over (`PeriodicSystem::displacement_states`).
+    pub displacement: Vec<usize>,
+}
+
+impl Names {
+    pub fn of<S: floquet_shared::system::PeriodicSystem>(sys: &S) -> Names {
+        Names {
+            states: sys.state_names(),
+            controls: sys.control_names(),
+            outputs: sys.trim_integrand_names(),
+            displacement: sys.displacement_states(),
+        }
+    }
+}
+
+/// A mode's shape and multiblade components, named.
+fn shape_reports(
+    m: &floquet_shared::stability::Mode,
+    names: &Names,
+    sym: &floquet_shared::permutation::BladeShift,
+) -> (Vec<ShapeReport>, Vec<MultibladeReport>) {
+    let s = floquet_shared::shape::mode_shape(&m.vector, &names.displacement, sym);
+    let states = s
+        .states
+        .iter()
+        .map(|e| ShapeReport {
+            state: names.states[e.state].clone(),
+            amplitude: e.amplitude,
+            phase: e.phase,
+        })
+        .collect();
+    let multiblade = s
+        .multiblade
+        .iter()
+        .map(|e| MultibladeReport {
+            dof: names.states[e.dof].replacen("blade1.", "", 1),
+            component: e.component.name(),
+            amplitude: e.amplitude,
+            phase: e.phase,
+        })
+        .collect();
+    (states, multiblade)
 }
 
 pub fn cores() -> usize {
@@ -252,7 +319,9 @@ pub fn build(
             .modes
             .iter()
             .enumerate()
-            .map(|(i, m)| ModeReport {
+            .map(|(i, m)| {
+                let (shape, multiblade) = shape_reports(m, names, case.symmetry());
+                ModeReport {
                 eigenvalue: [m.eigenvalue.re, m.eigenvalue.im],
                 multiplier: [m.multiplier.re, m.multiplier.im],
                 damping: m.damping,
@@ -281,7 +350,9 @@ pub fn build(
                     size: c.size,
                     spread: c.spread,
                 }),
-            })
+                shape,
+                multiblade,
+            }})
             .collect(),
     });
     let stability_s = analysis.map_or(0.0, |a| a.timing.stability_s);
@@ -586,6 +657,79 @@ pub fn human(report: &Report, rows: TableRows) -> String {
     s
 }
 
+/// The modes the table lists, in its order (row k is entry k − 1).
+fn listed_modes(st: &StabilityReport, rows: TableRows) -> Vec<&ModeReport> {
+    st.modes
+        .iter()
+        .filter(|m| m.primary)
+        .filter(|m| !rows.blade_only || !m.frame_frequency.nominal)
+        .collect()
+}
+
+/// `floquet analyze --mode K`: the shape of the table's row K.
+pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<String, Failure> {
+    let Some(st) = &report.stability else {
+        return Ok(String::new());
+    };
+    let listed = listed_modes(st, rows);
+    let Some(m) = k.checked_sub(1).and_then(|i| listed.get(i)) else {
+        return Err(Failure::input(format!(
+            "--mode {k}: the table has {} rows",
+            listed.len()
+        )));
+    };
+    let mut s = String::new();
+    let ff = &m.frame_frequency;
+    let freq = if ff.nominal {
+        format!("{:.5} per rev mod {}", m.period_frequency, st.period_modulus)
+    } else {
+        format!(
+            "{:+.5} per rev rotating, {:+.5} nonrotating, p = {:+}",
+            ff.rotating, ff.nonrotating, m.phase_index
+        )
+    };
+    let _ = writeln!(
+        s,
+        "\nMode {k}{}: damping σ = {:+.5e} per rev, {freq}",
+        m.label.as_ref().map_or(String::new(), |l| format!(" ({l})")),
+        m.damping
+    );
+    let Some(reference) = m.shape.iter().find(|e| e.amplitude == 1.0 && e.phase == 0.0) else {
+        let _ = writeln!(s, "  no displacement state moves in this mode");
+        return Ok(s);
+    };
+    let _ = writeln!(
+        s,
+        "Shape at ψ = 0 (the right eigenvector over the displacement states, scaled by {}: \
+         amplitude 1, phase 0; phases in degrees)",
+        reference.state
+    );
+    let _ = writeln!(s, "  {:<28} {:>10} {:>9}", "state", "amplitude", "phase");
+    for e in &m.shape {
+        let _ = writeln!(s, "  {:<28} {:>10.5} {:>+9.2}", e.state, e.amplitude, e.phase);
+    }
+    if !m.multiblade.is_empty() {
+        let _ = writeln!(
+            s,
+            "Multiblade components (collective (1/Q)Σu_q, cosine and sine (2/Q)Σu_q cos/sin nψ_q, \
+             differential (1/Q)Σu_q(−1)^(q−1); ψ_q = 2π(q−1)/Q)"
+        );
+        let _ = writeln!(
+            s,
+            "  {:<20} {:<14} {:>10} {:>9}",
+            "coordinate", "component", "amplitude", "phase"
+        );
+        for e in &m.multiblade {
+            let _ = writeln!(
+                s,
+                "  {:<20} {:<14} {:>10.5} {:>+9.2}",
+                e.dof, e.component, e.amplitude, e.phase
+            );
+        }
+    }
+    Ok(s)
+}
+
 /// The mode table: one row per conjugate pair (its primary member) and per real
 /// eigenvalue, least damped first, then the legend of its flags and the verdict.
 fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: TableRows) {
@@ -614,11 +758,7 @@ fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: Table
         "condition", "residual"
     );
     let primary: Vec<&ModeReport> = st.modes.iter().filter(|m| m.primary).collect();
-    let listed: Vec<&ModeReport> = primary
-        .iter()
-        .copied()
-        .filter(|m| !rows.blade_only || !m.frame_frequency.nominal)
-        .collect();
+    let listed = listed_modes(st, rows);
     let cap = if rows.all { usize::MAX } else { MAX_ROWS };
     let modulus = &st.period_modulus;
     for (i, m) in listed.iter().take(cap).enumerate() {

@@ -11,13 +11,13 @@ fn default_analysis_runs() {
     let (out, err) = text(&o);
     assert!(o.status.success(), "{out}\n{err}");
     assert!(
-        out.contains("duffing-ring") && out.contains("converged after"),
+        out.contains("paper-q3-e5-h1") && out.contains("converged after"),
         "{out}"
     );
-    assert!(
-        out.contains("Modes") && out.contains("Trim controls"),
-        "{out}"
-    );
+    // The main job is a helicopter rotor: its trim controls and its blade modes.
+    for needle in ["Modes", "Trim controls", "collective", "lag regressive", "M = N + c = 94"] {
+        assert!(out.contains(needle), "missing {needle}: {out}");
+    }
 }
 
 #[test]
@@ -156,6 +156,34 @@ fn cases_are_listed_with_orders() {
             .any(|l| l.starts_with("duffing-ring ") && l.contains(" 9 ")),
         "{out}"
     );
+    // Every shipped case file is listed, with its kind, order and models, and runs by name.
+    let o = floquet(&["cases", "--json"]);
+    assert!(o.status.success());
+    let rows: serde_json::Value = serde_json::from_slice(&o.stdout).expect("cases --json");
+    let rows = rows.as_array().unwrap();
+    let shipped = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../cases"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "toml"))
+        .count();
+    assert_eq!(rows.len(), shipped);
+    let row = |n: &str| rows.iter().find(|r| r["name"] == n).expect(n).clone();
+    let paper = row("paper-q3-e5-h1");
+    assert_eq!(
+        (paper["kind"].as_str(), paper["order"].as_u64(), paper["blades"].as_str()),
+        (Some("rotor"), Some(94), Some("3"))
+    );
+    assert_eq!(paper["blade_model"], "flap-lag");
+    assert_eq!(paper["aerodynamics"], "onera, peters-he Mh = 1");
+    let tail = row("main-and-tail-rotor");
+    assert_eq!((tail["kind"].as_str(), tail["blades"].as_str()), (Some("rotorcraft"), Some("4 + 2")));
+    assert_eq!(row("ground-resonance-q4")["aerodynamics"], "vacuum");
+    let dir = std::env::temp_dir();
+    let o = Command::new(env!("CARGO_BIN_EXE_floquet"))
+        .args(["info", "tandem"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "a shipped case by name from another directory");
 }
 
 fn assert_input_error(o: &Output, needles: &[&str]) {

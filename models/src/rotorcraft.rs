@@ -931,6 +931,22 @@ impl PeriodicSystem for Rotorcraft {
         }
         v
     }
+
+    /// Every rotor's blade displacements and wake states, then the body's displacements.
+    fn displacement_states(&self) -> Vec<usize> {
+        let mut v = Vec::new();
+        for (r, p) in self.parts.iter().enumerate() {
+            v.extend(
+                p.rotor
+                    .displacement_states()
+                    .into_iter()
+                    .map(|i| self.own_to_craft(r, i)),
+            );
+        }
+        v.extend((0..self.params.body.len()).map(|i| self.body0 + 2 * i));
+        v.sort_unstable();
+        v
+    }
 }
 
 impl Rotorcraft {

@@ -22,6 +22,7 @@ pub mod integrate;
 pub mod linearize;
 pub mod ode;
 pub mod permutation;
+pub mod shape;
 pub mod shooting;
 pub mod stability;
 pub mod sweep;

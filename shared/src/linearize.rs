@@ -57,3 +57,97 @@ pub fn state_jacobian<S: PeriodicSystem>(
     }
     a
 }
+
+/// A(t) = ∂F/∂x at (t, x, c) from the system's variational right-hand side
+/// ([`PeriodicSystem::tangent_block`], exact to round-off) where it has one, else by the
+/// forward differences of [`state_jacobian`]. The flag says which.
+pub fn exact_state_jacobian<S: PeriodicSystem>(
+    system: &S,
+    t: f64,
+    x: &[f64],
+    c: &[f64],
+) -> (faer::Mat<f64>, bool) {
+    if system.tangent_unsupported().is_some() {
+        return (state_jacobian(system, t, x, c), false);
+    }
+    let n = system.states();
+    let nc = system.controls();
+    let k = system.trim_integrands();
+    let width = 1 + W;
+    let mut ws = system.workspace(width);
+    let mut a = faer::Mat::<f64>::zeros(n, n);
+    let cblock: Vec<f64> = (0..width)
+        .flat_map(|col| c.iter().map(move |&v| if col == 0 { v } else { 0.0 }))
+        .collect();
+    let mut xb = vec![0.0; n * width];
+    let mut dx = vec![0.0; n * width];
+    let mut h = vec![0.0; k * width];
+    let mut j0 = 0;
+    while j0 < n {
+        let cnt = (n - j0).min(W);
+        xb.fill(0.0);
+        xb[..n].copy_from_slice(x);
+        for col in 1..=cnt {
+            xb[col * n + j0 + col - 1] = 1.0;
+        }
+        system.tangent_block(
+            t,
+            MatRef::from_column_major_slice(&xb, n, width),
+            MatRef::from_column_major_slice(&cblock, nc, width),
+            MatMut::from_column_major_slice_mut(&mut dx, n, width),
+            MatMut::from_column_major_slice_mut(&mut h, k, width),
+            &mut ws,
+        );
+        for col in 1..=cnt {
+            for i in 0..n {
+                a[(i, j0 + col - 1)] = dx[col * n + i];
+            }
+        }
+        j0 += cnt;
+    }
+    (a, true)
+}
+
+/// A(ψ_k) on the periodic orbit through (x0, c) at the `count` azimuths ψ_k = k·T/count,
+/// k = 0 … count − 1 (T = `period`): the orbit is integrated from ψ = 0 with `method` at
+/// `steps_per_period` uniform steps over T (rounded up per segment), and each A is
+/// [`exact_state_jacobian`]'s. Returns the azimuths, the matrices and whether they are
+/// exact.
+pub fn periodic_linearization<S: PeriodicSystem>(
+    system: &S,
+    x0: &[f64],
+    c: &[f64],
+    period: f64,
+    count: usize,
+    method: crate::integrate::Method,
+    steps_per_period: usize,
+) -> Result<(Vec<f64>, Vec<faer::Mat<f64>>, bool), crate::columns::ColumnError> {
+    use crate::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan};
+    let n = system.states();
+    let k = system.trim_integrands();
+    let mut cw = ChunkWorkspace::new(system);
+    let mut s: Vec<f64> = x0.iter().chain(c).copied().collect();
+    let mut out = vec![0.0; n + k];
+    let steps = steps_per_period.div_ceil(count.max(1)).max(1);
+    let (mut azimuths, mut matrices, mut exact) = (Vec::new(), Vec::new(), true);
+    for i in 0..count {
+        let t0 = period * i as f64 / count as f64;
+        if i > 0 {
+            let plan = IntegrationPlan {
+                method,
+                grid: crate::integrate::Grid::uniform(
+                    period * (i - 1) as f64 / count as f64,
+                    t0,
+                    steps,
+                ),
+            };
+            integrate_chunk(system, &plan, &s, 0, 1, &mut cw, &mut out)?;
+            s[..n].copy_from_slice(&out[..n]);
+        }
+        let (a, e) = exact_state_jacobian(system, t0, &s[..n], c);
+        exact &= e;
+        azimuths.push(t0);
+        matrices.push(a);
+    }
+    Ok((azimuths, matrices, exact))
+}

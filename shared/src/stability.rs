@@ -125,8 +125,11 @@ pub struct Mode {
     /// With several rotors: the rotor whose blades hold the dominant component (None for a
     /// shared state, and always None for one rotor).
     pub rotor: Option<usize>,
-    /// The right eigenvector (unit 2-norm).
+    /// The right eigenvector (unit 2-norm): F x = z̄ x.
     pub vector: Vec<c64>,
+    /// The left eigenvector, Fᵀ y = z̄ y (no conjugate), scaled so that yᵀx = 1: the
+    /// modal coordinate of a state u is yᵀu.
+    pub left_vector: Vec<c64>,
     /// The cluster of near-equal eigenvalues z̄ this one belongs to (None if isolated):
     /// within a cluster the eigenvectors are a basis of the invariant subspace, and the
     /// condition number describes that basis, not an individually determined vector.
@@ -717,8 +720,14 @@ fn mode_of(
     let (qf, power, period_revs, interval) = (ctx.qf, ctx.power, ctx.period_revs, ctx.interval);
     let n = x.len();
     let z = ep.values[k];
-    let y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
+    let mut y: Vec<c64> = (0..n).map(|i| ep.left[(i, k)]).collect();
     let condition = eigenvalue_condition(&x, &y);
+    let dot: c64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+    if dot.norm() > 0.0 {
+        for v in &mut y {
+            *v /= dot;
+        }
+    }
     let residual = eigenpair_residual(f, z, &x);
     let residual_bound = bound / z.norm().max(f64::MIN_POSITIVE);
     let damping = qf / (2.0 * PI) * z.norm().ln();
@@ -781,6 +790,7 @@ fn mode_of(
         dominant_state: m.dominant,
         rotor: if multirotor { m.rotor } else { None },
         vector: x,
+        left_vector: y,
         cluster: ep.clusters[k].clone(),
     }
 }

@@ -104,6 +104,13 @@ pub trait PeriodicSystem: Send + Sync {
         (0..self.states()).collect()
     }
 
+    /// The states a mode shape is reported over: the displacements (a blade's flap, lag
+    /// and torsion coordinates, the body's displacements, the wake's states), not their
+    /// rates or aerodynamic lag states. Default: every state.
+    fn displacement_states(&self) -> Vec<usize> {
+        (0..self.states()).collect()
+    }
+
     /// The weight of state `i`'s eigenvector component when the dominant frequency state is
     /// chosen (default 1): states in different units are compared by this scale (the
     /// elastic rotor blade: √ of the generalized mass, so the dominant coordinate is the one

@@ -52,6 +52,19 @@ pub struct AnalyzeArgs {
     /// and `trim.controls`) instead of the case's initial guess.
     #[arg(long, value_name = "FILE.json")]
     pub start: Option<PathBuf>,
+    /// Print the shape of mode N (its row in the table) after the table: amplitude and
+    /// phase of every displacement state, and its multiblade components.
+    #[arg(long, value_name = "N")]
+    pub mode: Option<usize>,
+    /// Write the matrices to this directory (created if missing) in NumPy's .npy format:
+    /// monodromy.npy, eftm.npy (fast theory), eigenvalues.npy, right_vectors.npy,
+    /// left_vectors.npy, state_names.json.
+    #[arg(long, value_name = "DIR")]
+    pub export: Option<PathBuf>,
+    /// With --export: also A(ψ) = ∂F/∂x on the periodic orbit at N azimuths over the
+    /// period (a_matrices.npy, N × n × n; azimuths.npy).
+    #[arg(long, value_name = "N", requires = "export")]
+    pub export_linearization: Option<usize>,
 }
 
 /// (x(0), c) from a previous `--json` report, checked against the case's sizes.
@@ -112,6 +125,17 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         // Under MPI: at least one worker rank (the error is the command line's, exit 2).
         farm_workers(a.farm.as_deref(), a.workers.workers)?;
     }
+    if let Some(dir) = &a.export {
+        crate::export::check_dir(dir)?;
+    }
+    if a.export_linearization == Some(0) || a.export_linearization.is_some_and(|n| n > 100_000) {
+        return Err(Failure::input(
+            "--export-linearization: expected a number of azimuths from 1 to 100000",
+        ));
+    }
+    if a.mode == Some(0) {
+        return Err(Failure::input("--mode: expected a row of the mode table, from 1"));
+    }
     check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
     let workers = check_workers(a.workers.workers.unwrap_or_else(report::cores))?;
@@ -160,6 +184,10 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
             blade_only: a.blade_modes,
         },
         wall,
+        mode: a.mode,
+        export: a.export.clone(),
+        linearization: a.export_linearization,
+        quiet: a.output.quiet,
     };
     with_system!(case, sys => run.go(sys))
 }
@@ -175,6 +203,10 @@ struct Run<'a> {
     json: Option<&'a Path>,
     rows: report::TableRows,
     wall: Instant,
+    mode: Option<usize>,
+    export: Option<PathBuf>,
+    linearization: Option<usize>,
+    quiet: bool,
 }
 
 impl Run<'_> {
@@ -189,12 +221,6 @@ impl Run<'_> {
     }
 
     fn analyze<S: PeriodicSystem>(&self, sys: &S, farm: &mut dyn Farm) -> Result<(), Failure> {
-        let workers = farm.workers();
-        let names = report::Names {
-            states: sys.state_names(),
-            controls: sys.control_names(),
-            outputs: sys.trim_integrand_names(),
-        };
         let progress = self.progress;
         if progress {
             eprintln!("{}", report::ITERATION_HEADER);
@@ -205,63 +231,114 @@ impl Run<'_> {
             }
             ControlFlow::Continue(())
         };
-        let options = AnalysisOptions {
-            setup: *self.setup,
-            start: self.start.clone(),
-        };
-        let outcome = analyze(sys, farm, &options, &mut observer);
-        let stats = farm.stats();
-        let build = |trim: &TrimSolution, an: Option<&Analysis>| {
-            report::build(
-                self.case,
-                self.setup,
-                workers,
-                &names,
-                trim,
-                an,
-                &stats,
-                self.wall.elapsed().as_secs_f64(),
-            )
-        };
-        let (rep, failure) = match outcome {
-            Ok(an) => (build(&an.trim, Some(&an)), None),
-            // The report of the last iterate is printed, then the run fails.
-            Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => {
-                let d = diagnose(sys, &solution, &reason);
-                let message = format!(
-                    "Newton iteration did not converge: {reason}\n{}",
-                    d.summary()
-                );
-                let mut rep = build(&solution, None);
-                rep.trim.diagnosis = Some(d);
-                (
-                    rep,
-                    Some(Failure {
-                        code: crate::exit::NOT_CONVERGED,
-                        message,
-                    }),
-                )
-            }
-            Err(e) => {
-                let message = match &e {
-                    AnalysisError::Shooting(ShootingError::Farm(FarmError::NonFinite(c))) => {
-                        describe_column_error(c, &names, sys.states(), sys.controls())
-                    }
-                    other => other.to_string(),
-                };
-                return Err(Failure {
-                    code: crate::exit::analysis_code(&e),
-                    message,
-                });
-            }
-        };
-        out!("{}", report::human(&rep, self.rows));
+        let outcome = analyze_reported(
+            sys,
+            farm,
+            self.case,
+            self.setup,
+            self.start.clone(),
+            &mut observer,
+            self.wall,
+        )?;
+        out!("{}", report::human(&outcome.report, self.rows));
         if let Some(path) = self.json {
-            write_json(path, &rep)?;
+            write_json(path, &outcome.report)?;
         }
-        match failure {
+        if let (Some(dir), Some(an)) = (&self.export, &outcome.analysis) {
+            let m = crate::export::Matrices::of(sys, an, self.linearization)?;
+            let files = crate::export::write(dir, &m)?;
+            if !self.quiet {
+                eprintln!("exported {} to {}", files.join(", "), dir.display());
+            }
+        }
+        // Last: a row the table does not have is an error after everything is written.
+        if let Some(k) = self.mode {
+            out!("{}", report::mode_shape_text(&outcome.report, self.rows, k)?);
+        }
+        match outcome.failure {
             Some(f) => Err(f),
             None => Ok(()),
+        }
+    }
+}
+
+/// One analysis, reported: what `floquet analyze` prints and writes, and what the Python
+/// package returns.
+pub struct Outcome {
+    /// What `--json` writes (also for a trim that did not converge: its last iterate).
+    pub report: report::Report,
+    /// The converged analysis (None when the trim failed).
+    pub analysis: Option<Analysis>,
+    /// The trim's failure (exit 3) after a report was made.
+    pub failure: Option<Failure>,
+}
+
+/// Trim and stability of `sys` on `farm`, with the report `--json` writes; an error
+/// without a report (a farm failure, a non-finite column) is the `Err`.
+pub fn analyze_reported<S: PeriodicSystem>(
+    sys: &S,
+    farm: &mut dyn Farm,
+    case: &Case,
+    setup: &ShootingSetup,
+    start: Option<(Vec<f64>, Vec<f64>)>,
+    observer: &mut dyn floquet_shared::shooting::Observer,
+    wall: Instant,
+) -> Result<Outcome, Failure> {
+    let workers = farm.workers();
+    let names = report::Names::of(sys);
+    let options = AnalysisOptions {
+        setup: *setup,
+        start,
+    };
+    let outcome = analyze(sys, farm, &options, observer);
+    let stats = farm.stats();
+    let build = |trim: &TrimSolution, an: Option<&Analysis>| {
+        report::build(
+            case,
+            setup,
+            workers,
+            &names,
+            trim,
+            an,
+            &stats,
+            wall.elapsed().as_secs_f64(),
+        )
+    };
+    match outcome {
+        Ok(an) => Ok(Outcome {
+            report: build(&an.trim, Some(&an)),
+            analysis: Some(an),
+            failure: None,
+        }),
+        // The report of the last iterate is printed, then the run fails.
+        Err(AnalysisError::Shooting(ShootingError::NotConverged { reason, solution })) => {
+            let d = diagnose(sys, &solution, &reason);
+            let message = format!(
+                "Newton iteration did not converge: {reason}\n{}",
+                d.summary()
+            );
+            let mut rep = build(&solution, None);
+            rep.trim.diagnosis = Some(d);
+            Ok(Outcome {
+                report: rep,
+                analysis: None,
+                failure: Some(Failure {
+                    code: crate::exit::NOT_CONVERGED,
+                    message,
+                }),
+            })
+        }
+        Err(e) => {
+            let message = match &e {
+                AnalysisError::Shooting(ShootingError::Farm(FarmError::NonFinite(c))) => {
+                    describe_column_error(c, &names, sys.states(), sys.controls())
+                }
+                other => other.to_string(),
+            };
+            Err(Failure {
+                code: crate::exit::analysis_code(&e),
+                message,
+            })
         }
     }
 }

@@ -182,29 +182,101 @@ pub fn run_info(i: InfoArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn list_cases() -> Result<(), Failure> {
-    outln!(
-        "{:<18} {:>3} {:>6} {:>3} {:>6}  description",
-        "name",
-        "Q",
-        "N",
-        "c",
-        "M"
-    );
-    for b in builtin::BUILTINS {
-        match parse_case(b.text, b.name) {
-            Ok(c) => outln!(
-                "{:<18} {:>3} {:>6} {:>3} {:>6}  {}",
-                b.name,
-                c.blades(),
-                c.states(),
-                c.controls(),
-                c.states() + c.controls(),
-                b.summary
-            ),
-            Err(e) => outln!("{:<18} (invalid: {e})", b.name),
+#[derive(clap::Args)]
+pub struct CasesArgs {
+    /// Print JSON (one object per case) instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One row of `floquet cases`: what a case is, without running it.
+pub fn case_row(name: &str, summary: &str, case: &Case) -> serde_json::Value {
+    let rotors: Vec<&floquet_models::rotor::RotorParams> = match &case.system {
+        CaseSystem::Rotor(r) => vec![r.params()],
+        CaseSystem::Rotorcraft(c) => c.params().rotors.iter().map(|r| &r.rotor).collect(),
+        _ => Vec::new(),
+    };
+    let joined = |f: &dyn Fn(&floquet_models::rotor::RotorParams) -> String| {
+        let mut v: Vec<String> = rotors.iter().map(|p| f(p)).collect();
+        v.dedup();
+        (!v.is_empty()).then(|| v.join(" / "))
+    };
+    let blade_model = joined(&|p| p.blade_model.name().to_string());
+    let aerodynamics = joined(&|p| {
+        use floquet_models::rotor::Inflow;
+        if p.lock_number == 0.0 {
+            return "vacuum".to_string();
         }
+        let inflow = match p.inflow {
+            Inflow::PetersHe => format!("peters-he Mh = {}", p.wake_harmonics),
+            other => other.name().to_string(),
+        };
+        format!("{}, {inflow}", p.aerodynamics.name())
+    });
+    serde_json::json!({
+        "name": name,
+        "kind": match &case.system {
+            CaseSystem::Rotorcraft(_) => "rotorcraft",
+            _ => case.kind().name(),
+        },
+        "blades": report::blade_counts(case.symmetry()).1,
+        "states": case.states(),
+        "controls": case.controls(),
+        "order": case.states() + case.controls(),
+        "blade_model": blade_model,
+        "aerodynamics": aerodynamics,
+        "summary": summary,
+    })
+}
+
+/// Every built-in case (the shipped `cases/*.toml`, runnable by name from anywhere).
+pub fn case_rows() -> Vec<serde_json::Value> {
+    builtin::BUILTINS
+        .iter()
+        .map(|b| match parse_case(b.text, b.name) {
+            Ok(c) => case_row(b.name, b.summary, &c),
+            Err(e) => serde_json::json!({"name": b.name, "error": e.to_string()}),
+        })
+        .collect()
+}
+
+pub fn list_cases(a: CasesArgs) -> Result<(), Failure> {
+    let rows = case_rows();
+    if a.json {
+        outln!("{}", serde_json::to_string_pretty(&rows).expect("serializes"));
+        return Ok(());
     }
+    outln!(
+        "{:<28} {:<10} {:>5} {:>5}  {:<9} {:<27} description",
+        "name",
+        "kind",
+        "Q",
+        "M",
+        "blades",
+        "aerodynamics"
+    );
+    for r in &rows {
+        if let Some(e) = r["error"].as_str() {
+            outln!("{:<28} (invalid: {e})", r["name"].as_str().unwrap_or(""));
+            continue;
+        }
+        let text = |k: &str| r[k].as_str().unwrap_or("-").to_string();
+        outln!(
+            "{:<28} {:<10} {:>5} {:>5}  {:<9} {:<27} {}",
+            text("name"),
+            text("kind"),
+            text("blades"),
+            r["order"].as_u64().unwrap_or(0),
+            text("blade_model"),
+            text("aerodynamics"),
+            text("summary")
+        );
+    }
+    outln!(
+        "\nEach runs by name from any directory (`floquet analyze NAME`); its text is \
+         cases/NAME.toml. `floquet analyze` with no case runs {}.",
+        builtin::DEFAULT_CASE
+    );
     Ok(())
 }
 

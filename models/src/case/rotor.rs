@@ -319,36 +319,21 @@ fn read_rotor_section(cx: &Ctx, r: RotorToml, p: &mut RotorParams) -> Result<(),
         cx,
         "rotor.blade_model",
         &r.blade_model,
-        &[
-            ("flap", BladeModel::Flap),
-            ("flap-lag", BladeModel::FlapLag),
-            ("elastic", BladeModel::Elastic),
-        ],
+        &BladeModel::ALL.iter().map(|&m| (m.name(), m)).collect::<Vec<_>>(),
         p.blade_model,
     )?;
     p.aerodynamics = choice(
         cx,
         "rotor.aerodynamics",
         &r.aerodynamics,
-        &[
-            ("onera", Aerodynamics::Onera),
-            ("qs-linear", Aerodynamics::QsLinear),
-            ("qs-linear-pi", Aerodynamics::QsLinearPi),
-            ("qs-static", Aerodynamics::QsStatic),
-            ("classical", Aerodynamics::Classical),
-        ],
+        &Aerodynamics::ALL.iter().map(|&m| (m.name(), m)).collect::<Vec<_>>(),
         p.aerodynamics,
     )?;
     p.inflow = choice(
         cx,
         "rotor.inflow",
         &r.inflow,
-        &[
-            ("peters-he", Inflow::PetersHe),
-            ("pitt-peters", Inflow::PittPeters),
-            ("dynamic-uniform", Inflow::DynamicUniform),
-            ("frozen", Inflow::Frozen),
-        ],
+        &Inflow::ALL.iter().map(|&m| (m.name(), m)).collect::<Vec<_>>(),
         p.inflow,
     )?;
     if r.wake_harmonics.is_some() && p.inflow != Inflow::PetersHe {

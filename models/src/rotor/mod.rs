@@ -67,6 +67,38 @@ pub enum Inflow {
     Frozen,
 }
 
+/// Each choice's case-file name, the one home of the spellings the case loader accepts
+/// and the reports print.
+macro_rules! named_choices {
+    ($($t:ident { $($v:ident => $n:literal),+ $(,)? })+) => {$(
+        impl $t {
+            /// Every choice, in the order the case format documents them.
+            pub const ALL: &'static [$t] = &[$($t::$v),+];
+            /// The case file's spelling (`rotor.…` key values).
+            pub fn name(self) -> &'static str {
+                match self { $($t::$v => $n),+ }
+            }
+        }
+    )+};
+}
+
+named_choices! {
+    BladeModel { Flap => "flap", FlapLag => "flap-lag", Elastic => "elastic" }
+    Aerodynamics {
+        Onera => "onera",
+        QsLinear => "qs-linear",
+        QsLinearPi => "qs-linear-pi",
+        QsStatic => "qs-static",
+        Classical => "classical",
+    }
+    Inflow {
+        PetersHe => "peters-he",
+        PittPeters => "pitt-peters",
+        DynamicUniform => "dynamic-uniform",
+        Frozen => "frozen",
+    }
+}
+
 /// The Peters-He mean inflow λm (spec 6.4).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum MeanInflow {
@@ -2086,6 +2118,16 @@ impl PeriodicSystem for Rotor {
             Some(_) => self.stiffness_weights[i % self.blade_states],
             None => 1.0,
         }
+    }
+
+    /// The blades' structural displacements, the wake's states and the body's
+    /// displacements (not their rates).
+    fn displacement_states(&self) -> Vec<usize> {
+        let mut v = self.frequency_states();
+        let wake0 = self.params.blades * self.blade_states;
+        v.extend(wake0..wake0 + self.wake_state_count);
+        v.extend((0..self.body_states / 2).map(|i| self.body0() + 2 * i));
+        v
     }
 
     fn frequency_states(&self) -> Vec<usize> {

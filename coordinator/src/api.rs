@@ -1,0 +1,1 @@
+//! The library facade the Python package calls (`python/`).
