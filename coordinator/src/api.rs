@@ -1,1 +1,275 @@
-//! The library facade the Python package calls (`python/`).
+//! The library facade the Python package calls (`python/`): the command line's own case
+//! loading, checks, analysis, report and sweep, with the columns integrated in this process
+//! (the sequential farm, or `workers` threads: the same results bit for bit as any farm).
+//!
+//! Every function returns a [`Failure`] with the exit-code table's code (`exit`), which the
+//! Python package maps to its exceptions; a run can be stopped from another thread through
+//! its `stop` flag (checked before every batch of columns and after every Newton
+//! iteration).
+
+use crate::commands::analyze::analyze_reported;
+use crate::commands::sweep as sweep_cmd;
+use crate::commands::{
+    apply_integration, check_fixed_step, check_size, load_case, parse_case, report, DerivativesArg,
+    JacobianArg, MethodArg, TheoryArg, TheoryArgs,
+};
+pub use crate::exit::{Failure, INPUT, INTERRUPTED, IO, NOT_CONVERGED, NUMERICAL};
+pub use crate::export::Matrices;
+use clap::ValueEnum;
+use floquet_models::case::Case;
+use floquet_models::sweep::FarmSource;
+pub use floquet_models::sweep::KeyValue;
+use floquet_models::with_system;
+use floquet_shared::columns::{ColumnBatch, ColumnResults, IntegrationPlan};
+use floquet_shared::farm::{Farm, FarmError, FarmStats, SequentialFarm, ThreadFarm};
+use floquet_shared::integrate::IntegrationConfig;
+use floquet_shared::shooting::{IterationRecord, ShootingSetup};
+use floquet_shared::system::PeriodicSystem;
+use std::ops::ControlFlow;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+/// `floquet cases --json`: every built-in case.
+pub fn cases_json() -> String {
+    serde_json::to_string_pretty(&crate::commands::info::case_rows()).expect("serializes")
+}
+
+/// A case from a file path, a built-in name or TOML text (anything with a newline or an
+/// `=`), with dotted keys set (`sweep --set`'s keys, numbers only). Returns its label (for
+/// messages) and its text.
+pub fn load(source: &str, overrides: &[(String, KeyValue)]) -> Result<(String, String), Failure> {
+    let is_text = source.contains('\n') || source.contains('=');
+    let (label, mut text) = if is_text {
+        ("case text".to_string(), source.to_string())
+    } else {
+        let (_, text) = load_case(Some(source))?;
+        (source.to_string(), text)
+    };
+    for (key, v) in overrides {
+        text = floquet_models::sweep::with_key(&text, key, *v)
+            .map_err(|m| Failure::input(format!("{label}: {key}: {m}")))?;
+    }
+    // Checked now, so a bad case fails where it is made.
+    parse_case(&text, &label).map_err(|e| Failure::input(e.to_string()))?;
+    Ok((label, text))
+}
+
+/// The command line's run options, as the Python keywords name them.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    /// "fast" | "classical"; None: the case's default.
+    pub theory: Option<String>,
+    /// 0: in this thread; N: N threads.
+    pub workers: usize,
+    /// "rk4" | "dp45" | "dop853".
+    pub integrator: Option<String>,
+    pub steps_per_rev: Option<usize>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    /// "full" | "broyden".
+    pub jacobian: Option<String>,
+    /// "exact" | "finite-difference".
+    pub derivatives: Option<String>,
+    /// A(ψ) at this many azimuths on the orbit (the result's `a_matrices`).
+    pub linearization: Option<usize>,
+    pub allow_large: bool,
+}
+
+fn choice<T: ValueEnum>(keyword: &str, v: &Option<String>) -> Result<Option<T>, Failure> {
+    let Some(s) = v else { return Ok(None) };
+    match T::from_str(s, true) {
+        Ok(t) => Ok(Some(t)),
+        Err(_) => {
+            let names: Vec<String> = T::value_variants()
+                .iter()
+                .filter_map(|t| {
+                    t.to_possible_value()
+                        .map(|p| format!("\"{}\"", p.get_name()))
+                })
+                .collect();
+            Err(Failure::input(format!(
+                "{keyword}: expected {}, found \"{s}\"",
+                names.join(" | ")
+            )))
+        }
+    }
+}
+
+/// The case and the setup a run uses, checked as the command line checks them.
+fn prepare(text: &str, label: &str, o: &Options) -> Result<(Case, ShootingSetup), Failure> {
+    let mut case = parse_case(text, label).map_err(|e| Failure::input(e.to_string()))?;
+    let integrator: Option<MethodArg> = choice("integrator", &o.integrator)?;
+    apply_integration(&mut case, integrator, o.steps_per_rev, o.rtol, o.atol)?;
+    check_size(&case, o.allow_large)?;
+    check_fixed_step(&case)?;
+    if o.workers > 64 {
+        return Err(Failure::input(format!("workers {}: at most 64", o.workers)));
+    }
+    if o.linearization == Some(0) || o.linearization.is_some_and(|n| n > 100_000) {
+        return Err(Failure::input(
+            "linearization: expected a number of azimuths from 1 to 100000",
+        ));
+    }
+    let theory = TheoryArgs {
+        theory: choice::<TheoryArg>("theory", &o.theory)?,
+    }
+    .for_case(&case)?;
+    let mut newton = case.newton;
+    if let Some(j) = choice::<JacobianArg>("jacobian", &o.jacobian)? {
+        newton.jacobian = j.update();
+    }
+    if let Some(d) = choice::<DerivativesArg>("derivatives", &o.derivatives)? {
+        newton.derivatives = d.derivatives();
+    }
+    let setup = ShootingSetup {
+        theory,
+        integration: case.integration,
+        newton,
+    };
+    Ok((case, setup))
+}
+
+/// A farm that stops at the next batch once `stop` is set.
+struct Stoppable<'f> {
+    inner: Box<dyn Farm + 'f>,
+    stop: &'f AtomicBool,
+}
+
+impl Farm for Stoppable<'_> {
+    fn integrate(
+        &mut self,
+        plan: &IntegrationPlan,
+        batch: &ColumnBatch,
+    ) -> Result<ColumnResults, FarmError> {
+        if self.stop.load(Ordering::SeqCst) {
+            return Err(FarmError::Interrupted);
+        }
+        self.inner.integrate(plan, batch)
+    }
+
+    fn workers(&self) -> usize {
+        self.inner.workers()
+    }
+
+    fn stats(&self) -> FarmStats {
+        self.inner.stats()
+    }
+}
+
+fn in_process<'s, S: PeriodicSystem>(sys: &'s S, workers: usize) -> Box<dyn Farm + 's> {
+    if workers == 0 {
+        Box::new(SequentialFarm::new(sys))
+    } else {
+        Box::new(ThreadFarm::new(sys, workers))
+    }
+}
+
+fn interrupted() -> Failure {
+    Failure {
+        code: INTERRUPTED,
+        message: "interrupted".into(),
+    }
+}
+
+/// One analysis: the report exactly as `floquet analyze --json` writes it, the matrices
+/// of a converged run, and the trim's failure when it did not converge (its report is
+/// still made).
+pub struct Analyzed {
+    pub json: String,
+    pub matrices: Option<Matrices>,
+    pub failure: Option<Failure>,
+}
+
+pub fn analyze(
+    text: &str,
+    label: &str,
+    o: &Options,
+    stop: &AtomicBool,
+) -> Result<Analyzed, Failure> {
+    let wall = Instant::now();
+    let (case, setup) = prepare(text, label, o)?;
+    with_system!(case, sys => {
+        let mut farm = Stoppable { inner: in_process(sys, o.workers), stop };
+        let mut observer = |_: &IterationRecord| {
+            if stop.load(Ordering::SeqCst) {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        };
+        let outcome = analyze_reported(sys, &mut farm, &case, &setup, None, &mut observer, wall);
+        if stop.load(Ordering::SeqCst) {
+            return Err(interrupted());
+        }
+        let outcome = outcome?;
+        let matrices = match &outcome.analysis {
+            Some(an) => Some(Matrices::of(sys, an, o.linearization)?),
+            None => None,
+        };
+        Ok(Analyzed {
+            json: report_text(&outcome.report),
+            matrices,
+            failure: outcome.failure,
+        })
+    })
+}
+
+/// The report as `--json` writes it.
+fn report_text(r: &report::Report) -> String {
+    serde_json::to_string_pretty(r).expect("serializes") + "\n"
+}
+
+/// Every point's farm in this process.
+struct InProcess(usize);
+
+impl FarmSource for InProcess {
+    fn farm<'s, S: PeriodicSystem>(
+        &mut self,
+        _text: &str,
+        sys: &'s S,
+        _integration: &IntegrationConfig,
+    ) -> Result<Box<dyn Farm + 's>, FarmError> {
+        Ok(in_process(sys, self.0))
+    }
+}
+
+/// A sweep of `key` over `values`: the document `floquet sweep --json` writes, and the
+/// sweep's failure (a stop, or points without modes) after it was made.
+pub fn sweep(
+    text: &str,
+    label: &str,
+    key: &str,
+    values: &[KeyValue],
+    o: &Options,
+    stop: &AtomicBool,
+) -> Result<(String, Option<Failure>), Failure> {
+    if values.is_empty() {
+        return Err(Failure::input("values: expected at least one value"));
+    }
+    // The integration options apply to every point as they would to the case.
+    let (_, _) = prepare(text, label, o)?;
+    let mut points =
+        sweep_cmd::points_of(label, text, key, values, o.steps_per_rev, o.allow_large)?;
+    let integrator: Option<MethodArg> = choice("integrator", &o.integrator)?;
+    for p in &mut points {
+        apply_integration(&mut p.case, integrator, o.steps_per_rev, o.rtol, o.atol)?;
+    }
+    let theory = sweep_cmd::theory_of(
+        &TheoryArgs {
+            theory: choice::<TheoryArg>("theory", &o.theory)?,
+        },
+        &points,
+    )?;
+    let out = sweep_cmd::run_points(
+        &points,
+        key,
+        theory,
+        &mut InProcess(o.workers),
+        &|| stop.load(Ordering::SeqCst),
+        &mut |_, _| {},
+    );
+    let doc = sweep_cmd::json(label, key, &out.results, &out.tracks);
+    let text = serde_json::to_string_pretty(&doc).expect("serializes") + "\n";
+    let end = sweep_cmd::end_of_sweep(out.stopped, &out.results, points.len()).err();
+    Ok((text, end))
+}

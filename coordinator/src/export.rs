@@ -30,9 +30,8 @@ pub struct Matrices {
     /// Column k is mode k's vector.
     pub right: Mat<c64>,
     pub left: Mat<c64>,
-    /// The azimuths, A(ψ) at each, and whether A is exact (the variational right-hand
-    /// side) or by differences.
-    pub linearization: Option<(Vec<f64>, Vec<Mat<f64>>, bool)>,
+    /// A(ψ) on the orbit (`--export-linearization N`).
+    pub linearization: Option<floquet_shared::linearize::Linearization>,
 }
 
 impl Matrices {
@@ -56,8 +55,7 @@ impl Matrices {
                 let sym = sys.symmetry();
                 let period = 2.0 * std::f64::consts::PI * sym.period_revs().value();
                 // The trim's own step density (its final grid over its interval).
-                let per_period =
-                    (trim.grid_steps as f64 * period / trim.interval).ceil() as usize;
+                let per_period = (trim.grid_steps as f64 * period / trim.interval).ceil() as usize;
                 let lin = floquet_shared::linearize::periodic_linearization(
                     sys,
                     trim.initial_state(),
@@ -98,7 +96,9 @@ pub fn check_dir(dir: &Path) -> Result<(), Failure> {
     }
     if !dir.exists() {
         std::fs::create_dir(dir).map_err(|e| {
-            Failure::input(format!("--export {shown}: cannot create the directory: {e}"))
+            Failure::input(format!(
+                "--export {shown}: cannot create the directory: {e}"
+            ))
         })?;
     }
     crate::output::check("--export", &dir.join("monodromy.npy"), &[]).map_err(Failure::input)
@@ -152,16 +152,19 @@ pub fn write(dir: &Path, m: &Matrices) -> Result<Vec<String>, Failure> {
         ("left_vectors.npy", complex_matrix(&m.left)),
         (
             "state_names.json",
-            (serde_json::to_string_pretty(&m.state_names).expect("serializes") + "\n")
-                .into_bytes(),
+            (serde_json::to_string_pretty(&m.state_names).expect("serializes") + "\n").into_bytes(),
         ),
     ];
     if let Some(f) = &m.eftm {
         files.insert(1, ("eftm.npy", real_matrix(f)));
     }
-    if let Some((psi, a, _)) = &m.linearization {
+    if let Some(lin) = &m.linearization {
+        let (psi, a) = (&lin.azimuths, &lin.matrices);
         let n = m.monodromy.nrows();
-        files.push(("azimuths.npy", npy_bytes(&[psi.len() as u64], psi.iter().copied())));
+        files.push((
+            "azimuths.npy",
+            npy_bytes(&[psi.len() as u64], psi.iter().copied()),
+        ));
         files.push((
             "a_matrices.npy",
             npy_bytes(

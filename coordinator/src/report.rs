@@ -1,11 +1,11 @@
 //! Reports: the `--json` document (a process boundary, so its types derive Serialize and
 //! live here, away from the model types) and the human-readable summary.
 
+use crate::exit::Failure;
 use floquet_models::case::Case;
 use floquet_shared::analysis::Analysis;
 use floquet_shared::shooting::JacobianUpdate;
 use floquet_shared::shooting::{IterationRecord, ShootingSetup, TrimSolution};
-use crate::exit::Failure;
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -322,37 +322,38 @@ pub fn build(
             .map(|(i, m)| {
                 let (shape, multiblade) = shape_reports(m, names, case.symmetry());
                 ModeReport {
-                eigenvalue: [m.eigenvalue.re, m.eigenvalue.im],
-                multiplier: [m.multiplier.re, m.multiplier.im],
-                damping: m.damping,
-                damping_ratio: m.damping_ratio,
-                damping_tolerance: m.damping_tolerance,
-                verdict: m.verdict.name(),
-                frequency: m.frequency,
-                principal_frequency: m.principal_frequency,
-                harmonic: m.harmonic,
-                frequency_estimate: m.frequency_estimate,
-                period_frequency: m.period_frequency,
-                condition: m.condition,
-                residual: m.residual,
-                residual_bound: m.residual_bound,
-                dominant_state: names.states[m.dominant_state].clone(),
-                phase_index: m.phase_index,
-                rotor: m.rotor.map(|r| r + 1),
-                label: a.labels.get(i).cloned().flatten(),
-                frame_frequency: FrameReport {
-                    rotating: m.frame_frequency.rotating,
-                    nonrotating: m.frame_frequency.nonrotating,
-                    nominal: m.frame_frequency.nominal,
-                },
-                primary: m.primary,
-                cluster: m.cluster.as_ref().map(|c| ClusterReport {
-                    size: c.size,
-                    spread: c.spread,
-                }),
-                shape,
-                multiblade,
-            }})
+                    eigenvalue: [m.eigenvalue.re, m.eigenvalue.im],
+                    multiplier: [m.multiplier.re, m.multiplier.im],
+                    damping: m.damping,
+                    damping_ratio: m.damping_ratio,
+                    damping_tolerance: m.damping_tolerance,
+                    verdict: m.verdict.name(),
+                    frequency: m.frequency,
+                    principal_frequency: m.principal_frequency,
+                    harmonic: m.harmonic,
+                    frequency_estimate: m.frequency_estimate,
+                    period_frequency: m.period_frequency,
+                    condition: m.condition,
+                    residual: m.residual,
+                    residual_bound: m.residual_bound,
+                    dominant_state: names.states[m.dominant_state].clone(),
+                    phase_index: m.phase_index,
+                    rotor: m.rotor.map(|r| r + 1),
+                    label: a.labels.get(i).cloned().flatten(),
+                    frame_frequency: FrameReport {
+                        rotating: m.frame_frequency.rotating,
+                        nonrotating: m.frame_frequency.nonrotating,
+                        nominal: m.frame_frequency.nominal,
+                    },
+                    primary: m.primary,
+                    cluster: m.cluster.as_ref().map(|c| ClusterReport {
+                        size: c.size,
+                        spread: c.spread,
+                    }),
+                    shape,
+                    multiblade,
+                }
+            })
             .collect(),
     });
     let stability_s = analysis.map_or(0.0, |a| a.timing.stability_s);
@@ -681,7 +682,10 @@ pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<Str
     let mut s = String::new();
     let ff = &m.frame_frequency;
     let freq = if ff.nominal {
-        format!("{:.5} per rev mod {}", m.period_frequency, st.period_modulus)
+        format!(
+            "{:.5} per rev mod {}",
+            m.period_frequency, st.period_modulus
+        )
     } else {
         format!(
             "{:+.5} per rev rotating, {:+.5} nonrotating, p = {:+}",
@@ -691,10 +695,16 @@ pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<Str
     let _ = writeln!(
         s,
         "\nMode {k}{}: damping σ = {:+.5e} per rev, {freq}",
-        m.label.as_ref().map_or(String::new(), |l| format!(" ({l})")),
+        m.label
+            .as_ref()
+            .map_or(String::new(), |l| format!(" ({l})")),
         m.damping
     );
-    let Some(reference) = m.shape.iter().find(|e| e.amplitude == 1.0 && e.phase == 0.0) else {
+    let Some(reference) = m
+        .shape
+        .iter()
+        .find(|e| e.amplitude == 1.0 && e.phase == 0.0)
+    else {
         let _ = writeln!(s, "  no displacement state moves in this mode");
         return Ok(s);
     };
@@ -706,7 +716,11 @@ pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<Str
     );
     let _ = writeln!(s, "  {:<28} {:>10} {:>9}", "state", "amplitude", "phase");
     for e in &m.shape {
-        let _ = writeln!(s, "  {:<28} {:>10.5} {:>+9.2}", e.state, e.amplitude, e.phase);
+        let _ = writeln!(
+            s,
+            "  {:<28} {:>10.5} {:>+9.2}",
+            e.state, e.amplitude, e.phase
+        );
     }
     if !m.multiblade.is_empty() {
         let _ = writeln!(

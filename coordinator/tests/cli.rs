@@ -15,7 +15,13 @@ fn default_analysis_runs() {
         "{out}"
     );
     // The main job is a helicopter rotor: its trim controls and its blade modes.
-    for needle in ["Modes", "Trim controls", "collective", "lag regressive", "M = N + c = 94"] {
+    for needle in [
+        "Modes",
+        "Trim controls",
+        "collective",
+        "lag regressive",
+        "M = N + c = 94",
+    ] {
         assert!(out.contains(needle), "missing {needle}: {out}");
     }
 }
@@ -163,19 +169,32 @@ fn cases_are_listed_with_orders() {
     let rows = rows.as_array().unwrap();
     let shipped = std::fs::read_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../cases"))
         .unwrap()
-        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "toml"))
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .path()
+                .extension()
+                .is_some_and(|x| x == "toml")
+        })
         .count();
     assert_eq!(rows.len(), shipped);
     let row = |n: &str| rows.iter().find(|r| r["name"] == n).expect(n).clone();
     let paper = row("paper-q3-e5-h1");
     assert_eq!(
-        (paper["kind"].as_str(), paper["order"].as_u64(), paper["blades"].as_str()),
+        (
+            paper["kind"].as_str(),
+            paper["order"].as_u64(),
+            paper["blades"].as_str()
+        ),
         (Some("rotor"), Some(94), Some("3"))
     );
     assert_eq!(paper["blade_model"], "flap-lag");
     assert_eq!(paper["aerodynamics"], "onera, peters-he Mh = 1");
     let tail = row("main-and-tail-rotor");
-    assert_eq!((tail["kind"].as_str(), tail["blades"].as_str()), (Some("rotorcraft"), Some("4 + 2")));
+    assert_eq!(
+        (tail["kind"].as_str(), tail["blades"].as_str()),
+        (Some("rotorcraft"), Some("4 + 2"))
+    );
     assert_eq!(row("ground-resonance-q4")["aerodynamics"], "vacuum");
     let dir = std::env::temp_dir();
     let o = Command::new(env!("CARGO_BIN_EXE_floquet"))
@@ -183,7 +202,10 @@ fn cases_are_listed_with_orders() {
         .current_dir(&dir)
         .output()
         .unwrap();
-    assert!(o.status.success(), "a shipped case by name from another directory");
+    assert!(
+        o.status.success(),
+        "a shipped case by name from another directory"
+    );
 }
 
 fn assert_input_error(o: &Output, needles: &[&str]) {

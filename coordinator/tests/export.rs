@@ -126,7 +126,13 @@ fn the_linearization_obeys_the_blade_symmetry_on_the_orbit() {
     // The blade shift: blade q's states move to blade q − 1's (index map of the layout:
     // 3 blades × nb, then shared states that stay).
     let nb = (n - 3) / 3; // Mh = 1: 3 wake states
-    let p = |i: usize| if i < 3 * nb { (i + 2 * nb) % (3 * nb) } else { i };
+    let p = |i: usize| {
+        if i < 3 * nb {
+            (i + 2 * nb) % (3 * nb)
+        } else {
+            i
+        }
+    };
     let scale = (0..n * n).map(|k| a[k].abs()).fold(0.0, f64::max);
     let mut worst = 0.0f64;
     // ψ_k = 2πk/6, so ψ_{k+2} = ψ_k + ΔT.
@@ -142,7 +148,10 @@ fn the_linearization_obeys_the_blade_symmetry_on_the_orbit() {
     }
     // With the orbit integrated at RK4 720 steps/rev the mismatch is its integration error.
     // (seen: 2.2e-10 of 3.0e2).
-    assert!(worst < 1e-10 * scale, "A(ψ + ΔT) vs P A(ψ) Pᵀ: {worst:e} of {scale:e}");
+    assert!(
+        worst < 1e-10 * scale,
+        "A(ψ + ΔT) vs P A(ψ) Pᵀ: {worst:e} of {scale:e}"
+    );
     let _ = std::fs::remove_dir_all(dir);
 }
 
@@ -153,25 +162,44 @@ fn shape_of<'a>(mode: &'a serde_json::Value, state: &str) -> (f64, f64) {
         .iter()
         .find(|e| e["state"] == state)
         .unwrap_or_else(|| panic!("{state} in {mode}"));
-    (e["amplitude"].as_f64().unwrap(), e["phase"].as_f64().unwrap())
+    (
+        e["amplitude"].as_f64().unwrap(),
+        e["phase"].as_f64().unwrap(),
+    )
 }
 
 #[test]
 fn collective_and_cyclic_mode_shapes_of_the_hover_case() {
-    let (o, v) = run_json(&["analyze", "hover-flap", "--workers", "0", "--mode", "2"], "shapes");
+    let (o, v) = run_json(
+        &["analyze", "hover-flap", "--workers", "0", "--mode", "2"],
+        "shapes",
+    );
     let (out, _) = text(&o);
-    assert!(out.contains("Mode 2 (flap collective)") && out.contains("Multiblade"), "{out}");
+    assert!(
+        out.contains("Mode 2 (flap collective)") && out.contains("Multiblade"),
+        "{out}"
+    );
     let modes = v["stability"]["modes"].as_array().unwrap();
     let label = |m: &serde_json::Value| m["label"].as_str().unwrap_or("").to_string();
-    let collective = modes.iter().find(|m| label(m) == "flap collective").unwrap();
+    let collective = modes
+        .iter()
+        .find(|m| label(m) == "flap collective")
+        .unwrap();
     for b in 1..=3 {
         let (a, ph) = shape_of(collective, &format!("blade{b}.beta"));
-        assert!((a - 1.0).abs() < 1e-9 && ph.abs() < 1e-7, "blade {b}: {a} {ph}");
+        assert!(
+            (a - 1.0).abs() < 1e-9 && ph.abs() < 1e-7,
+            "blade {b}: {a} {ph}"
+        );
     }
     // Only the collective multiblade component.
     for e in collective["multiblade"].as_array().unwrap() {
         let a = e["amplitude"].as_f64().unwrap();
-        let want = if e["component"] == "collective" { 1.0 } else { 0.0 };
+        let want = if e["component"] == "collective" {
+            1.0
+        } else {
+            0.0
+        };
         assert!((a - want).abs() < 1e-9, "{e}");
     }
     // The cyclic modes: equal amplitudes, phases stepping by −2πp/Q from blade to blade,
@@ -191,11 +219,10 @@ fn collective_and_cyclic_mode_shapes_of_the_hover_case() {
             assert!(get("collective")["amplitude"].as_f64().unwrap() < 1e-9);
             let (c, s) = (get("cosine"), get("sine"));
             assert!(
-                (c["amplitude"].as_f64().unwrap() - s["amplitude"].as_f64().unwrap()).abs()
-                    < 1e-9
+                (c["amplitude"].as_f64().unwrap() - s["amplitude"].as_f64().unwrap()).abs() < 1e-9
             );
-            let dphase = (s["phase"].as_f64().unwrap() - c["phase"].as_f64().unwrap())
-                .rem_euclid(360.0);
+            let dphase =
+                (s["phase"].as_f64().unwrap() - c["phase"].as_f64().unwrap()).rem_euclid(360.0);
             assert!((dphase - 90.0).abs() < 1e-7 || (dphase - 270.0).abs() < 1e-7);
         }
     }
@@ -206,7 +233,10 @@ fn bad_exports_are_refused_before_the_run() {
     let file = temp("export-not-a-dir");
     std::fs::write(&file, "x").unwrap();
     let e = refused(&["analyze", "hover-flap", "--export", file.to_str().unwrap()]);
-    assert!(e.contains("--export") && e.contains("not a directory"), "{e}");
+    assert!(
+        e.contains("--export") && e.contains("not a directory"),
+        "{e}"
+    );
     let e = refused(&["analyze", "hover-flap", "--export", "/proc/no/such"]);
     assert!(e.contains("--export /proc/no/such"), "{e}");
     let e = refused(&["analyze", "hover-flap", "--export-linearization", "4"]);

@@ -108,11 +108,21 @@ pub fn exact_state_jacobian<S: PeriodicSystem>(
     (a, true)
 }
 
+/// A(ψ) sampled on a periodic orbit ([`periodic_linearization`]).
+#[derive(Clone, Debug)]
+pub struct Linearization {
+    /// ψ_k, rad.
+    pub azimuths: Vec<f64>,
+    /// A(ψ_k), N × N each.
+    pub matrices: Vec<faer::Mat<f64>>,
+    /// From the variational right-hand side (true) or by differences.
+    pub exact: bool,
+}
+
 /// A(ψ_k) on the periodic orbit through (x0, c) at the `count` azimuths ψ_k = k·T/count,
 /// k = 0 … count − 1 (T = `period`): the orbit is integrated from ψ = 0 with `method` at
 /// `steps_per_period` uniform steps over T (rounded up per segment), and each A is
-/// [`exact_state_jacobian`]'s. Returns the azimuths, the matrices and whether they are
-/// exact.
+/// [`exact_state_jacobian`]'s.
 pub fn periodic_linearization<S: PeriodicSystem>(
     system: &S,
     x0: &[f64],
@@ -121,7 +131,7 @@ pub fn periodic_linearization<S: PeriodicSystem>(
     count: usize,
     method: crate::integrate::Method,
     steps_per_period: usize,
-) -> Result<(Vec<f64>, Vec<faer::Mat<f64>>, bool), crate::columns::ColumnError> {
+) -> Result<Linearization, crate::columns::ColumnError> {
     use crate::columns::{integrate_chunk, ChunkWorkspace, IntegrationPlan};
     let n = system.states();
     let k = system.trim_integrands();
@@ -149,5 +159,9 @@ pub fn periodic_linearization<S: PeriodicSystem>(
         azimuths.push(t0);
         matrices.push(a);
     }
-    Ok((azimuths, matrices, exact))
+    Ok(Linearization {
+        azimuths,
+        matrices,
+        exact,
+    })
 }

@@ -63,7 +63,7 @@ impl MultibladeComponent {
             v.push(MultibladeComponent::Cosine(n));
             v.push(MultibladeComponent::Sine(n));
         }
-        if blades % 2 == 0 {
+        if blades.is_multiple_of(2) {
             v.push(MultibladeComponent::Differential);
         }
         v
@@ -78,7 +78,7 @@ impl MultibladeComponent {
             MultibladeComponent::Cosine(n) => 2.0 / qf * (n as f64 * psi).cos(),
             MultibladeComponent::Sine(n) => 2.0 / qf * (n as f64 * psi).sin(),
             MultibladeComponent::Differential => {
-                if q % 2 == 0 {
+                if q.is_multiple_of(2) {
                     1.0 / qf
                 } else {
                     -1.0 / qf
@@ -222,7 +222,12 @@ mod tests {
             let cs: Vec<(MultibladeComponent, c64)> = s
                 .multiblade
                 .iter()
-                .map(|e| (e.component, c64::from_polar(e.amplitude, e.phase.to_radians())))
+                .map(|e| {
+                    (
+                        e.component,
+                        c64::from_polar(e.amplitude, e.phase.to_radians()),
+                    )
+                })
                 .collect();
             for q in 0..blades {
                 let want = x[q * nb] / x[r];
@@ -247,12 +252,19 @@ mod tests {
         let get = |c| s.multiblade.iter().find(|e| e.component == c).unwrap();
         assert!(get(MultibladeComponent::Collective).amplitude < 1e-15);
         assert!(get(MultibladeComponent::Differential).amplitude < 1e-15);
-        let (cos, sin) = (get(MultibladeComponent::Cosine(1)), get(MultibladeComponent::Sine(1)));
+        let (cos, sin) = (
+            get(MultibladeComponent::Cosine(1)),
+            get(MultibladeComponent::Sine(1)),
+        );
         assert!((cos.amplitude - 1.0).abs() < 1e-15 && (sin.amplitude - 1.0).abs() < 1e-15);
         assert!(cos.phase.abs() < 1e-12 && (sin.phase + 90.0).abs() < 1e-12);
         for (q, e) in s.states.iter().enumerate() {
             let want = degrees(c64::from_polar(1.0, -2.0 * PI * q as f64 / 4.0));
-            assert!((e.phase - want).abs() < 1e-12, "blade {q}: {} vs {want}", e.phase);
+            assert!(
+                (e.phase - want).abs() < 1e-12,
+                "blade {q}: {} vs {want}",
+                e.phase
+            );
         }
     }
 

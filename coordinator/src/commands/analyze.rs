@@ -134,7 +134,9 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         ));
     }
     if a.mode == Some(0) {
-        return Err(Failure::input("--mode: expected a row of the mode table, from 1"));
+        return Err(Failure::input(
+            "--mode: expected a row of the mode table, from 1",
+        ));
     }
     check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
@@ -253,7 +255,10 @@ impl Run<'_> {
         }
         // Last: a row the table does not have is an error after everything is written.
         if let Some(k) = self.mode {
-            out!("{}", report::mode_shape_text(&outcome.report, self.rows, k)?);
+            out!(
+                "{}",
+                report::mode_shape_text(&outcome.report, self.rows, k)?
+            );
         }
         match outcome.failure {
             Some(f) => Err(f),

@@ -243,7 +243,10 @@ pub fn case_rows() -> Vec<serde_json::Value> {
 pub fn list_cases(a: CasesArgs) -> Result<(), Failure> {
     let rows = case_rows();
     if a.json {
-        outln!("{}", serde_json::to_string_pretty(&rows).expect("serializes"));
+        outln!(
+            "{}",
+            serde_json::to_string_pretty(&rows).expect("serializes")
+        );
         return Ok(());
     }
     outln!(

@@ -362,6 +362,19 @@ pub fn load_with_integration(
     atol: Option<f64>,
 ) -> Result<(Case, String), Failure> {
     let (mut case, text) = load_case(case)?;
+    apply_integration(&mut case, integrator, steps, rtol, atol)?;
+    Ok((case, text))
+}
+
+/// The command line's integration overrides applied to `case` and checked; tolerances
+/// given to a fixed-step method are refused rather than ignored.
+pub fn apply_integration(
+    case: &mut Case,
+    integrator: Option<MethodArg>,
+    steps: Option<usize>,
+    rtol: Option<f64>,
+    atol: Option<f64>,
+) -> Result<(), Failure> {
     if let Some(m) = integrator {
         case.integration.method = m.method();
     }
@@ -376,8 +389,7 @@ pub fn load_with_integration(
     }
     check_integration(&case.integration, case.symmetry().step_multiple())
         .map_err(|(k, m)| Failure::input(format!("--{}: {m}", k.replace('_', "-"))))?;
-    refuse_ignored_tolerances(&case, rtol, atol)?;
-    Ok((case, text))
+    refuse_ignored_tolerances(case, rtol, atol)
 }
 
 /// Reads CASE as a file if one exists there, else as a built-in name; returns the case

@@ -203,30 +203,15 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             "--set: give the swept key a range START:STOP:STEP or a list V1,V2,...",
         ));
     };
-    // Every point's case, checked before anything runs.
-    let mut points = Vec::with_capacity(values.len());
-    for &v in &values {
-        let t =
-            with_key(&text, &key, v).map_err(|m| Failure::input(format!("--set {key}: {m}")))?;
-        let label = format!("{} with {key} = {}", a.case, v.as_f64());
-        let mut case = parse_case(&t, &label).map_err(|e| Failure::input(e.to_string()))?;
-        if let Some(s) = a.steps_per_rev {
-            case.integration.steps_per_rev = s;
-        }
-        check_integration(&case.integration, case.symmetry().step_multiple())
-            .map_err(|(k, m)| Failure::input(format!("{label}: {k}: {m}")))?;
-        check_size(&case, a.allow_large)?;
-        points.push(SweepPoint {
-            value: v.as_f64(),
-            case,
-            text: t,
-        });
-    }
-    let mut theory = None;
-    for p in &points {
-        theory = Some(a.theory.for_case(&p.case)?);
-    }
-    let theory = theory.unwrap_or_else(|| points[0].case.default_theory());
+    let points = points_of(
+        &a.case,
+        &text,
+        &key,
+        &values,
+        a.steps_per_rev,
+        a.allow_large,
+    )?;
+    let theory = theory_of(&a.theory, &points)?;
     iceoryx_log(false);
     let workers = farm_workers(a.farm.as_deref(), a.workers.workers)?;
     if workers == 0 {
@@ -240,8 +225,13 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     let mut farms = CliFarms((workers > 0).then(|| farm_opts_on(workers, a.farm.as_deref())));
     // Ctrl-C (or a failure of the farm) ends the sweep; the finished points are still
     // written below.
-    let run = sweep_points(
+    let SweepOutcome {
+        results,
+        tracks,
+        stopped,
+    } = run_points(
         &points,
+        &key,
         theory,
         &mut farms,
         &|| INTERRUPTED.load(Ordering::SeqCst),
@@ -251,7 +241,85 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
         },
     );
     pb.finish_and_clear();
-    let (results, tracks) = (run.results, run.tracks);
+    report_human(&a.case, &key, &results, &tracks)?;
+    if let Some(p) = &a.output.json {
+        write_json(p, &json(&a.case, &key, &results, &tracks))?;
+    }
+    if let Some(p) = &a.csv {
+        output::write(p, csv(&results, &tracks).as_bytes()).map_err(Failure::io)?;
+    }
+    if let Some(p) = &a.plot {
+        let svg = plot(&a.case, &key, &results, &tracks)
+            .map_err(|m| Failure::io(format!("{}: {m}", p.display())))?;
+        output::write(p, svg.as_bytes()).map_err(Failure::io)?;
+    }
+    end_of_sweep(stopped, &results, points.len())
+}
+
+/// Every point's case: `text` with `key` set to each value, checked (integration, size)
+/// before anything runs.
+pub fn points_of(
+    case: &str,
+    text: &str,
+    key: &str,
+    values: &[Value],
+    steps_per_rev: Option<usize>,
+    allow_large: bool,
+) -> Result<Vec<SweepPoint>, Failure> {
+    let mut points = Vec::with_capacity(values.len());
+    for &v in values {
+        let t = with_key(text, key, v).map_err(|m| Failure::input(format!("--set {key}: {m}")))?;
+        let label = format!("{case} with {key} = {}", v.as_f64());
+        points.push(point(v.as_f64(), t, &label, steps_per_rev, allow_large)?);
+    }
+    Ok(points)
+}
+
+/// One point of a sweep: its case text, parsed and checked.
+pub fn point(
+    value: f64,
+    text: String,
+    label: &str,
+    steps_per_rev: Option<usize>,
+    allow_large: bool,
+) -> Result<SweepPoint, Failure> {
+    let mut case = parse_case(&text, label).map_err(|e| Failure::input(e.to_string()))?;
+    if let Some(s) = steps_per_rev {
+        case.integration.steps_per_rev = s;
+    }
+    check_integration(&case.integration, case.symmetry().step_multiple())
+        .map_err(|(k, m)| Failure::input(format!("{label}: {k}: {m}")))?;
+    check_size(&case, allow_large)?;
+    Ok(SweepPoint { value, case, text })
+}
+
+/// The theory every point runs (`--theory`, or the first point's default), refused where a
+/// point cannot take it.
+pub fn theory_of(t: &TheoryArgs, points: &[SweepPoint]) -> Result<Theory, Failure> {
+    let mut theory = None;
+    for p in points {
+        theory = Some(t.for_case(&p.case)?);
+    }
+    Ok(theory.unwrap_or_else(|| points[0].case.default_theory()))
+}
+
+/// A sweep's points, tracks, and why it stopped early (None: it ran every point).
+pub struct SweepOutcome {
+    pub results: Vec<(PointResult, Vec<Tracked>)>,
+    pub tracks: Vec<Track>,
+    pub stopped: Option<Failure>,
+}
+
+/// The point loop (`floquet_models::sweep::run_sweep`) with its stop as a [`Failure`].
+pub fn run_points<F: FarmSource>(
+    points: &[SweepPoint],
+    key: &str,
+    theory: Theory,
+    farms: &mut F,
+    interrupted: &dyn Fn() -> bool,
+    on_point: &mut dyn FnMut(&SweepPoint, usize),
+) -> SweepOutcome {
+    let run = sweep_points(points, theory, farms, interrupted, on_point);
     let stopped = run.stopped.map(|stop| match stop {
         SweepStop::Failed { value, error } => {
             let f = match error {
@@ -269,18 +337,20 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
             message: format!("interrupted at {key} = {value}"),
         },
     });
-    report_human(&a.case, &key, &results, &tracks)?;
-    if let Some(p) = &a.output.json {
-        write_json(p, &json(&a.case, &key, &results, &tracks))?;
+    SweepOutcome {
+        results: run.results,
+        tracks: run.tracks,
+        stopped,
     }
-    if let Some(p) = &a.csv {
-        output::write(p, csv(&results, &tracks).as_bytes()).map_err(Failure::io)?;
-    }
-    if let Some(p) = &a.plot {
-        let svg = plot(&a.case, &key, &results, &tracks)
-            .map_err(|m| Failure::io(format!("{}: {m}", p.display())))?;
-        output::write(p, svg.as_bytes()).map_err(Failure::io)?;
-    }
+}
+
+/// The sweep's exit after its outputs are written: its stop, else exit 3 when a point has
+/// no modes.
+pub fn end_of_sweep(
+    stopped: Option<Failure>,
+    results: &[(PointResult, Vec<Tracked>)],
+    points: usize,
+) -> Result<(), Failure> {
     if let Some(f) = stopped {
         return Err(Failure {
             code: f.code,
@@ -288,7 +358,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
                 "{}; the sweep stopped after {} of {} points (their results are written)",
                 f.message,
                 results.len(),
-                points.len()
+                points
             ),
         });
     }
@@ -404,7 +474,7 @@ fn report_human(
     Ok(())
 }
 
-fn json(
+pub fn json(
     case: &str,
     key: &str,
     results: &[(PointResult, Vec<Tracked>)],

@@ -319,21 +319,30 @@ fn read_rotor_section(cx: &Ctx, r: RotorToml, p: &mut RotorParams) -> Result<(),
         cx,
         "rotor.blade_model",
         &r.blade_model,
-        &BladeModel::ALL.iter().map(|&m| (m.name(), m)).collect::<Vec<_>>(),
+        &BladeModel::ALL
+            .iter()
+            .map(|&m| (m.name(), m))
+            .collect::<Vec<_>>(),
         p.blade_model,
     )?;
     p.aerodynamics = choice(
         cx,
         "rotor.aerodynamics",
         &r.aerodynamics,
-        &Aerodynamics::ALL.iter().map(|&m| (m.name(), m)).collect::<Vec<_>>(),
+        &Aerodynamics::ALL
+            .iter()
+            .map(|&m| (m.name(), m))
+            .collect::<Vec<_>>(),
         p.aerodynamics,
     )?;
     p.inflow = choice(
         cx,
         "rotor.inflow",
         &r.inflow,
-        &Inflow::ALL.iter().map(|&m| (m.name(), m)).collect::<Vec<_>>(),
+        &Inflow::ALL
+            .iter()
+            .map(|&m| (m.name(), m))
+            .collect::<Vec<_>>(),
         p.inflow,
     )?;
     if r.wake_harmonics.is_some() && p.inflow != Inflow::PetersHe {
