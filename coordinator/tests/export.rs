@@ -155,7 +155,7 @@ fn the_linearization_obeys_the_blade_symmetry_on_the_orbit() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-fn shape_of<'a>(mode: &'a serde_json::Value, state: &str) -> (f64, f64) {
+fn shape_of(mode: &serde_json::Value, state: &str) -> (f64, f64) {
     let e = mode["shape"]
         .as_array()
         .unwrap()
