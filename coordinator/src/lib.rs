@@ -68,6 +68,9 @@ enum Command {
     /// Trim and stability over a range of one case key, with modes tracked from point to
     /// point and damping crossings reported.
     Sweep(commands::sweep::SweepArgs),
+    /// A Campbell diagram: trim and stability over the rotor speed with the case's
+    /// dimensional springs, dampers, support, flight speed and weight held, modes tracked.
+    Campbell(commands::campbell::CampbellArgs),
     /// Integration accuracy: the case at two or more step densities (RK4) or tolerances
     /// (DP45, DOP853), the estimated error of every trim control and every mode's damping
     /// and frequency, and the setting a target accuracy needs.
@@ -120,6 +123,7 @@ pub fn run() -> ExitCode {
         Command::Compare(a) => commands::compare::run_compare(a),
         Command::Orders(a) => commands::orders::run_orders(a),
         Command::Sweep(a) => commands::sweep::run_sweep(a),
+        Command::Campbell(a) => commands::campbell::run_campbell(a),
         Command::Accuracy(a) => commands::accuracy::run_accuracy(a),
         Command::BenchIpc(b) => commands::bench_ipc::run_bench_ipc(b),
         Command::CheckFarm(a) => commands::check_farm::run_check_farm(a),

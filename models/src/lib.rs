@@ -5,6 +5,7 @@
 //! key (`blade.lock_number`), so a library user and a case file get the same error; the
 //! case loader only maps TOML onto the parameters.
 
+pub mod campbell;
 pub mod case;
 pub mod duffing;
 pub mod linear;

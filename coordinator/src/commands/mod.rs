@@ -6,6 +6,7 @@ pub mod accuracy;
 pub mod analyze;
 pub mod args;
 pub mod bench_ipc;
+pub mod campbell;
 pub mod check_farm;
 pub mod compare;
 pub mod info;

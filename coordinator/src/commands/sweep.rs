@@ -72,7 +72,7 @@ fn number(spec: &str, s: &str) -> Result<Value, Failure> {
 }
 
 /// KEY and its values from one `--set`.
-fn parse_set(spec: &str) -> Result<(String, Vec<Value>), Failure> {
+pub(crate) fn parse_set(spec: &str) -> Result<(String, Vec<Value>), Failure> {
     let Some((key, vals)) = spec.split_once('=') else {
         return Err(Failure::input(format!(
             "--set {spec}: expected KEY=START:STOP:STEP, KEY=V1,V2,... or KEY=V"
@@ -142,7 +142,7 @@ fn parse_set(spec: &str) -> Result<(String, Vec<Value>), Failure> {
 }
 
 /// The farm of every point: in-process, or the farm the command line names.
-struct CliFarms(Option<floquet_farm::FarmOptions>);
+pub(crate) struct CliFarms(pub(crate) Option<floquet_farm::FarmOptions>);
 
 impl FarmSource for CliFarms {
     fn farm<'s, S: PeriodicSystem>(
@@ -383,7 +383,7 @@ fn track_label(tracks: &[Track], id: usize) -> String {
         .unwrap_or_else(|| format!("mode {id}"))
 }
 
-fn report_human(
+pub(crate) fn report_human(
     case: &str,
     key: &str,
     results: &[(PointResult, Vec<Tracked>)],
@@ -526,7 +526,7 @@ pub fn json(
     })
 }
 
-fn csv(results: &[(PointResult, Vec<Tracked>)], tracks: &[Track]) -> String {
+pub(crate) fn csv(results: &[(PointResult, Vec<Tracked>)], tracks: &[Track]) -> String {
     let mut s = String::from(
         "value,converged,track,track_label,label,damping,damping_tolerance,verdict,frequency,\
          rotating_frequency,nonrotating_frequency,frames_nominal,multiplier_re,multiplier_im,mac\n",
