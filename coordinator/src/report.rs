@@ -667,6 +667,17 @@ fn listed_modes(st: &StabilityReport, rows: TableRows) -> Vec<&ModeReport> {
         .collect()
 }
 
+/// A phase in degrees, or "-" where the amplitude is round-off (its phase is noise).
+fn phase_text(amplitude: f64, phase: f64) -> String {
+    if amplitude < 1e-9 {
+        "-".into()
+    } else {
+        // Below the printed precision a phase is zero, not "-0.00".
+        let p = if phase.abs() < 5e-3 { 0.0 } else { phase };
+        format!("{p:+.2}")
+    }
+}
+
 /// `floquet analyze --mode K`: the shape of the table's row K.
 pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<String, Failure> {
     let Some(st) = &report.stability else {
@@ -718,8 +729,10 @@ pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<Str
     for e in &m.shape {
         let _ = writeln!(
             s,
-            "  {:<28} {:>10.5} {:>+9.2}",
-            e.state, e.amplitude, e.phase
+            "  {:<28} {:>10.5} {:>9}",
+            e.state,
+            e.amplitude,
+            phase_text(e.amplitude, e.phase)
         );
     }
     if !m.multiblade.is_empty() {
@@ -736,8 +749,11 @@ pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<Str
         for e in &m.multiblade {
             let _ = writeln!(
                 s,
-                "  {:<20} {:<14} {:>10.5} {:>+9.2}",
-                e.dof, e.component, e.amplitude, e.phase
+                "  {:<20} {:<14} {:>10.5} {:>9}",
+                e.dof,
+                e.component,
+                e.amplitude,
+                phase_text(e.amplitude, e.phase)
             );
         }
     }

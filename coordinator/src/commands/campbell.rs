@@ -83,6 +83,9 @@ pub fn run_campbell(a: CampbellArgs) -> Result<(), Failure> {
     let theory = sw::theory_of(&a.theory, &points)?;
     iceoryx_log(false);
     let workers = check_workers(a.workers.workers.unwrap_or_else(report::cores))?;
+    if workers == 0 {
+        sw::catch_interrupts();
+    }
     let pb = scaling::progress(points.len() as u64, a.output.quiet);
     let mut farms = sw::CliFarms((workers > 0).then(|| farm_opts(workers)));
     let SweepOutcome {
@@ -94,7 +97,7 @@ pub fn run_campbell(a: CampbellArgs) -> Result<(), Failure> {
         "speed",
         theory,
         &mut farms,
-        &|| false,
+        &|| sw::INTERRUPTED.load(std::sync::atomic::Ordering::SeqCst),
         &mut |p: &SweepPoint, done: usize| {
             pb.set_position(done as u64);
             pb.set_message(format!("speed = {}", p.value));

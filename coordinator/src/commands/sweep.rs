@@ -17,9 +17,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Set by SIGINT/SIGTERM during an in-process sweep (with workers, the farm reports the
 /// signal itself): the sweep stops at the next Newton iteration and writes what it has.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+pub(crate) static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
-extern "C" fn on_signal(_: libc::c_int) {
+pub(crate) extern "C" fn on_signal(_: libc::c_int) {
     INTERRUPTED.store(true, Ordering::SeqCst);
 }
 
@@ -141,6 +141,16 @@ pub(crate) fn parse_set(spec: &str) -> Result<(String, Vec<Value>), Failure> {
     Ok((key.to_string(), v))
 }
 
+/// An in-process sweep's SIGINT/SIGTERM: set [`INTERRUPTED`] (the sweep stops at the next
+/// Newton iteration and writes what it has) instead of ending the process.
+pub(crate) fn catch_interrupts() {
+    // SAFETY: the handler only stores to an atomic (async-signal-safe).
+    unsafe {
+        libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
+        libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
+    }
+}
+
 /// The farm of every point: in-process, or the farm the command line names.
 pub(crate) struct CliFarms(pub(crate) Option<floquet_farm::FarmOptions>);
 
@@ -215,11 +225,7 @@ pub fn run_sweep(a: SweepArgs) -> Result<(), Failure> {
     iceoryx_log(false);
     let workers = farm_workers(a.farm.as_deref(), a.workers.workers)?;
     if workers == 0 {
-        // SAFETY: the handler only stores to an atomic (async-signal-safe).
-        unsafe {
-            libc::signal(libc::SIGINT, on_signal as *const () as libc::sighandler_t);
-            libc::signal(libc::SIGTERM, on_signal as *const () as libc::sighandler_t);
-        }
+        catch_interrupts();
     }
     let pb = scaling::progress(points.len() as u64, a.output.quiet);
     let mut farms = CliFarms((workers > 0).then(|| farm_opts_on(workers, a.farm.as_deref())));
