@@ -166,3 +166,39 @@ fn a_system_without_tangents_falls_back_and_says_why() {
     );
     assert_eq!(sol.tangent_integrations, 0);
 }
+
+/// `exact_state_jacobian` (the variational right-hand side, unit directions) against the
+/// forward differences of `state_jacobian`, away from ψ = 0 and off the initial guess's
+/// symmetric state: the two are independent formulations of A(ψ) = ∂F/∂x.
+#[test]
+fn the_exact_state_jacobian_is_the_difference_quotient() {
+    use floquet_shared::linearize::{exact_state_jacobian, state_jacobian};
+    for name in [
+        "paper-q3-e5-h1.toml",
+        "elastic-q3-e5.toml",
+        "ground-resonance-q4.toml",
+        "tandem.toml",
+        "mathieu.toml",
+    ] {
+        let text = case_file(name);
+        let case = parse_case(&text, name).unwrap();
+        with_system!(case, sys => {
+            let (mut x, c) = sys.initial_guess();
+            for (i, v) in x.iter_mut().enumerate() {
+                *v += 0.01 * ((i as f64) * 0.37).sin();
+            }
+            let (a, exact) = exact_state_jacobian(sys, 0.7, &x, &c);
+            let d = state_jacobian(sys, 0.7, &x, &c);
+            assert_eq!(exact, sys.tangent_unsupported().is_none(), "{name}");
+            let scale = frob(&d);
+            let err = frob(&(&a - &d));
+            if exact {
+                // Forward differences at a 1e-7 relative step: their error, not A's.
+                assert!(err < 1e-5 * scale, "{name}: ‖A − D‖ = {err:e} of {scale:e}");
+                assert!(err > 0.0, "{name}: two formulations, not one");
+            } else {
+                assert_eq!(err, 0.0, "{name}: without tangents both are the differences");
+            }
+        });
+    }
+}

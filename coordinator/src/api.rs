@@ -20,13 +20,13 @@ use floquet_models::case::Case;
 use floquet_models::sweep::FarmSource;
 pub use floquet_models::sweep::KeyValue;
 use floquet_models::with_system;
-use floquet_shared::columns::{ColumnBatch, ColumnResults, IntegrationPlan};
-use floquet_shared::farm::{Farm, FarmError, FarmStats, SequentialFarm, ThreadFarm};
+use floquet_shared::farm::{Farm, FarmError, SequentialFarm, ThreadFarm};
 use floquet_shared::integrate::IntegrationConfig;
 use floquet_shared::shooting::{IterationRecord, ShootingSetup};
 use floquet_shared::system::PeriodicSystem;
 use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// `floquet cases --json`: every built-in case.
@@ -38,7 +38,8 @@ pub fn cases_json() -> String {
 /// `=`), with dotted keys set (`sweep --set`'s keys, numbers only). Returns its label (for
 /// messages) and its text.
 pub fn load(source: &str, overrides: &[(String, KeyValue)]) -> Result<(String, String), Failure> {
-    let is_text = source.contains('\n') || source.contains('=');
+    let named = std::path::Path::new(source).is_file() || crate::builtin::find(source).is_some();
+    let is_text = !named && (source.contains('\n') || source.contains('='));
     let (label, mut text) = if is_text {
         ("case text".to_string(), source.to_string())
     } else {
@@ -102,14 +103,8 @@ fn prepare(text: &str, label: &str, o: &Options) -> Result<(Case, ShootingSetup)
     apply_integration(&mut case, integrator, o.steps_per_rev, o.rtol, o.atol)?;
     check_size(&case, o.allow_large)?;
     check_fixed_step(&case)?;
-    if o.workers > 64 {
-        return Err(Failure::input(format!("workers {}: at most 64", o.workers)));
-    }
-    if o.linearization == Some(0) || o.linearization.is_some_and(|n| n > 100_000) {
-        return Err(Failure::input(
-            "linearization: expected a number of azimuths from 1 to 100000",
-        ));
-    }
+    crate::commands::check_workers(o.workers)?;
+    crate::export::check_azimuths("linearization", o.linearization)?;
     let theory = TheoryArgs {
         theory: choice::<TheoryArg>("theory", &o.theory)?,
     }
@@ -129,38 +124,17 @@ fn prepare(text: &str, label: &str, o: &Options) -> Result<(Case, ShootingSetup)
     Ok((case, setup))
 }
 
-/// A farm that stops at the next batch once `stop` is set.
-struct Stoppable<'f> {
-    inner: Box<dyn Farm + 'f>,
-    stop: &'f AtomicBool,
-}
-
-impl Farm for Stoppable<'_> {
-    fn integrate(
-        &mut self,
-        plan: &IntegrationPlan,
-        batch: &ColumnBatch,
-    ) -> Result<ColumnResults, FarmError> {
-        if self.stop.load(Ordering::SeqCst) {
-            return Err(FarmError::Interrupted);
-        }
-        self.inner.integrate(plan, batch)
-    }
-
-    fn workers(&self) -> usize {
-        self.inner.workers()
-    }
-
-    fn stats(&self) -> FarmStats {
-        self.inner.stats()
-    }
-}
-
-fn in_process<'s, S: PeriodicSystem>(sys: &'s S, workers: usize) -> Box<dyn Farm + 's> {
+/// The in-process farm of `workers` threads (0: this thread), stopping before its next
+/// chunk once `stop` is set.
+fn in_process<'s, S: PeriodicSystem>(
+    sys: &'s S,
+    workers: usize,
+    stop: &Arc<AtomicBool>,
+) -> Box<dyn Farm + 's> {
     if workers == 0 {
-        Box::new(SequentialFarm::new(sys))
+        Box::new(SequentialFarm::new(sys).stopped_by(stop.clone()))
     } else {
-        Box::new(ThreadFarm::new(sys, workers))
+        Box::new(ThreadFarm::new(sys, workers).stopped_by(stop.clone()))
     }
 }
 
@@ -184,12 +158,12 @@ pub fn analyze(
     text: &str,
     label: &str,
     o: &Options,
-    stop: &AtomicBool,
+    stop: &Arc<AtomicBool>,
 ) -> Result<Analyzed, Failure> {
     let wall = Instant::now();
     let (case, setup) = prepare(text, label, o)?;
     with_system!(case, sys => {
-        let mut farm = Stoppable { inner: in_process(sys, o.workers), stop };
+        let mut farm = in_process(sys, o.workers, stop);
         let mut observer = |_: &IterationRecord| {
             if stop.load(Ordering::SeqCst) {
                 ControlFlow::Break(())
@@ -197,7 +171,7 @@ pub fn analyze(
                 ControlFlow::Continue(())
             }
         };
-        let outcome = analyze_reported(sys, &mut farm, &case, &setup, None, &mut observer, wall);
+        let outcome = analyze_reported(sys, farm.as_mut(), &case, &setup, None, &mut observer, wall);
         if stop.load(Ordering::SeqCst) {
             return Err(interrupted());
         }
@@ -219,8 +193,8 @@ fn report_text(r: &report::Report) -> String {
     serde_json::to_string_pretty(r).expect("serializes") + "\n"
 }
 
-/// Every point's farm in this process.
-struct InProcess(usize);
+/// Every point's farm in this process, stopped by the flag.
+struct InProcess(usize, Arc<AtomicBool>);
 
 impl FarmSource for InProcess {
     fn farm<'s, S: PeriodicSystem>(
@@ -229,7 +203,7 @@ impl FarmSource for InProcess {
         sys: &'s S,
         _integration: &IntegrationConfig,
     ) -> Result<Box<dyn Farm + 's>, FarmError> {
-        Ok(in_process(sys, self.0))
+        Ok(in_process(sys, self.0, &self.1))
     }
 }
 
@@ -241,7 +215,7 @@ pub fn sweep(
     key: &str,
     values: &[KeyValue],
     o: &Options,
-    stop: &AtomicBool,
+    stop: &Arc<AtomicBool>,
 ) -> Result<(String, Option<Failure>), Failure> {
     if values.is_empty() {
         return Err(Failure::input("values: expected at least one value"));
@@ -251,8 +225,21 @@ pub fn sweep(
     let mut points =
         sweep_cmd::points_of(label, text, key, values, o.steps_per_rev, o.allow_large)?;
     let integrator: Option<MethodArg> = choice("integrator", &o.integrator)?;
+    let jacobian: Option<JacobianArg> = choice("jacobian", &o.jacobian)?;
+    let derivatives: Option<DerivativesArg> = choice("derivatives", &o.derivatives)?;
+    if o.linearization.is_some() {
+        return Err(Failure::input(
+            "linearization: a sweep has no matrices (analyze one point)",
+        ));
+    }
     for p in &mut points {
         apply_integration(&mut p.case, integrator, o.steps_per_rev, o.rtol, o.atol)?;
+        if let Some(j) = jacobian {
+            p.case.newton.jacobian = j.update();
+        }
+        if let Some(d) = derivatives {
+            p.case.newton.derivatives = d.derivatives();
+        }
     }
     let theory = sweep_cmd::theory_of(
         &TheoryArgs {
@@ -264,7 +251,7 @@ pub fn sweep(
         &points,
         key,
         theory,
-        &mut InProcess(o.workers),
+        &mut InProcess(o.workers, stop.clone()),
         &|| stop.load(Ordering::SeqCst),
         &mut |_, _| {},
     );

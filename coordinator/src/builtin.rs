@@ -8,7 +8,7 @@ pub struct Builtin {
     pub text: &'static str,
 }
 
-/// What `floquet analyze` runs without a case: the paper's baseline rotor (M = 94).
+/// What `floquet analyze` runs without a case: the paper's smallest rotor model (M = 94).
 pub const DEFAULT_CASE: &str = "paper-q3-e5-h1";
 
 /// In the order `floquet cases` lists them: the paper's rotors, the validation cases, the
@@ -16,7 +16,7 @@ pub const DEFAULT_CASE: &str = "paper-q3-e5-h1";
 pub const BUILTINS: &[Builtin] = &[
     Builtin {
         name: "paper-q3-e5-h1",
-        summary: "the paper's baseline helicopter rotor: rigid flap-lag, ONERA stall, Peters-He wake, propulsive trim (the default)",
+        summary: "the paper's smallest rotor model (M = 94): rigid flap-lag, ONERA stall, Peters-He wake, propulsive trim (the default)",
         text: include_str!("../../cases/paper-q3-e5-h1.toml"),
     },
     Builtin {

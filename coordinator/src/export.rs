@@ -12,6 +12,7 @@
 //! | `left_vectors.npy` | n × n, c128 | column k: its left vector y, Fᵀy = z̄y, yᵀx = 1 |
 //! | `state_names.json` | | the states' names, in row order |
 //! | `azimuths.npy`, `a_matrices.npy` | N; N × n × n | A(ψ_k) on the orbit (`--export-linearization N`) |
+//! | `linearization.json` | | whether A is exact (variational) or by differences |
 
 use crate::exit::Failure;
 use faer::{c64, Mat};
@@ -82,6 +83,16 @@ impl Matrices {
             left,
             linearization,
         })
+    }
+}
+
+/// The number of azimuths of A(ψ) (`--export-linearization`, Python's `linearization`).
+pub fn check_azimuths(flag: &str, n: Option<usize>) -> Result<(), Failure> {
+    match n {
+        Some(k) if k == 0 || k > 100_000 => Err(Failure::input(format!(
+            "{flag} {k}: expected a number of azimuths from 1 to 100000"
+        ))),
+        _ => Ok(()),
     }
 }
 

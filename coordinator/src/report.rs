@@ -157,6 +157,9 @@ pub struct ModeReport {
     pub frame_frequency: FrameReport,
     /// The member the human table shows: one of each conjugate pair, every real one.
     pub primary: bool,
+    /// The displacement state the shape is scaled by (amplitude 1, phase 0), None when no
+    /// displacement moves.
+    pub shape_reference: Option<String>,
     /// The right eigenvector over the displacement states, scaled so that its largest
     /// entry has amplitude 1 and phase 0 (`floquet_shared::shape`).
     pub shape: Vec<ShapeReport>,
@@ -268,8 +271,9 @@ fn shape_reports(
     m: &floquet_shared::stability::Mode,
     names: &Names,
     sym: &floquet_shared::permutation::BladeShift,
-) -> (Vec<ShapeReport>, Vec<MultibladeReport>) {
+) -> (Option<String>, Vec<ShapeReport>, Vec<MultibladeReport>) {
     let s = floquet_shared::shape::mode_shape(&m.vector, &names.displacement, sym);
+    let reference = s.reference.map(|r| names.states[r].clone());
     let states = s
         .states
         .iter()
@@ -289,7 +293,7 @@ fn shape_reports(
             phase: e.phase,
         })
         .collect();
-    (states, multiblade)
+    (reference, states, multiblade)
 }
 
 pub fn cores() -> usize {
@@ -320,7 +324,7 @@ pub fn build(
             .iter()
             .enumerate()
             .map(|(i, m)| {
-                let (shape, multiblade) = shape_reports(m, names, case.symmetry());
+                let (shape_reference, shape, multiblade) = shape_reports(m, names, case.symmetry());
                 ModeReport {
                     eigenvalue: [m.eigenvalue.re, m.eigenvalue.im],
                     multiplier: [m.multiplier.re, m.multiplier.im],
@@ -350,6 +354,7 @@ pub fn build(
                         size: c.size,
                         spread: c.spread,
                     }),
+                    shape_reference,
                     shape,
                     multiblade,
                 }
@@ -711,11 +716,7 @@ pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<Str
             .map_or(String::new(), |l| format!(" ({l})")),
         m.damping
     );
-    let Some(reference) = m
-        .shape
-        .iter()
-        .find(|e| e.amplitude == 1.0 && e.phase == 0.0)
-    else {
+    let Some(reference) = &m.shape_reference else {
         let _ = writeln!(s, "  no displacement state moves in this mode");
         return Ok(s);
     };
@@ -723,7 +724,7 @@ pub fn mode_shape_text(report: &Report, rows: TableRows, k: usize) -> Result<Str
         s,
         "Shape at ψ = 0 (the right eigenvector over the displacement states, scaled by {}: \
          amplitude 1, phase 0; phases in degrees)",
-        reference.state
+        reference
     );
     let _ = writeln!(s, "  {:<28} {:>10} {:>9}", "state", "amplitude", "phase");
     for e in &m.shape {

@@ -61,9 +61,9 @@ fn the_rotating_flap_frequency_follows_the_spring_law() {
                 "speed {s}: ν = {r}, closed form {nu}"
             );
             let rr = m["frequency_reference"]["rotating"].as_f64().unwrap();
-            assert!((rr - nu * s / 1.25).abs() < 1e-8, "in reference units");
+            assert!((rr - nu * s).abs() < 1e-8, "in reference units");
             let nr = m["frequency_reference"]["nonrotating"].as_f64().unwrap();
-            let p_index = nr / (s / 1.25) - r;
+            let p_index = nr / s - r;
             assert!((p_index - p_index.round()).abs() < 1e-9);
         }
     }

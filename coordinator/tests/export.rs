@@ -109,9 +109,9 @@ fn the_exported_eftm_has_the_reported_eigenvalues_and_condition() {
 
 #[test]
 fn the_linearization_obeys_the_blade_symmetry_on_the_orbit() {
-    // Q = 3, fast: A(ψ + 2π/3) = P A(ψ) Pᵀ on the periodic orbit, and A(0) at the trim is
-    // the Jacobian whose eigenvalues the monodromy integrates; the file's A(0) against a
-    // difference quotient is checked by the engine's own tests.
+    // Q = 3, fast: A(ψ + 2π/3) = P A(ψ) Pᵀ on the periodic orbit (one orientation: the
+    // other fails by O(‖A‖)); exact A against difference quotients is
+    // tests/derivatives.rs's `the_exact_state_jacobian_is_the_difference_quotient`.
     let (dir, v) = export(
         "paper-q3-e5-h1",
         &["--export-linearization", "6"],
@@ -123,12 +123,13 @@ fn the_linearization_obeys_the_blade_symmetry_on_the_orbit() {
     let (_, psi) = npy_f64(&dir.join("azimuths.npy"));
     assert!((psi[2] - 2.0 * std::f64::consts::PI / 3.0).abs() < 1e-15);
     let at = |k: usize, i: usize, j: usize| a[k * n * n + i * n + j];
-    // The blade shift: blade q's states move to blade q − 1's (index map of the layout:
-    // 3 blades × nb, then shared states that stay).
+    // The blade shift x(ψ + ΔT) = P x(ψ), (Px)_i = x_p(i): blade q's row reads blade
+    // q + 1's (3 blades × nb, then shared states that stay), so A(ψ + ΔT)_ij =
+    // A(ψ)_p(i)p(j).
     let nb = (n - 3) / 3; // Mh = 1: 3 wake states
     let p = |i: usize| {
         if i < 3 * nb {
-            (i + 2 * nb) % (3 * nb)
+            (i + nb) % (3 * nb)
         } else {
             i
         }
@@ -139,15 +140,13 @@ fn the_linearization_obeys_the_blade_symmetry_on_the_orbit() {
     for k in 0..4 {
         for i in 0..n {
             for j in 0..n {
-                let d = (at(k + 2, i, j) - at(k, p(i), p(j)))
-                    .abs()
-                    .min((at(k + 2, p(i), p(j)) - at(k, i, j)).abs());
+                let d = (at(k + 2, i, j) - at(k, p(i), p(j))).abs();
                 worst = worst.max(d);
             }
         }
     }
     // With the orbit integrated at RK4 720 steps/rev the mismatch is its integration error.
-    // (seen: 2.2e-10 of 3.0e2).
+    // (seen: 2.2e-10 of 3.0e2; the other orientation is off by 5e2).
     assert!(
         worst < 1e-10 * scale,
         "A(ψ + ΔT) vs P A(ψ) Pᵀ: {worst:e} of {scale:e}"

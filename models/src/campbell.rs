@@ -13,13 +13,14 @@
 //! | the same four in `[[blade_override]]` | as above | |
 //! | `elastic.flap_stiffness`, `lag_stiffness`, `torsion_stiffness` | EI/f² | EI/(m Ω² R⁴) |
 //! | `flight.advance_ratio` | μ/f | V/(ΩR) at a fixed flight speed V |
-//! | `flight.weight_coefficient`, `flight.thrust_coefficient` | C/f² | W/(ρπR²(ΩR)²) at a fixed weight (thrust) |
+//! | `flight.weight_coefficient` (and a thrust trim's `flight.thrust_coefficient`) | C/f² | W/(ρπR²(ΩR)²) at a fixed weight (thrust) |
 //! | `rotor.frozen_inflow` | λ/f | v_i/(ΩR) at a fixed induced velocity |
 //! | `body.*.frequency` | ω/f | √(K/M)/Ω |
 //!
 //! Held as they are: the Lock number, solidity, lift slope, profile drag, twist and
 //! every other geometric or aerodynamic ratio (none depends on Ω), `flight.flat_plate_area`
-//! (f/(πR²)), `elastic.modal_damping` and `body.*.damping` (damping ratios), the body's
+//! (f/(πR²)), `body.*.damping` (a ratio C/(2√(KM)), fixed with C, K, M), `elastic.modal_damping`
+//! (a ratio on a stiffness with a centrifugal part: an approximation, docs/campbell.md), the body's
 //! masses and inertias, fixed controls (angles), and the inflow and stall models (their
 //! time constants are in the rotor's own nondimensional time per semichord or per
 //! revolution, which the model forms itself).

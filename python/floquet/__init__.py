@@ -5,7 +5,7 @@ same case files, the same checks, the same report (``Result.to_json()`` is what
 ``floquet analyze --json`` writes) and the same numbers, bit for bit.
 
 >>> import floquet
->>> r = floquet.analyze("paper-q3-e5-h1")            # the paper's baseline rotor
+>>> r = floquet.analyze("paper-q3-e5-h1")            # the paper's smallest rotor model (M = 94)
 >>> r.controls["collective"]                         # rad
 >>> r.modes[0]["label"], r.modes[0]["damping"]       # least damped first
 >>> s = floquet.sweep("ground-resonance-q4", "body.x.frequency", [0.5, 0.6, 0.7])
@@ -147,6 +147,8 @@ class Result:
         self.left_vectors = a.get("left_vectors")
         self.azimuths = a.get("azimuths")
         self.a_matrices = a.get("a_matrices")
+        # True: A(psi) from the variational right-hand side; False: by differences.
+        self.a_matrices_exact = a.get("a_matrices_exact")
         self.exponents = (
             np.array([complex(m["damping"], m["frequency"]) for m in self.modes])
             if st
@@ -237,13 +239,19 @@ def sweep(case, key, values, theory=None, workers=0, integrator=None, steps_per_
           rtol=None, atol=None, allow_large=False):
     """Trim and stability over ``values`` of one dotted ``key`` (``floquet sweep
     --set``), modes tracked from point to point. Returns a :class:`SweepResult`; points
-    without modes are listed in ``.failed`` (with a warning), a stop raises with the
-    points finished in ``.result``."""
+    without modes are listed in ``.failed`` (with a warning), a stop (Ctrl-C, a failure of
+    a point's run) raises with the points finished in ``.result``."""
     c = _case(case)
     opts = _options(theory, workers, integrator, steps_per_rev, rtol, atol, None, None,
                     None, allow_large)
     values = [v.item() if isinstance(v, np.generic) else v for v in values]
-    text, failure = _floquet.sweep(c.text, c.label, _dotted(key), values, opts)
+    try:
+        text, failure = _floquet.sweep(c.text, c.label, _dotted(key), values, opts)
+    except KeyboardInterrupt as e:
+        partial = getattr(e, "partial_json", None)
+        if partial is not None:
+            e.result = SweepResult(partial)
+        raise
     result = SweepResult(text)
     if failure is not None:
         code, message = failure

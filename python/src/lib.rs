@@ -12,6 +12,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
+use std::sync::Arc;
 use std::time::Duration;
 
 pyo3::create_exception!(
@@ -51,19 +52,25 @@ fn to_py(f: Failure) -> PyErr {
 }
 
 /// `work` on a thread of its own, the GIL released; a signal Python sees meanwhile
-/// (Ctrl-C) sets the stop flag, waits for the run to stop at its next batch or iteration,
-/// and raises.
+/// (Ctrl-C) sets the stop flag and waits for the run to stop at its next chunk or Newton
+/// iteration. Returns the work's value, or the signal's exception with the value the
+/// stopped run still returned (a sweep's finished points).
 fn interruptible<T: Send>(
     py: Python<'_>,
-    work: impl FnOnce(&AtomicBool) -> T + Send,
-) -> PyResult<T> {
-    let stop = AtomicBool::new(false);
+    work: impl FnOnce(&Arc<AtomicBool>) -> T + Send,
+) -> Result<T, (PyErr, Option<T>)> {
+    let stop = Arc::new(AtomicBool::new(false));
     std::thread::scope(|s| {
         let (tx, rx) = mpsc::channel();
-        let stop = &stop;
+        let flag = stop.clone();
         let handle = s.spawn(move || {
-            let _ = tx.send(work(stop));
+            let _ = tx.send(work(&flag));
         });
+        let bug = || {
+            PyRuntimeError::new_err(
+                "the engine's thread ended without a result (a bug: please report it)",
+            )
+        };
         let mut rx = rx;
         loop {
             // The receiver is Send, not Sync: it goes into the GIL-free closure and back.
@@ -75,17 +82,17 @@ fn interruptible<T: Send>(
                     return Ok(v);
                 }
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
-                    return Err(PyRuntimeError::new_err(
-                        "the engine's thread ended without a result (a bug: please report it)",
-                    ));
+                    // The thread panicked: join it here, so the panic does not resurface
+                    // when the scope ends.
+                    let _ = py.detach(move || handle.join());
+                    return Err((bug(), None));
                 }
                 Err(mpsc::RecvTimeoutError::Timeout) => {
                     if let Err(e) = py.check_signals() {
                         stop.store(true, Ordering::SeqCst);
-                        py.detach(move || {
-                            let _ = rx.recv();
-                        });
-                        return Err(e);
+                        let (v, handle) = py.detach(move || (rx.recv().ok(), handle));
+                        let _ = py.detach(move || handle.join());
+                        return Err((e, v));
                     }
                 }
             }
@@ -226,7 +233,8 @@ fn analyze<'py>(
 ) -> PyResult<(String, Option<Bound<'py, PyDict>>, Late)> {
     let o = self::options(options)?;
     let (text, label) = (text.to_string(), label.to_string());
-    let out = interruptible(py, move |stop| api::analyze(&text, &label, &o, stop))?;
+    let out =
+        interruptible(py, move |stop| api::analyze(&text, &label, &o, stop)).map_err(|(e, _)| e)?;
     let out = out.map_err(to_py)?;
     let a = match &out.matrices {
         Some(m) => Some(arrays(py, m)?),
@@ -251,9 +259,17 @@ fn sweep(
         .map(|v| key_value(py, key, v))
         .collect::<PyResult<Vec<_>>>()?;
     let (text, label, key) = (text.to_string(), label.to_string(), key.to_string());
-    let out = interruptible(py, move |stop| {
+    let out = match interruptible(py, move |stop| {
         api::sweep(&text, &label, &key, &vals, &o, stop)
-    })?;
+    }) {
+        Ok(v) => v,
+        // Ctrl-C: the points finished travel with the KeyboardInterrupt.
+        Err((e, Some(Ok((json, _))))) => {
+            e.value(py).setattr("partial_json", json)?;
+            return Err(e);
+        }
+        Err((e, _)) => return Err(e),
+    };
     let (json, failure) = out.map_err(to_py)?;
     Ok((json, failure.map(|f| (f.code, f.message))))
 }

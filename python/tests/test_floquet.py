@@ -98,6 +98,7 @@ def test_the_eftm_has_the_reported_eigenvalues_and_the_exported_files_agree(tmp_
 def test_linearization_at_zero_is_the_jacobian_at_the_trim():
     r = floquet.analyze("hover-flap", linearization=3)
     assert r.a_matrices.shape == (3, 6, 6)
+    assert r.a_matrices_exact is True
     # Hover, identical blades: the orbit is axisymmetric, A(psi) the same at every
     # azimuth after the blade shift, and flap-only blades uncoupled: each blade block
     # [[0, 1], [-P^2 + ..., -gamma/8]] has trace -gamma/8 = -0.625 (gamma = 5).
@@ -169,7 +170,22 @@ def test_ctrl_c_stops_a_run():
     t0 = time.time()
     with pytest.raises(KeyboardInterrupt):
         floquet.analyze("paper-q4-e10-h19")
-    assert time.time() - t0 < 4.0
+    # The run stops before its next chunk of columns, not at the end of a Jacobian.
+    assert time.time() - t0 < 2.0
+
+
+def test_ctrl_c_keeps_a_sweeps_finished_points():
+    def interrupt():
+        time.sleep(1.5)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    threading.Thread(target=interrupt).start()
+    values = [0.05 + 0.01 * k for k in range(60)]
+    with pytest.raises(KeyboardInterrupt) as e:
+        floquet.sweep("paper-q3-e5-h1", "flight.advance_ratio", values)
+    r = e.value.result
+    assert 1 <= len(r.points) < len(values)
+    assert list(r.values) == values[: len(r.points)]
 
 
 def test_the_gil_is_released_during_a_run():

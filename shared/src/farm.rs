@@ -10,8 +10,8 @@ use crate::columns::{
     ColumnResults, IntegrationPlan,
 };
 use crate::system::PeriodicSystem;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
 /// Why a farm could not return a batch's results.
 #[derive(Debug, Clone, PartialEq)]
@@ -110,6 +110,7 @@ pub struct FarmStats {
 pub struct SequentialFarm<'a, S: PeriodicSystem> {
     system: &'a S,
     cw: ChunkWorkspace<S>,
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl<'a, S: PeriodicSystem> SequentialFarm<'a, S> {
@@ -117,7 +118,15 @@ impl<'a, S: PeriodicSystem> SequentialFarm<'a, S> {
         SequentialFarm {
             system,
             cw: ChunkWorkspace::new(system),
+            stop: None,
         }
+    }
+
+    /// The same farm, ending a batch with [`FarmError::Interrupted`] before its next chunk
+    /// once `stop` is set (another thread's Ctrl-C). Results are unchanged otherwise.
+    pub fn stopped_by(mut self, stop: Arc<AtomicBool>) -> Self {
+        self.stop = Some(stop);
+        self
     }
 }
 
@@ -128,7 +137,26 @@ impl<S: PeriodicSystem> Farm for SequentialFarm<'_, S> {
         batch: &ColumnBatch,
     ) -> Result<ColumnResults, FarmError> {
         check_rows(self.system, batch)?;
-        integrate_batch(self.system, plan, batch, &mut self.cw).map_err(FarmError::NonFinite)
+        let Some(stop) = self.stop.clone() else {
+            return integrate_batch(self.system, plan, batch, &mut self.cw)
+                .map_err(FarmError::NonFinite);
+        };
+        let dim = self.system.states() + self.system.trim_integrands();
+        let mut data = vec![0.0; dim * batch.count];
+        for ch in 0..batch.chunks() {
+            if stop.load(Ordering::SeqCst) {
+                return Err(FarmError::Interrupted);
+            }
+            let r = batch.chunk_range(ch);
+            let out = &mut data[r.start * dim..r.end * dim];
+            integrate_batch_chunk(self.system, plan, batch, ch, &mut self.cw, out)
+                .map_err(FarmError::NonFinite)?;
+        }
+        Ok(ColumnResults {
+            rows: dim,
+            count: batch.count,
+            data,
+        })
     }
 
     fn workers(&self) -> usize {
@@ -161,6 +189,7 @@ fn check_rows<S: PeriodicSystem>(system: &S, batch: &ColumnBatch) -> Result<(), 
 pub struct ThreadFarm<'a, S: PeriodicSystem> {
     system: &'a S,
     workspaces: Vec<ChunkWorkspace<S>>,
+    stop: Option<Arc<AtomicBool>>,
 }
 
 impl<'a, S: PeriodicSystem> ThreadFarm<'a, S> {
@@ -171,7 +200,15 @@ impl<'a, S: PeriodicSystem> ThreadFarm<'a, S> {
             workspaces: (0..threads.max(1))
                 .map(|_| ChunkWorkspace::new(system))
                 .collect(),
+            stop: None,
         }
+    }
+
+    /// As [`SequentialFarm::stopped_by`]: no chunk starts once `stop` is set, and the
+    /// batch ends with [`FarmError::Interrupted`].
+    pub fn stopped_by(mut self, stop: Arc<AtomicBool>) -> Self {
+        self.stop = Some(stop);
+        self
     }
 
     pub fn threads(&self) -> usize {
@@ -206,10 +243,17 @@ impl<S: PeriodicSystem> Farm for ThreadFarm<'_, S> {
         // the reported error is the lowest failing chunk's, as in the sequential farm.
         let failed_at = AtomicUsize::new(usize::MAX);
         let failures = Mutex::new(Vec::<(usize, ColumnError)>::new());
+        let stop = self.stop.as_deref();
+        let interrupted = AtomicBool::new(false);
         std::thread::scope(|scope| {
             for cw in self.workspaces.iter_mut() {
                 let (outs, next, failed_at, failures) = (&outs, &next, &failed_at, &failures);
+                let interrupted = &interrupted;
                 scope.spawn(move || loop {
+                    if stop.is_some_and(|s| s.load(Ordering::SeqCst)) {
+                        interrupted.store(true, Ordering::SeqCst);
+                        return;
+                    }
                     let ch = next.fetch_add(1, Ordering::SeqCst);
                     if ch >= nchunks || ch > failed_at.load(Ordering::SeqCst) {
                         return;
@@ -227,6 +271,9 @@ impl<S: PeriodicSystem> Farm for ThreadFarm<'_, S> {
                 });
             }
         });
+        if interrupted.into_inner() {
+            return Err(FarmError::Interrupted);
+        }
         let failures = failures.into_inner().expect("threads joined");
         batch_outcome(dim, batch.count, data, failures)
     }

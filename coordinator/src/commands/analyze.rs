@@ -128,11 +128,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     if let Some(dir) = &a.export {
         crate::export::check_dir(dir)?;
     }
-    if a.export_linearization == Some(0) || a.export_linearization.is_some_and(|n| n > 100_000) {
-        return Err(Failure::input(
-            "--export-linearization: expected a number of azimuths from 1 to 100000",
-        ));
-    }
+    crate::export::check_azimuths("--export-linearization", a.export_linearization)?;
     if a.mode == Some(0) {
         return Err(Failure::input(
             "--mode: expected a row of the mode table, from 1",

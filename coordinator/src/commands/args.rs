@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 /// What a command's CASE argument accepts.
 pub const CASE_HELP: &str = "A case file (TOML) or a built-in case name (see `floquet cases`); \
-                             default: the built-in `paper-q3-e5-h1`, the paper's baseline rotor";
+                             default: the built-in `paper-q3-e5-h1`, the paper's smallest rotor model";
 
 /// The case to run and its size guard.
 #[derive(clap::Args, Clone)]

@@ -159,8 +159,8 @@ pub fn json(
         .collect();
     if let Some(points) = doc["points"].as_array_mut() {
         for p in points {
-            // Per rev at speed s is s per reference rev.
-            let s = p["value"].as_f64().unwrap_or(f64::NAN) / reference;
+            // Per rev at speed s (in units of Ω_ref) is s per reference rev.
+            let s = p["value"].as_f64().unwrap_or(f64::NAN);
             if let Some(modes) = p["modes"].as_array_mut() {
                 for m in modes {
                     let ff = &m["frame_frequency"];
