@@ -10,8 +10,8 @@
 use crate::commands::analyze::analyze_reported;
 use crate::commands::sweep as sweep_cmd;
 use crate::commands::{
-    apply_integration, check_fixed_step, check_size, load_case, parse_case, report, DerivativesArg,
-    JacobianArg, MethodArg, TheoryArg, TheoryArgs,
+    apply_integration, check_fixed_step, check_size, load_case, newton_with, parse_case, report,
+    DerivativesArg, JacobianArg, MethodArg, TheoryArgs,
 };
 pub use crate::exit::{Failure, INPUT, INTERRUPTED, IO, NOT_CONVERGED, NUMERICAL};
 pub use crate::export::Matrices;
@@ -50,8 +50,11 @@ pub fn load(source: &str, overrides: &[(String, KeyValue)]) -> Result<(String, S
         text = floquet_models::sweep::with_key(&text, key, *v)
             .map_err(|m| Failure::input(format!("{label}: {key}: {m}")))?;
     }
-    // Checked now, so a bad case fails where it is made.
-    parse_case(&text, &label).map_err(|e| Failure::input(e.to_string()))?;
+    // Checked now, so a bad case fails where it is made (a file or a built-in name without
+    // overrides was parsed by `load_case`).
+    if is_text || !overrides.is_empty() {
+        parse_case(&text, &label).map_err(|e| Failure::input(e.to_string()))?;
+    }
     Ok((label, text))
 }
 
@@ -96,30 +99,47 @@ fn choice<T: ValueEnum>(keyword: &str, v: &Option<String>) -> Result<Option<T>, 
     }
 }
 
+/// The options' named choices, each checked once.
+struct Choices {
+    theory: TheoryArgs,
+    integrator: Option<MethodArg>,
+    jacobian: Option<JacobianArg>,
+    derivatives: Option<DerivativesArg>,
+}
+
+impl Choices {
+    fn of(o: &Options) -> Result<Choices, Failure> {
+        crate::commands::check_workers(o.workers)?;
+        Ok(Choices {
+            theory: TheoryArgs {
+                theory: choice("theory", &o.theory)?,
+            },
+            integrator: choice("integrator", &o.integrator)?,
+            jacobian: choice("jacobian", &o.jacobian)?,
+            derivatives: choice("derivatives", &o.derivatives)?,
+        })
+    }
+
+    /// `case` with the integration and Newton options applied and checked.
+    fn apply(&self, case: &mut Case, o: &Options) -> Result<(), Failure> {
+        apply_integration(case, self.integrator, o.steps_per_rev, o.rtol, o.atol)?;
+        case.newton = newton_with(case.newton, self.jacobian, self.derivatives);
+        Ok(())
+    }
+}
+
 /// The case and the setup a run uses, checked as the command line checks them.
 fn prepare(text: &str, label: &str, o: &Options) -> Result<(Case, ShootingSetup), Failure> {
+    let choices = Choices::of(o)?;
     let mut case = parse_case(text, label).map_err(|e| Failure::input(e.to_string()))?;
-    let integrator: Option<MethodArg> = choice("integrator", &o.integrator)?;
-    apply_integration(&mut case, integrator, o.steps_per_rev, o.rtol, o.atol)?;
+    choices.apply(&mut case, o)?;
     check_size(&case, o.allow_large)?;
     check_fixed_step(&case)?;
-    crate::commands::check_workers(o.workers)?;
     crate::export::check_azimuths("linearization", o.linearization)?;
-    let theory = TheoryArgs {
-        theory: choice::<TheoryArg>("theory", &o.theory)?,
-    }
-    .for_case(&case)?;
-    let mut newton = case.newton;
-    if let Some(j) = choice::<JacobianArg>("jacobian", &o.jacobian)? {
-        newton.jacobian = j.update();
-    }
-    if let Some(d) = choice::<DerivativesArg>("derivatives", &o.derivatives)? {
-        newton.derivatives = d.derivatives();
-    }
     let setup = ShootingSetup {
-        theory,
+        theory: choices.theory.for_case(&case)?,
         integration: case.integration,
-        newton,
+        newton: case.newton,
     };
     Ok((case, setup))
 }
@@ -220,33 +240,18 @@ pub fn sweep(
     if values.is_empty() {
         return Err(Failure::input("values: expected at least one value"));
     }
-    // The integration options apply to every point as they would to the case.
-    let (_, _) = prepare(text, label, o)?;
-    let mut points =
-        sweep_cmd::points_of(label, text, key, values, o.steps_per_rev, o.allow_large)?;
-    let integrator: Option<MethodArg> = choice("integrator", &o.integrator)?;
-    let jacobian: Option<JacobianArg> = choice("jacobian", &o.jacobian)?;
-    let derivatives: Option<DerivativesArg> = choice("derivatives", &o.derivatives)?;
+    let choices = Choices::of(o)?;
     if o.linearization.is_some() {
         return Err(Failure::input(
             "linearization: a sweep has no matrices (analyze one point)",
         ));
     }
+    // The integration and Newton options apply to every point as to one case.
+    let mut points = sweep_cmd::points_of(label, text, key, values, None, o.allow_large)?;
     for p in &mut points {
-        apply_integration(&mut p.case, integrator, o.steps_per_rev, o.rtol, o.atol)?;
-        if let Some(j) = jacobian {
-            p.case.newton.jacobian = j.update();
-        }
-        if let Some(d) = derivatives {
-            p.case.newton.derivatives = d.derivatives();
-        }
+        choices.apply(&mut p.case, o)?;
     }
-    let theory = sweep_cmd::theory_of(
-        &TheoryArgs {
-            theory: choice::<TheoryArg>("theory", &o.theory)?,
-        },
-        &points,
-    )?;
+    let theory = sweep_cmd::theory_of(&choices.theory, &points)?;
     let out = sweep_cmd::run_points(
         &points,
         key,

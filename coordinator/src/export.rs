@@ -176,6 +176,21 @@ pub fn write(dir: &Path, m: &Matrices) -> Result<Vec<String>, Failure> {
             "azimuths.npy",
             npy_bytes(&[psi.len() as u64], psi.iter().copied()),
         ));
+        let source = if lin.exact {
+            "the variational right-hand side (exact to round-off)"
+        } else {
+            "forward differences of the right-hand side (step 1e-7 relative)"
+        };
+        let about = serde_json::json!({
+            "azimuths": psi.len(),
+            "period": lin.period,
+            "exact": lin.exact,
+            "source": source,
+        });
+        files.push((
+            "linearization.json",
+            (serde_json::to_string_pretty(&about).expect("serializes") + "\n").into_bytes(),
+        ));
         files.push((
             "a_matrices.npy",
             npy_bytes(

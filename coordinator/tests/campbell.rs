@@ -97,27 +97,44 @@ mode = "none"
 x = { mass = 20.0, frequency = 0.7, damping = 0.1 }
 "#;
 
+/// SUPPORT_ONLY with its articulated frequencies: ε_S = 0.075/0.95, P_β = √(1 + ε_S),
+/// ω_ζ = √ε_S (no springs).
+fn support_only() -> String {
+    let eps: f64 = 1.5 * 0.05 / 0.95;
+    SUPPORT_ONLY
+        .replace("FLAP", &format!("{:?}", (1.0 + eps).sqrt()))
+        .replace("LAG", &format!("{:?}", eps.sqrt()))
+}
+
+/// `floquet campbell FILE --speed S1,S2,... --workers 0 --json`.
+fn campbell_at(file: &std::path::Path, speeds: &[f64], tag: &str) -> serde_json::Value {
+    let list: Vec<String> = speeds.iter().map(|s| format!("{s}")).collect();
+    let args = [
+        "campbell",
+        file.to_str().unwrap(),
+        "--speed",
+        &list.join(","),
+        "--workers",
+        "0",
+    ];
+    run_json(&args, tag).1
+}
+
+/// The largest damping among a point's (or an analysis's) modes.
+fn least_damped(modes: &serde_json::Value) -> f64 {
+    modes
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["damping"].as_f64().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
 #[test]
 fn the_diagram_is_the_support_sweep_mapped_to_speed() {
-    // ε_S = 0.075/0.95: P_β = √(1 + ε_S), ω_ζ = √ε_S, no springs.
-    let eps: f64 = 1.5 * 0.05 / 0.95;
-    let text = SUPPORT_ONLY
-        .replace("FLAP", &format!("{:?}", (1.0 + eps).sqrt()))
-        .replace("LAG", &format!("{:?}", eps.sqrt()));
-    let f = write_temp("campbell-gr.toml", &text);
+    let f = write_temp("campbell-gr.toml", &support_only());
     let speeds: Vec<f64> = (0..13).map(|k| 0.8 + 0.05 * k as f64).collect();
-    let list: Vec<String> = speeds.iter().map(|s| format!("{s}")).collect();
-    let (_, c) = run_json(
-        &[
-            "campbell",
-            f.to_str().unwrap(),
-            "--speed",
-            &list.join(","),
-            "--workers",
-            "0",
-        ],
-        "campbell-gr",
-    );
+    let c = campbell_at(&f, &speeds, "campbell-gr");
     let freqs: Vec<String> = speeds.iter().map(|s| format!("{}", 0.7 / s)).collect();
     let (_, w) = run_json(
         &[
@@ -132,16 +149,8 @@ fn the_diagram_is_the_support_sweep_mapped_to_speed() {
     );
     let cp = c["points"].as_array().unwrap();
     let sp = w["points"].as_array().unwrap();
-    let top = |p: &serde_json::Value| {
-        p["modes"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|m| m["damping"].as_f64().unwrap())
-            .fold(f64::NEG_INFINITY, f64::max)
-    };
     for (a, b) in cp.iter().zip(sp) {
-        let (da, db) = (top(a), top(b));
+        let (da, db) = (least_damped(&a["modes"]), least_damped(&b["modes"]));
         assert!((da - db).abs() < 1e-9, "speed {}: {da} vs {db}", a["value"]);
     }
 }
@@ -152,11 +161,8 @@ fn the_ground_resonance_band_in_speed_is_the_case_with_its_keys_scaled() {
     // body.x.frequency = f_x/s and blade.lag_damping = η_ζ/s; each point of the diagram is
     // that case, run on its own, and the diagram shows a band of instability (Coleman:
     // the regressive lag mode meets the support mode) with stable speeds on both sides.
-    let eps: f64 = 1.5 * 0.05 / 0.95;
     let case = |fx: f64, eta: f64| {
-        SUPPORT_ONLY
-            .replace("FLAP", &format!("{:?}", (1.0 + eps).sqrt()))
-            .replace("LAG", &format!("{:?}", eps.sqrt()))
+        support_only()
             .replace(
                 "mass = 20.0, frequency = 0.7, damping = 0.1",
                 &format!("mass = 85.0, frequency = {fx:?}, damping = 0.06"),
@@ -166,25 +172,8 @@ fn the_ground_resonance_band_in_speed_is_the_case_with_its_keys_scaled() {
     let f = write_temp("campbell-gr-damped.toml", &case(0.7, 0.08));
     // The band is 0.867 … 1.028 (seen).
     let speeds: Vec<f64> = (0..10).map(|k| 0.75 + 0.05 * k as f64).collect();
-    let list: Vec<String> = speeds.iter().map(|s| format!("{s}")).collect();
-    let (_, c) = run_json(
-        &[
-            "campbell",
-            f.to_str().unwrap(),
-            "--speed",
-            &list.join(","),
-            "--workers",
-            "0",
-        ],
-        "campbell-gr-damped",
-    );
+    let c = campbell_at(&f, &speeds, "campbell-gr-damped");
     let cp = c["points"].as_array().unwrap();
-    let top = |modes: &[serde_json::Value]| {
-        modes
-            .iter()
-            .map(|m| m["damping"].as_f64().unwrap())
-            .fold(f64::NEG_INFINITY, f64::max)
-    };
     let mut unstable = Vec::new();
     for (p, s) in cp.iter().zip(&speeds) {
         let one = write_temp("campbell-gr-one.toml", &case(0.7 / s, 0.08 / s));
@@ -192,8 +181,8 @@ fn the_ground_resonance_band_in_speed_is_the_case_with_its_keys_scaled() {
             &["analyze", one.to_str().unwrap(), "--workers", "0"],
             "campbell-gr-one",
         );
-        let want = top(a["stability"]["modes"].as_array().unwrap());
-        let got = top(p["modes"].as_array().unwrap());
+        let want = least_damped(&a["stability"]["modes"]);
+        let got = least_damped(&p["modes"]);
         assert!((want - got).abs() < 1e-9, "speed {s}: {got} vs {want}");
         if got > 1e-6 {
             unstable.push(*s);

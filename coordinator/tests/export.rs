@@ -121,6 +121,14 @@ fn the_linearization_obeys_the_blade_symmetry_on_the_orbit() {
     let n = v["states"].as_u64().unwrap() as usize;
     assert_eq!(shape, [6, n as u64, n as u64]);
     let (_, psi) = npy_f64(&dir.join("azimuths.npy"));
+    let about: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("linearization.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        about["exact"], true,
+        "the rotor has a variational right-hand side"
+    );
+    assert_eq!(about["period"], 2.0 * std::f64::consts::PI);
     assert!((psi[2] - 2.0 * std::f64::consts::PI / 3.0).abs() < 1e-15);
     let at = |k: usize, i: usize, j: usize| a[k * n * n + i * n + j];
     // The blade shift x(ψ + ΔT) = P x(ψ), (Px)_i = x_p(i): blade q's row reads blade

@@ -100,7 +100,7 @@ fn interruptible<T: Send>(
     })
 }
 
-fn key_value(py: Python<'_>, key: &str, v: &Bound<'_, PyAny>) -> PyResult<KeyValue> {
+fn key_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<KeyValue> {
     if v.is_instance_of::<pyo3::types::PyBool>() {
         return Err(CaseError::new_err(format!(
             "{key}: expected a number, found a bool"
@@ -115,7 +115,6 @@ fn key_value(py: Python<'_>, key: &str, v: &Bound<'_, PyAny>) -> PyResult<KeyVal
         Ok(f) if f.is_finite() => Ok(KeyValue::Float(f)),
         _ => {
             let shown = v.repr().map(|r| r.to_string()).unwrap_or_default();
-            let _ = py;
             Err(CaseError::new_err(format!(
                 "{key}: expected a finite number, found {shown}"
             )))
@@ -132,13 +131,12 @@ fn cases_json() -> String {
 /// (label, text) of a case from a path, a built-in name or TOML text, with dotted keys set.
 #[pyfunction]
 fn load_case(
-    py: Python<'_>,
     source: &str,
     overrides: Vec<(String, Bound<'_, PyAny>)>,
 ) -> PyResult<(String, String)> {
     let ov = overrides
         .iter()
-        .map(|(k, v)| Ok((k.clone(), key_value(py, k, v)?)))
+        .map(|(k, v)| Ok((k.clone(), key_value(k, v)?)))
         .collect::<PyResult<Vec<_>>>()?;
     api::load(source, &ov).map_err(to_py)
 }
@@ -256,7 +254,7 @@ fn sweep(
     let o = self::options(options)?;
     let vals = values
         .iter()
-        .map(|v| key_value(py, key, v))
+        .map(|v| key_value(key, v))
         .collect::<PyResult<Vec<_>>>()?;
     let (text, label, key) = (text.to_string(), label.to_string(), key.to_string());
     let out = match interruptible(py, move |stop| {

@@ -111,7 +111,9 @@ pub fn exact_state_jacobian<S: PeriodicSystem>(
 /// A(ψ) sampled on a periodic orbit ([`periodic_linearization`]).
 #[derive(Clone, Debug)]
 pub struct Linearization {
-    /// ψ_k, rad.
+    /// The period T the azimuths divide (rad).
+    pub period: f64,
+    /// ψ_k = k T / N, rad.
     pub azimuths: Vec<f64>,
     /// A(ψ_k), N × N each.
     pub matrices: Vec<faer::Mat<f64>>,
@@ -160,6 +162,7 @@ pub fn periodic_linearization<S: PeriodicSystem>(
         matrices.push(a);
     }
     Ok(Linearization {
+        period,
         azimuths,
         matrices,
         exact,

@@ -152,17 +152,10 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
             worker_exe: None,
         })
     };
-    let mut newton = case.newton;
-    if let Some(j) = a.jacobian {
-        newton.jacobian = j.update();
-    }
-    if let Some(d) = a.derivatives {
-        newton.derivatives = d.derivatives();
-    }
     let setup = ShootingSetup {
         theory: a.theory.for_case(&case)?,
         integration: case.integration,
-        newton,
+        newton: newton_with(case.newton, a.jacobian, a.derivatives),
     };
     let start = match &a.start {
         Some(p) => Some(read_start(p, &case)?),

@@ -313,21 +313,9 @@ fn plot(
                 filled: false,
                 stroke_width: 2,
             };
-            let name = format!(
-                "{} {}",
-                t.id,
-                t.label.clone().unwrap_or_else(|| format!("mode {}", t.id))
-            );
-            f.draw_series(LineSeries::new(v.iter().map(|p| (p.0, p.2)), style))
-                .map_err(e)?
-                .label(name)
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], style));
-            f.draw_series(v.iter().map(|p| Circle::new((p.0, p.2), 2, style.filled())))
-                .map_err(e)?;
-            c.draw_series(LineSeries::new(v.iter().map(|p| (p.0, p.1)), style))
-                .map_err(e)?;
-            c.draw_series(v.iter().map(|p| Circle::new((p.0, p.1), 2, style.filled())))
-                .map_err(e)?;
+            let name = format!("{} {}", t.id, sw::track_label(tracks, t.id));
+            sw::line_with_dots(&mut f, v.iter().map(|p| (p.0, p.2)), style, Some(name))?;
+            sw::line_with_dots(&mut c, v.iter().map(|p| (p.0, p.1)), style, None)?;
         }
         f.configure_series_labels()
             .position(SeriesLabelPosition::UpperLeft)

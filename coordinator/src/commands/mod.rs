@@ -149,6 +149,22 @@ pub fn facts_line(f: &serde_json::Value) -> String {
     )
 }
 
+/// The case's Newton settings with `--jacobian` and `--derivatives` (or their Python
+/// keywords) applied.
+pub fn newton_with(
+    mut newton: floquet_shared::shooting::NewtonConfig,
+    jacobian: Option<JacobianArg>,
+    derivatives: Option<DerivativesArg>,
+) -> floquet_shared::shooting::NewtonConfig {
+    if let Some(j) = jacobian {
+        newton.jacobian = j.update();
+    }
+    if let Some(d) = derivatives {
+        newton.derivatives = d.derivatives();
+    }
+    newton
+}
+
 /// The setup of the paper's benchmark commands (`scale`, `compare`, `orders`): the case's,
 /// with a full forward-difference Jacobian every Newton iteration (the paper's procedure,
 /// whose M + 1 columns per iteration are what the processor scaling measures).

@@ -382,7 +382,7 @@ pub fn end_of_sweep(
     Ok(())
 }
 
-fn track_label(tracks: &[Track], id: usize) -> String {
+pub(crate) fn track_label(tracks: &[Track], id: usize) -> String {
     tracks[id]
         .label
         .clone()
@@ -566,6 +566,39 @@ pub(crate) fn csv(results: &[(PointResult, Vec<Tracked>)], tracks: &[Track]) -> 
     s
 }
 
+/// A chart of the sweep's and the Campbell diagram's SVG panels.
+pub(crate) type Panel<'a, 'b> = plotters::chart::ChartContext<
+    'a,
+    plotters::backend::SVGBackend<'b>,
+    plotters::coord::cartesian::Cartesian2d<
+        plotters::coord::types::RangedCoordf64,
+        plotters::coord::types::RangedCoordf64,
+    >,
+>;
+
+/// One track's points on a panel: the line through them (with a legend entry when
+/// `legend` names it), then a dot on each.
+pub(crate) fn line_with_dots(
+    panel: &mut Panel<'_, '_>,
+    points: impl Iterator<Item = (f64, f64)> + Clone,
+    style: plotters::style::ShapeStyle,
+    legend: Option<String>,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let e = |x: plotters::drawing::DrawingAreaErrorKind<std::io::Error>| x.to_string();
+    let line = panel
+        .draw_series(LineSeries::new(points.clone(), style))
+        .map_err(e)?;
+    if let Some(name) = legend {
+        line.label(name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], style));
+    }
+    panel
+        .draw_series(points.map(|p| Circle::new(p, 2, style.filled())))
+        .map_err(e)?;
+    Ok(())
+}
+
 /// Tracks drawn with a legend entry (the least damped); the others are drawn light.
 const LABELLED_TRACKS: usize = 10;
 
@@ -666,20 +699,9 @@ fn plot(
                 filled: false,
                 stroke_width: width,
             };
-            let s = c
-                .draw_series(LineSeries::new(v.iter().map(|p| (p.0, p.1)), style))
-                .map_err(e)?;
-            if k.is_some() {
-                let name = format!("{} {}", id, track_label(tracks, id));
-                s.label(name)
-                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], style));
-            }
-            c.draw_series(v.iter().map(|p| Circle::new((p.0, p.1), 2, style.filled())))
-                .map_err(e)?;
-            f.draw_series(LineSeries::new(v.iter().map(|p| (p.0, p.2)), style))
-                .map_err(e)?;
-            f.draw_series(v.iter().map(|p| Circle::new((p.0, p.2), 2, style.filled())))
-                .map_err(e)?;
+            let name = k.map(|_| format!("{} {}", id, track_label(tracks, id)));
+            line_with_dots(&mut c, v.iter().map(|p| (p.0, p.1)), style, name)?;
+            line_with_dots(&mut f, v.iter().map(|p| (p.0, p.2)), style, None)?;
         }
         c.configure_series_labels()
             .position(SeriesLabelPosition::LowerLeft)
