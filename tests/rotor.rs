@@ -861,6 +861,7 @@ fn sweep_mu(case: &str, mus: &[f64], steps: usize) -> Swept {
         let options = AnalysisOptions {
             setup: setup(Theory::Fast, Method::Rk4, steps),
             start,
+            ..Default::default()
         };
         let an = analyze(
             &sys,

@@ -74,6 +74,10 @@ pub struct Options {
     pub jacobian: Option<String>,
     /// "exact" | "finite-difference".
     pub derivatives: Option<String>,
+    /// "auto" | "dense" | "krylov".
+    pub solver: Option<String>,
+    /// "auto" | "all" | a count K (the K least damped, Krylov).
+    pub modes: Option<String>,
     /// A(ψ) at this many azimuths on the orbit (the result's `a_matrices`).
     pub linearization: Option<usize>,
     pub allow_large: bool,
@@ -105,6 +109,8 @@ struct Choices {
     integrator: Option<MethodArg>,
     jacobian: Option<JacobianArg>,
     derivatives: Option<DerivativesArg>,
+    solver: Option<crate::commands::SolverArg>,
+    modes: floquet_shared::stability::ModeMethod,
 }
 
 impl Choices {
@@ -117,19 +123,29 @@ impl Choices {
             integrator: choice("integrator", &o.integrator)?,
             jacobian: choice("jacobian", &o.jacobian)?,
             derivatives: choice("derivatives", &o.derivatives)?,
+            solver: choice("solver", &o.solver)?,
+            modes: match &o.modes {
+                None => floquet_shared::stability::ModeMethod::Auto,
+                Some(m) => crate::commands::parse_modes(m)
+                    .map_err(|e| Failure::input(format!("modes: {e}")))?,
+            },
         })
     }
 
     /// `case` with the integration and Newton options applied and checked.
     fn apply(&self, case: &mut Case, o: &Options) -> Result<(), Failure> {
         apply_integration(case, self.integrator, o.steps_per_rev, o.rtol, o.atol)?;
-        case.newton = newton_with(case.newton, self.jacobian, self.derivatives);
+        case.newton = newton_with(case.newton, self.jacobian, self.derivatives, self.solver);
         Ok(())
     }
 }
 
 /// The case and the setup a run uses, checked as the command line checks them.
-fn prepare(text: &str, label: &str, o: &Options) -> Result<(Case, ShootingSetup), Failure> {
+fn prepare(
+    text: &str,
+    label: &str,
+    o: &Options,
+) -> Result<(Case, ShootingSetup, floquet_shared::stability::ModeMethod), Failure> {
     let choices = Choices::of(o)?;
     let mut case = parse_case(text, label).map_err(|e| Failure::input(e.to_string()))?;
     choices.apply(&mut case, o)?;
@@ -141,7 +157,7 @@ fn prepare(text: &str, label: &str, o: &Options) -> Result<(Case, ShootingSetup)
         integration: case.integration,
         newton: case.newton,
     };
-    Ok((case, setup))
+    Ok((case, setup, choices.modes))
 }
 
 /// The in-process farm of `workers` threads (0: this thread), stopping before its next
@@ -181,7 +197,7 @@ pub fn analyze(
     stop: &Arc<AtomicBool>,
 ) -> Result<Analyzed, Failure> {
     let wall = Instant::now();
-    let (case, setup) = prepare(text, label, o)?;
+    let (case, setup, modes) = prepare(text, label, o)?;
     with_system!(case, sys => {
         let mut farm = in_process(sys, o.workers, stop);
         let mut observer = |_: &IterationRecord| {
@@ -191,7 +207,16 @@ pub fn analyze(
                 ControlFlow::Continue(())
             }
         };
-        let outcome = analyze_reported(sys, farm.as_mut(), &case, &setup, None, &mut observer, wall);
+        let outcome = analyze_reported(
+            sys,
+            farm.as_mut(),
+            &case,
+            &setup,
+            None,
+            &mut observer,
+            wall,
+            modes,
+        );
         if stop.load(Ordering::SeqCst) {
             return Err(interrupted());
         }

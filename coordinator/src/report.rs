@@ -67,6 +67,11 @@ pub struct NewtonReport {
     pub derivatives: &'static str,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub derivatives_note: Option<String>,
+    /// How the Newton steps were solved: "dense" (the full Jacobian, LU) or "krylov"
+    /// (GMRES on directional derivatives; no Jacobian is formed).
+    pub solver: &'static str,
+    /// Krylov: GMRES applications (tangent directions) over all steps.
+    pub gmres_iterations: usize,
 }
 
 #[derive(Serialize)]
@@ -101,6 +106,8 @@ pub struct HistoryReport {
     pub grid_steps: usize,
     /// The Jacobian of the iteration's step: "full" or "broyden" (updated).
     pub jacobian: &'static str,
+    /// Krylov solver: GMRES applications of this step (0 with the dense solver).
+    pub gmres_iterations: usize,
 }
 
 #[derive(Serialize)]
@@ -115,7 +122,39 @@ pub struct StabilityReport {
     /// 1/T_c per rev, the modulus of `period_frequency`, as text ("1", "1/2").
     #[serde(skip)]
     pub period_modulus: String,
+    /// "dense" (every eigenpair of the formed (E)FTM) or "krylov" (the least damped few).
+    pub method: &'static str,
+    /// Krylov: every mode not in `modes` has |z̄| (fast; |z| classical) at most this
+    /// (the smallest computed one), when every computed pair converged; null otherwise, and
+    /// null for the dense method, which lists every mode.
+    pub bound: Option<f64>,
+    /// The damping that `bound` means, σ̄ = ln(bound)/T per rev: every mode not listed is
+    /// damped at least this much.
+    pub damping_bound: Option<f64>,
+    /// Krylov: what the eigensolver did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub krylov: Option<KrylovReport>,
     pub modes: Vec<ModeReport>,
+}
+
+#[derive(Serialize)]
+pub struct KrylovReport {
+    /// Modes asked for, and computed (closed over conjugate pairs and clusters).
+    pub wanted: usize,
+    pub computed: usize,
+    /// Pairs whose residual ‖F x − z̄ x‖ met `tolerance` (the others are flagged).
+    pub converged: usize,
+    /// Operator applications (tangent directions integrated) and restarts.
+    pub applications: usize,
+    pub restarts: usize,
+    /// The absolute residual a converged pair meets: 64 n ε ‖F‖ (‖F‖ estimated).
+    pub tolerance: f64,
+    pub norm_estimate: f64,
+    /// The next Ritz value's modulus: an estimate of the largest |z̄| not listed (not a
+    /// bound).
+    pub next_estimate: f64,
+    /// Condition numbers come from left vectors within the Krylov space: estimates.
+    pub condition: &'static str,
 }
 
 #[derive(Serialize)]
@@ -157,6 +196,8 @@ pub struct ModeReport {
     pub frame_frequency: FrameReport,
     /// The member the human table shows: one of each conjugate pair, every real one.
     pub primary: bool,
+    /// Whether the eigenpair met its residual bound (always, on the dense path).
+    pub converged: bool,
     /// The displacement state the shape is scaled by (amplitude 1, phase 0), None when no
     /// displacement moves.
     pub shape_reference: Option<String>,
@@ -243,6 +284,7 @@ fn history(h: &[IterationRecord]) -> Vec<HistoryReport> {
             grid_pass: r.grid_pass,
             grid_steps: r.grid_steps,
             jacobian: r.jacobian.name(),
+            gmres_iterations: r.gmres_iterations,
         })
         .collect()
 }
@@ -319,6 +361,23 @@ pub fn build(
         verdict: floquet_shared::stability::Verdict::of_system(&a.modes).name(),
         least_damped: a.modes.iter().position(|m| m.primary),
         period_modulus: period_modulus(case.symmetry()),
+        method: a.mode_method.name(),
+        bound: a.krylov.as_ref().and_then(|k| k.bound),
+        damping_bound: a.krylov.as_ref().and_then(|k| k.bound).map(|b| {
+            let per_rev = 2.0 * std::f64::consts::PI / trim.interval;
+            per_rev / (2.0 * std::f64::consts::PI) * b.ln()
+        }),
+        krylov: a.krylov.as_ref().map(|k| KrylovReport {
+            wanted: k.wanted,
+            computed: k.computed,
+            converged: k.converged,
+            applications: k.applications,
+            restarts: k.restarts,
+            tolerance: k.tolerance,
+            norm_estimate: k.norm_estimate,
+            next_estimate: k.next_estimate,
+            condition: "estimated from the Krylov space's left vectors",
+        }),
         modes: a
             .modes
             .iter()
@@ -350,6 +409,7 @@ pub fn build(
                         nominal: m.frame_frequency.nominal,
                     },
                     primary: m.primary,
+                    converged: m.converged,
                     cluster: m.cluster.as_ref().map(|c| ClusterReport {
                         size: c.size,
                         spread: c.spread,
@@ -392,6 +452,8 @@ pub fn build(
             jacobian: setup.newton.jacobian.name(),
             derivatives: trim.derivatives.name(),
             derivatives_note: trim.derivatives_note.clone(),
+            solver: trim.solver.name(),
+            gmres_iterations: trim.history.iter().map(|h| h.gmres_iterations).sum(),
         },
         trim: TrimReport {
             converged: trim.converged,
@@ -524,6 +586,11 @@ pub fn iteration_line(r: &IterationRecord) -> String {
         Some(x) => format!("{x:>w$.p$e}"),
         None => format!("{:>w$}", "-"),
     };
+    let jacobian = if r.gmres_iterations > 0 {
+        format!("gmres {}", r.gmres_iterations)
+    } else {
+        r.jacobian.name().to_string()
+    };
     format!(
         "{:>5}  {:>12.4e}  {}  {}  {:>6}  {:>4}  {:>7}  {}",
         r.iteration,
@@ -533,7 +600,7 @@ pub fn iteration_line(r: &IterationRecord) -> String {
         r.trials,
         r.grid_pass,
         r.grid_steps,
-        r.jacobian.name()
+        jacobian
     )
 }
 
@@ -577,6 +644,7 @@ pub fn human(report: &Report, rows: TableRows) -> String {
             } else {
                 JacobianUpdate::Full
             },
+            gmres_iterations: h.gmres_iterations,
         };
         let _ = writeln!(s, "{}", iteration_line(&rec));
     }
@@ -616,12 +684,22 @@ pub fn human(report: &Report, rows: TableRows) -> String {
     }
     if let Some(st) = &report.stability {
         mode_table(&mut s, report, st, rows);
-        let _ = writeln!(
-            s,
-            "\nReliability: cond(Φ) = {:.4e} (Eq. 32); after the Newton solve's scaling {:.4e}",
-            t.jacobian_condition.unwrap_or(f64::NAN),
-            t.scaled_jacobian_condition.unwrap_or(f64::NAN)
-        );
+        match t.jacobian_condition.filter(|c| !c.is_nan()) {
+            Some(c) => {
+                let _ = writeln!(
+                    s,
+                    "\nReliability: cond(Φ) = {:.4e} (Eq. 32); after the Newton solve's scaling {:.4e}",
+                    c,
+                    t.scaled_jacobian_condition.unwrap_or(f64::NAN)
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "\nReliability: cond(Φ) not computed (the Krylov solver forms no Jacobian)"
+                );
+            }
+        }
     }
     let nw = &report.newton;
     match (&nw.derivatives_note, nw.derivatives) {
@@ -842,6 +920,33 @@ fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: Table
             "   … {} more rows not shown (--all lists them; every eigenvalue is in --json)",
             listed.len() - cap
         );
+    }
+    if let Some(k) = &st.krylov {
+        let z = if classical { "|z|" } else { "|z̄|" };
+        let _ = writeln!(
+            s,
+            "   Krylov-Schur: the {} eigenvalues of largest {z} ({} asked for; {} tangent \
+             directions, {} restarts), {} of them converged to ‖F x − z x‖ ≤ {:.1e}",
+            k.computed, k.wanted, k.applications, k.restarts, k.converged, k.tolerance
+        );
+        match (st.bound, st.damping_bound) {
+            (Some(b), Some(d)) => {
+                let _ = writeln!(
+                    s,
+                    "   every mode not listed has {z} ≤ {b:.6e}, i.e. damping σ ≤ {d:+.5e} per \
+                     rev (the next Ritz value: {z} ≈ {:.4e}); condition numbers are estimates \
+                     (left vectors from the Krylov space)",
+                    k.next_estimate
+                );
+            }
+            _ => {
+                let _ = writeln!(
+                    s,
+                    "   NOT every computed pair converged (!): no statement about the modes not \
+                     listed; raise --modes or check the integration"
+                );
+            }
+        }
     }
     if rows.blade_only && listed.len() < primary.len() {
         let _ = writeln!(

@@ -63,6 +63,7 @@ fn timed_generic<S: PeriodicSystem>(
     let options = AnalysisOptions {
         setup: *setup,
         start: None,
+        ..Default::default()
     };
     let an = analyze(sys, farm.as_mut(), &options, &mut NoObserver)?;
     let wall_s = t0.elapsed().as_secs_f64();

@@ -242,6 +242,7 @@ fn run_point<S: PeriodicSystem, F: FarmSource>(
     let options = AnalysisOptions {
         setup: *setup,
         start: start.map(|s| (s[..n].to_vec(), s[n..].to_vec())),
+        ..Default::default()
     };
     let names = sys.state_names();
     let pair = |names: Vec<String>, v: &[f64]| names.into_iter().zip(v.iter().copied()).collect();

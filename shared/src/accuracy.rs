@@ -162,6 +162,7 @@ pub fn run<S: PeriodicSystem>(
         let options = AnalysisOptions {
             setup: st,
             start: None,
+            ..Default::default()
         };
         let an = analyze(sys, farm, &options, &mut NoObserver).map_err(|error| LevelError {
             level: label.clone(),

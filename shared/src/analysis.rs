@@ -15,7 +15,10 @@
 
 use crate::farm::Farm;
 use crate::shooting::{solve_trim, Observer, ShootingError, ShootingSetup, TrimSolution};
-use crate::stability::{condition_number, trim_modes, Mode, StabilityError};
+use crate::stability::{
+    condition_number, krylov_trim_modes, trim_modes, KrylovSummary, Mode, ModeMethod,
+    StabilityError,
+};
 use crate::system::PeriodicSystem;
 use std::time::Instant;
 
@@ -26,6 +29,14 @@ pub struct AnalysisOptions {
     pub setup: ShootingSetup,
     /// (x(0), c) to start Newton from; None = `PeriodicSystem::initial_guess`.
     pub start: Option<(Vec<f64>, Vec<f64>)>,
+    /// Every mode (dense) or the least damped few (Krylov).
+    pub modes: ModeMethod,
+}
+
+impl Default for ModeMethod {
+    fn default() -> Self {
+        ModeMethod::Auto
+    }
 }
 
 /// Where an analysis's time went.
@@ -55,6 +66,9 @@ pub struct Analysis {
     pub scaled_jacobian_condition: f64,
     /// Symmetry order used in Eq. (15): Q for fast, 1 for classical.
     pub order: usize,
+    /// How the modes were computed, and with Krylov what it did and supports.
+    pub mode_method: ModeMethod,
+    pub krylov: Option<KrylovSummary>,
     pub timing: AnalysisTiming,
 }
 
@@ -103,10 +117,22 @@ pub fn analyze<S: PeriodicSystem>(
         .start
         .clone()
         .unwrap_or_else(|| system.initial_guess());
-    let trim = solve_trim(system, farm, &options.setup, start, observer)
+    let mut trim = solve_trim(system, farm, &options.setup, start, observer)
         .map_err(AnalysisError::Shooting)?;
     let ts = Instant::now();
-    let (modes, order) = match trim_modes(system, &trim) {
+    let method = options.modes.resolve(system.states() + system.controls());
+    if method == ModeMethod::Dense && trim.phi.nrows() == 0 {
+        crate::shooting::form_jacobian(system, farm, &mut trim).map_err(AnalysisError::Shooting)?;
+    }
+    let outcome = match method {
+        ModeMethod::Dense | ModeMethod::Auto => {
+            trim_modes(system, &trim).map(|(m, o)| (m, o, None))
+        }
+        ModeMethod::Krylov { wanted } => {
+            krylov_trim_modes(system, &trim, farm, wanted).map(|(m, o, k)| (m, o, Some(k)))
+        }
+    };
+    let (modes, order, krylov) = match outcome {
         Ok(v) => v,
         Err(error) => {
             return Err(AnalysisError::Stability {
@@ -119,8 +145,15 @@ pub fn analyze<S: PeriodicSystem>(
         .iter()
         .map(|m| system.mode_label(&m.vector, Some(m.phase_index), m.frame_frequency.rotating))
         .collect();
-    let jacobian_condition = condition_number(trim.jacobian.as_ref());
-    let scaled_jacobian_condition = condition_number(trim.scaled_jacobian().as_ref());
+    // Without a formed Jacobian (the Krylov solver) there is no condition number to give.
+    let (jacobian_condition, scaled_jacobian_condition) = if trim.jacobian.nrows() > 0 {
+        (
+            condition_number(trim.jacobian.as_ref()),
+            condition_number(trim.scaled_jacobian().as_ref()),
+        )
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     let timing = AnalysisTiming {
         integrate_s: trim.timing.integrate_s,
         serial_s: trim.timing.serial_s,
@@ -134,6 +167,8 @@ pub fn analyze<S: PeriodicSystem>(
         jacobian_condition,
         scaled_jacobian_condition,
         order,
+        mode_method: method,
+        krylov,
         timing,
     })
 }

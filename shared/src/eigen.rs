@@ -333,7 +333,7 @@ fn faer_eigenpairs(a: MatRef<'_, f64>) -> Result<Raw, EigenError> {
 
 /// Groups of indices whose eigenvalues are within `tol` of each other (transitively),
 /// each group in increasing index order, groups ordered by their first index.
-fn clusters(values: &[c64], tol: f64) -> Vec<Vec<usize>> {
+pub(crate) fn clusters(values: &[c64], tol: f64) -> Vec<Vec<usize>> {
     let n = values.len();
     let mut parent: Vec<usize> = (0..n).collect();
     fn root(p: &mut [usize], mut i: usize) -> usize {

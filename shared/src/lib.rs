@@ -19,6 +19,7 @@ pub mod dual;
 pub mod eigen;
 pub mod farm;
 pub mod integrate;
+pub mod krylov;
 pub mod linearize;
 pub mod ode;
 pub mod permutation;

@@ -168,3 +168,84 @@ pub fn periodic_linearization<S: PeriodicSystem>(
         exact,
     })
 }
+
+/// A(t)·v for each direction v without forming A: the system's variational right-hand
+/// side where it has one (exact to round-off), else forward differences of the step
+/// 1e-7·max(‖x‖∞, 1)/‖v‖∞ along v. Directions go through in blocks of
+/// [`crate::columns::CHUNK_WIDTH`]; memory is O(n × block).
+pub fn state_jacobian_times<S: PeriodicSystem>(
+    system: &S,
+    t: f64,
+    x: &[f64],
+    c: &[f64],
+    directions: &[Vec<f64>],
+) -> Vec<Vec<f64>> {
+    let n = system.states();
+    let nc = system.controls();
+    let k = system.trim_integrands();
+    let exact = system.tangent_unsupported().is_none();
+    let width = 1 + W;
+    let mut ws = system.workspace(width);
+    let cblock: Vec<f64> = (0..width)
+        .flat_map(|col| {
+            c.iter()
+                .map(move |&v| if col == 0 || !exact { v } else { 0.0 })
+        })
+        .collect();
+    let mut xb = vec![0.0; n * width];
+    let mut dx = vec![0.0; n * width];
+    let mut h = vec![0.0; k * width];
+    let xscale = x.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+    let mut out = Vec::with_capacity(directions.len());
+    for group in directions.chunks(W) {
+        let mut steps = [0.0; W];
+        xb.fill(0.0);
+        xb[..n].copy_from_slice(x);
+        for (col, v) in group.iter().enumerate() {
+            let dst = &mut xb[(col + 1) * n..(col + 2) * n];
+            if exact {
+                dst.copy_from_slice(v);
+            } else {
+                let vmax = v.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+                let e = if vmax > 0.0 {
+                    1e-7 * xscale / vmax
+                } else {
+                    0.0
+                };
+                steps[col] = e;
+                for i in 0..n {
+                    dst[i] = x[i] + e * v[i];
+                }
+            }
+        }
+        if !exact {
+            for col in group.len() + 1..width {
+                xb.copy_within(0..n, col * n);
+            }
+        }
+        let (xr, cr) = (
+            MatRef::from_column_major_slice(&xb, n, width),
+            MatRef::from_column_major_slice(&cblock, nc, width),
+        );
+        let (dr, hr) = (
+            MatMut::from_column_major_slice_mut(&mut dx, n, width),
+            MatMut::from_column_major_slice_mut(&mut h, k, width),
+        );
+        if exact {
+            system.tangent_block(t, xr, cr, dr, hr, &mut ws);
+        } else {
+            system.rhs_block(t, xr, cr, dr, hr, &mut ws);
+        }
+        for col in 0..group.len() {
+            let d = &dx[(col + 1) * n..(col + 2) * n];
+            out.push(if exact {
+                d.to_vec()
+            } else if steps[col] > 0.0 {
+                (0..n).map(|i| (d[i] - dx[i]) / steps[col]).collect()
+            } else {
+                vec![0.0; n]
+            });
+        }
+    }
+    out
+}

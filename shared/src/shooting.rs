@@ -80,7 +80,54 @@ pub struct NewtonConfig {
     pub jacobian: JacobianUpdate,
     /// Where Jacobians come from: the variational equations (exact) or differences.
     pub derivatives: Derivatives,
+    /// How each Newton step is solved: the full Jacobian (dense LU) or GMRES on
+    /// directional derivatives (matrix-free).
+    pub solver: Solver,
 }
+
+/// How the Newton system J Δ = E is solved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Solver {
+    /// Dense below [`KRYLOV_THRESHOLD`] unknowns M, Krylov from it.
+    Auto,
+    /// The M × M Jacobian (M tangent directions or M + 1 difference columns), LU.
+    Dense,
+    /// Newton-Krylov: GMRES on diag(Pᵀ, I) J Δ = diag(Pᵀ, I) E, each application one
+    /// directional derivative (one tangent direction); nothing of size M² is formed.
+    Krylov,
+}
+
+impl Solver {
+    pub fn name(self) -> &'static str {
+        match self {
+            Solver::Auto => "auto",
+            Solver::Dense => "dense",
+            Solver::Krylov => "krylov",
+        }
+    }
+
+    pub const ALL: [Solver; 3] = [Solver::Auto, Solver::Dense, Solver::Krylov];
+
+    /// The solver a run of M unknowns uses.
+    pub fn resolve(self, m: usize) -> Solver {
+        match self {
+            Solver::Auto if m >= KRYLOV_THRESHOLD => Solver::Krylov,
+            Solver::Auto => Solver::Dense,
+            other => other,
+        }
+    }
+
+    pub fn from_name(s: &str) -> Option<Solver> {
+        Solver::ALL.into_iter().find(|m| m.name() == s)
+    }
+}
+
+/// The order from which `Auto` takes the Krylov paths (trim and modes): below it the dense
+/// ones are faster or as fast (docs/large-models.md has the measurements).
+pub const KRYLOV_THRESHOLD: usize = 1000;
+
+/// Most GMRES applications per Newton step.
+pub const MAX_GMRES_ITERATIONS: usize = 400;
 
 /// How a Jacobian of the shooting map is computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -155,6 +202,7 @@ impl Default for NewtonConfig {
             // 30-50 % fewer column integrations on every shipped case (docs/results.md, "What is computed").
             jacobian: JacobianUpdate::Broyden,
             derivatives: Derivatives::Exact,
+            solver: Solver::Auto,
         }
     }
 }
@@ -199,6 +247,8 @@ pub struct IterationRecord {
     /// The Jacobian the iteration's step came from: `Full` (forward differences at this
     /// iterate) or `Broyden` (the previous one, updated).
     pub jacobian: JacobianUpdate,
+    /// With the Krylov solver: the GMRES applications of this step (0 for dense).
+    pub gmres_iterations: usize,
 }
 
 /// Timing split of a trim solution.
@@ -228,8 +278,13 @@ pub struct TrimSolution {
     pub trim_outputs: Vec<f64>,
     pub history: Vec<IterationRecord>,
     /// ∂[x(T); δ]/∂s at the last iterate (M × M): its leading N × N block Φ11 converges to
-    /// the transition matrix φ(T).
+    /// the transition matrix φ(T). Empty (0 × 0) with the Krylov solver, which never
+    /// forms it.
     pub phi: Mat<f64>,
+    /// The solver of the Newton steps.
+    pub solver: Solver,
+    /// The grid of the last pass (the converged trim's columns were integrated on it).
+    pub grid: Grid,
     /// The Newton Jacobian Φ − [P 0; 0 0] (Eq. 26).
     pub jacobian: Mat<f64>,
     /// Row and column scales (powers of two) of the Newton solve: `diag(r) J diag(c)`.
@@ -777,6 +832,9 @@ impl<S: PeriodicSystem> Interval<'_, S> {
     fn jacobian(&self, phi: &Mat<f64>) -> (Mat<f64>, Vec<f64>, Vec<f64>) {
         let n = self.system.states();
         let m = phi.nrows();
+        if m == 0 {
+            return (Mat::zeros(0, 0), Vec::new(), Vec::new());
+        }
         let mut jac = phi.clone();
         for r in 0..n {
             jac[(r, self.shift.source(r))] -= 1.0;
@@ -830,6 +888,10 @@ struct Run<'a, 'f, S: PeriodicSystem> {
     grid_steps: usize,
     grid_rhs: usize,
     grid_change: Option<f64>,
+    /// The current pass's grid.
+    grid: Grid,
+    /// GMRES applications of the step being recorded (Krylov solver).
+    pending_gmres: usize,
 }
 
 impl<S: PeriodicSystem> Run<'_, '_, S> {
@@ -852,6 +914,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             grid_pass: self.pass,
             grid_steps: self.grid_steps,
             jacobian,
+            gmres_iterations: std::mem::take(&mut self.pending_gmres),
         };
         let flow = observer.iteration(&rec);
         self.history.push(rec);
@@ -879,6 +942,8 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             trim_outputs: means,
             history: std::mem::take(&mut self.history),
             phi: lin.phi,
+            solver: self.iv.setup.newton.solver,
+            grid: self.grid.clone(),
             jacobian,
             row_scale,
             col_scale,
@@ -928,6 +993,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
         let (grid, evals) = self.iv.grid(anchor)?;
         self.grid_rhs += evals;
         self.grid_steps = grid.steps();
+        self.grid = grid.clone();
         Ok(IntegrationPlan {
             method: self.iv.setup.integration.method,
             grid,
@@ -1081,7 +1147,279 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
     }
 }
 
+impl<S: PeriodicSystem> Run<'_, '_, S> {
+    /// Newton-Krylov on one frozen grid: each step Δ solves diag(Pᵀ, I) J Δ =
+    /// diag(Pᵀ, I) E by GMRES from Δ = 0 (J v = Φ v − [P v_x; 0], one directional
+    /// derivative per application), to the relative residual η = min(10⁻³, ‖E‖) (an
+    /// inexact Newton method whose forcing term shrinks with ‖E‖, so the convergence stays
+    /// quadratic), then the same damped line search as the dense steps.
+    fn newton_krylov(
+        &mut self,
+        plan: &IntegrationPlan,
+        mut s: Vec<f64>,
+        observer: &mut dyn Observer,
+    ) -> Result<Converged, ShootingError> {
+        let cfg = self.iv.setup.newton;
+        let n = self.iv.system.states();
+        let empty = || Linearization {
+            phi: Mat::zeros(0, 0),
+            eps: Vec::new(),
+        };
+        let mut known: Option<(Vec<f64>, Vec<f64>)> = None;
+        loop {
+            let (e, means) = match known.take() {
+                Some(k) => k,
+                None => trial_residual(&self.iv, &mut self.farm, plan, &s)?,
+            };
+            let rnorm = norm(&e);
+            let full = JacobianUpdate::Full;
+            if !rnorm.is_finite() {
+                let _ = self.record(observer, rnorm, None, 0, full);
+                return Err(self.fail(s, e, rnorm, means, empty(), StopReason::NonFiniteResidual));
+            }
+            if rnorm <= cfg.tolerance {
+                let _ = self.record(observer, rnorm, None, 0, full);
+                return Ok(Converged {
+                    s,
+                    e,
+                    rnorm,
+                    means,
+                    lin: None,
+                });
+            }
+            if self.history.len() + 1 >= cfg.max_iterations {
+                let _ = self.record(observer, rnorm, None, 0, full);
+                let reason = StopReason::MaxIterations {
+                    iterations: cfg.max_iterations,
+                    tolerance: cfg.tolerance,
+                    residual: rnorm,
+                };
+                return Err(self.fail(s, e, rnorm, means, empty(), reason));
+            }
+            let m = s.len();
+            // The base of the difference quotients (unused with exact derivatives).
+            let base = if self.iv.exact {
+                Vec::new()
+            } else {
+                let batch = ColumnBatch::new(m, 1, s.clone());
+                let res = self.farm.run(plan, &batch).map_err(ShootingError::Farm)?;
+                self.iv.solution_vector(&s, res.column(0))
+            };
+            let precondition = |v: &[f64]| -> Vec<f64> {
+                let mut out = v.to_vec();
+                self.iv.shift.apply_transpose(&v[..n], &mut out[..n]);
+                out
+            };
+            let rhs = precondition(&e);
+            let eta = rnorm.min(1e-3);
+            let (iv, farm) = (&self.iv, &mut self.farm);
+            let mut op = |v: &[f64]| -> Result<Vec<f64>, ShootingError> {
+                let phiv = iv
+                    .directional(farm, &s, &means, &base, plan, &[v.to_vec()])?
+                    .remove(0);
+                let mut jv = phiv;
+                let mut top = vec![0.0; n];
+                iv.shift.apply_transpose(&jv[..n], &mut top);
+                jv[..n].copy_from_slice(&top);
+                for i in 0..n {
+                    jv[i] -= v[i];
+                }
+                Ok(jv)
+            };
+            let sol = crate::krylov::gmres(&rhs, eta, MAX_GMRES_ITERATIONS.min(m), &mut op)?;
+            self.pending_gmres = sol.iterations;
+            let delta = sol.x;
+            if delta.iter().any(|d| !d.is_finite()) {
+                let _ = self.record(observer, rnorm, None, 0, full);
+                return Err(self.fail(s, e, rnorm, means, empty(), StopReason::SingularJacobian));
+            }
+            let mut chi = 1.0;
+            let mut trials = 0;
+            let accepted = loop {
+                let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
+                trials += 1;
+                let te = match trial_residual(&self.iv, &mut self.farm, plan, &trial) {
+                    Ok(v) => Some(v),
+                    Err(ShootingError::Farm(FarmError::NonFinite(_))) => None,
+                    Err(other) => return Err(other),
+                };
+                let tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
+                if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
+                    break Some((trial, te));
+                }
+                chi *= 0.5;
+                if chi < cfg.min_damping {
+                    break None;
+                }
+            };
+            let step = accepted.as_ref().map(|_| (chi, chi * norm(&delta)));
+            let flow = self.record(observer, rnorm, step, trials, full);
+            match accepted {
+                Some((t, te)) => {
+                    if flow.is_break() {
+                        let iteration = self.history.len() - 1;
+                        return Err(self.fail(
+                            s,
+                            e,
+                            rnorm,
+                            means,
+                            empty(),
+                            StopReason::Stopped { iteration },
+                        ));
+                    }
+                    s = t;
+                    known = te;
+                }
+                None => {
+                    let reason = StopReason::LineSearchFailed {
+                        residual: rnorm,
+                        min_damping: cfg.min_damping,
+                    };
+                    return Err(self.fail(s, e, rnorm, means, empty(), reason));
+                }
+            }
+        }
+    }
+}
+
+/// Φ d for directions d at a converged trim's point, on its grid: what the Krylov
+/// eigensolver applies (d with zero control rows gives Φ11 d in the first N rows). Exact
+/// derivatives (tangent batch) where the system has them, else forward differences.
+pub fn trim_directional<S: PeriodicSystem>(
+    system: &S,
+    farm: &mut dyn Farm,
+    trim: &TrimSolution,
+    dirs: &[Vec<f64>],
+) -> Result<Vec<Vec<f64>>, ShootingError> {
+    let mut setup = ShootingSetup {
+        theory: trim.theory,
+        integration: trim.integration,
+        newton: NewtonConfig::default(),
+    };
+    setup.newton.derivatives = trim.derivatives;
+    let iv = Interval::new(system, setup)?;
+    let plan = IntegrationPlan {
+        method: trim.integration.method,
+        grid: trim.grid.clone(),
+    };
+    let mut tf = TimedFarm {
+        farm,
+        seconds: 0.0,
+        integrations: 0,
+        tangent_integrations: 0,
+        rhs_evaluations: 0,
+    };
+    let base = if iv.exact {
+        Vec::new()
+    } else {
+        let batch = ColumnBatch::new(trim.s.len(), 1, trim.s.clone());
+        let res = tf.run(&plan, &batch).map_err(ShootingError::Farm)?;
+        iv.solution_vector(&trim.s, res.column(0))
+    };
+    iv.directional(&mut tf, &trim.s, &trim.trim_outputs, &base, &plan, dirs)
+}
+
+/// Forms Φ (and the Newton Jacobian with its scales) at a converged Krylov trim that
+/// did not: M tangent directions (or differences), as the dense solver's last iteration
+/// would have integrated. What the dense eigenanalysis of a Krylov trim needs.
+pub fn form_jacobian<S: PeriodicSystem>(
+    system: &S,
+    farm: &mut dyn Farm,
+    trim: &mut TrimSolution,
+) -> Result<(), ShootingError> {
+    let m = trim.s.len();
+    let dirs: Vec<Vec<f64>> = (0..m)
+        .map(|i| {
+            let mut d = vec![0.0; m];
+            d[i] = 1.0;
+            d
+        })
+        .collect();
+    let cols = trim_directional(system, farm, trim, &dirs)?;
+    let phi = Mat::from_fn(m, m, |r, c| cols[c][r]);
+    let mut setup = ShootingSetup {
+        theory: trim.theory,
+        integration: trim.integration,
+        newton: NewtonConfig::default(),
+    };
+    setup.newton.derivatives = trim.derivatives;
+    let iv = Interval::new(system, setup)?;
+    let (jacobian, row_scale, col_scale) = iv.jacobian(&phi);
+    trim.integrations += m;
+    if iv.exact {
+        trim.tangent_integrations += m;
+    }
+    trim.phi = phi;
+    trim.jacobian = jacobian;
+    trim.row_scale = row_scale;
+    trim.col_scale = col_scale;
+    Ok(())
+}
+
 impl<S: PeriodicSystem> Interval<'_, S> {
+    /// Φ d for each direction d (M rows: states then controls) at s: [∂x(T)/∂s·d; ∂δ/∂s·d],
+    /// one tangent batch (the trim rows by the chain rule through `trim_error_tangent` at
+    /// the mean integrands `means`), or, without exact derivatives, forward differences of
+    /// the solution vector with the step 1e-7·max(‖s‖∞, 1)/‖d‖∞ (`base` = its value at s).
+    fn directional(
+        &self,
+        farm: &mut TimedFarm,
+        s: &[f64],
+        means: &[f64],
+        base: &[f64],
+        plan: &IntegrationPlan,
+        dirs: &[Vec<f64>],
+    ) -> Result<Vec<Vec<f64>>, ShootingError> {
+        let m = s.len();
+        let n = self.system.states();
+        if self.exact {
+            let data: Vec<f64> = dirs.iter().flatten().copied().collect();
+            let batch = ColumnBatch::tangents(s.to_vec(), dirs.len(), data);
+            let res = farm.run(plan, &batch).map_err(ShootingError::Farm)?;
+            let mut dd = vec![0.0; m - n];
+            return Ok(dirs
+                .iter()
+                .enumerate()
+                .map(|(i, d)| {
+                    let y = res.column(i);
+                    let mut out = y[..n].to_vec();
+                    self.system
+                        .trim_error_tangent(means, &s[n..], &y[n..], &d[n..], &mut dd);
+                    out.extend_from_slice(&dd);
+                    out
+                })
+                .collect());
+        }
+        let scale = s.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+        let mut data = Vec::with_capacity(m * dirs.len());
+        let mut steps = Vec::with_capacity(dirs.len());
+        for d in dirs {
+            let dmax = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let e = if dmax > 0.0 {
+                self.setup.newton.perturbation * scale / dmax
+            } else {
+                0.0
+            };
+            steps.push(e);
+            data.extend(s.iter().zip(d).map(|(a, b)| a + e * b));
+        }
+        let batch = ColumnBatch::new(m, dirs.len(), data);
+        let res = farm.run(plan, &batch).map_err(ShootingError::Farm)?;
+        Ok((0..dirs.len())
+            .map(|i| {
+                let y = self.solution_vector(batch.column(i), res.column(i));
+                if steps[i] > 0.0 {
+                    y.iter()
+                        .zip(base)
+                        .map(|(a, b)| (a - b) / steps[i])
+                        .collect()
+                } else {
+                    vec![0.0; m]
+                }
+            })
+            .collect())
+    }
+
     /// Broyden's ("good") rank-one update of Φ after the step s_old → s with residuals
     /// e_old → e, in the variables scaled by max(|s_i|, 1) (the perturbations' scale):
     /// J₊ = J + (y − J Δs) (W²Δs)ᵀ / (Δsᵀ W² Δs), y = e − e_old, J = Φ − [P 0; 0 0], so that
@@ -1170,6 +1508,9 @@ pub fn solve_trim<S: PeriodicSystem>(
             }));
         }
     }
+    let mut setup = *setup;
+    setup.newton.solver = setup.newton.solver.resolve(n + nc);
+    let setup = &setup;
     let mut run = Run {
         iv: Interval::new(system, *setup)?,
         farm: TimedFarm {
@@ -1185,6 +1526,8 @@ pub fn solve_trim<S: PeriodicSystem>(
         grid_steps: 0,
         grid_rhs: 0,
         grid_change: None,
+        grid: Grid::uniform(0.0, 1.0, 1),
+        pending_gmres: 0,
     };
     let ic = setup.integration;
     let settle = ic.rtol.sqrt().clamp(1e-8, 1e-3);
@@ -1192,7 +1535,10 @@ pub fn solve_trim<S: PeriodicSystem>(
     let mut anchor = s.clone();
     let mut plan = run.plan_at(&anchor)?;
     let conv = loop {
-        let conv = run.newton(&plan, s, observer)?;
+        let conv = match setup.newton.solver {
+            Solver::Krylov => run.newton_krylov(&plan, s, observer)?,
+            _ => run.newton(&plan, s, observer)?,
+        };
         if !ic.method.is_adaptive() {
             break conv;
         }
@@ -1206,6 +1552,10 @@ pub fn solve_trim<S: PeriodicSystem>(
         if run.pass + 1 >= MAX_GRID_PASSES {
             let lin = match conv.lin {
                 Some(l) => l,
+                None if setup.newton.solver == Solver::Krylov => Linearization {
+                    phi: Mat::zeros(0, 0),
+                    eps: Vec::new(),
+                },
                 None => {
                     let known = Some((conv.e.clone(), conv.means.clone()));
                     run.iv.linearize(&mut run.farm, &conv.s, &plan, known)?.1
@@ -1223,6 +1573,13 @@ pub fn solve_trim<S: PeriodicSystem>(
         s = conv.s;
         plan = run.plan_at(&anchor)?;
     };
+    if setup.newton.solver == Solver::Krylov {
+        let lin = Linearization {
+            phi: Mat::zeros(0, 0),
+            eps: Vec::new(),
+        };
+        return Ok(run.finish(conv.s, conv.e, conv.rnorm, conv.means, true, lin));
+    }
     let lin = match (run.iv.exact, setup.newton.stability_jacobian, conv.lin) {
         // Exact derivatives: the Jacobian at the converged point itself.
         (true, _, Some(l)) => l,

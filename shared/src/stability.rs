@@ -134,6 +134,9 @@ pub struct Mode {
     /// within a cluster the eigenvectors are a basis of the invariant subspace, and the
     /// condition number describes that basis, not an individually determined vector.
     pub cluster: Option<Cluster>,
+    /// Whether the pair met its residual bound: always for the dense path (it repairs
+    /// until it does); a Krylov pair that did not is reported but flagged.
+    pub converged: bool,
 }
 
 /// A physical mode's frequency in the blade (rotating) and the multiblade (nonrotating)
@@ -403,8 +406,67 @@ pub fn floquet_modes(
     let adapted = crate::eigen::adapt_to_symmetry(f, &mut ep, &|x: &[c64]| {
         (0..x.len()).map(|r| x[blades.source(r)]).collect()
     });
-    let bound = residual_bound(f);
-    let f_norm = f.norm_l2();
+    let pairs = Pairs {
+        residual: Box::new(move |_, z, x| eigenpair_residual(f, z, x)),
+        bound: residual_bound(f),
+        f_norm: f.norm_l2(),
+        ep,
+        adapted,
+    };
+    let a0_dot = |x: &[c64], d: usize| {
+        let mut w = c64::new(0.0, 0.0);
+        for (j, xj) in x.iter().enumerate() {
+            w += xj * a0[(d, j)];
+        }
+        w
+    };
+    modes_of_pairs(
+        pairs,
+        n,
+        revs,
+        power,
+        &a0_dot,
+        candidates,
+        blades,
+        integration,
+    )
+}
+
+/// Eigenpairs of an (E)FTM as [`modes_of_pairs`] reads them, whoever computed them.
+pub(crate) struct Pairs<'f> {
+    pub ep: Eigenpairs,
+    /// Eq. (35) of pair k (its relative residual).
+    pub residual: Box<dyn Fn(usize, c64, &[c64]) -> f64 + 'f>,
+    /// The absolute residual a backward-stable pair meets.
+    pub bound: f64,
+    /// ‖F‖ (or its estimate).
+    pub f_norm: f64,
+    /// Per pair: its cluster's vectors were turned into the blade shift's eigenvectors.
+    pub adapted: Vec<bool>,
+}
+
+/// The modes of the eigenpairs `pairs` of an n × n (E)FTM (see [`floquet_modes`]); the
+/// pairs may be all of them (dense) or the dominant few (Krylov), `a0_dot(x, d)` gives
+/// (A(0) x)_d.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn modes_of_pairs(
+    pairs: Pairs<'_>,
+    n: usize,
+    revs: crate::permutation::Ratio,
+    power: usize,
+    a0_dot: &dyn Fn(&[c64], usize) -> c64,
+    candidates: &[(usize, f64)],
+    blades: &BladeShift,
+    integration: IntegrationError,
+) -> Result<Vec<Mode>, StabilityError> {
+    let Pairs {
+        ep,
+        residual,
+        bound,
+        f_norm,
+        adapted,
+    } = pairs;
+    let count = ep.values.len();
     // 2π/T per rev (Q for one rotor's ΔT = 2π/Q), formed exactly from the fraction; the
     // common period T_c in revolutions is `power` intervals.
     let qf = revs.den as f64 / revs.num as f64;
@@ -419,7 +481,7 @@ pub fn floquet_modes(
     // Frames split by ω_NR = ω_R + p only for one rotor at the reference speed (at speed s
     // the relation is ω_R + s·p in reference units).
     let reference_frames = blades.is_single();
-    let vectors: Vec<Vec<c64>> = (0..n)
+    let vectors: Vec<Vec<c64>> = (0..count)
         .map(|k| {
             let mut x: Vec<c64> = (0..n).map(|i| ep.right[(i, k)]).collect();
             let xn = cnorm(x.iter().copied());
@@ -439,7 +501,7 @@ pub fn floquet_modes(
             x,
             unsorted,
             &ctx,
-            a0,
+            a0_dot,
             candidates,
             blades,
             reference_frames,
@@ -449,8 +511,8 @@ pub fn floquet_modes(
     // Each pair is described once: the partner's description is the mirror of the first
     // member's, so the two cannot disagree (their vectors need not be exact conjugates
     // after a cluster repair).
-    let mut described: Vec<Option<(Member, bool)>> = (0..n).map(|_| None).collect();
-    for k in 0..n {
+    let mut described: Vec<Option<(Member, bool)>> = (0..count).map(|_| None).collect();
+    for k in 0..count {
         if described[k].is_some() {
             continue;
         }
@@ -474,7 +536,7 @@ pub fn floquet_modes(
                 k,
                 m,
                 primary,
-                f,
+                &*residual,
                 &ep,
                 x,
                 &ctx,
@@ -488,7 +550,7 @@ pub fn floquet_modes(
     // Damping, its tolerance, ζ and the verdict belong to the physical mode: the pair's
     // first member's (described above) for both, so a repaired cluster's members, whose
     // vectors are not exact conjugates, cannot disagree.
-    for k in 0..n {
+    for k in 0..count {
         if let Some(l) = partner[k] {
             if k < l {
                 modes[l].damping = modes[k].damping;
@@ -528,7 +590,7 @@ fn describe_member(
     x: &[c64],
     unsorted_cluster: bool,
     ctx: &Interval,
-    a0: MatRef<'_, f64>,
+    a0_dot: &dyn Fn(&[c64], usize) -> c64,
     candidates: &[(usize, f64)],
     blades: &BladeShift,
     reference_frames: bool,
@@ -542,11 +604,7 @@ fn describe_member(
         .map_or(0, |(i, _)| i);
     let mut estimate = f64::NAN;
     if x[d].norm() > 0.0 {
-        let mut w = c64::new(0.0, 0.0);
-        for (j, xj) in x.iter().enumerate() {
-            w += xj * a0[(d, j)];
-        }
-        estimate = (w / x[d]).im;
+        estimate = (a0_dot(x, d) / x[d]).im;
     }
     let (p, nominal) = blade_phase_index(x, d, blades);
     let pf = p as f64;
@@ -708,7 +766,7 @@ fn mode_of(
     k: usize,
     m: Member,
     primary: bool,
-    f: MatRef<'_, f64>,
+    residual_of: &dyn Fn(usize, c64, &[c64]) -> f64,
     ep: &Eigenpairs,
     x: Vec<c64>,
     ctx: &Interval,
@@ -728,7 +786,7 @@ fn mode_of(
             *v /= dot;
         }
     }
-    let residual = eigenpair_residual(f, z, &x);
+    let residual = residual_of(k, z, &x);
     let residual_bound = bound / z.norm().max(f64::MIN_POSITIVE);
     let damping = qf / (2.0 * PI) * z.norm().ln();
     // The physical mode: the same on both members (p and frequencies from the pair's
@@ -792,6 +850,7 @@ fn mode_of(
         vector: x,
         left_vector: y,
         cluster: ep.clusters[k].clone(),
+        converged: true,
     }
 }
 
@@ -803,6 +862,8 @@ pub enum StabilityError {
     Eigen(crate::eigen::EigenError),
     /// The trim handed in did not converge: its Φ11 is not the transition matrix.
     NotConverged,
+    /// An application of the transition matrix (a tangent integration) failed.
+    Integration(String),
 }
 
 impl std::fmt::Display for StabilityError {
@@ -812,6 +873,9 @@ impl std::fmt::Display for StabilityError {
             StabilityError::NotConverged => {
                 f.write_str("the trim did not converge, so it has no transition matrix")
             }
+            StabilityError::Integration(e) => {
+                write!(f, "applying the transition matrix failed: {e}")
+            }
         }
     }
 }
@@ -820,7 +884,7 @@ impl std::error::Error for StabilityError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             StabilityError::Eigen(e) => Some(e),
-            StabilityError::NotConverged => None,
+            StabilityError::NotConverged | StabilityError::Integration(_) => None,
         }
     }
 }
@@ -968,4 +1032,211 @@ mod tests {
         let expect = pm.transpose() * &phi;
         assert_eq!(eftm(phi.as_ref(), &p), expect);
     }
+}
+
+/// How the modes of a trim are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ModeMethod {
+    /// Dense below [`crate::shooting::KRYLOV_THRESHOLD`] states plus controls, else Krylov
+    /// for [`DEFAULT_WANTED`] modes.
+    Auto,
+    /// Every eigenpair of the formed (E)FTM (faer's dense decomposition, checked).
+    Dense,
+    /// The `wanted` eigenvalues of largest |z̄| by block Krylov-Schur
+    /// ([`crate::krylov::dominant_eigenpairs`]); each application is a batch of tangent
+    /// directions through the farm (or a product with Φ11 when the trim formed it).
+    Krylov { wanted: usize },
+}
+
+/// The modes `Auto` computes on the Krylov path.
+pub const DEFAULT_WANTED: usize = 40;
+
+impl ModeMethod {
+    /// The method a system of M unknowns (states plus controls) uses.
+    pub fn resolve(self, m: usize) -> ModeMethod {
+        match self {
+            ModeMethod::Auto if m >= crate::shooting::KRYLOV_THRESHOLD => ModeMethod::Krylov {
+                wanted: DEFAULT_WANTED,
+            },
+            ModeMethod::Auto => ModeMethod::Dense,
+            other => other,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ModeMethod::Auto => "auto",
+            ModeMethod::Dense => "dense",
+            ModeMethod::Krylov { .. } => "krylov",
+        }
+    }
+}
+
+/// What a Krylov mode computation did and what it supports.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KrylovSummary {
+    /// Eigenvalues asked for and computed (the count closed over conjugate pairs and
+    /// clusters).
+    pub wanted: usize,
+    pub computed: usize,
+    /// Of those, how many met the residual bound.
+    pub converged: usize,
+    /// Operator applications (tangent directions) and restarts.
+    pub applications: usize,
+    pub restarts: usize,
+    /// The absolute residual a converged pair meets (64 n ε ‖F‖, ‖F‖ estimated).
+    pub tolerance: f64,
+    /// ‖F‖_F estimated from the final Rayleigh quotient (a lower estimate).
+    pub norm_estimate: f64,
+    /// When every computed pair converged: the smallest computed |z̄|; every mode not
+    /// listed has |z̄| at most this (the Krylov iteration delivers the dominant
+    /// eigenvalues in order of modulus). None when some did not converge.
+    pub bound: Option<f64>,
+    /// The largest |z̄| among the final basis's other Ritz values (an estimate of the next
+    /// eigenvalue, not a bound).
+    pub next_estimate: f64,
+}
+
+/// The `wanted` least-damped modes (largest |z̄|) of a converged trim by block
+/// Krylov-Schur. Applications of F = Pᵀ Φ11 (fast) or Φ11 (classical) are tangent
+/// directions integrated by `farm` at the trim's point on its grid, or products with Φ11
+/// when the trim formed it. Frequencies are resolved through A(0)x, applied matrix-free.
+/// Left vectors are the Ritz approximations from the Krylov basis (no adjoint is
+/// integrated), so condition numbers are estimates ([`KrylovSummary`],
+/// docs/large-models.md). Returns (modes, order, summary).
+pub fn krylov_trim_modes<S: crate::system::PeriodicSystem>(
+    system: &S,
+    trim: &crate::shooting::TrimSolution,
+    farm: &mut dyn crate::farm::Farm,
+    wanted: usize,
+) -> Result<(Vec<Mode>, usize, KrylovSummary), StabilityError> {
+    use crate::shooting::Theory;
+    if !trim.converged {
+        return Err(StabilityError::NotConverged);
+    }
+    let n = system.states();
+    let m = trim.s.len();
+    let sym = system.symmetry();
+    let fast = trim.theory == Theory::Fast;
+    let (revs, power) = if fast {
+        (sym.interval_revs(), sym.order())
+    } else {
+        (sym.period_revs(), 1)
+    };
+    let formed = (trim.phi.nrows() == m && m > 0).then(|| match trim.theory {
+        Theory::Fast => eftm(trim.phi11().as_ref(), sym),
+        Theory::Classical => trim.phi11(),
+    });
+    let mut apply = |block: &[Vec<f64>]| -> Result<Vec<Vec<f64>>, StabilityError> {
+        if let Some(f) = &formed {
+            let mut op = crate::krylov::dense_operator(f.as_ref());
+            return Ok(op(block).unwrap_or_default());
+        }
+        let dirs: Vec<Vec<f64>> = block
+            .iter()
+            .map(|v| {
+                let mut d = v.clone();
+                d.resize(m, 0.0);
+                d
+            })
+            .collect();
+        let images = crate::shooting::trim_directional(system, farm, trim, &dirs)
+            .map_err(|e| StabilityError::Integration(e.to_string()))?;
+        Ok(images
+            .into_iter()
+            .map(|y| {
+                if fast {
+                    let mut out = vec![0.0; n];
+                    sym.apply_transpose(&y[..n], &mut out);
+                    out
+                } else {
+                    y[..n].to_vec()
+                }
+            })
+            .collect())
+    };
+    let options = crate::krylov::EigenOptions::new(wanted);
+    let found = crate::krylov::dominant_eigenpairs(n, &options, &mut apply)?;
+    let count = found.values.len();
+    let cluster_tol = f64::EPSILON.sqrt() * found.norm_estimate;
+    let mut clusters = vec![None; count];
+    for g in crate::eigen::clusters(&found.values, cluster_tol) {
+        if g.len() > 1 {
+            let mut spread: f64 = 0.0;
+            for &i in &g {
+                for &j in &g {
+                    spread = spread.max((found.values[i] - found.values[j]).norm());
+                }
+            }
+            for &i in &g {
+                clusters[i] = Some(Cluster {
+                    size: g.len(),
+                    spread,
+                });
+            }
+        }
+    }
+    let residuals: Vec<f64> = (0..count)
+        .map(|k| found.residuals[k] / found.values[k].norm().max(f64::MIN_POSITIVE))
+        .collect();
+    let summary = KrylovSummary {
+        wanted,
+        computed: count,
+        converged: found.converged.iter().filter(|&&c| c).count(),
+        applications: found.applications,
+        restarts: found.restarts,
+        tolerance: found.tolerance,
+        norm_estimate: found.norm_estimate,
+        bound: found.converged.iter().all(|&c| c).then(|| {
+            found
+                .values
+                .iter()
+                .map(|z| z.norm())
+                .fold(f64::INFINITY, f64::min)
+        }),
+        next_estimate: found.next_estimate,
+    };
+    let converged = found.converged.clone();
+    let values = found.values.clone();
+    let pairs = Pairs {
+        ep: Eigenpairs {
+            values: found.values,
+            right: found.vectors,
+            left: found.left,
+            clusters,
+            repaired: 0,
+        },
+        residual: Box::new(move |k, _, _| residuals[k]),
+        bound: found.tolerance,
+        f_norm: found.norm_estimate,
+        adapted: vec![false; count],
+    };
+    let (x0, c0) = (trim.initial_state(), trim.controls());
+    let a0_dot = |x: &[c64], d: usize| {
+        let re: Vec<f64> = x.iter().map(|z| z.re).collect();
+        let im: Vec<f64> = x.iter().map(|z| z.im).collect();
+        let ax = crate::linearize::state_jacobian_times(system, 0.0, x0, c0, &[re, im]);
+        c64::new(ax[0][d], ax[1][d])
+    };
+    let candidates: Vec<(usize, f64)> = system
+        .frequency_states()
+        .into_iter()
+        .map(|i| (i, system.frequency_state_weight(i)))
+        .collect();
+    let mut modes = modes_of_pairs(
+        pairs,
+        n,
+        revs,
+        power,
+        &a0_dot,
+        &candidates,
+        sym,
+        IntegrationError::of(&trim.integration, trim.grid_steps, trim.interval),
+    )?;
+    for md in &mut modes {
+        if let Some(k) = values.iter().position(|z| *z == md.eigenvalue) {
+            md.converged = converged[k];
+        }
+    }
+    Ok((modes, power, summary))
 }

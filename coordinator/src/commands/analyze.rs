@@ -41,6 +41,15 @@ pub struct AnalyzeArgs {
     /// [newton] derivatives).
     #[arg(long, value_enum)]
     pub derivatives: Option<DerivativesArg>,
+    /// How each Newton step is solved: the full Jacobian (dense) or GMRES on directional
+    /// derivatives (krylov, matrix-free); auto is dense below M = 1000 (overrides the
+    /// case's [newton] solver).
+    #[arg(long, value_enum)]
+    pub solver: Option<SolverArg>,
+    /// How many modes: `all` (every eigenpair of the formed EFTM, dense), a count K (the K
+    /// least damped by Krylov-Schur, matrix-free), or `auto` (all below M = 1000, else 40).
+    #[arg(long, value_name = "K|all|auto", default_value = "auto", value_parser = parse_modes)]
+    pub modes: floquet_shared::stability::ModeMethod,
     /// List every mode in the table (by default the first 40 rows).
     #[arg(long)]
     pub all: bool,
@@ -155,7 +164,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let setup = ShootingSetup {
         theory: a.theory.for_case(&case)?,
         integration: case.integration,
-        newton: newton_with(case.newton, a.jacobian, a.derivatives),
+        newton: newton_with(case.newton, a.jacobian, a.derivatives, a.solver),
     };
     let start = match &a.start {
         Some(p) => Some(read_start(p, &case)?),
@@ -179,6 +188,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         export: a.export.clone(),
         linearization: a.export_linearization,
         quiet: a.output.quiet,
+        modes: a.modes,
     };
     with_system!(case, sys => run.go(sys))
 }
@@ -198,6 +208,7 @@ struct Run<'a> {
     export: Option<PathBuf>,
     linearization: Option<usize>,
     quiet: bool,
+    modes: floquet_shared::stability::ModeMethod,
 }
 
 impl Run<'_> {
@@ -230,6 +241,7 @@ impl Run<'_> {
             self.start.clone(),
             &mut observer,
             self.wall,
+            self.modes,
         )?;
         out!("{}", report::human(&outcome.report, self.rows));
         if let Some(path) = self.json {
@@ -277,12 +289,14 @@ pub fn analyze_reported<S: PeriodicSystem>(
     start: Option<(Vec<f64>, Vec<f64>)>,
     observer: &mut dyn floquet_shared::shooting::Observer,
     wall: Instant,
+    modes: floquet_shared::stability::ModeMethod,
 ) -> Result<Outcome, Failure> {
     let workers = farm.workers();
     let names = report::Names::of(sys);
     let options = AnalysisOptions {
         setup: *setup,
         start,
+        modes,
     };
     let outcome = analyze(sys, farm, &options, observer);
     let stats = farm.stats();

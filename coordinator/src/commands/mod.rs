@@ -54,6 +54,42 @@ impl JacobianArg {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+pub enum SolverArg {
+    /// Dense below M = 1000, Krylov from it.
+    Auto,
+    /// The full Jacobian, LU (M directions per Jacobian).
+    Dense,
+    /// Newton-Krylov: GMRES on directional derivatives, no Jacobian formed.
+    Krylov,
+}
+
+impl SolverArg {
+    pub fn solver(self) -> floquet_shared::shooting::Solver {
+        use floquet_shared::shooting::Solver;
+        match self {
+            SolverArg::Auto => Solver::Auto,
+            SolverArg::Dense => Solver::Dense,
+            SolverArg::Krylov => Solver::Krylov,
+        }
+    }
+}
+
+/// `--modes K|all|auto`.
+pub fn parse_modes(s: &str) -> Result<floquet_shared::stability::ModeMethod, String> {
+    use floquet_shared::stability::ModeMethod;
+    match s {
+        "all" => Ok(ModeMethod::Dense),
+        "auto" => Ok(ModeMethod::Auto),
+        _ => match s.parse::<usize>() {
+            Ok(k) if k >= 1 => Ok(ModeMethod::Krylov { wanted: k }),
+            _ => Err(format!(
+                "expected a count of modes from 1, `all` or `auto`, found `{s}`"
+            )),
+        },
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 pub enum DerivativesArg {
     /// The variational equations: exact Jacobians, M directions each.
     Exact,
@@ -155,9 +191,13 @@ pub fn newton_with(
     mut newton: floquet_shared::shooting::NewtonConfig,
     jacobian: Option<JacobianArg>,
     derivatives: Option<DerivativesArg>,
+    solver: Option<SolverArg>,
 ) -> floquet_shared::shooting::NewtonConfig {
     if let Some(j) = jacobian {
         newton.jacobian = j.update();
+    }
+    if let Some(s) = solver {
+        newton.solver = s.solver();
     }
     if let Some(d) = derivatives {
         newton.derivatives = d.derivatives();

@@ -12,7 +12,7 @@ use faer::Mat;
 use floquet_shared::integrate::{IntegrationConfig, Method};
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::shooting::{
-    Derivatives, JacobianUpdate, NewtonConfig, StabilityJacobian, Theory,
+    Derivatives, JacobianUpdate, NewtonConfig, Solver, StabilityJacobian, Theory,
 };
 use floquet_shared::system::PeriodicSystem;
 use serde::Deserialize;
@@ -205,6 +205,7 @@ struct NewtonToml {
     central_perturbation: Option<f64>,
     jacobian: Option<String>,
     derivatives: Option<String>,
+    solver: Option<String>,
 }
 
 mod duffing;
@@ -411,6 +412,13 @@ impl Ctx<'_> {
                     ("finite-difference", Derivatives::FiniteDifference),
                 ],
                 c.derivatives,
+            )?;
+            c.solver = choice(
+                self,
+                "newton.solver",
+                &t.solver,
+                &Solver::ALL.map(|s| (s.name(), s)),
+                c.solver,
             )?;
             if let Some(v) = t.stability_jacobian {
                 c.stability_jacobian = match v.as_str() {

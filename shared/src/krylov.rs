@@ -1,0 +1,629 @@
+//! Krylov methods on an operator known only by its action (docs/large-models.md): the
+//! dominant eigenpairs of a real matrix by a block Krylov-Schur iteration with thick
+//! restarts, GMRES for a linear solve, and a few Arnoldi steps for a spectral-radius
+//! estimate. Nothing here forms the matrix: memory is O(n × basis), never O(n²).
+//!
+//! **Dominant eigenpairs.** The basis V (orthonormal, n × j) grows a block of `block`
+//! vectors at a time; each block's image W = A V is what the operator is asked for, so a
+//! block of directions is one batch of independent integrations (they parallelize). The
+//! Rayleigh quotient H = Vᵀ W is formed from the stored images, not from a recurrence, so a
+//! Ritz pair's residual ‖A x − θ x‖ = ‖W y − θ V y‖ is computed, not estimated. When the
+//! basis is full it is cut back to the invariant subspace of H belonging to the largest
+//! Ritz values (Krylov-Schur's restart: V ← V Q, W ← W Q with Q an orthonormal basis of
+//! those Ritz vectors, no new applications), and the next block is the part of the last
+//! images outside the old basis, which is what keeps A V inside span(V, next) — the Krylov
+//! relation. The wanted pairs are converged when each residual meets the backward-stable
+//! bound 64 n ε ‖A‖ the dense path's eigenpairs meet ([`crate::eigen::residual_bound`]),
+//! with ‖A‖ estimated by ‖H‖ (a lower bound, so the test is the stricter).
+//!
+//! Every choice is a function of n, the options and the operator's values: the same
+//! operator gives the same pairs bit for bit, whoever computes its applications.
+
+use faer::{c64, Mat, MatRef};
+
+/// What to compute and how hard to try.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EigenOptions {
+    /// The count k of eigenvalues of largest modulus wanted (extended to close a
+    /// conjugate pair or a cluster cut by the k-th).
+    pub wanted: usize,
+    /// Vectors per application (a batch of independent integrations).
+    pub block: usize,
+    /// The largest basis before a restart (0: 2k + 4·block, at least k + 3·block).
+    pub max_basis: usize,
+    /// Most operator applications (vectors) in all.
+    pub max_applications: usize,
+}
+
+impl EigenOptions {
+    pub fn new(wanted: usize) -> EigenOptions {
+        EigenOptions {
+            wanted,
+            block: 2 * crate::columns::CHUNK_WIDTH,
+            max_basis: 0,
+            max_applications: 20_000,
+        }
+    }
+}
+
+/// The dominant eigenpairs found, largest |θ| first (conjugates adjacent, +Im first).
+#[derive(Clone, Debug)]
+pub struct DominantPairs {
+    pub values: Vec<c64>,
+    /// Unit 2-norm right vectors, one column per value.
+    pub vectors: Mat<c64>,
+    /// Left vectors of the Rayleigh quotient lifted into the basis (V g with Hᵀ g = θ g):
+    /// approximations of the operator's left vectors within the Krylov space (exact when
+    /// the space is invariant under the transpose too).
+    pub left: Mat<c64>,
+    /// ‖A x − θ x‖ for each (x unit), computed from the stored images.
+    pub residuals: Vec<f64>,
+    /// Whether each met `tolerance`.
+    pub converged: Vec<bool>,
+    /// The absolute residual a converged pair meets: 64 n ε ‖H‖.
+    pub tolerance: f64,
+    /// ‖H‖_F of the final Rayleigh quotient: a lower estimate of ‖A‖_F.
+    pub norm_estimate: f64,
+    /// The largest |θ| of the final basis's Ritz values outside the returned set: an
+    /// estimate of the next eigenvalue's modulus (not a bound).
+    pub next_estimate: f64,
+    /// Operator applications (vectors).
+    pub applications: usize,
+    pub restarts: usize,
+}
+
+/// A fixed pseudo-random sequence in [−1, 1) (xorshift64*): start blocks and the
+/// replacements of broken-down directions depend on nothing but their seed.
+struct Noise(u64);
+
+impl Noise {
+    fn next(&mut self) -> f64 {
+        let s = &mut self.0;
+        *s ^= *s >> 12;
+        *s ^= *s << 25;
+        *s ^= *s >> 27;
+        let r = (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+        2.0 * r - 1.0
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn nrm(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Orthonormalizes `block` (n × b, column-major) against the columns of `basis` and
+/// itself (classical Gram-Schmidt, twice: orthogonal to working precision). A column that
+/// loses all but 1e-10 of its norm is replaced by noise orthogonalized the same way (a
+/// breakdown: the basis holds an invariant subspace) when `noise` is given, else dropped,
+/// as is one that cannot be replaced (the basis spans everything). Returns the surviving
+/// columns.
+fn orthonormalize(
+    basis: &[Vec<f64>],
+    block: Vec<Vec<f64>>,
+    mut noise: Option<&mut Noise>,
+) -> Vec<Vec<f64>> {
+    let n = block.first().map_or(0, Vec::len);
+    let mut out: Vec<Vec<f64>> = Vec::with_capacity(block.len());
+    for mut v in block {
+        let mut tries = 0;
+        loop {
+            let before = nrm(&v);
+            for _ in 0..2 {
+                for q in basis.iter().chain(out.iter()) {
+                    let c = dot(q, &v);
+                    for (vi, qi) in v.iter_mut().zip(q) {
+                        *vi -= c * qi;
+                    }
+                }
+            }
+            let after = nrm(&v);
+            if after > 1e-10 * before && after > 0.0 && after.is_finite() {
+                for vi in &mut v {
+                    *vi /= after;
+                }
+                out.push(v);
+                break;
+            }
+            tries += 1;
+            let Some(noise) = noise.as_deref_mut() else {
+                break;
+            };
+            if tries > 3 || basis.len() + out.len() >= n {
+                break;
+            }
+            v = (0..n).map(|_| noise.next()).collect();
+        }
+    }
+    out
+}
+
+/// Ritz pairs of H sorted by |θ| (largest first; ties by Im θ, then index), with a
+/// conjugate pair's +Im member first.
+fn ritz(h: &Mat<f64>) -> Option<(Vec<c64>, Mat<c64>, Mat<c64>)> {
+    let ep = crate::eigen::eigenpairs(h.as_ref()).ok()?;
+    let j = h.nrows();
+    let mut order: Vec<usize> = (0..j).collect();
+    order.sort_by(|&a, &b| {
+        let (za, zb) = (ep.values[a], ep.values[b]);
+        zb.norm()
+            .total_cmp(&za.norm())
+            .then(zb.im.total_cmp(&za.im))
+            .then(a.cmp(&b))
+    });
+    let values = order.iter().map(|&k| ep.values[k]).collect();
+    let vectors = Mat::from_fn(j, j, |i, c| ep.right[(i, order[c])]);
+    let left = Mat::from_fn(j, j, |i, c| ep.left[(i, order[c])]);
+    Some((values, vectors, left))
+}
+
+/// How many of the sorted Ritz values to take so that the first `k` are included and
+/// neither a conjugate pair nor a cluster (within `tol`) is cut.
+fn closed_count(values: &[c64], k: usize, tol: f64) -> usize {
+    let mut c = k.min(values.len());
+    while c < values.len() && c > 0 {
+        let last = values[c - 1];
+        let next = values[c];
+        let pair = last.im > 0.0 && (next - last.conj()).norm() <= tol.max(1e-14 * last.norm());
+        let cluster = (next - last).norm() <= tol || (next.norm() - last.norm()).abs() <= tol;
+        if pair || cluster {
+            c += 1;
+        } else {
+            break;
+        }
+    }
+    c
+}
+
+/// A x for complex coefficients y of the basis columns `v` (n each): V y.
+fn combine(v: &[Vec<f64>], y: impl Fn(usize) -> c64) -> Vec<c64> {
+    let n = v.first().map_or(0, Vec::len);
+    let mut out = vec![c64::new(0.0, 0.0); n];
+    for (c, col) in v.iter().enumerate() {
+        let w = y(c);
+        if w == c64::new(0.0, 0.0) {
+            continue;
+        }
+        for (o, x) in out.iter_mut().zip(col) {
+            *o += w * *x;
+        }
+    }
+    out
+}
+
+/// The `wanted` eigenvalues of largest modulus of the n × n operator `apply` (which maps a
+/// block of column vectors, n × b column-major, to their images) with their right vectors
+/// (module docs). An error of the operator is returned as it came.
+pub fn dominant_eigenpairs<E>(
+    n: usize,
+    options: &EigenOptions,
+    apply: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<Vec<f64>>, E>,
+) -> Result<DominantPairs, E> {
+    let k = options.wanted.clamp(1, n.max(1));
+    let b = options.block.clamp(1, n.max(1));
+    let max_basis = if options.max_basis > 0 {
+        options.max_basis
+    } else {
+        (2 * k + 4 * b).max(k + 3 * b)
+    }
+    .min(n)
+    .max(k.min(n));
+    let mut noise = Noise(0x9E37_79B9_7F4A_7C15 ^ n as u64);
+    let mut v: Vec<Vec<f64>> = Vec::new();
+    let mut w: Vec<Vec<f64>> = Vec::new();
+    let start: Vec<Vec<f64>> = (0..b)
+        .map(|_| (0..n).map(|_| noise.next()).collect())
+        .collect();
+    let mut next = orthonormalize(&v, start, Some(&mut noise));
+    let (mut applications, mut restarts) = (0usize, 0usize);
+    loop {
+        // One more block.
+        if !next.is_empty() && v.len() < max_basis {
+            let take = next.len().min(max_basis - v.len());
+            let block: Vec<Vec<f64>> = next.drain(..take).collect();
+            let images = apply(&block)?;
+            applications += block.len();
+            v.extend(block);
+            w.extend(images.iter().cloned());
+            next = orthonormalize(&v, images, Some(&mut noise));
+        }
+        let j = v.len();
+        let full = next.is_empty() || j >= max_basis;
+        if j < (k + b).min(max_basis) && !full {
+            continue;
+        }
+        // Rayleigh-Ritz on the stored images.
+        let h = Mat::from_fn(j, j, |r, c| dot(&v[r], &w[c]));
+        let norm_estimate = h.norm_l2();
+        let tolerance =
+            64.0 * n.max(1) as f64 * f64::EPSILON * norm_estimate.max(f64::MIN_POSITIVE);
+        let Some((theta, y, g)) = ritz(&h) else {
+            // The small eigenproblem failed (non-finite images): nothing converged.
+            return Ok(DominantPairs {
+                values: Vec::new(),
+                vectors: Mat::zeros(n, 0),
+                left: Mat::zeros(n, 0),
+                residuals: Vec::new(),
+                converged: Vec::new(),
+                tolerance,
+                norm_estimate,
+                next_estimate: f64::NAN,
+                applications,
+                restarts,
+            });
+        };
+        let cluster_tol = f64::EPSILON.sqrt() * norm_estimate;
+        let kc = closed_count(&theta, k, cluster_tol);
+        let pairs: Vec<(Vec<c64>, f64)> = (0..kc)
+            .map(|c| {
+                let x = combine(&v, |r| y[(r, c)]);
+                let ax = combine(&w, |r| y[(r, c)]);
+                let xn = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+                let res = x
+                    .iter()
+                    .zip(&ax)
+                    .map(|(xi, ai)| (ai - theta[c] * xi).norm_sqr())
+                    .sum::<f64>()
+                    .sqrt()
+                    / xn.max(f64::MIN_POSITIVE);
+                (x.into_iter().map(|z| z / xn).collect(), res)
+            })
+            .collect();
+        let all_converged = pairs.iter().all(|(_, r)| *r <= tolerance);
+        let exhausted = next.is_empty() || applications >= options.max_applications;
+        if all_converged || exhausted || kc >= j {
+            let vectors = Mat::from_fn(n, kc, |i, c| pairs[c].0[i]);
+            let lefts: Vec<Vec<c64>> = (0..kc).map(|c| combine(&v, |r| g[(r, c)])).collect();
+            let left = Mat::from_fn(n, kc, |i, c| lefts[c][i]);
+            return Ok(DominantPairs {
+                values: theta[..kc].to_vec(),
+                vectors,
+                left,
+                residuals: pairs.iter().map(|p| p.1).collect(),
+                converged: pairs.iter().map(|p| p.1 <= tolerance).collect(),
+                tolerance,
+                norm_estimate,
+                next_estimate: theta.get(kc).map_or(0.0, |z| z.norm()),
+                applications,
+                restarts,
+            });
+        }
+        if j < max_basis {
+            continue;
+        }
+        // Thick restart: keep the invariant subspace of H of the largest Ritz values, half
+        // the unwanted ones beside the wanted, room for a block.
+        let keep = closed_count(
+            &theta,
+            (kc + (j - kc) / 2).min(j.saturating_sub(b)).max(kc),
+            cluster_tol,
+        )
+        .min(j - 1);
+        // Real basis of the kept Ritz vectors: Re of each, Im of each complex one (a
+        // conjugate's Re and Im span the same plane; the dependent copies drop out).
+        let mut cols: Vec<Vec<f64>> = Vec::with_capacity(2 * keep);
+        for c in 0..keep {
+            cols.push((0..j).map(|r| y[(r, c)].re).collect());
+            if theta[c].im != 0.0 {
+                cols.push((0..j).map(|r| y[(r, c)].im).collect());
+            }
+        }
+        let q = orthonormalize(&[], cols, None);
+        let mix = |basis: &[Vec<f64>]| -> Vec<Vec<f64>> {
+            q.iter()
+                .map(|qc| {
+                    let mut out = vec![0.0; n];
+                    for (r, col) in basis.iter().enumerate() {
+                        let f = qc[r];
+                        if f != 0.0 {
+                            for (o, x) in out.iter_mut().zip(col) {
+                                *o += f * x;
+                            }
+                        }
+                    }
+                    out
+                })
+                .collect()
+        };
+        let (nv, nw) = (mix(&v), mix(&w));
+        v = nv;
+        w = nw;
+        // `next` is orthogonal to the old basis, so to the kept one; orthogonalized again
+        // against the mixed basis for rounding.
+        next = orthonormalize(&v, next, Some(&mut noise));
+        restarts += 1;
+    }
+}
+
+/// The outcome of a GMRES solve.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GmresOutcome {
+    pub x: Vec<f64>,
+    /// Operator applications.
+    pub iterations: usize,
+    /// ‖b − A x‖ / ‖b‖ as the recurrence gives it.
+    pub relative_residual: f64,
+    pub converged: bool,
+}
+
+/// GMRES (no restart, modified Gram-Schmidt twice, Givens rotations) for A x = b from
+/// x = 0, until ‖b − A x‖ ≤ `rtol` ‖b‖ or `max_iterations` applications.
+pub fn gmres<E>(
+    b: &[f64],
+    rtol: f64,
+    max_iterations: usize,
+    apply: &mut dyn FnMut(&[f64]) -> Result<Vec<f64>, E>,
+) -> Result<GmresOutcome, E> {
+    let n = b.len();
+    let beta = nrm(b);
+    if beta == 0.0 || !beta.is_finite() {
+        return Ok(GmresOutcome {
+            x: vec![0.0; n],
+            iterations: 0,
+            relative_residual: if beta == 0.0 { 0.0 } else { f64::NAN },
+            converged: beta == 0.0,
+        });
+    }
+    let mut q: Vec<Vec<f64>> = vec![b.iter().map(|v| v / beta).collect()];
+    let mut hcols: Vec<Vec<f64>> = Vec::new(); // column j has j + 2 entries (rotated)
+    let (mut cs, mut sn): (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
+    let mut g = vec![beta];
+    let mut rel = 1.0;
+    let mut iterations = 0;
+    while iterations < max_iterations.min(n) {
+        let j = iterations;
+        let mut u = apply(&q[j])?;
+        iterations += 1;
+        let mut hj = vec![0.0; j + 2];
+        for _ in 0..2 {
+            for (i, qi) in q.iter().enumerate() {
+                let c = dot(qi, &u);
+                hj[i] += c;
+                for (ui, qv) in u.iter_mut().zip(qi) {
+                    *ui -= c * qv;
+                }
+            }
+        }
+        let un = nrm(&u);
+        hj[j + 1] = un;
+        for i in 0..j {
+            let t = cs[i] * hj[i] + sn[i] * hj[i + 1];
+            hj[i + 1] = -sn[i] * hj[i] + cs[i] * hj[i + 1];
+            hj[i] = t;
+        }
+        let r = hj[j].hypot(hj[j + 1]);
+        let (c, s) = if r == 0.0 {
+            (1.0, 0.0)
+        } else {
+            (hj[j] / r, hj[j + 1] / r)
+        };
+        cs.push(c);
+        sn.push(s);
+        hj[j] = r;
+        hj[j + 1] = 0.0;
+        g.push(-s * g[j]);
+        g[j] *= c;
+        hcols.push(hj);
+        rel = g[j + 1].abs() / beta;
+        if !rel.is_finite() {
+            break;
+        }
+        if rel <= rtol || un <= 1e-300 {
+            break;
+        }
+        q.push(u.iter().map(|v| v / un).collect());
+    }
+    // Back substitution on the rotated Hessenberg (upper triangular) system.
+    let m = hcols.len();
+    let mut yv = vec![0.0; m];
+    for i in (0..m).rev() {
+        let mut t = g[i];
+        for (k, yk) in yv.iter().enumerate().skip(i + 1) {
+            t -= hcols[k][i] * yk;
+        }
+        yv[i] = t / hcols[i][i];
+    }
+    let mut x = vec![0.0; n];
+    for (i, yi) in yv.iter().enumerate() {
+        for (xv, qv) in x.iter_mut().zip(&q[i]) {
+            *xv += yi * qv;
+        }
+    }
+    Ok(GmresOutcome {
+        x,
+        iterations,
+        relative_residual: rel,
+        converged: rel <= rtol,
+    })
+}
+
+/// An estimate of the spectral radius of the n × n operator `apply` (one vector at a time)
+/// from `steps` Arnoldi steps: the largest |θ| of the Ritz values. Extreme eigenvalues
+/// converge first, so a few dozen steps find the fastest time scale of a stiff system. A
+/// Ritz value lies in the field of values: below the radius when the steps have not
+/// resolved it, and for a strongly non-normal operator possibly above it.
+pub fn spectral_radius_estimate(
+    n: usize,
+    steps: usize,
+    apply: &mut dyn FnMut(&[f64]) -> Vec<f64>,
+) -> f64 {
+    let mut noise = Noise(0xD1B5_4A32_D192_ED03);
+    let mut q: Vec<Vec<f64>> = orthonormalize(
+        &[],
+        vec![(0..n).map(|_| noise.next()).collect()],
+        Some(&mut noise),
+    );
+    let mut w: Vec<Vec<f64>> = Vec::new();
+    for _ in 0..steps.min(n) {
+        let Some(last) = q.last() else { break };
+        let img = apply(last);
+        w.push(img.clone());
+        if q.len() == steps.min(n) {
+            break;
+        }
+        let nq = orthonormalize(&q, vec![img], Some(&mut noise));
+        if nq.is_empty() {
+            break;
+        }
+        q.extend(nq);
+    }
+    let j = w.len();
+    let h = Mat::from_fn(j, j, |r, c| dot(&q[r], &w[c]));
+    if !h.is_all_finite() {
+        return f64::NAN;
+    }
+    ritz(&h).map_or(f64::NAN, |(t, _, _)| t.first().map_or(0.0, |z| z.norm()))
+}
+
+/// A dense matrix as a block operator (for tests and for a transition matrix that is
+/// already formed).
+pub fn dense_operator(
+    a: MatRef<'_, f64>,
+) -> impl FnMut(&[Vec<f64>]) -> Result<Vec<Vec<f64>>, std::convert::Infallible> + '_ {
+    move |block: &[Vec<f64>]| {
+        Ok(block
+            .iter()
+            .map(|x| {
+                let mut y = vec![0.0; a.nrows()];
+                for (j, xj) in x.iter().enumerate() {
+                    let col = a.col(j);
+                    for (i, yi) in y.iter_mut().enumerate() {
+                        *yi += col[i] * xj;
+                    }
+                }
+                y
+            })
+            .collect())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::linalg::solvers::DenseSolveCore;
+
+    /// A random real matrix with planted eigenvalues: S diag-blocks S⁻¹ with S well
+    /// conditioned (I + small noise).
+    fn planted(values: &[c64], n: usize, seed: u64) -> Mat<f64> {
+        let mut noise = Noise(seed);
+        let mut d = Mat::<f64>::zeros(n, n);
+        let mut i = 0;
+        for z in values {
+            if z.im > 0.0 {
+                d[(i, i)] = z.re;
+                d[(i + 1, i + 1)] = z.re;
+                d[(i, i + 1)] = z.im;
+                d[(i + 1, i)] = -z.im;
+                i += 2;
+            } else if z.im == 0.0 {
+                d[(i, i)] = z.re;
+                i += 1;
+            }
+        }
+        while i < n {
+            d[(i, i)] = 0.05 * noise.next();
+            i += 1;
+        }
+        let s = Mat::from_fn(n, n, |r, c| (r == c) as u8 as f64 + 0.1 * noise.next());
+        let si = s.partial_piv_lu().inverse();
+        &s * &d * &si
+    }
+
+    #[test]
+    fn dominant_pairs_match_the_dense_eigenvalues() {
+        let planted_values = [
+            c64::new(0.97, 0.12),
+            c64::new(-0.9, 0.0),
+            c64::new(0.3, 0.8),
+            c64::new(0.6, 0.0),
+            c64::new(0.0, 0.55),
+        ];
+        let n = 150;
+        let a = planted(&planted_values, n, 7);
+        let mut op = dense_operator(a.as_ref());
+        let mut o = EigenOptions::new(8);
+        o.block = 4;
+        let r = dominant_eigenpairs(n, &o, &mut op).unwrap();
+        let dense = crate::eigen::eigenpairs(a.as_ref()).unwrap();
+        let mut d: Vec<c64> = dense.values.clone();
+        d.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
+        assert!(r.converged.iter().all(|&c| c), "{:?}", r.residuals);
+        assert!(r.values.len() >= 8);
+        for (k, z) in r.values.iter().enumerate() {
+            let nearest = d
+                .iter()
+                .map(|w| (w - z).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                nearest < 1e-10,
+                "Ritz value {k} {z} off the spectrum by {nearest}"
+            );
+            assert!(
+                (z.norm() - d[k].norm()).abs() < 1e-10,
+                "{k}: {z} vs {}",
+                d[k]
+            );
+            // The guarantee: nothing outside the set is larger.
+        }
+        let smallest = r
+            .values
+            .iter()
+            .map(|z| z.norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(d[r.values.len()..]
+            .iter()
+            .all(|w| w.norm() <= smallest + 1e-12));
+    }
+
+    #[test]
+    fn gmres_solves_a_shifted_system() {
+        let n = 60;
+        let a = planted(&[c64::new(0.95, 0.2), c64::new(0.5, 0.0)], n, 3);
+        let m = Mat::from_fn(n, n, |i, j| a[(i, j)] - (i == j) as u8 as f64);
+        let xs: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+        let b: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| m[(i, j)] * xs[j]).sum())
+            .collect();
+        let mut op = |x: &[f64]| -> Result<Vec<f64>, ()> {
+            Ok((0..n)
+                .map(|i| (0..n).map(|j| m[(i, j)] * x[j]).sum())
+                .collect())
+        };
+        let out = gmres(&b, 1e-13, 200, &mut op).unwrap();
+        assert!(out.converged);
+        let err = xs
+            .iter()
+            .zip(&out.x)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-11, "{err}");
+    }
+
+    #[test]
+    fn the_radius_estimate_finds_the_fastest_scale() {
+        let n = 300;
+        // Stiff: a cluster at −400, a spread down to −1.
+        let a = Mat::from_fn(n, n, |i, j| {
+            if i == j {
+                if i < 20 {
+                    -400.0
+                } else {
+                    -1.0 - (i as f64) * 0.3
+                }
+            } else if j == i + 1 && i >= 20 {
+                0.5
+            } else {
+                0.0
+            }
+        });
+        let r = spectral_radius_estimate(n, 30, &mut |x: &[f64]| {
+            (0..n)
+                .map(|i| (0..n).map(|j| a[(i, j)] * x[j]).sum())
+                .collect()
+        });
+        assert!((r - 400.0).abs() < 1e-6 * 400.0, "{r}");
+    }
+}
