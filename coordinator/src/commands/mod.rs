@@ -341,21 +341,26 @@ pub fn check_size(case: &Case, allow_large: bool) -> Result<(), Failure> {
 }
 
 /// RK4's step against the case's fastest time scale, estimated by the spectral radius of
-/// A(0) = ∂F/∂x at the starting point: above RK4's stability bound (h|λ| > 2.78, the
+/// A(0) = ∂F/∂x at the starting point (40 Arnoldi steps, `krylov::spectral_radius_estimate`): above RK4's stability bound (h|λ| > 2.78, the
 /// real-axis limit) the run is refused; above 1 it would run, inaccurately, so a warning
 /// goes to stderr. Adaptive methods choose their own steps.
 pub fn check_fixed_step(case: &Case) -> Result<(), Failure> {
+    /// Arnoldi steps of the spectral-radius estimate.
+    const RADIUS_STEPS: usize = 40;
     if case.integration.method.is_adaptive() {
         return Ok(());
     }
     let (radius, n) = with_system!(case, sys => {
         let (x0, c0) = sys.initial_guess();
-        let a = floquet_shared::linearize::state_jacobian(sys, 0.0, &x0, &c0);
-        let r = a
-            .eigenvalues()
-            .map(|v| v.iter().map(|z| z.norm()).fold(0.0, f64::max))
-            .unwrap_or(0.0);
-        (r, sys.states())
+        let n = sys.states();
+        // A few Arnoldi steps on A(0) applied matrix-free: the extreme eigenvalues converge
+        // first, and nothing of size n² is formed (the dense spectrum took minutes at
+        // n ≈ 2000).
+        let r = floquet_shared::krylov::spectral_radius_estimate(n, RADIUS_STEPS, &mut |v| {
+            floquet_shared::linearize::state_jacobian_times(sys, 0.0, &x0, &c0, &[v.to_vec()])
+                .remove(0)
+        });
+        (r, n)
     });
     if !(radius.is_finite() && radius > 0.0) || n == 0 {
         return Ok(());
