@@ -22,6 +22,7 @@ pub mod integrate;
 pub mod linearize;
 pub mod ode;
 pub mod permutation;
+pub mod progress;
 pub mod shape;
 pub mod shooting;
 pub mod stability;

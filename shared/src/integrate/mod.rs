@@ -234,6 +234,7 @@ pub fn integrate_on_grid<O: BlockOde>(
                 t: w[1],
             });
         }
+        crate::progress::step();
     }
     Ok(())
 }
