@@ -50,7 +50,7 @@ pub fn bench_ipc(orders: &[usize], workers: usize, repeats: usize) -> Result<Ipc
         let opts = FarmOptions {
             workers,
             attach: None,
-            chunk_timeout: Duration::from_secs(60),
+            worker_timeout: Duration::from_secs(60),
             startup_timeout: Duration::from_secs(30),
             worker_exe: None,
         };

@@ -16,7 +16,7 @@ fn options(workers: usize) -> FarmOptions {
     FarmOptions {
         workers,
         attach: None,
-        chunk_timeout: Duration::from_secs(120),
+        worker_timeout: Duration::from_secs(120),
         startup_timeout: Duration::from_secs(60),
         worker_exe: Some(env!("CARGO_BIN_EXE_floquet").into()),
     }

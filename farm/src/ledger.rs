@@ -3,7 +3,10 @@
 //! [`DEPTH`](crate::messages::DEPTH) each, handed out round-robin so every worker starts
 //! at once), which are in, and when the batch may end (every chunk in, or every chunk
 //! below the lowest failing one in, so the error every farm reports, that chunk's, is
-//! known). The transports (`shm`, `mpi`) only move the bytes.
+//! known), and when each worker last showed progress (a result, a heartbeat, or being
+//! handed work while it held none): a worker that holds chunks and has shown none for
+//! longer than the timeout is hung, however long a chunk takes. The transports (`shm`,
+//! `mpi`) only move the bytes.
 
 use crate::messages::DEPTH;
 use floquet_shared::columns::{ColumnBatch, ColumnError, ColumnResults};
@@ -13,8 +16,10 @@ use std::time::{Duration, Instant};
 
 pub(crate) struct ChunkLedger {
     pending: VecDeque<usize>,
-    /// (chunk, sent at) per worker slot.
-    outstanding: Vec<Vec<(usize, Instant)>>,
+    /// The chunks each worker slot holds, in the order they were sent.
+    outstanding: Vec<Vec<usize>>,
+    /// Per worker slot: its last sign of progress.
+    seen: Vec<Instant>,
     completed: Vec<bool>,
     left: usize,
     failures: Vec<(usize, ColumnError)>,
@@ -26,6 +31,7 @@ impl ChunkLedger {
         ChunkLedger {
             pending: (0..chunks).collect(),
             outstanding: vec![Vec::new(); workers],
+            seen: vec![Instant::now(); workers],
             completed: vec![false; chunks],
             left: chunks,
             failures: Vec::new(),
@@ -41,6 +47,7 @@ impl ChunkLedger {
     pub fn ensure_workers(&mut self, workers: usize) {
         if self.outstanding.len() < workers {
             self.outstanding.resize(workers, Vec::new());
+            self.seen.resize(workers, Instant::now());
         }
     }
 
@@ -63,7 +70,8 @@ impl ChunkLedger {
 
     /// Hands waiting chunks to the workers `available` accepts, round-robin, one chunk
     /// per worker per pass, until each holds [`DEPTH`] or none waits (nothing once the
-    /// batch is settled). `send(worker, chunk)` moves the chunk.
+    /// batch is settled). `send(worker, chunk)` moves the chunk. A worker handed work while
+    /// it held none starts its clock of progress now (it was idle, not silent).
     pub fn hand_out<E>(
         &mut self,
         available: impl Fn(usize) -> bool,
@@ -81,7 +89,10 @@ impl ChunkLedger {
                     break;
                 };
                 send(w, chunk)?;
-                held.push((chunk, Instant::now()));
+                if held.is_empty() {
+                    self.seen[w] = Instant::now();
+                }
+                held.push(chunk);
             }
         }
         Ok(())
@@ -97,20 +108,22 @@ impl ChunkLedger {
     pub fn holds(&self, worker: usize, chunk: usize) -> bool {
         self.outstanding
             .get(worker)
-            .is_some_and(|o| o.iter().any(|c| c.0 == chunk))
+            .is_some_and(|o| o.contains(&chunk))
     }
 
     /// A chunk's answer from `worker` (None: a worker the farm does not know): its
     /// integrated values (`Ok`) or its non-finite column. Returns whether it is the
     /// chunk's first answer (after a re-send a duplicate may come, with the same values).
+    /// An answer is a sign of progress of its worker.
     pub fn answered(
         &mut self,
         worker: Option<usize>,
         chunk: usize,
         outcome: Result<(), ColumnError>,
     ) -> bool {
-        if let Some(held) = worker.and_then(|w| self.outstanding.get_mut(w)) {
-            held.retain(|c| c.0 != chunk);
+        if let Some(w) = worker.filter(|&w| w < self.outstanding.len()) {
+            self.outstanding[w].retain(|&c| c != chunk);
+            self.seen[w] = Instant::now();
         }
         if chunk >= self.completed.len() || self.completed[chunk] {
             return false;
@@ -123,21 +136,27 @@ impl ChunkLedger {
         true
     }
 
-    /// The chunk `worker` has held longest and for how long, if longer than `timeout`
-    /// (the worker is hung).
-    pub fn held_past(&self, worker: usize, timeout: Duration) -> Option<(usize, Duration)> {
-        self.outstanding[worker]
-            .iter()
-            .min_by_key(|c| c.1)
-            .map(|&(chunk, since)| (chunk, since.elapsed()))
-            .filter(|&(_, held)| held > timeout)
+    /// A heartbeat from `worker` (None or out of range: a worker the farm does not know):
+    /// it is integrating, however long its chunk takes.
+    pub fn heard_from(&mut self, worker: Option<usize>) {
+        if let Some(s) = worker.and_then(|w| self.seen.get_mut(w)) {
+            *s = Instant::now();
+        }
+    }
+
+    /// When `worker` holds chunks and has shown no progress for longer than `timeout`
+    /// (it is hung): the chunk it has held longest and how long it has been silent.
+    pub fn silent_past(&self, worker: usize, timeout: Duration) -> Option<(usize, Duration)> {
+        let first = *self.outstanding[worker].first()?;
+        let silent = self.seen[worker].elapsed();
+        (silent > timeout).then_some((first, silent))
     }
 
     /// A lost worker's chunks back to the front of the queue (those not yet in); returns
     /// how many it held.
     pub fn requeue(&mut self, worker: usize) -> usize {
         let held = std::mem::take(&mut self.outstanding[worker]);
-        for &(c, _) in &held {
+        for &c in &held {
             if !self.completed[c] {
                 self.pending.push_front(c);
             }
@@ -217,10 +236,46 @@ mod tests {
             "worker 0 holds chunk 2 and has room for one"
         );
         assert!(
-            l.held_past(0, Duration::ZERO).is_some() && l.held_past(1, Duration::ZERO).is_none()
+            l.silent_past(0, Duration::ZERO).is_some()
+                && l.silent_past(1, Duration::ZERO).is_none(),
+            "only a worker that holds chunks can be silent"
         );
-        assert!(l.held_past(0, Duration::from_secs(3600)).is_none());
+        assert!(l.silent_past(0, Duration::from_secs(3600)).is_none());
         assert!(!l.settled() && !l.drained());
+    }
+
+    /// A worker is hung when it holds chunks and shows no progress for longer than the
+    /// timeout, not when it merely holds a chunk that long: heartbeats and answers keep it
+    /// alive; an idle worker handed work starts afresh.
+    #[test]
+    fn a_worker_is_hung_when_silent_not_when_slow() {
+        let timeout = Duration::from_millis(60);
+        let mut l = ChunkLedger::new(3, 1);
+        l.hand_out(|_| true, |_, _| -> Result<(), ()> { Ok(()) })
+            .unwrap();
+        assert!(l.holds(0, 0) && l.holds(0, 1));
+        for _ in 0..6 {
+            std::thread::sleep(Duration::from_millis(20));
+            l.heard_from(Some(0));
+            assert!(l.silent_past(0, timeout).is_none(), "it beats: not hung");
+        }
+        // 120 ms holding chunk 0, never silent for 60 ms.
+        std::thread::sleep(Duration::from_millis(80));
+        let (chunk, silent) = l.silent_past(0, timeout).expect("silent for 80 ms");
+        assert_eq!(chunk, 0);
+        assert!(silent >= Duration::from_millis(80) && silent < Duration::from_millis(1000));
+        // An answer is progress too.
+        l.answered(Some(0), 0, Ok(()));
+        assert!(l.silent_past(0, timeout).is_none());
+        l.heard_from(None);
+        l.heard_from(Some(7));
+        // Idle, then handed work: its silence starts at the hand-out.
+        l.answered(Some(0), 1, Ok(()));
+        std::thread::sleep(Duration::from_millis(80));
+        assert!(l.silent_past(0, timeout).is_none(), "idle is not silent");
+        l.hand_out(|_| true, |_, _| -> Result<(), ()> { Ok(()) })
+            .unwrap();
+        assert!(l.holds(0, 2) && l.silent_past(0, timeout).is_none());
     }
 
     /// The batch is settled once every chunk below the lowest failure is in, and ends with

@@ -30,7 +30,7 @@ pub fn for_system<'s, S: floquet_shared::system::PeriodicSystem>(
         return Ok(Box::new(mpi::MpiFarm::for_system(
             case_text,
             sys,
-            opts.chunk_timeout,
+            opts.worker_timeout,
         )?));
         #[cfg(not(feature = "mpi"))]
         return Err(floquet_shared::farm::FarmError::Startup(no_mpi()));

@@ -8,10 +8,15 @@
 //! |---|---|---|---|
 //! | `case` | publish-subscribe, history 1 | `[u8]` TOML text + [`CaseHeader`] | coordinator → all workers |
 //! | `task/<pid>` | publish-subscribe | `[f64]`: grid times, then (tangent chunks) the point, then the chunk's columns + [`TaskHeader`] | coordinator → one worker |
-//! | `results` | publish-subscribe | `[f64]`: the chunk's results + [`ResultHeader`] | workers → coordinator |
+//! | `results` | publish-subscribe | `[f64]`: the chunk's results + [`ResultHeader`]; heartbeats (empty, [`ResultKind::Heartbeat`]) from each worker's second publisher | workers → coordinator |
 //! | `wake/coordinator`, `wake/<pid>` | event | - | wake-ups, so nobody busy-spins |
 //!
 //! Only numbers move after start-up; the case travels once, with a hash the workers check.
+//!
+//! Liveness: while a worker integrates it sends a heartbeat every
+//! [`heartbeat_interval`] of the coordinator's timeout (from inside the integration loop,
+//! `floquet_shared::progress`), so the coordinator tells a slow worker (beats, however
+//! long its chunk takes) from a hung one (silent for longer than the timeout).
 
 use floquet_shared::columns::{IntegrationPlan, CHUNK_WIDTH};
 use floquet_shared::integrate::{Grid, Method};
@@ -42,6 +47,21 @@ pub struct CaseHeader {
     pub result_rows: u64,
     /// Largest task payload (grid + point + columns) the coordinator will send.
     pub max_task_len: u64,
+    /// Nanoseconds between two heartbeats of an integrating worker
+    /// ([`heartbeat_interval`] of the coordinator's timeout).
+    pub heartbeat_ns: u64,
+}
+
+/// How often an integrating worker tells the coordinator that it progresses, for the
+/// coordinator's `timeout` (`--worker-timeout`, seconds without progress before a worker
+/// is declared hung): an eighth of it, between 10 ms and 1 s. Eight beats per timeout
+/// leave room for a beat that comes late (it goes at the first integration step after its
+/// interval, and the coordinator reads beats every 50 ms); 1 s keeps the default 60 s at
+/// 60 beats per timeout, one small message a second; 10 ms bounds the rate of a very
+/// short timeout (below 80 ms there are fewer than eight beats per timeout).
+pub fn heartbeat_interval(timeout: std::time::Duration) -> std::time::Duration {
+    use std::time::Duration;
+    (timeout / 8).clamp(Duration::from_millis(10), Duration::from_secs(1))
 }
 
 /// What a task sample asks of a worker (`TaskHeader::kind` on the wire).
@@ -82,6 +102,9 @@ pub enum ResultKind {
     NonFinite = 2,
     /// The worker failed; the payload is the message.
     Error = 3,
+    /// The worker is integrating (no payload): a sign of progress, sent at most every
+    /// [`heartbeat_interval`] while it integrates, never otherwise.
+    Heartbeat = 4,
 }
 
 /// The wire value is not one of the enum's: the message is from another build or garbled.
@@ -111,6 +134,7 @@ impl TryFrom<u32> for ResultKind {
             ResultKind::Ok,
             ResultKind::NonFinite,
             ResultKind::Error,
+            ResultKind::Heartbeat,
         ]
         .into_iter()
         .find(|k| *k as u32 == v)
@@ -370,7 +394,8 @@ pub fn task_service(
         .map_err(|e| format!("task service: {e:?}"))
 }
 
-/// The results service shared by all workers.
+/// The results service shared by all workers (each has a publisher for its results and
+/// one for its heartbeats, [`heartbeat_publisher`]).
 pub fn results_service(
     node: &Node<Ipc>,
 ) -> Result<
@@ -383,11 +408,24 @@ pub fn results_service(
         .enable_safe_overflow(false)
         .subscriber_max_buffer_size(MAX_WORKERS * (DEPTH + 2))
         .subscriber_max_borrowed_samples(2)
-        .max_publishers(MAX_WORKERS)
+        .max_publishers(2 * MAX_WORKERS)
         .max_subscribers(1)
         .max_nodes(MAX_WORKERS + 2)
         .open_or_create()
         .map_err(|e| format!("results service: {e:?}"))
+}
+
+/// A worker's heartbeat publisher on the results service: empty samples that are dropped,
+/// never waited for, when the coordinator's buffer is full (a beat that cannot be
+/// delivered is no loss; a worker must never block on one).
+pub fn heartbeat_publisher(
+    f: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [f64], ResultHeader>,
+) -> Result<ResultPublisher, String> {
+    f.publisher_builder()
+        .initial_max_slice_len(1)
+        .backpressure_strategy(BackpressureStrategy::DiscardData)
+        .create()
+        .map_err(|e| format!("heartbeat publisher: {e:?}"))
 }
 
 /// The wake-up event of the coordinator (`None`) or of one worker.
@@ -573,9 +611,11 @@ mod tests {
             ResultKind::Ok,
             ResultKind::NonFinite,
             ResultKind::Error,
+            ResultKind::Heartbeat,
         ] {
             assert_eq!(ResultKind::try_from(k as u32), Ok(k));
         }
+        assert_eq!(ResultKind::try_from(5), Err(UnknownKind(5)));
         assert_eq!(TaskKind::try_from(4), Err(UnknownKind(4)));
         // The word carrier (MPI) round-trips both headers.
         let t = TaskHeader {
@@ -610,5 +650,15 @@ mod tests {
             assert_eq!(method_from_code(method_code(m)), Some(m));
         }
         assert_eq!(method_from_code(3), None);
+    }
+
+    /// The heartbeat interval is an eighth of the timeout, within 10 ms and 1 s.
+    #[test]
+    fn heartbeats_come_eight_times_per_timeout_within_bounds() {
+        let ms = |m: u64| std::time::Duration::from_millis(m);
+        assert_eq!(heartbeat_interval(ms(60_000)), ms(1000));
+        assert_eq!(heartbeat_interval(ms(2000)), ms(250));
+        assert_eq!(heartbeat_interval(ms(400)), ms(50));
+        assert_eq!(heartbeat_interval(ms(20)), ms(10));
     }
 }

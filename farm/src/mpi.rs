@@ -7,8 +7,9 @@
 //! Protocol (point-to-point on `MPI_COMM_WORLD`; the header layouts are the shared-memory
 //! farm's [`TaskHeader`] and [`ResultHeader`], carried as words by
 //! [`crate::messages::task_words`] and friends):
-//! - a farm's start: rank 0 broadcasts the case's byte length and FNV-1a hash, then its
-//!   TOML text; each worker checks the hash, builds the system and waits for tasks. A job
+//! - a farm's start: rank 0 broadcasts the case's byte length, FNV-1a hash, a 1 and the
+//!   heartbeat interval in ns ([`heartbeat_interval`](crate::messages::heartbeat_interval)
+//!   of the timeout), then its TOML text; each worker checks the hash, builds the system and waits for tasks. A job
 //!   may run several farms (a sweep's points, compare's analyses); at its end rank 0
 //!   broadcasts an end marker instead ([`finalize`]).
 //! - a chunk: header (tag [`TAG_TASK`], u64 words), then the grid times ([`TAG_GRID`]),
@@ -19,12 +20,16 @@
 //!   in-process run.
 //! - a result: header ([`TAG_RESULT`]), then for an integrated chunk its values
 //!   ([`TAG_RESULT_DATA`]), received straight into the batch's result.
+//! - a heartbeat: while a worker integrates, one word ([`TAG_HEARTBEAT`], sent without
+//!   blocking from inside its integration loop, `floquet_shared::progress`) every
+//!   heartbeat interval; rank 0 receives and counts it as the rank's progress.
 //! - shutdown: a header of kind `Shutdown` to every worker when the farm is dropped.
 //!
 //! Faults: a rank that dies makes MPI end the whole job (the standard's default error
-//! handler; `mpirun` reports which rank). A rank that holds a chunk longer than the chunk
-//! timeout is hung: the coordinator prints which rank, which chunk and for how long, and
-//! calls `MPI_Abort`, since MPI cannot release a hung rank's pending messages. Nobody
+//! handler; `mpirun` reports which rank). A rank that holds chunks and shows no progress
+//! (no result, no heartbeat) for longer than the timeout is hung, however long a chunk
+//! takes: the coordinator prints which rank, which chunk and for how long it was silent,
+//! and calls `MPI_Abort`, since MPI cannot release a hung rank's pending messages. Nobody
 //! spins inside MPI: the coordinator probes every 20 µs during a batch, an idle worker
 //! backs off from 20 µs to 1 ms (see `Backoff`).
 
@@ -53,6 +58,7 @@ pub const TAG_POINT: i32 = 3;
 pub const TAG_COLUMNS: i32 = 4;
 pub const TAG_RESULT: i32 = 5;
 pub const TAG_RESULT_DATA: i32 = 6;
+pub const TAG_HEARTBEAT: i32 = 7;
 
 /// The exit code `MPI_Abort` ends a hung job with (the coordinator's farm-failure code).
 pub const ABORT_CODE: i32 = 1;
@@ -66,7 +72,10 @@ pub fn world() -> Result<SimpleCommunicator, String> {
         .lock()
         .map_err(|_| "MPI state poisoned".to_string())?;
     if u.is_none() {
-        let universe = mpi::initialize().ok_or_else(|| {
+        // Funneled: a worker rank has a second thread (its heartbeat timer,
+        // `floquet_shared::progress`), which never calls MPI.
+        let (universe, _) = mpi::initialize_with_threading(mpi::environment::Threading::Funneled)
+            .ok_or_else(|| {
             "MPI was initialized twice (or finalized) in this process".to_string()
         })?;
         *u = Some(universe);
@@ -84,7 +93,7 @@ pub fn finalize() {
     if let Some(universe) = u.as_ref() {
         let w = universe.world();
         if w.rank() == 0 && w.size() > 1 {
-            let mut end = [0u64; 3];
+            let mut end = [0u64; 4];
             w.process_at_rank(0).broadcast_into(&mut end[..]);
         }
     }
@@ -138,7 +147,7 @@ pub struct MpiFarm {
     rows: usize,
     result_rows: usize,
     batch: u64,
-    chunk_timeout: Duration,
+    worker_timeout: Duration,
     stats: FarmStats,
 }
 
@@ -148,7 +157,7 @@ impl MpiFarm {
     pub fn for_system<S: PeriodicSystem>(
         case_text: &str,
         sys: &S,
-        chunk_timeout: Duration,
+        worker_timeout: Duration,
     ) -> Result<MpiFarm, FarmError> {
         let t0 = Instant::now();
         let world = world().map_err(FarmError::Startup)?;
@@ -166,7 +175,8 @@ impl MpiFarm {
             ));
         }
         let root = world.process_at_rank(0);
-        let mut meta = [case_text.len() as u64, fnv1a(case_text.as_bytes()), 1];
+        let beat = crate::messages::heartbeat_interval(worker_timeout).as_nanos() as u64;
+        let mut meta = [case_text.len() as u64, fnv1a(case_text.as_bytes()), 1, beat];
         root.broadcast_into(&mut meta[..]);
         let mut bytes = case_text.as_bytes().to_vec();
         root.broadcast_into(&mut bytes[..]);
@@ -176,7 +186,7 @@ impl MpiFarm {
             rows: sys.states() + sys.controls(),
             result_rows: sys.states() + sys.trim_integrands(),
             batch: 0,
-            chunk_timeout,
+            worker_timeout,
             stats: FarmStats {
                 startup_s: t0.elapsed().as_secs_f64(),
                 worker_busy_s: vec![0.0; workers],
@@ -226,7 +236,7 @@ impl Farm for MpiFarm {
             .collect();
         let world = &self.world;
         let stats = &mut self.stats;
-        let timeout = self.chunk_timeout;
+        let timeout = self.worker_timeout;
         let mut hung = None;
         mpi::request::scope(|scope| {
             // Headers and values are separate sends (the requests carry their types).
@@ -337,6 +347,8 @@ impl Farm for MpiFarm {
                     };
                     ledger.answered(Some(slot), chunk, outcome);
                 }
+                arrived |=
+                    receive_heartbeats(world, |rank| ledger.heard_from(Some((rank - 1) as usize)));
                 stats.gather_s += tg.elapsed().as_secs_f64();
                 requests = requests
                     .into_iter()
@@ -347,8 +359,8 @@ impl Farm for MpiFarm {
                     .filter_map(|r| r.test().err())
                     .collect();
                 for k in 0..workers {
-                    if let Some((chunk, held)) = ledger.held_past(k, timeout) {
-                        hung = Some((k + 1, chunk, held));
+                    if let Some((chunk, silent)) = ledger.silent_past(k, timeout) {
+                        hung = Some((k + 1, chunk, silent));
                     }
                 }
                 if hung.is_some() {
@@ -364,13 +376,13 @@ impl Farm for MpiFarm {
                     backoff.reset();
                 }
             }
-            if let Some((rank, chunk, held)) = hung {
+            if let Some((rank, chunk, silent)) = hung {
                 eprintln!(
-                    "error: MPI rank {rank} has held chunk {chunk} of batch {} for {:.1} s, \
-                     longer than --worker-timeout {:.1} s: it is hung; ending the job \
-                     (MPI_Abort, exit code {ABORT_CODE})",
+                    "error: MPI rank {rank} has shown no progress for {:.1} s (holding chunk \
+                     {chunk} of batch {}), longer than --worker-timeout {:.1} s: it is hung; \
+                     ending the job (MPI_Abort, exit code {ABORT_CODE})",
+                    silent.as_secs_f64(),
                     self.batch,
-                    held.as_secs_f64(),
                     timeout.as_secs_f64()
                 );
                 world.abort(ABORT_CODE);
@@ -406,5 +418,23 @@ impl Drop for MpiFarm {
                 .process_at_rank(r)
                 .send_with_tag(&bye[..], TAG_TASK);
         }
+        // Beats of the last chunks (a later farm of the job would receive them too).
+        receive_heartbeats(&self.world, |_| {});
     }
+}
+
+/// Receives every heartbeat that has arrived, calling `from(rank)` for each; returns
+/// whether there was one.
+fn receive_heartbeats(world: &SimpleCommunicator, mut from: impl FnMut(Rank)) -> bool {
+    let mut any = false;
+    while let Some((msg, status)) = world
+        .any_process()
+        .immediate_matched_probe_with_tag(TAG_HEARTBEAT)
+    {
+        let mut word = [0u64; 1];
+        msg.matched_receive_into(&mut word[..]);
+        from(status.source_rank());
+        any = true;
+    }
+    any
 }

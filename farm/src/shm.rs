@@ -4,7 +4,10 @@
 //! takes fewer. Results are the same whoever integrates a chunk (see `columns`).
 //!
 //! Faults: a worker that exits (spawned: `try_wait`; attached: its pid disappears) or
-//! keeps a chunk longer than the timeout is dropped and its chunks go back to the queue.
+//! holds chunks and shows no progress (no result, no heartbeat) for longer than the
+//! timeout is dropped and its chunks go back to the queue. An integrating worker beats
+//! every [`msg::heartbeat_interval`] of the timeout, so a chunk may take far longer than
+//! the timeout.
 //! On drop the farm shuts its workers down, reaps them, and removes every file of its
 //! iceoryx2 prefix.
 
@@ -34,8 +37,9 @@ pub struct FarmOptions {
     pub workers: usize,
     /// Attach to hand-started workers of this farm name instead of spawning.
     pub attach: Option<String>,
-    /// A worker holding a chunk longer than this is treated as dead.
-    pub chunk_timeout: Duration,
+    /// A worker that holds chunks and shows no progress (no result, no heartbeat) for
+    /// longer than this is hung and treated as dead (`--worker-timeout`).
+    pub worker_timeout: Duration,
     /// How long to wait for workers to report ready.
     pub startup_timeout: Duration,
     /// The executable started as `EXE worker --farm NAME …` (None: this executable, which
@@ -81,10 +85,19 @@ pub struct ShmFarm {
     stats: FarmStats,
 }
 
-/// A chunk's result (or its non-finite column) straight from shared memory, with the
-/// worker slot that sent it (None: a worker not joined).
-type ResultSink<'a> =
-    dyn FnMut(Option<usize>, usize, Result<&[f64], ColumnError>) -> Result<(), FarmError> + 'a;
+/// What a worker sent about a chunk.
+enum Arrival<'a> {
+    /// Its results, straight from shared memory.
+    Values(&'a [f64]),
+    /// Its non-finite column.
+    NonFinite(ColumnError),
+    /// A heartbeat: the worker is integrating (which chunk it does not say).
+    Beat,
+}
+
+/// What a worker sent, with the worker slot that sent it (None: a worker not joined) and
+/// the chunk.
+type ResultSink<'a> = dyn FnMut(Option<usize>, usize, Arrival<'_>) -> Result<(), FarmError> + 'a;
 
 /// Removes what coordinators killed earlier left behind: farms named `r<pid>-…` whose
 /// pid no longer runs (iceoryx2's dead-node cleanup covers named farms).
@@ -200,6 +213,7 @@ impl ShmFarm {
             rows: rows as u64,
             result_rows: result_rows as u64,
             max_task_len: max_task_len as u64,
+            heartbeat_ns: msg::heartbeat_interval(opts.worker_timeout).as_nanos() as u64,
         };
         let sample = case_pub
             .loan_slice_uninit(case_text.len())
@@ -227,7 +241,7 @@ impl ShmFarm {
             rows,
             result_rows,
             max_task_len,
-            timeout: opts.chunk_timeout,
+            timeout: opts.worker_timeout,
             stats: FarmStats::default(),
         };
         let expected = if own {
@@ -413,7 +427,7 @@ impl ShmFarm {
                     sink(
                         slot,
                         h.chunk as usize,
-                        Err(ColumnError {
+                        Arrival::NonFinite(ColumnError {
                             column: h.column as usize,
                             row: h.row as usize,
                             step: h.step as usize,
@@ -427,10 +441,15 @@ impl ShmFarm {
                         if b == h.batch && h.rows as usize == result_rows {
                             let slot = ports.workers.iter().position(|w| w.pid == h.worker);
                             // Straight from shared memory into the batch result.
-                            sink(slot, h.chunk as usize, Ok(s.payload()))?;
+                            sink(slot, h.chunk as usize, Arrival::Values(s.payload()))?;
                             got.push((slot, h.busy_ns));
                         }
                     }
+                }
+                // Progress, whatever batch the chunk is of.
+                Ok(msg::ResultKind::Heartbeat) => {
+                    let slot = ports.workers.iter().position(|w| w.pid == h.worker);
+                    sink(slot, h.chunk as usize, Arrival::Beat)?;
                 }
                 _ => {}
             }
@@ -453,7 +472,8 @@ impl ShmFarm {
         Ok(())
     }
 
-    /// Drops workers that exited or hung; returns their chunks to the queue.
+    /// Drops workers that exited or hung (holding chunks, silent for longer than the
+    /// timeout); returns their chunks to the queue.
     fn check_workers(&mut self, ledger: &mut ChunkLedger) {
         let timeout = self.timeout;
         let ports = self.ports.as_mut().expect("ports live until drop");
@@ -468,15 +488,22 @@ impl ShmFarm {
                 Some(c) => !matches!(c.try_wait(), Ok(None)),
                 None => !pid_alive(w.pid),
             };
-            let hung = ledger.held_past(i, timeout).is_some();
-            if exited || hung {
+            let silent = ledger.silent_past(i, timeout);
+            if exited || silent.is_some() {
                 if let Some(c) = &mut w.child {
                     let _ = c.kill();
                     let _ = c.wait();
                 }
                 w.alive = false;
                 self.stats.workers_lost += 1;
-                let why = if exited { "exited" } else { "timed out" };
+                let why = match silent {
+                    Some((_, s)) if !exited => format!(
+                        "timed out (no progress for {:.1} s, --worker-timeout {:.1})",
+                        s.as_secs_f64(),
+                        timeout.as_secs_f64()
+                    ),
+                    _ => "exited".to_string(),
+                };
                 eprintln!(
                     "warning: worker {} {why}; its {} chunk(s) go to the others",
                     w.pid,
@@ -585,30 +612,33 @@ impl ShmFarm {
                 });
             }
             self.dispatch(plan, batch, &mut ledger, kind)?;
-            let mut sink =
-                |slot: Option<usize>, chunk: usize, values: Result<&[f64], ColumnError>| {
-                    let values = match values {
-                        Ok(v) => v,
-                        Err(e) => {
-                            ledger.answered(slot, chunk, Err(e));
-                            return Ok(());
-                        }
-                    };
-                    // A duplicate after a re-send is identical: only its worker is freed.
-                    if chunk < nchunks && !ledger.is_in(chunk) {
-                        let r = batch.chunk_range(chunk);
-                        if values.len() != r.len() * dim {
-                            return Err(FarmError::Mismatch(format!(
-                                "chunk {chunk}: {} result values for {} columns of {dim}",
-                                values.len(),
-                                r.len()
-                            )));
-                        }
-                        data[r.start * dim..r.end * dim].copy_from_slice(values);
+            let mut sink = |slot: Option<usize>, chunk: usize, arrival: Arrival<'_>| {
+                let values = match arrival {
+                    Arrival::Values(v) => v,
+                    Arrival::NonFinite(e) => {
+                        ledger.answered(slot, chunk, Err(e));
+                        return Ok(());
                     }
-                    ledger.answered(slot, chunk, Ok(()));
-                    Ok(())
+                    Arrival::Beat => {
+                        ledger.heard_from(slot);
+                        return Ok(());
+                    }
                 };
+                // A duplicate after a re-send is identical: only its worker is freed.
+                if chunk < nchunks && !ledger.is_in(chunk) {
+                    let r = batch.chunk_range(chunk);
+                    if values.len() != r.len() * dim {
+                        return Err(FarmError::Mismatch(format!(
+                            "chunk {chunk}: {} result values for {} columns of {dim}",
+                            values.len(),
+                            r.len()
+                        )));
+                    }
+                    data[r.start * dim..r.end * dim].copy_from_slice(values);
+                }
+                ledger.answered(slot, chunk, Ok(()));
+                Ok(())
+            };
             self.poll(Duration::from_millis(50), Some(id), dim, &mut sink)?;
         }
         ledger.finish(dim, batch.count, data)

@@ -5,13 +5,15 @@
 use crate::chunk::{ChunkStep, Task};
 use floquet_farm::messages::{fnv1a, result_words, task_from_words, TaskKind};
 use floquet_farm::mpi::{
-    world, Backoff, ABORT_CODE, TAG_COLUMNS, TAG_GRID, TAG_POINT, TAG_RESULT, TAG_RESULT_DATA,
-    TAG_TASK,
+    world, Backoff, ABORT_CODE, TAG_COLUMNS, TAG_GRID, TAG_HEARTBEAT, TAG_POINT, TAG_RESULT,
+    TAG_RESULT_DATA, TAG_TASK,
 };
 use floquet_shared::system::PeriodicSystem;
 use mpi::point_to_point::{Destination, Source};
+use mpi::request::{Request, StaticScope};
 use mpi::topology::{Communicator, SimpleCommunicator};
 use mpi::traits::Root;
+use std::time::Duration;
 
 /// On a worker rank (rank ≥ 1): serves the job's farms one after another (each starts
 /// with the case's broadcast and ends with a shutdown task) until rank 0 says the job is
@@ -29,8 +31,9 @@ pub fn serve_if_worker() -> Result<bool, String> {
         w.abort(ABORT_CODE)
     };
     loop {
-        // [byte length, FNV-1a hash, 1] before a case; [0, 0, 0] when the job is over.
-        let mut meta = [0u64; 3];
+        // [byte length, FNV-1a hash, 1, heartbeat ns] before a case; zeros when the job is
+        // over.
+        let mut meta = [0u64; 4];
         root.broadcast_into(&mut meta[..]);
         if meta[2] == 0 {
             return Ok(true);
@@ -44,12 +47,52 @@ pub fn serve_if_worker() -> Result<bool, String> {
             String::from_utf8(bytes).unwrap_or_else(|_| fail("the case text is not UTF-8".into()));
         let case = floquet_models::case::parse_case(&text, "<case broadcast by rank 0>")
             .unwrap_or_else(|e| fail(format!("the case does not parse here: {e}")));
-        floquet_models::with_system!(case, sys => serve(&w, sys));
+        let every = Duration::from_nanos(meta[3]);
+        floquet_models::with_system!(case, sys => serve(&w, sys, every));
     }
 }
 
-/// The worker loop: one chunk at a time, results straight back.
-fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S) {
+/// The word a heartbeat carries (its arrival is the message).
+static BEAT: [u64; 1] = [0];
+
+/// This rank's heartbeats to rank 0: a send without blocking, at most one in flight (a
+/// beat while the last is still pending is skipped); the last is completed on drop.
+struct Heartbeats {
+    world: SimpleCommunicator,
+    pending: Option<Request<'static, [u64], StaticScope>>,
+}
+
+impl Heartbeats {
+    fn beat(&mut self) {
+        if let Some(r) = self.pending.take() {
+            if let Err(r) = r.test() {
+                self.pending = Some(r);
+                return;
+            }
+        }
+        let root = self.world.process_at_rank(0);
+        self.pending = Some(root.immediate_send_with_tag(StaticScope, &BEAT[..], TAG_HEARTBEAT));
+    }
+}
+
+impl Drop for Heartbeats {
+    fn drop(&mut self) {
+        if let Some(r) = self.pending.take() {
+            r.wait();
+        }
+    }
+}
+
+/// The worker loop: one chunk at a time, results straight back; while it integrates, a
+/// heartbeat every `every` (none when zero).
+fn serve<S: PeriodicSystem>(w: &SimpleCommunicator, sys: &S, every: Duration) {
+    let _beats = (!every.is_zero()).then(|| {
+        let mut h = Heartbeats {
+            world: SimpleCommunicator::world(),
+            pending: None,
+        };
+        floquet_shared::progress::install(every, move || h.beat())
+    });
     let root = w.process_at_rank(0);
     let mut step = ChunkStep::new(sys);
     let mut backoff = Backoff::new(20, 1000);

@@ -1,6 +1,7 @@
 //! The shared-memory worker loop: the case from its iceoryx2 service (history 1), READY on
 //! `results`, then one task sample per chunk on `task/<pid>`, each answered by one
-//! `results` sample written in place.
+//! `results` sample written in place. While it integrates, the worker beats on `results`
+//! (a second publisher, see [`heartbeats`]) so that a long chunk is not taken for a hang.
 
 use crate::chunk::{ChunkStep, Task};
 use crate::{Ending, WorkerError, WorkerOptions};
@@ -118,6 +119,7 @@ fn serve_farm(opts: &WorkerOptions) -> Result<Ending, WorkerError> {
             return Err(WorkerError(m));
         }
     };
+    let _beats = heartbeats(&results_svc, &header, pid)?;
     let ctx = Session {
         pid,
         header,
@@ -127,6 +129,39 @@ fn serve_farm(opts: &WorkerOptions) -> Result<Ending, WorkerError> {
         stop: &stop,
     };
     with_system!(case, sys => ctx.serve(sys))
+}
+
+/// Heartbeats while this thread integrates: every `header.heartbeat_ns`, from inside the
+/// integration loop (`floquet_shared::progress`), one empty `Heartbeat` sample on its own
+/// publisher, which drops it rather than wait when the coordinator's buffer is full; no
+/// wake-up (the coordinator reads every 50 ms during a batch). A stopped or stuck worker
+/// takes no steps and so sends none. None when the coordinator asks for none.
+fn heartbeats(
+    results: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        msg::Ipc,
+        [f64],
+        ResultHeader,
+    >,
+    header: &msg::CaseHeader,
+    pid: u64,
+) -> Result<Option<floquet_shared::progress::Installed>, WorkerError> {
+    if header.heartbeat_ns == 0 {
+        return Ok(None);
+    }
+    let beats = msg::heartbeat_publisher(results).map_err(WorkerError)?;
+    let session = header.session;
+    let every = Duration::from_nanos(header.heartbeat_ns);
+    Ok(Some(floquet_shared::progress::install(every, move || {
+        if let Ok(mut s) = beats.loan_slice(0) {
+            *s.user_header_mut() = ResultHeader {
+                session,
+                worker: pid,
+                kind: msg::ResultKind::Heartbeat as u32,
+                ..Default::default()
+            };
+            let _ = s.send();
+        }
+    })))
 }
 
 struct Session<'a> {

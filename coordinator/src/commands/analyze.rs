@@ -25,7 +25,8 @@ pub struct AnalyzeArgs {
     /// instead of spawning them.
     #[arg(long, value_name = "NAME")]
     pub farm: Option<String>,
-    /// Seconds a worker may hold a chunk before it is treated as dead.
+    /// Seconds without progress from a worker before it is declared hung (an integrating
+    /// worker sends heartbeats, so one chunk may take longer).
     #[arg(long, default_value_t = 60.0)]
     pub worker_timeout: f64,
     /// Seconds to wait for workers to report ready.
@@ -137,7 +138,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     check_fixed_step(&case)?;
     iceoryx_log(a.verbose);
     let workers = check_workers(a.workers.workers.unwrap_or_else(report::cores))?;
-    let chunk_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
+    let worker_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
         .map_err(Failure::input)?;
     let startup_timeout = floquet_worker::timeout("--startup-timeout", a.startup_timeout, false)
         .map_err(Failure::input)?;
@@ -147,7 +148,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         Some(floquet_farm::FarmOptions {
             workers,
             attach: a.farm.clone(),
-            chunk_timeout,
+            worker_timeout,
             startup_timeout,
             worker_exe: None,
         })

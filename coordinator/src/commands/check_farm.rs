@@ -34,7 +34,7 @@ pub fn run_check_farm(a: CheckFarmArgs) -> Result<(), Failure> {
         ));
     }
     let mut opts = farm_opts_on(workers, a.farm.as_deref());
-    opts.chunk_timeout = std::time::Duration::from_secs(120);
+    opts.worker_timeout = std::time::Duration::from_secs(120);
     let name = case.name.clone();
     with_system!(case, sys => {
         let dt = sys.symmetry().fast_interval();

@@ -227,7 +227,7 @@ pub fn farm_opts(workers: usize) -> floquet_farm::FarmOptions {
     floquet_farm::FarmOptions {
         workers,
         attach: None,
-        chunk_timeout: std::time::Duration::from_secs(3600),
+        worker_timeout: std::time::Duration::from_secs(3600),
         startup_timeout: std::time::Duration::from_secs(60),
         worker_exe: None,
     }
