@@ -3,7 +3,7 @@
 //! coordinators leave no shared memory behind.
 
 mod common;
-use common::{case_path, read_json};
+use common::{case_path, read_json, slow_case};
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -106,40 +106,6 @@ fn wait_children(c: &Child, n: usize) -> Vec<u32> {
         }
         std::thread::sleep(Duration::from_millis(10));
     }
-}
-
-/// A linear case big enough to run a few seconds at the given step density (RK4, so
-/// `--steps-per-rev` fixes its work), with finite-difference Jacobians: 2M
-/// central-difference columns for stability, where the exact ones would do half the work
-/// and can finish before a fault test's signal lands.
-fn slow_case() -> PathBuf {
-    let n = 40;
-    let mut rows = Vec::new();
-    for i in 0..n {
-        let r: Vec<String> = (0..n)
-            .map(|j| {
-                let v = if i == j {
-                    -0.5
-                } else {
-                    0.02 * (((i * 7 + j * 3) % 5) as f64 - 2.0)
-                };
-                format!("{v:?}")
-            })
-            .collect();
-        rows.push(format!("[{}]", r.join(", ")));
-    }
-    let g: Vec<String> = (0..n)
-        .map(|i| format!("{:?}", 0.01 * (i % 3) as f64))
-        .collect();
-    let text = format!(
-        "kind = \"linear\"\nname = \"slow\"\nstates = {n}\n[matrix]\na0 = [{}]\n[[matrix.harmonic]]\nk = 1\ncos = [{}]\n[forcing]\ng0 = [{}]\n[integration]\nmethod = \"rk4\"\n[newton]\nderivatives = \"finite-difference\"\n",
-        rows.join(", "),
-        rows.join(", "),
-        g.join(", ")
-    );
-    let p = tmp("slow.toml");
-    std::fs::write(&p, text).unwrap();
-    p
 }
 
 #[test]
@@ -347,6 +313,56 @@ fn no_worker_left_stops_with_a_message() {
                 .unwrap()
                 .contains(" Z ")
     );
+}
+
+/// A slow worker is not a dead one: every chunk takes about twice `--worker-timeout`
+/// (0.25 s), yet no worker times out (they beat while integrating) and the result is the
+/// in-process one.
+#[test]
+fn chunks_longer_than_the_timeout_finish_when_workers_progress() {
+    let case = slow_case();
+    let c = case.to_str().unwrap();
+    let steps = "30000";
+    let (_, base) = run_json(
+        &["analyze", c, "--workers", "0", "--steps-per-rev", steps],
+        "slow-base",
+    );
+    let j = tmp("slow-chunks.json");
+    let out = Command::new(bin())
+        .args([
+            "analyze",
+            c,
+            "--workers",
+            "2",
+            "--steps-per-rev",
+            steps,
+            "--worker-timeout",
+            "0.25",
+            "--quiet",
+            "--json",
+            j.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(!err.contains("timed out"), "{err}");
+    let full = read_json(&j);
+    let t = &full["timing"];
+    assert_eq!(t["workers_lost"], 0, "{t}");
+    let busy: f64 = t["worker_busy_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_f64().unwrap())
+        .sum();
+    let per_chunk = busy / t["chunks_sent"].as_f64().unwrap();
+    assert!(
+        per_chunk > 0.25,
+        "a chunk took {per_chunk:.3} s on average: not longer than the timeout, the test proves nothing"
+    );
+    assert_eq!(result_json(&j), base);
+    let _ = std::fs::remove_file(j);
 }
 
 #[test]

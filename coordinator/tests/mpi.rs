@@ -151,6 +151,45 @@ fn bad_input_and_too_few_ranks_exit_2_with_a_message() {
     assert_eq!(o.status.code(), Some(2), "{:?}", text(&o));
 }
 
+/// A slow rank is not a hung one: every chunk takes about twice `--worker-timeout`
+/// (0.25 s), yet the job ends normally (the ranks beat while integrating) with the
+/// in-process result.
+#[test]
+fn chunks_longer_than_the_timeout_finish_when_ranks_progress() {
+    let _job = one_job();
+    if !have_mpirun() {
+        return;
+    }
+    let case = slow_case();
+    let c = case.to_str().unwrap();
+    let steps = "30000";
+    let (_, reference) = run_json(
+        &["analyze", c, "--workers", "0", "--steps-per-rev", steps],
+        "mpi-slow",
+    );
+    let got = mpi_json(&[
+        "analyze",
+        c,
+        "--steps-per-rev",
+        steps,
+        "--worker-timeout",
+        "0.25",
+    ]);
+    let t = &got["timing"];
+    let busy: f64 = t["worker_busy_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b.as_f64().unwrap())
+        .sum();
+    let per_chunk = busy / t["chunks_sent"].as_f64().unwrap();
+    assert!(
+        per_chunk > 0.25,
+        "a chunk took {per_chunk:.3} s on average: not longer than the timeout, the test proves nothing"
+    );
+    assert_eq!(comparable(got), comparable(reference));
+}
+
 /// The pid of the rank `rank` of a running job started with `marker` in its command line
 /// (Open MPI puts the rank in each process's environment).
 fn rank_pid(marker: &str, rank: usize) -> Option<u32> {
@@ -221,7 +260,7 @@ fn a_hung_rank_ends_the_job_with_a_message() {
     let o = signal_rank_two("-STOP", &["--worker-timeout", "2"]);
     let (_, err) = text(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
-    assert!(err.contains("MPI rank 2 has held chunk"), "{err}");
+    assert!(err.contains("MPI rank 2 has shown no progress"), "{err}");
     assert!(err.contains("it is hung"), "{err}");
     assert!(t0.elapsed() < Duration::from_secs(60));
 }

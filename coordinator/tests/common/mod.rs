@@ -62,3 +62,37 @@ pub fn run_json(args: &[&str], tag: &str) -> (Output, serde_json::Value) {
     let _ = std::fs::remove_file(j);
     (o, v)
 }
+
+/// A linear case big enough to run a few seconds at the given step density (RK4, so
+/// `--steps-per-rev` fixes its work), with finite-difference Jacobians: 2M
+/// central-difference columns for stability, where the exact ones would do half the work
+/// and can finish before a fault test's signal lands.
+pub fn slow_case() -> std::path::PathBuf {
+    let n = 40;
+    let mut rows = Vec::new();
+    for i in 0..n {
+        let r: Vec<String> = (0..n)
+            .map(|j| {
+                let v = if i == j {
+                    -0.5
+                } else {
+                    0.02 * (((i * 7 + j * 3) % 5) as f64 - 2.0)
+                };
+                format!("{v:?}")
+            })
+            .collect();
+        rows.push(format!("[{}]", r.join(", ")));
+    }
+    let g: Vec<String> = (0..n)
+        .map(|i| format!("{:?}", 0.01 * (i % 3) as f64))
+        .collect();
+    let text = format!(
+        "kind = \"linear\"\nname = \"slow\"\nstates = {n}\n[matrix]\na0 = [{}]\n[[matrix.harmonic]]\nk = 1\ncos = [{}]\n[forcing]\ng0 = [{}]\n[integration]\nmethod = \"rk4\"\n[newton]\nderivatives = \"finite-difference\"\n",
+        rows.join(", "),
+        rows.join(", "),
+        g.join(", ")
+    );
+    let p = temp("slow.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
