@@ -23,6 +23,7 @@ pub mod krylov;
 pub mod linearize;
 pub mod ode;
 pub mod permutation;
+pub mod progress;
 pub mod shape;
 pub mod shooting;
 pub mod stability;
