@@ -74,7 +74,7 @@ pub struct DominantPairs {
 
 /// A fixed pseudo-random sequence in [−1, 1) (xorshift64*): start blocks and the
 /// replacements of broken-down directions depend on nothing but their seed.
-struct Noise(u64);
+pub(crate) struct Noise(u64);
 
 impl Noise {
     fn next(&mut self) -> f64 {
@@ -101,7 +101,7 @@ fn nrm(a: &[f64]) -> f64 {
 /// breakdown: the basis holds an invariant subspace) when `noise` is given, else dropped,
 /// as is one that cannot be replaced (the basis spans everything). Returns the surviving
 /// columns.
-fn orthonormalize(
+pub(crate) fn orthonormalize(
     basis: &[Vec<f64>],
     block: Vec<Vec<f64>>,
     mut noise: Option<&mut Noise>,

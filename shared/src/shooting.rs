@@ -1166,6 +1166,8 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             eps: Vec::new(),
         };
         let mut known: Option<(Vec<f64>, Vec<f64>)> = None;
+        // The dominant subspace of F at the pass's first iterate, deflated in every step.
+        let mut deflation: Option<Deflation> = None;
         loop {
             let (e, means) = match known.take() {
                 Some(k) => k,
@@ -1212,10 +1214,15 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             };
             let rhs = precondition(&e);
             let eta = rnorm.min(1e-3);
+            if deflation.is_none() {
+                deflation = Some(self.iv.deflation(&mut self.farm, &s, &means, &base, plan)?);
+            }
+            let defl = deflation.as_ref().expect("built above");
             let (iv, farm) = (&self.iv, &mut self.farm);
-            let mut op = |v: &[f64]| -> Result<Vec<f64>, ShootingError> {
+            let mut op = |z: &[f64]| -> Result<Vec<f64>, ShootingError> {
+                let v = defl.apply_inverse(z);
                 let phiv = iv
-                    .directional(farm, &s, &means, &base, plan, &[v.to_vec()])?
+                    .directional(farm, &s, &means, &base, plan, &[v.clone()])?
                     .remove(0);
                 let mut jv = phiv;
                 let mut top = vec![0.0; n];
@@ -1228,7 +1235,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             };
             let sol = crate::krylov::gmres(&rhs, eta, MAX_GMRES_ITERATIONS.min(m), &mut op)?;
             self.pending_gmres = sol.iterations;
-            let delta = sol.x;
+            let delta = defl.apply_inverse(&sol.x);
             if delta.iter().any(|d| !d.is_finite()) {
                 let _ = self.record(observer, rnorm, None, 0, full);
                 return Err(self.fail(s, e, rnorm, means, empty(), StopReason::SingularJacobian));
@@ -1279,6 +1286,123 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                 }
             }
         }
+    }
+}
+
+/// The right preconditioner of the Newton-Krylov steps (docs/large-models.md): U, an
+/// orthonormal basis (n × p) of F's dominant invariant subspace (F = Pᵀ Φ11) at the
+/// pass's first iterate, and (T − I)⁻¹ with T = Uᵀ F U. M = U (T − I) Uᵀ − (I − U Uᵀ)
+/// on the state rows, the identity on the control rows: (F − I) M⁻¹ is the identity on
+/// span U and I − F on its complement, where F is small, so GMRES needs few steps however
+/// many lightly damped modes the rotor has.
+struct Deflation {
+    n: usize,
+    u: Vec<Vec<f64>>,
+    t_minus_i_inv: Mat<f64>,
+}
+
+/// Modes deflated in the Newton-Krylov steps, and the applications allowed for finding
+/// them.
+const DEFLATED: usize = 40;
+const DEFLATION_APPLICATIONS: usize = 480;
+
+impl Deflation {
+    /// M⁻¹ z = −(z − U c) + U (T − I)⁻¹ c on the state rows (c = Uᵀ z), z on the control
+    /// rows.
+    fn apply_inverse(&self, z: &[f64]) -> Vec<f64> {
+        let n = self.n;
+        let p = self.u.len();
+        let mut out: Vec<f64> = z.iter().map(|v| -v).collect();
+        out[n..].copy_from_slice(&z[n..]);
+        if p == 0 {
+            return out;
+        }
+        let c: Vec<f64> = self
+            .u
+            .iter()
+            .map(|u| u.iter().zip(&z[..n]).map(|(a, b)| a * b).sum())
+            .collect();
+        let mut d = vec![0.0; p];
+        for (i, di) in d.iter_mut().enumerate() {
+            *di = c[i] + (0..p).map(|j| self.t_minus_i_inv[(i, j)] * c[j]).sum::<f64>();
+        }
+        for (u, di) in self.u.iter().zip(&d) {
+            for (o, uv) in out[..n].iter_mut().zip(u) {
+                *o += di * uv;
+            }
+        }
+        out
+    }
+}
+
+impl<S: PeriodicSystem> Interval<'_, S> {
+    /// The deflation at s: the dominant eigenvectors of F by block Krylov-Schur (blocks of
+    /// directions through the farm), loosely converged (a preconditioner need not be
+    /// exact), their real span U, F U and (T − I)⁻¹.
+    fn deflation(
+        &self,
+        farm: &mut TimedFarm,
+        s: &[f64],
+        means: &[f64],
+        base: &[f64],
+        plan: &IntegrationPlan,
+    ) -> Result<Deflation, ShootingError> {
+        let n = self.system.states();
+        let m = s.len();
+        let mut apply = |block: &[Vec<f64>]| -> Result<Vec<Vec<f64>>, ShootingError> {
+            let dirs: Vec<Vec<f64>> = block
+                .iter()
+                .map(|v| {
+                    let mut d = v.clone();
+                    d.resize(m, 0.0);
+                    d
+                })
+                .collect();
+            let img = self.directional(farm, s, means, base, plan, &dirs)?;
+            Ok(img
+                .into_iter()
+                .map(|y| {
+                    let mut out = vec![0.0; n];
+                    self.shift.apply_transpose(&y[..n], &mut out);
+                    out
+                })
+                .collect())
+        };
+        let mut options = crate::krylov::EigenOptions::new(DEFLATED.min(n / 2).max(1));
+        options.max_applications = DEFLATION_APPLICATIONS;
+        let found = crate::krylov::dominant_eigenpairs(n, &options, &mut apply)?;
+        let mut cols = Vec::new();
+        for (c, z) in found.values.iter().enumerate() {
+            cols.push((0..n).map(|i| found.vectors[(i, c)].re).collect());
+            if z.im != 0.0 {
+                cols.push((0..n).map(|i| found.vectors[(i, c)].im).collect());
+            }
+        }
+        let u = crate::krylov::orthonormalize(&[], cols, None);
+        let p = u.len();
+        let fu = apply(&u)?;
+        let t = Mat::from_fn(p, p, |i, j| {
+            u[i].iter().zip(&fu[j]).map(|(a, b)| a * b).sum::<f64>()
+                - if i == j { 1.0 } else { 0.0 }
+        });
+        let t_minus_i_inv = if p > 0 {
+            use faer::linalg::solvers::DenseSolveCore;
+            t.partial_piv_lu().inverse()
+        } else {
+            Mat::zeros(0, 0)
+        };
+        if !t_minus_i_inv.is_all_finite() {
+            return Ok(Deflation {
+                n,
+                u: Vec::new(),
+                t_minus_i_inv: Mat::zeros(0, 0),
+            });
+        }
+        Ok(Deflation {
+            n,
+            u,
+            t_minus_i_inv,
+        })
     }
 }
 
