@@ -90,6 +90,11 @@ pub const BUILTINS: &[Builtin] = &[
         text: include_str!("../../cases/elastic-q4-e12-h19.toml"),
     },
     Builtin {
+        name: "elastic-q4-e85-h19",
+        summary: "M = 1994: elastic blades with 85 ONERA elements, Mh = 19 (the Krylov paths)",
+        text: include_str!("../../cases/elastic-q4-e85-h19.toml"),
+    },
+    Builtin {
         name: "ground-resonance-q4",
         summary: "ground resonance: articulated rotor with lag dampers on a soft support, vacuum",
         text: include_str!("../../cases/ground-resonance-q4.toml"),

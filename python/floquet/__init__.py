@@ -93,7 +93,7 @@ def _case(case):
 
 
 def _options(theory, workers, integrator, steps_per_rev, rtol, atol, jacobian,
-             derivatives, linearization, allow_large):
+             derivatives, linearization, allow_large, solver=None, modes=None):
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 0:
         raise CaseError(f"workers: expected a whole number >= 0, found {workers!r}")
     return {
@@ -107,6 +107,8 @@ def _options(theory, workers, integrator, steps_per_rev, rtol, atol, jacobian,
         "derivatives": derivatives,
         "linearization": linearization,
         "allow_large": allow_large,
+        "solver": solver,
+        "modes": None if modes is None else str(modes),
     }
 
 
@@ -169,7 +171,7 @@ class Result:
 
 def analyze(case, theory=None, workers=0, integrator=None, steps_per_rev=None,
             rtol=None, atol=None, jacobian=None, derivatives=None, linearization=None,
-            allow_large=False):
+            allow_large=False, solver=None, modes=None):
     """Trim and stability of a case (a :class:`Case`, a path, a built-in name or TOML
     text), as ``floquet analyze`` runs it.
 
@@ -177,12 +179,15 @@ def analyze(case, theory=None, workers=0, integrator=None, steps_per_rev=None,
     the calling thread, N on N threads (the same results bit for bit); ``integrator``
     ("rk4", "dp45", "dop853"), ``steps_per_rev``, ``rtol``, ``atol``, ``jacobian``
     ("full", "broyden") and ``derivatives`` ("exact", "finite-difference") override the
-    case's; ``linearization=N`` adds A(psi) at N azimuths on the orbit. Returns a
+    case's; ``solver`` ("auto", "dense", "krylov") how the Newton steps are solved and
+    ``modes`` ("auto", "all", or a count K: the K least damped by Krylov-Schur) how many
+    modes are computed (docs/large-models.md); ``linearization=N`` adds A(psi) at N
+    azimuths on the orbit. Returns a
     :class:`Result`; raises :class:`TrimError` (with ``.result`` and ``.diagnosis``) when
     Newton does not converge."""
     c = _case(case)
     opts = _options(theory, workers, integrator, steps_per_rev, rtol, atol, jacobian,
-                    derivatives, linearization, allow_large)
+                    derivatives, linearization, allow_large, solver, modes)
     text, arrays, failure = _floquet.analyze(c.text, c.label, opts)
     result = Result(text, arrays)
     if failure is not None:

@@ -164,6 +164,8 @@ fn options(o: &Bound<'_, PyDict>) -> PyResult<Options> {
         atol: get(o, "atol")?,
         jacobian: get(o, "jacobian")?,
         derivatives: get(o, "derivatives")?,
+        solver: get(o, "solver")?,
+        modes: get(o, "modes")?,
         linearization: get(o, "linearization")?,
         allow_large: get(o, "allow_large")?.unwrap_or(false),
     })

@@ -33,6 +33,9 @@ pub struct EigenOptions {
     pub max_basis: usize,
     /// Most operator applications (vectors) in all.
     pub max_applications: usize,
+    /// The residual a converged pair meets, relative to ‖H‖; None: the backward-stable
+    /// 64 n ε (what the modes need; a preconditioner can take far less).
+    pub relative_tolerance: Option<f64>,
 }
 
 impl EigenOptions {
@@ -42,6 +45,7 @@ impl EigenOptions {
             block: 2 * crate::columns::CHUNK_WIDTH,
             max_basis: 0,
             max_applications: 20_000,
+            relative_tolerance: None,
         }
     }
 }
@@ -202,6 +206,17 @@ pub fn dominant_eigenpairs<E>(
     options: &EigenOptions,
     apply: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<Vec<f64>>, E>,
 ) -> Result<DominantPairs, E> {
+    dominant_eigenpairs_from(n, options, &[], apply)
+}
+
+/// [`dominant_eigenpairs`] with the first vectors of the basis taken from `start` (a
+/// previous subspace, for a warm start), the rest of the first blocks from the fixed noise.
+pub fn dominant_eigenpairs_from<E>(
+    n: usize,
+    options: &EigenOptions,
+    start: &[Vec<f64>],
+    apply: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<Vec<f64>>, E>,
+) -> Result<DominantPairs, E> {
     let k = options.wanted.clamp(1, n.max(1));
     let b = options.block.clamp(1, n.max(1));
     let max_basis = if options.max_basis > 0 {
@@ -214,10 +229,16 @@ pub fn dominant_eigenpairs<E>(
     let mut noise = Noise(0x9E37_79B9_7F4A_7C15 ^ n as u64);
     let mut v: Vec<Vec<f64>> = Vec::new();
     let mut w: Vec<Vec<f64>> = Vec::new();
-    let start: Vec<Vec<f64>> = (0..b)
-        .map(|_| (0..n).map(|_| noise.next()).collect())
+    let kept = start.len().min(max_basis.saturating_sub(b));
+    let fill = b - kept % b.max(1);
+    let start: Vec<Vec<f64>> = start[..kept]
+        .iter()
+        .cloned()
+        .chain((0..fill).map(|_| (0..n).map(|_| noise.next()).collect()))
         .collect();
     let mut next = orthonormalize(&v, start, Some(&mut noise));
+    // H = Vᵀ W, kept up to date block by block (a restart turns it into Qᵀ H Q).
+    let mut h = Mat::<f64>::zeros(0, 0);
     let (mut applications, mut restarts) = (0usize, 0usize);
     loop {
         // One more block.
@@ -226,20 +247,40 @@ pub fn dominant_eigenpairs<E>(
             let block: Vec<Vec<f64>> = next.drain(..take).collect();
             let images = apply(&block)?;
             applications += block.len();
+            let j0 = v.len();
             v.extend(block);
             w.extend(images.iter().cloned());
-            next = orthonormalize(&v, images, Some(&mut noise));
+            let j = v.len();
+            let mut grown = Mat::<f64>::zeros(j, j);
+            for c in 0..j {
+                for r in 0..j {
+                    grown[(r, c)] = if r < j0 && c < j0 {
+                        h[(r, c)]
+                    } else {
+                        dot(&v[r], &w[c])
+                    };
+                }
+            }
+            h = grown;
+            // The directions not taken stay pending (they hold part of earlier images'
+            // residual: dropping them would break W = V H + N Nᵀ W); the new images'
+            // residual joins them.
+            let mut against = v.clone();
+            against.extend(next.iter().cloned());
+            let fresh = orthonormalize(&against, images, Some(&mut noise));
+            next.extend(fresh);
         }
         let j = v.len();
         let full = next.is_empty() || j >= max_basis;
         if j < (k + b).min(max_basis) && !full {
             continue;
         }
-        // Rayleigh-Ritz on the stored images.
-        let h = Mat::from_fn(j, j, |r, c| dot(&v[r], &w[c]));
+        // Rayleigh-Ritz on H.
         let norm_estimate = h.norm_l2();
-        let tolerance =
-            64.0 * n.max(1) as f64 * f64::EPSILON * norm_estimate.max(f64::MIN_POSITIVE);
+        let tolerance = options
+            .relative_tolerance
+            .unwrap_or(64.0 * n.max(1) as f64 * f64::EPSILON)
+            * norm_estimate.max(f64::MIN_POSITIVE);
         let Some((theta, y, g)) = ritz(&h) else {
             // The small eigenproblem failed (non-finite images): nothing converged.
             return Ok(DominantPairs {
@@ -257,24 +298,41 @@ pub fn dominant_eigenpairs<E>(
         };
         let cluster_tol = f64::EPSILON.sqrt() * norm_estimate;
         let kc = closed_count(&theta, k, cluster_tol);
-        let pairs: Vec<(Vec<c64>, f64)> = (0..kc)
-            .map(|c| {
-                let x = combine(&v, |r| y[(r, c)]);
-                let ax = combine(&w, |r| y[(r, c)]);
-                let xn = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
-                let res = x
-                    .iter()
-                    .zip(&ax)
-                    .map(|(xi, ai)| (ai - theta[c] * xi).norm_sqr())
-                    .sum::<f64>()
-                    .sqrt()
-                    / xn.max(f64::MIN_POSITIVE);
-                (x.into_iter().map(|z| z / xn).collect(), res)
-            })
-            .collect();
-        let all_converged = pairs.iter().all(|(_, r)| *r <= tolerance);
+        // W y − θ V y = (W − V H) y, and W − V H = N Nᵀ W with N the pending block (the
+        // part of the images outside the basis): ‖A x − θ x‖ = ‖(Nᵀ W) y‖ for unit V y.
+        let c_mat = Mat::from_fn(next.len(), j, |r, c| dot(&next[r], &w[c]));
+        let estimate = |c: usize| -> f64 {
+            let yn = (0..j).map(|r| y[(r, c)].norm_sqr()).sum::<f64>().sqrt();
+            let mut acc = 0.0;
+            for r in 0..c_mat.nrows() {
+                let mut z = c64::new(0.0, 0.0);
+                for q in 0..j {
+                    z += y[(q, c)] * c_mat[(r, q)];
+                }
+                acc += z.norm_sqr();
+            }
+            acc.sqrt() / yn.max(f64::MIN_POSITIVE)
+        };
+        let estimates: Vec<f64> = (0..kc).map(estimate).collect();
+        let all_converged = estimates.iter().all(|r| *r <= tolerance);
         let exhausted = next.is_empty() || applications >= options.max_applications;
         if all_converged || exhausted || kc >= j {
+            // The reported residuals are the true ‖W y − θ V y‖, formed once.
+            let pairs: Vec<(Vec<c64>, f64)> = (0..kc)
+                .map(|c| {
+                    let x = combine(&v, |r| y[(r, c)]);
+                    let ax = combine(&w, |r| y[(r, c)]);
+                    let xn = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+                    let res = x
+                        .iter()
+                        .zip(&ax)
+                        .map(|(xi, ai)| (ai - theta[c] * xi).norm_sqr())
+                        .sum::<f64>()
+                        .sqrt()
+                        / xn.max(f64::MIN_POSITIVE);
+                    (x.into_iter().map(|z| z / xn).collect(), res)
+                })
+                .collect();
             let vectors = Mat::from_fn(n, kc, |i, c| pairs[c].0[i]);
             let lefts: Vec<Vec<c64>> = (0..kc).map(|c| combine(&v, |r| g[(r, c)])).collect();
             let left = Mat::from_fn(n, kc, |i, c| lefts[c][i]);
@@ -331,6 +389,10 @@ pub fn dominant_eigenpairs<E>(
         let (nv, nw) = (mix(&v), mix(&w));
         v = nv;
         w = nw;
+        // H ← Qᵀ H Q.
+        let p = q.len();
+        let hq = Mat::from_fn(j, p, |r, c| (0..j).map(|t| h[(r, t)] * q[c][t]).sum::<f64>());
+        h = Mat::from_fn(p, p, |r, c| (0..j).map(|t| q[r][t] * hq[(t, c)]).sum::<f64>());
         // `next` is orthogonal to the old basis, so to the kept one; orthogonalized again
         // against the mixed basis for rounding.
         next = orthonormalize(&v, next, Some(&mut noise));
@@ -625,5 +687,48 @@ mod tests {
                 .collect()
         });
         assert!((r - 400.0).abs() < 1e-6 * 400.0, "{r}");
+    }
+}
+#[cfg(test)]
+mod restarts {
+    use super::*;
+
+    /// A crowded spectrum like a rotor's: 100 conjugate pairs with moduli from 0.99 down,
+    /// the rest small, in a non-orthogonal basis. The basis (2k + 4b = 144) is far below
+    /// n = 400, so the 40 wanted converge only through thick restarts.
+    #[test]
+    fn restarted_iterations_converge_on_a_crowded_spectrum() {
+        let n = 400;
+        let mut noise = Noise(5);
+        let mut a = Mat::<f64>::zeros(n, n);
+        let mut i = 0;
+        while i + 1 < n {
+            let r = if i < 200 {
+                0.99 - 0.002 * i as f64
+            } else {
+                0.05 * noise.next()
+            };
+            let th = 0.1 + 0.013 * i as f64;
+            a[(i, i)] = r * th.cos();
+            a[(i + 1, i + 1)] = r * th.cos();
+            a[(i, i + 1)] = r * th.sin();
+            a[(i + 1, i)] = -r * th.sin();
+            i += 2;
+        }
+        let s = Mat::from_fn(n, n, |r, c| (r == c) as u8 as f64 + 0.05 * noise.next());
+        use faer::linalg::solvers::DenseSolveCore;
+        let si = s.partial_piv_lu().inverse();
+        let a = &s * &a * &si;
+        let mut op = dense_operator(a.as_ref());
+        let r = dominant_eigenpairs(n, &EigenOptions::new(40), &mut op).unwrap();
+        assert!(r.restarts > 0);
+        assert!(r.converged.iter().all(|&c| c), "{:?}", r.residuals);
+        let mut d = crate::eigen::eigenpairs(a.as_ref()).unwrap().values;
+        d.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
+        for (k, z) in r.values.iter().enumerate() {
+            let nearest = d.iter().map(|w| (w - z).norm()).fold(f64::INFINITY, f64::min);
+            assert!(nearest < 1e-10, "{k}: {z} off by {nearest:e}");
+            assert!((z.norm() - d[k].norm()).abs() < 1e-10, "{k}: {z} vs {}", d[k]);
+        }
     }
 }

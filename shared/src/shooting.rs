@@ -1214,9 +1214,12 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             };
             let rhs = precondition(&e);
             let eta = rnorm.min(1e-3);
-            if deflation.is_none() {
-                deflation = Some(self.iv.deflation(&mut self.farm, &s, &means, &base, plan)?);
-            }
+            // Re-found at every iterate (F moves with the orbit), warm-started from the last.
+            let previous = deflation.take().map(|d| d.u).unwrap_or_default();
+            deflation = Some(
+                self.iv
+                    .deflation(&mut self.farm, &s, &means, &base, plan, &previous)?,
+            );
             let defl = deflation.as_ref().expect("built above");
             let (iv, farm) = (&self.iv, &mut self.farm);
             let mut op = |z: &[f64]| -> Result<Vec<f64>, ShootingError> {
@@ -1303,8 +1306,10 @@ struct Deflation {
 
 /// Modes deflated in the Newton-Krylov steps, and the applications allowed for finding
 /// them.
-const DEFLATED: usize = 40;
-const DEFLATION_APPLICATIONS: usize = 480;
+const DEFLATED: usize = 100;
+const DEFLATION_APPLICATIONS: usize = 1200;
+/// A deflated pair is good enough at ‖F x − θ x‖ ≤ 10⁻⁶ ‖F‖.
+const DEFLATION_TOLERANCE: f64 = 1e-6;
 
 impl Deflation {
     /// M⁻¹ z = −(z − U c) + U (T − I)⁻¹ c on the state rows (c = Uᵀ z), z on the control
@@ -1346,6 +1351,7 @@ impl<S: PeriodicSystem> Interval<'_, S> {
         means: &[f64],
         base: &[f64],
         plan: &IntegrationPlan,
+        previous: &[Vec<f64>],
     ) -> Result<Deflation, ShootingError> {
         let n = self.system.states();
         let m = s.len();
@@ -1370,7 +1376,9 @@ impl<S: PeriodicSystem> Interval<'_, S> {
         };
         let mut options = crate::krylov::EigenOptions::new(DEFLATED.min(n / 2).max(1));
         options.max_applications = DEFLATION_APPLICATIONS;
-        let found = crate::krylov::dominant_eigenpairs(n, &options, &mut apply)?;
+        options.relative_tolerance = Some(DEFLATION_TOLERANCE);
+        let found =
+            crate::krylov::dominant_eigenpairs_from(n, &options, previous, &mut apply)?;
         let mut cols = Vec::new();
         for (c, z) in found.values.iter().enumerate() {
             cols.push((0..n).map(|i| found.vectors[(i, c)].re).collect());
