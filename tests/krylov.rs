@@ -48,7 +48,11 @@ fn check_against_dense(dense: &[Mode], kr: &[Mode], bound: Option<f64>, tol: f64
             .map(|(j, w)| (j, (w - m.eigenvalue).norm()))
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .unwrap();
-        assert!(d < tol, "Krylov eigenvalue {} off the dense one by {d:e}", m.eigenvalue);
+        assert!(
+            d < tol,
+            "Krylov eigenvalue {} off the dense one by {d:e}",
+            m.eigenvalue
+        );
         used[j] = true;
         assert!((dense[j].damping - m.damping).abs() < tol * 10.0);
         assert!((dense[j].frequency - m.frequency).abs() < tol * 10.0);
@@ -184,7 +188,9 @@ fn the_krylov_paths_give_the_same_bits_for_any_thread_count() {
     for threads in [1, 2, 3] {
         let r = run(threads);
         assert!(
-            r.0.iter().zip(&base.0).all(|(a, b)| a.to_bits() == b.to_bits()),
+            r.0.iter()
+                .zip(&base.0)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
             "trim differs at {threads} threads"
         );
         assert_eq!(r.1, base.1, "modes differ at {threads} threads");
@@ -195,7 +201,12 @@ fn the_krylov_paths_give_the_same_bits_for_any_thread_count() {
 fn the_radius_estimate_of_the_step_check_is_the_dense_spectral_radius() {
     // The RK4 step check reads the fastest time scale off 40 Arnoldi steps on A(0); on the
     // shipped rotors it agrees with the dense spectrum's radius.
-    for name in ["paper-q3-e5-h1.toml", "elastic-q3-e5.toml", "paper-q4-e11-h15.toml", "hover-flap.toml"] {
+    for name in [
+        "paper-q3-e5-h1.toml",
+        "elastic-q3-e5.toml",
+        "paper-q4-e11-h15.toml",
+        "hover-flap.toml",
+    ] {
         let rotor = floquet_tests::rotor(&case_file(name));
         let (x0, c0) = rotor.initial_guess();
         let a = floquet_shared::linearize::state_jacobian(&rotor, 0.0, &x0, &c0);

@@ -391,8 +391,12 @@ pub fn dominant_eigenpairs_from<E>(
         w = nw;
         // H ← Qᵀ H Q.
         let p = q.len();
-        let hq = Mat::from_fn(j, p, |r, c| (0..j).map(|t| h[(r, t)] * q[c][t]).sum::<f64>());
-        h = Mat::from_fn(p, p, |r, c| (0..j).map(|t| q[r][t] * hq[(t, c)]).sum::<f64>());
+        let hq = Mat::from_fn(j, p, |r, c| {
+            (0..j).map(|t| h[(r, t)] * q[c][t]).sum::<f64>()
+        });
+        h = Mat::from_fn(p, p, |r, c| {
+            (0..j).map(|t| q[r][t] * hq[(t, c)]).sum::<f64>()
+        });
         // `next` is orthogonal to the old basis, so to the kept one; orthogonalized again
         // against the mixed basis for rounding.
         next = orthonormalize(&v, next, Some(&mut noise));
@@ -726,9 +730,16 @@ mod restarts {
         let mut d = crate::eigen::eigenpairs(a.as_ref()).unwrap().values;
         d.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
         for (k, z) in r.values.iter().enumerate() {
-            let nearest = d.iter().map(|w| (w - z).norm()).fold(f64::INFINITY, f64::min);
+            let nearest = d
+                .iter()
+                .map(|w| (w - z).norm())
+                .fold(f64::INFINITY, f64::min);
             assert!(nearest < 1e-10, "{k}: {z} off by {nearest:e}");
-            assert!((z.norm() - d[k].norm()).abs() < 1e-10, "{k}: {z} vs {}", d[k]);
+            assert!(
+                (z.norm() - d[k].norm()).abs() < 1e-10,
+                "{k}: {z} vs {}",
+                d[k]
+            );
         }
     }
 }

@@ -1216,10 +1216,11 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             let eta = rnorm.min(1e-3);
             // Re-found at every iterate (F moves with the orbit), warm-started from the last.
             let previous = deflation.take().map(|d| d.u).unwrap_or_default();
-            deflation = Some(
-                self.iv
-                    .deflation(&mut self.farm, &s, &means, &base, plan, &previous)?,
-            );
+            deflation =
+                Some(
+                    self.iv
+                        .deflation(&mut self.farm, &s, &means, &base, plan, &previous)?,
+                );
             let defl = deflation.as_ref().expect("built above");
             let (iv, farm) = (&self.iv, &mut self.farm);
             let mut op = |z: &[f64]| -> Result<Vec<f64>, ShootingError> {
@@ -1306,8 +1307,11 @@ struct Deflation {
 
 /// Modes deflated in the Newton-Krylov steps, and the applications allowed for finding
 /// them.
-const DEFLATED: usize = 100;
-const DEFLATION_APPLICATIONS: usize = 1200;
+/// A block application costs about a sixteenth of a lone GMRES one per direction (a
+/// tangent chunk carries eight, two chunks run at once), so the first subspace may take a
+/// few hundred and each refresh, warm-started, half that.
+const DEFLATED: usize = 60;
+const DEFLATION_APPLICATIONS: usize = 480;
 /// A deflated pair is good enough at ‖F x − θ x‖ ≤ 10⁻⁶ ‖F‖.
 const DEFLATION_TOLERANCE: f64 = 1e-6;
 
@@ -1329,7 +1333,10 @@ impl Deflation {
             .collect();
         let mut d = vec![0.0; p];
         for (i, di) in d.iter_mut().enumerate() {
-            *di = c[i] + (0..p).map(|j| self.t_minus_i_inv[(i, j)] * c[j]).sum::<f64>();
+            *di = c[i]
+                + (0..p)
+                    .map(|j| self.t_minus_i_inv[(i, j)] * c[j])
+                    .sum::<f64>();
         }
         for (u, di) in self.u.iter().zip(&d) {
             for (o, uv) in out[..n].iter_mut().zip(u) {
@@ -1375,10 +1382,13 @@ impl<S: PeriodicSystem> Interval<'_, S> {
                 .collect())
         };
         let mut options = crate::krylov::EigenOptions::new(DEFLATED.min(n / 2).max(1));
-        options.max_applications = DEFLATION_APPLICATIONS;
+        options.max_applications = if previous.is_empty() {
+            DEFLATION_APPLICATIONS
+        } else {
+            DEFLATION_APPLICATIONS / 2
+        };
         options.relative_tolerance = Some(DEFLATION_TOLERANCE);
-        let found =
-            crate::krylov::dominant_eigenpairs_from(n, &options, previous, &mut apply)?;
+        let found = crate::krylov::dominant_eigenpairs_from(n, &options, previous, &mut apply)?;
         let mut cols = Vec::new();
         for (c, z) in found.values.iter().enumerate() {
             cols.push((0..n).map(|i| found.vectors[(i, c)].re).collect());

@@ -136,6 +136,16 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         farm_workers(a.farm.as_deref(), a.workers.workers)?;
     }
     if let Some(dir) = &a.export {
+        let m = case.states() + case.controls();
+        let solver = a.solver.map_or(case.newton.solver, SolverArg::solver);
+        let dense = solver.resolve(m) != floquet_shared::shooting::Solver::Krylov;
+        if !dense || a.modes.resolve(m) != floquet_shared::stability::ModeMethod::Dense {
+            return Err(Failure::input(format!(
+                "--export writes the formed transition matrix and every eigenpair: it needs \
+                 the dense paths (--solver dense --modes all), which this run (M = {m}) \
+                 would not take"
+            )));
+        }
         crate::export::check_dir(dir)?;
     }
     crate::export::check_azimuths("--export-linearization", a.export_linearization)?;
