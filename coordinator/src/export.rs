@@ -45,9 +45,11 @@ impl Matrices {
     ) -> Result<Matrices, Failure> {
         let trim = &an.trim;
         let monodromy = trim.phi11();
-        let eftm = (trim.theory == Theory::Fast)
+        // The Krylov paths form no Φ (monodromy and eftm are then 0 × 0) and compute some
+        // modes only (the vectors are n × k).
+        let eftm = (trim.theory == Theory::Fast && monodromy.nrows() > 0)
             .then(|| floquet_shared::stability::eftm(monodromy.as_ref(), sys.symmetry()));
-        let n = monodromy.nrows();
+        let n = sys.states();
         let right = Mat::from_fn(n, an.modes.len(), |i, k| an.modes[k].vector[i]);
         let left = Mat::from_fn(n, an.modes.len(), |i, k| an.modes[k].left_vector[i]);
         let linearization = match linearization {

@@ -577,12 +577,20 @@ fn ignored_flags_and_unprintable_names_are_refused() {
 /// baseline; out-of-range values name their range compactly.
 #[test]
 fn guards_refuse_before_any_work() {
+    // The dense path's M² is what the guard is for (the Krylov paths need O(M) and take
+    // a case this size): named in the case or on the command line.
     let big = write_temp(
         "big.toml",
-        "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 60\nelements = 200\n",
+        "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 60\nelements = 200\n[newton]\nsolver = \"dense\"\n",
     );
     let t = std::time::Instant::now();
     let o = floquet(&["analyze", big.to_str().unwrap()]);
+    assert_input_error(&o, &["GiB", "rotor.elements", "--allow-large"]);
+    let auto = write_temp(
+        "big-auto.toml",
+        "kind = \"rotor\"\ndefaults = \"paper-baseline\"\n[rotor]\nblades = 60\nelements = 200\n",
+    );
+    let o = floquet(&["analyze", auto.to_str().unwrap(), "--solver", "dense"]);
     assert_input_error(&o, &["GiB", "rotor.elements", "--allow-large"]);
     assert!(t.elapsed().as_secs_f64() < 5.0);
     let bare = write_temp("bare.toml", "kind = \"rotor\"\n");

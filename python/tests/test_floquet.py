@@ -210,3 +210,18 @@ def test_cases_lists_every_shipped_file():
     shipped = {p.stem for p in (ROOT / "cases").glob("*.toml")}
     assert names == shipped
     assert floquet.load_case("paper-q3-e5-h1").label == "paper-q3-e5-h1"
+
+
+def test_the_krylov_paths_are_the_command_lines(tmp_path):
+    want, _ = cli_json(tmp_path, "analyze", "hover-flap", "--workers", "0",
+                       "--solver", "krylov", "--modes", "4")
+    r = floquet.analyze("hover-flap", solver="krylov", modes=4)
+    got = json.loads(r.to_json())
+    assert without_timing(got) == without_timing(want)
+    assert got["newton"]["solver"] == "krylov" and got["stability"]["method"] == "krylov"
+    assert got["stability"]["bound"] is not None
+    # The modes computed only: n × k vectors, no formed monodromy.
+    assert r.right_vectors.shape == (len(r.state_names), len(r.eigenvalues))
+    assert len(r.eigenvalues) < len(r.state_names)
+    with pytest.raises(floquet.CaseError):
+        floquet.analyze("hover-flap", modes=0)

@@ -326,8 +326,11 @@ impl TrimSolution {
         &self.s[self.states..]
     }
 
-    /// Φ11, the converged estimate of φ(T).
+    /// Φ11, the converged estimate of φ(T) (0 × 0 when the Krylov solver formed no Φ).
     pub fn phi11(&self) -> Mat<f64> {
+        if self.phi.nrows() == 0 {
+            return Mat::zeros(0, 0);
+        }
         let n = self.states;
         self.phi.subrows(0, n).subcols(0, n).to_owned()
     }

@@ -113,11 +113,16 @@ pub fn read_start(path: &Path, case: &Case) -> Result<(Vec<f64>, Vec<f64>), Fail
 
 pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
     let wall = Instant::now();
-    let (case, text) = load_for_run(
+    let (mut case, text) = load_for_run(
         &a.input,
         &a.integration,
         &[("--json", a.output.json.as_ref())],
     )?;
+    if let Some(s) = a.solver {
+        // The size guard again with the command line's solver (the dense path's M²).
+        case.newton.solver = s.solver();
+        check_size(&case, a.input.allow_large)?;
+    }
     if let Some(f) = &a.farm {
         if !floquet_farm::messages::valid_farm_name(f) {
             return Err(Failure::input(format!(
