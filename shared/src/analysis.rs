@@ -33,12 +33,6 @@ pub struct AnalysisOptions {
     pub modes: ModeMethod,
 }
 
-impl Default for ModeMethod {
-    fn default() -> Self {
-        ModeMethod::Auto
-    }
-}
-
 /// Where an analysis's time went.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AnalysisTiming {

@@ -21,6 +21,12 @@
 
 use faer::{c64, Mat, MatRef};
 
+/// An operator on blocks of column vectors (their images, or its error).
+pub type BlockOperator<'a, E> = dyn FnMut(&[Vec<f64>]) -> Result<Vec<Vec<f64>>, E> + 'a;
+
+/// An operator on one vector.
+pub type VectorOperator<'a, E> = dyn FnMut(&[f64]) -> Result<Vec<f64>, E> + 'a;
+
 /// What to compute and how hard to try.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EigenOptions {
@@ -204,7 +210,7 @@ fn combine(v: &[Vec<f64>], y: impl Fn(usize) -> c64) -> Vec<c64> {
 pub fn dominant_eigenpairs<E>(
     n: usize,
     options: &EigenOptions,
-    apply: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<Vec<f64>>, E>,
+    apply: &mut BlockOperator<'_, E>,
 ) -> Result<DominantPairs, E> {
     dominant_eigenpairs_from(n, options, &[], apply)
 }
@@ -215,7 +221,7 @@ pub fn dominant_eigenpairs_from<E>(
     n: usize,
     options: &EigenOptions,
     start: &[Vec<f64>],
-    apply: &mut dyn FnMut(&[Vec<f64>]) -> Result<Vec<Vec<f64>>, E>,
+    apply: &mut BlockOperator<'_, E>,
 ) -> Result<DominantPairs, E> {
     let k = options.wanted.clamp(1, n.max(1));
     let b = options.block.clamp(1, n.max(1));
@@ -421,7 +427,7 @@ pub fn gmres<E>(
     b: &[f64],
     rtol: f64,
     max_iterations: usize,
-    apply: &mut dyn FnMut(&[f64]) -> Result<Vec<f64>, E>,
+    apply: &mut VectorOperator<'_, E>,
 ) -> Result<GmresOutcome, E> {
     let n = b.len();
     let beta = nrm(b);

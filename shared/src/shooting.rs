@@ -1229,7 +1229,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
             let mut op = |z: &[f64]| -> Result<Vec<f64>, ShootingError> {
                 let v = defl.apply_inverse(z);
                 let phiv = iv
-                    .directional(farm, &s, &means, &base, plan, &[v.clone()])?
+                    .directional(farm, &s, &means, &base, plan, std::slice::from_ref(&v))?
                     .remove(0);
                 let mut jv = phiv;
                 let mut top = vec![0.0; n];

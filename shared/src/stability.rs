@@ -432,11 +432,14 @@ pub fn floquet_modes(
     )
 }
 
+/// Eq. (35) of pair k with eigenvalue z and vector x.
+pub(crate) type Residual<'f> = Box<dyn Fn(usize, c64, &[c64]) -> f64 + 'f>;
+
 /// Eigenpairs of an (E)FTM as [`modes_of_pairs`] reads them, whoever computed them.
 pub(crate) struct Pairs<'f> {
     pub ep: Eigenpairs,
     /// Eq. (35) of pair k (its relative residual).
-    pub residual: Box<dyn Fn(usize, c64, &[c64]) -> f64 + 'f>,
+    pub residual: Residual<'f>,
     /// The absolute residual a backward-stable pair meets.
     pub bound: f64,
     /// ‖F‖ (or its estimate).
@@ -1035,10 +1038,11 @@ mod tests {
 }
 
 /// How the modes of a trim are computed.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ModeMethod {
     /// Dense below [`crate::shooting::KRYLOV_THRESHOLD`] states plus controls, else Krylov
     /// for [`DEFAULT_WANTED`] modes.
+    #[default]
     Auto,
     /// Every eigenpair of the formed (E)FTM (faer's dense decomposition, checked).
     Dense,

@@ -297,6 +297,7 @@ pub struct Outcome {
 
 /// Trim and stability of `sys` on `farm`, with the report `--json` writes; an error
 /// without a report (a farm failure, a non-finite column) is the `Err`.
+#[allow(clippy::too_many_arguments)]
 pub fn analyze_reported<S: PeriodicSystem>(
     sys: &S,
     farm: &mut dyn Farm,
