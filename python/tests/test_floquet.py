@@ -213,9 +213,9 @@ def test_cases_lists_every_shipped_file():
 
 
 def test_the_krylov_paths_are_the_command_lines(tmp_path):
-    want, _ = cli_json(tmp_path, "analyze", "hover-flap", "--workers", "0",
+    want, _ = cli_json(tmp_path, "analyze", "paper-q3-e5-h1", "--workers", "0",
                        "--solver", "krylov", "--modes", "4")
-    r = floquet.analyze("hover-flap", solver="krylov", modes=4)
+    r = floquet.analyze("paper-q3-e5-h1", solver="krylov", modes=4)
     got = json.loads(r.to_json())
     assert without_timing(got) == without_timing(want)
     assert got["newton"]["solver"] == "krylov" and got["stability"]["method"] == "krylov"
