@@ -88,7 +88,7 @@ pub struct NewtonConfig {
 /// How the Newton system J Δ = E is solved.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Solver {
-    /// Dense below [`KRYLOV_THRESHOLD`] unknowns M, Krylov from it.
+    /// Dense below [`KRYLOV_SOLVER_THRESHOLD`] unknowns M, Krylov from it.
     Auto,
     /// The M × M Jacobian (M tangent directions or M + 1 difference columns), LU.
     Dense,
@@ -111,7 +111,7 @@ impl Solver {
     /// The solver a run of M unknowns uses.
     pub fn resolve(self, m: usize) -> Solver {
         match self {
-            Solver::Auto if m >= KRYLOV_THRESHOLD => Solver::Krylov,
+            Solver::Auto if m >= KRYLOV_SOLVER_THRESHOLD => Solver::Krylov,
             Solver::Auto => Solver::Dense,
             other => other,
         }
@@ -122,9 +122,15 @@ impl Solver {
     }
 }
 
-/// The order from which `Auto` takes the Krylov paths (trim and modes): below it the dense
-/// ones are faster or as fast (docs/large-models.md has the measurements).
+/// The order from which `ModeMethod::Auto` computes the least damped modes by Krylov-Schur:
+/// below it the dense eigenanalysis is faster (docs/large-models.md has the measurements).
 pub const KRYLOV_THRESHOLD: usize = 1000;
+
+/// The order from which `Solver::Auto` solves the Newton steps matrix-free. At M = 1994
+/// the dense solver (Broyden updates, eight directions per chunk) was still faster (70 s
+/// against 81 s); at M = 9394 a dense Jacobian alone is about ten minutes of integration
+/// and 0.7 GB: the crossover lies between, and this is a choice inside it.
+pub const KRYLOV_SOLVER_THRESHOLD: usize = 4000;
 
 /// Most GMRES applications per Newton step.
 pub const MAX_GMRES_ITERATIONS: usize = 400;

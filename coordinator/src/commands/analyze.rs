@@ -43,7 +43,7 @@ pub struct AnalyzeArgs {
     #[arg(long, value_enum)]
     pub derivatives: Option<DerivativesArg>,
     /// How each Newton step is solved: the full Jacobian (dense) or GMRES on directional
-    /// derivatives (krylov, matrix-free); auto is dense below M = 1000 (overrides the
+    /// derivatives (krylov, matrix-free); auto is dense below M = 4000 (overrides the
     /// case's [newton] solver).
     #[arg(long, value_enum)]
     pub solver: Option<SolverArg>,

@@ -55,7 +55,7 @@ impl JacobianArg {
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum SolverArg {
-    /// Dense below M = 1000, Krylov from it.
+    /// Dense below M = 4000, Krylov from it.
     Auto,
     /// The full Jacobian, LU (M directions per Jacobian).
     Dense,
