@@ -1096,29 +1096,9 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                 return Err(self.fail(s, e, rnorm, means, lin, StopReason::SingularJacobian));
             }
 
-            // Damped step, Eq. (28): halve χ until ‖E‖ decreases enough (Armijo, 1e-4).
-            // Trials are integrated on the same frozen grid, so E is smooth in s. A Broyden
-            // step gets one trial.
-            let mut chi = 1.0;
-            let mut trials = 0;
-            let mut tnorm;
-            let accepted = loop {
-                let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
-                trials += 1;
-                let te = match trial_residual(&self.iv, &mut self.farm, plan, &trial) {
-                    Ok(v) => Some(v),
-                    Err(ShootingError::Farm(FarmError::NonFinite(_))) => None,
-                    Err(other) => return Err(other),
-                };
-                tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
-                if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
-                    break Some((trial, te));
-                }
-                chi *= 0.5;
-                if chi < cfg.min_damping || kind == JacobianUpdate::Broyden {
-                    break None;
-                }
-            };
+            // A Broyden step gets one trial.
+            let (accepted, chi, trials, tnorm) =
+                self.line_search(plan, &s, &delta, rnorm, kind == JacobianUpdate::Broyden)?;
             let step = accepted.as_ref().map(|_| (chi, chi * norm(&delta)));
             let flow = self.record(observer, rnorm, step, trials, kind);
             match accepted {
@@ -1156,7 +1136,44 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
     }
 }
 
+/// A line search's accepted point and E there (None when E went non-finite), if any.
+type Accepted = Option<(Vec<f64>, Option<(Vec<f64>, Vec<f64>)>)>;
+
 impl<S: PeriodicSystem> Run<'_, '_, S> {
+    /// The damped step of Eq. (28), dense and Krylov steps alike: halve χ until ‖E‖
+    /// decreases enough (Armijo, 1e-4), or after one trial when `single`. Trials are
+    /// integrated on the same frozen grid, so E is smooth in s. Returns the accepted point,
+    /// the last χ, the trials and the last trial's ‖E‖.
+    fn line_search(
+        &mut self,
+        plan: &IntegrationPlan,
+        s: &[f64],
+        delta: &[f64],
+        rnorm: f64,
+        single: bool,
+    ) -> Result<(Accepted, f64, usize, f64), ShootingError> {
+        let min_damping = self.iv.setup.newton.min_damping;
+        let mut chi = 1.0;
+        let mut trials = 0;
+        loop {
+            let trial: Vec<f64> = s.iter().zip(delta).map(|(a, d)| a - chi * d).collect();
+            trials += 1;
+            let te = match trial_residual(&self.iv, &mut self.farm, plan, &trial) {
+                Ok(v) => Some(v),
+                Err(ShootingError::Farm(FarmError::NonFinite(_))) => None,
+                Err(other) => return Err(other),
+            };
+            let tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
+            if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
+                return Ok((Some((trial, te)), chi, trials, tnorm));
+            }
+            chi *= 0.5;
+            if chi < min_damping || single {
+                return Ok((None, chi, trials, tnorm));
+            }
+        }
+    }
+
     /// Newton-Krylov on one frozen grid: each step Δ solves diag(Pᵀ, I) J Δ =
     /// diag(Pᵀ, I) E by GMRES from Δ = 0 (J v = Φ v − [P v_x; 0], one directional
     /// derivative per application), to the relative residual η = min(10⁻³, ‖E‖) (an
@@ -1253,25 +1270,7 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
                 let _ = self.record(observer, rnorm, None, 0, full);
                 return Err(self.fail(s, e, rnorm, means, empty(), StopReason::SingularJacobian));
             }
-            let mut chi = 1.0;
-            let mut trials = 0;
-            let accepted = loop {
-                let trial: Vec<f64> = s.iter().zip(&delta).map(|(a, d)| a - chi * d).collect();
-                trials += 1;
-                let te = match trial_residual(&self.iv, &mut self.farm, plan, &trial) {
-                    Ok(v) => Some(v),
-                    Err(ShootingError::Farm(FarmError::NonFinite(_))) => None,
-                    Err(other) => return Err(other),
-                };
-                let tnorm = te.as_ref().map_or(f64::INFINITY, |(v, _)| norm(v));
-                if tnorm.is_finite() && tnorm <= (1.0 - 1e-4 * chi) * rnorm {
-                    break Some((trial, te));
-                }
-                chi *= 0.5;
-                if chi < cfg.min_damping {
-                    break None;
-                }
-            };
+            let (accepted, chi, trials, _) = self.line_search(plan, &s, &delta, rnorm, false)?;
             let step = accepted.as_ref().map(|_| (chi, chi * norm(&delta)));
             let flow = self.record(observer, rnorm, step, trials, full);
             match accepted {
