@@ -227,3 +227,51 @@ fn the_radius_estimate_of_the_step_check_is_the_dense_spectral_radius() {
         );
     }
 }
+
+#[test]
+fn a_dense_trim_followed_by_krylov_modes_integrates_no_jacobian_at_the_trim() {
+    use floquet_shared::analysis::{analyze, AnalysisOptions};
+    use floquet_shared::shooting::JacobianUpdate;
+    use floquet_shared::stability::ModeMethod;
+    // The nonlinear ring: Broyden steps, so Newton's last Jacobian is not at the trim.
+    let sys = DuffingRing::new(DuffingParams {
+        blades: 4,
+        ..DuffingParams::default()
+    });
+    let mut st = setup(Theory::Fast, Method::Rk4, 240);
+    st.newton.solver = Solver::Dense;
+    let run = |modes| {
+        let mut farm = SequentialFarm::new(&sys);
+        let options = AnalysisOptions {
+            setup: st,
+            start: None,
+            modes,
+        };
+        analyze(&sys, &mut farm, &options, &mut NoObserver).unwrap()
+    };
+    let dense = run(ModeMethod::Dense);
+    let kr = run(ModeMethod::Krylov { wanted: 3 });
+    let last = kr.trim.history.last().unwrap().jacobian;
+    assert_eq!(
+        last,
+        JacobianUpdate::Broyden,
+        "the case must end on a Broyden step"
+    );
+    assert_eq!(kr.trim.phi.nrows(), 0, "no Φ integrated at the trim");
+    assert!(
+        kr.jacobian_condition.is_nan(),
+        "no condition number without Φ"
+    );
+    // The same Newton iterates, bit for bit; Φ at the trim costs M directions the
+    // Krylov modes do without.
+    assert_eq!(dense.trim.s, kr.trim.s);
+    let m = sys.states() + sys.controls();
+    assert_eq!(
+        dense.trim.tangent_integrations,
+        kr.trim.tangent_integrations + m
+    );
+    let s = kr.krylov.as_ref().unwrap();
+    assert_eq!(s.tangent_integrations, s.applications);
+    assert!(s.integrate_s > 0.0);
+    check_against_dense(&dense.modes, &kr.modes, s.bound, 1e-8);
+}

@@ -250,6 +250,7 @@ pub struct TimingReport {
     pub integrate_s: f64,
     /// Everything else: Jacobian assembly, LU, line search, eigenanalysis, start-up.
     pub serial_s: f64,
+    /// The stability analysis's wall time (with the Krylov modes' integrations).
     pub stability_s: f64,
     /// Coordinator time touching shared memory: publishing columns + gathering results.
     pub ipc_s: f64,
@@ -263,6 +264,7 @@ pub struct TimingReport {
     pub workers_lost: usize,
     /// Spawning the workers until all were ready.
     pub farm_startup_s: f64,
+    /// Columns integrated by the trim and by the Krylov modes' applications.
     pub integrations: usize,
     /// Of those, tangent directions (exact derivatives).
     pub tangent_integrations: usize,
@@ -422,6 +424,9 @@ pub fn build(
             .collect(),
     });
     let stability_s = analysis.map_or(0.0, |a| a.timing.stability_s);
+    // The Krylov modes' integrations count with the trim's.
+    let krylov = analysis.and_then(|a| a.krylov.as_ref());
+    let integrate_s = trim.timing.integrate_s + krylov.map_or(0.0, |k| k.integrate_s);
     Report {
         case: case.name.clone(),
         kind: case.kind().name().to_string(),
@@ -477,8 +482,8 @@ pub fn build(
         stability,
         timing: TimingReport {
             wall_s,
-            integrate_s: trim.timing.integrate_s,
-            serial_s: (wall_s - trim.timing.integrate_s - stats.startup_s).max(0.0),
+            integrate_s,
+            serial_s: (wall_s - integrate_s - stats.startup_s).max(0.0),
             stability_s,
             ipc_s: stats.publish_s + stats.gather_s,
             publish_s: stats.publish_s,
@@ -488,8 +493,9 @@ pub fn build(
             chunks_sent: stats.chunks_sent,
             workers_lost: stats.workers_lost,
             farm_startup_s: stats.startup_s,
-            integrations: trim.integrations,
-            tangent_integrations: trim.tangent_integrations,
+            integrations: trim.integrations + krylov.map_or(0, |k| k.integrations),
+            tangent_integrations: trim.tangent_integrations
+                + krylov.map_or(0, |k| k.tangent_integrations),
         },
         machine: MachineReport { cores: cores() },
     }
@@ -694,10 +700,12 @@ pub fn human(report: &Report, rows: TableRows) -> String {
                 );
             }
             None => {
-                let _ = writeln!(
-                    s,
-                    "\nReliability: cond(Φ) not computed (the Krylov solver forms no Jacobian)"
-                );
+                let why = if report.newton.solver == "krylov" {
+                    "the Krylov solver forms no Jacobian"
+                } else {
+                    "the Krylov modes need no Jacobian at the trim, so none was formed there"
+                };
+                let _ = writeln!(s, "\nReliability: cond(Φ) not computed ({why})");
             }
         }
     }
@@ -727,7 +735,7 @@ pub fn human(report: &Report, rows: TableRows) -> String {
     };
     let _ = writeln!(
         s,
-        "Timing: wall {:.3} s = integration {:.3} s + serial {:.3} s (stability {:.3} s); {} column integrations{tangents}",
+        "Timing: wall {:.3} s = integration {:.3} s + serial {:.3} s (the stability analysis: {:.3} s of the wall); {} column integrations{tangents}",
         tm.wall_s, tm.integrate_s, tm.serial_s, tm.stability_s, tm.integrations
     );
     if report.workers > 0 {

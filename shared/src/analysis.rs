@@ -14,7 +14,7 @@
 //! ```
 
 use crate::farm::Farm;
-use crate::shooting::{solve_trim, Observer, ShootingError, ShootingSetup, TrimSolution};
+use crate::shooting::{solve_trim_keeping, Observer, ShootingError, ShootingSetup, TrimSolution};
 use crate::stability::{
     condition_number, krylov_trim_modes, trim_modes, KrylovSummary, Mode, ModeMethod,
     StabilityError,
@@ -36,7 +36,7 @@ pub struct AnalysisOptions {
 /// Where an analysis's time went.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AnalysisTiming {
-    /// Inside `Farm::integrate`.
+    /// Inside `Farm::integrate`: the trim's columns and the Krylov modes' directions.
     pub integrate_s: f64,
     /// The rest of the Newton loop (grid selection, Jacobian assembly, LU).
     pub serial_s: f64,
@@ -111,10 +111,12 @@ pub fn analyze<S: PeriodicSystem>(
         .start
         .clone()
         .unwrap_or_else(|| system.initial_guess());
-    let mut trim = solve_trim(system, farm, &options.setup, start, observer)
+    let method = options.modes.resolve(system.states() + system.controls());
+    // Krylov modes apply Φ11 by tangent directions, so the trim need not form Φ again.
+    let form_phi = !matches!(method, ModeMethod::Krylov { .. });
+    let mut trim = solve_trim_keeping(system, farm, &options.setup, start, observer, form_phi)
         .map_err(AnalysisError::Shooting)?;
     let ts = Instant::now();
-    let method = options.modes.resolve(system.states() + system.controls());
     if method == ModeMethod::Dense && trim.phi.nrows() == 0 {
         crate::shooting::form_jacobian(system, farm, &mut trim).map_err(AnalysisError::Shooting)?;
     }
@@ -149,7 +151,7 @@ pub fn analyze<S: PeriodicSystem>(
         (f64::NAN, f64::NAN)
     };
     let timing = AnalysisTiming {
-        integrate_s: trim.timing.integrate_s,
+        integrate_s: trim.timing.integrate_s + krylov.as_ref().map_or(0.0, |k| k.integrate_s),
         serial_s: trim.timing.serial_s,
         stability_s: ts.elapsed().as_secs_f64(),
         total_s: t0.elapsed().as_secs_f64(),

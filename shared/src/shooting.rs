@@ -1644,6 +1644,22 @@ pub fn solve_trim<S: PeriodicSystem>(
     start: (Vec<f64>, Vec<f64>),
     observer: &mut dyn Observer,
 ) -> Result<TrimSolution, ShootingError> {
+    solve_trim_keeping(system, farm, setup, start, observer, true)
+}
+
+/// [`solve_trim`], and with `form_phi` false the converged Φ is not integrated once more
+/// when Newton's last Jacobian was not taken at the trim (a Broyden step): `phi` and
+/// `jacobian` are then 0×0 unless that last Jacobian was full. What the Krylov modes
+/// need, since they apply Φ11 by tangent directions (`trim_directional`): at M ≈ 2000
+/// this saves M directions, a third of the run.
+pub(crate) fn solve_trim_keeping<S: PeriodicSystem>(
+    system: &S,
+    farm: &mut dyn Farm,
+    setup: &ShootingSetup,
+    start: (Vec<f64>, Vec<f64>),
+    observer: &mut dyn Observer,
+    form_phi: bool,
+) -> Result<TrimSolution, ShootingError> {
     let n = system.states();
     let nc = system.controls();
     for (what, expected, found) in [
@@ -1723,16 +1739,18 @@ pub fn solve_trim<S: PeriodicSystem>(
         s = conv.s;
         plan = run.plan_at(&anchor)?;
     };
+    let unformed = || Linearization {
+        phi: Mat::zeros(0, 0),
+        eps: Vec::new(),
+    };
     if setup.newton.solver == Solver::Krylov {
-        let lin = Linearization {
-            phi: Mat::zeros(0, 0),
-            eps: Vec::new(),
-        };
-        return Ok(run.finish(conv.s, conv.e, conv.rnorm, conv.means, true, lin));
+        return Ok(run.finish(conv.s, conv.e, conv.rnorm, conv.means, true, unformed()));
     }
     let lin = match (run.iv.exact, setup.newton.stability_jacobian, conv.lin) {
         // Exact derivatives: the Jacobian at the converged point itself.
         (true, _, Some(l)) => l,
+        (_, _, None) if !form_phi => unformed(),
+        (false, StabilityJacobian::Central, Some(_)) if !form_phi => unformed(),
         (true, _, None) => run.iv.tangent(&mut run.farm, &conv.s, &conv.means, &plan)?,
         (false, StabilityJacobian::Central, _) => run.iv.central(&mut run.farm, &conv.s, &plan)?,
         (false, StabilityJacobian::Forward, Some(l)) => l,

@@ -1099,6 +1099,12 @@ pub struct KrylovSummary {
     /// The largest |z̄| among the final basis's other Ritz values (an estimate of the next
     /// eigenvalue, not a bound).
     pub next_estimate: f64,
+    /// Columns the applications integrated through the farm (0 when they were products
+    /// with a formed Φ11; with difference derivatives one base column per batch more),
+    /// of them tangent directions, and the seconds spent in the farm.
+    pub integrations: usize,
+    pub tangent_integrations: usize,
+    pub integrate_s: f64,
 }
 
 /// The `wanted` least-damped modes (largest |z̄|) of a converged trim by block
@@ -1131,6 +1137,9 @@ pub fn krylov_trim_modes<S: crate::system::PeriodicSystem>(
         Theory::Fast => eftm(trim.phi11().as_ref(), sym),
         Theory::Classical => trim.phi11(),
     });
+    let exact = trim.derivatives == crate::shooting::Derivatives::Exact;
+    // (columns, tangent directions, seconds) integrated by the applications.
+    let mut integrated = (0usize, 0usize, 0.0f64);
     let mut apply = |block: &[Vec<f64>]| -> Result<Vec<Vec<f64>>, StabilityError> {
         if let Some(f) = &formed {
             let mut op = crate::krylov::dense_operator(f.as_ref());
@@ -1144,8 +1153,16 @@ pub fn krylov_trim_modes<S: crate::system::PeriodicSystem>(
                 d
             })
             .collect();
+        let t0 = std::time::Instant::now();
         let images = crate::shooting::trim_directional(system, farm, trim, &dirs)
             .map_err(|e| StabilityError::Integration(e.to_string()))?;
+        integrated.2 += t0.elapsed().as_secs_f64();
+        if exact {
+            integrated.0 += dirs.len();
+            integrated.1 += dirs.len();
+        } else {
+            integrated.0 += dirs.len() + 1;
+        }
         Ok(images
             .into_iter()
             .map(|y| {
@@ -1199,6 +1216,9 @@ pub fn krylov_trim_modes<S: crate::system::PeriodicSystem>(
                 .fold(f64::INFINITY, f64::min)
         }),
         next_estimate: found.next_estimate,
+        integrations: integrated.0,
+        tangent_integrations: integrated.1,
+        integrate_s: integrated.2,
     };
     let converged = found.converged.clone();
     let values = found.values.clone();
