@@ -3,7 +3,7 @@
 //! the same bits for 0 and 2 workers, and the refusals.
 
 mod common;
-use common::{refused, run_json};
+use common::{case_path, refused, run_json};
 
 fn eigenvalues(v: &serde_json::Value) -> Vec<(f64, f64)> {
     v["stability"]["modes"]
@@ -127,4 +127,22 @@ fn bad_krylov_options_are_refused() {
         "/tmp/floquet-kr-export",
     ]);
     assert!(e.contains("--export") && e.contains("dense"), "{e}");
+}
+
+/// A dense eigenanalysis of minutes is announced before the run starts (the check runs
+/// before the workers are counted, so an impossible `--workers` stops it right after),
+/// and not when the modes are by Krylov-Schur or the order is small.
+#[test]
+fn a_dense_eigenanalysis_of_minutes_is_announced_before_it_starts() {
+    let big = case_path("elastic-q4-e85-h19.toml");
+    let warned = |args: &[&str]| {
+        let mut a = vec!["analyze"];
+        a.extend_from_slice(args);
+        a.extend_from_slice(&["--workers", "100000", "--quiet"]);
+        refused(&a).contains("warning: the dense eigenanalysis")
+    };
+    assert!(warned(&[&big, "--modes", "all"]));
+    assert!(!warned(&[&big, "--modes", "40"]));
+    assert!(!warned(&[&big]));
+    assert!(!warned(&["paper-q3-e5-h1", "--modes", "all"]));
 }

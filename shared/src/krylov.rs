@@ -42,6 +42,10 @@ pub struct EigenOptions {
     /// The residual a converged pair meets, relative to ‖H‖; None: the backward-stable
     /// 64 n ε (what the modes need; a preconditioner can take far less).
     pub relative_tolerance: Option<f64>,
+    /// The iteration goes on until every wanted residual is below `aim` × the tolerance
+    /// (or the applications run out); a pair counts as converged at the tolerance itself.
+    /// Below 1 it buys eigenvalues well inside the bound for a restart or two more.
+    pub aim: f64,
 }
 
 impl EigenOptions {
@@ -52,6 +56,9 @@ impl EigenOptions {
             max_basis: 0,
             max_applications: 20_000,
             relative_tolerance: None,
+            // At M = 1994 residuals just inside 64nε‖H‖ left the multipliers 1.3e-8 off
+            // the dense ones; 1/16 of it brings them to 5e-10 (docs/large-models.md).
+            aim: 1.0 / 16.0,
         }
     }
 }
@@ -320,7 +327,7 @@ pub fn dominant_eigenpairs_from<E>(
             acc.sqrt() / yn.max(f64::MIN_POSITIVE)
         };
         let estimates: Vec<f64> = (0..kc).map(estimate).collect();
-        let all_converged = estimates.iter().all(|r| *r <= tolerance);
+        let all_converged = estimates.iter().all(|r| *r <= options.aim * tolerance);
         let exhausted = next.is_empty() || applications >= options.max_applications;
         if all_converged || exhausted || kc >= j {
             // The reported residuals are the true ‖W y − θ V y‖, formed once.

@@ -1356,6 +1356,38 @@ impl Deflation {
 }
 
 impl<S: PeriodicSystem> Interval<'_, S> {
+    /// F v for each state vector v at s, F = Pᵀ Φ11 (fast) or Φ11 (classical, P = I) the
+    /// matrix of Eq. (15): v with zero control rows through one directional batch, then
+    /// Pᵀ on the state rows. The operator the deflation and the Krylov modes apply.
+    fn eftm_times(
+        &self,
+        farm: &mut TimedFarm,
+        s: &[f64],
+        means: &[f64],
+        base: &[f64],
+        plan: &IntegrationPlan,
+        block: &[Vec<f64>],
+    ) -> Result<Vec<Vec<f64>>, ShootingError> {
+        let n = self.system.states();
+        let dirs: Vec<Vec<f64>> = block
+            .iter()
+            .map(|v| {
+                let mut d = v.clone();
+                d.resize(s.len(), 0.0);
+                d
+            })
+            .collect();
+        let img = self.directional(farm, s, means, base, plan, &dirs)?;
+        Ok(img
+            .into_iter()
+            .map(|y| {
+                let mut out = vec![0.0; n];
+                self.shift.apply_transpose(&y[..n], &mut out);
+                out
+            })
+            .collect())
+    }
+
     /// The deflation at s: the dominant eigenvectors of F by block Krylov-Schur (blocks of
     /// directions through the farm), loosely converged (a preconditioner need not be
     /// exact), their real span U, F U and (T − I)⁻¹.
@@ -1369,26 +1401,7 @@ impl<S: PeriodicSystem> Interval<'_, S> {
         previous: &[Vec<f64>],
     ) -> Result<Deflation, ShootingError> {
         let n = self.system.states();
-        let m = s.len();
-        let mut apply = |block: &[Vec<f64>]| -> Result<Vec<Vec<f64>>, ShootingError> {
-            let dirs: Vec<Vec<f64>> = block
-                .iter()
-                .map(|v| {
-                    let mut d = v.clone();
-                    d.resize(m, 0.0);
-                    d
-                })
-                .collect();
-            let img = self.directional(farm, s, means, base, plan, &dirs)?;
-            Ok(img
-                .into_iter()
-                .map(|y| {
-                    let mut out = vec![0.0; n];
-                    self.shift.apply_transpose(&y[..n], &mut out);
-                    out
-                })
-                .collect())
-        };
+        let mut apply = |block: &[Vec<f64>]| self.eftm_times(farm, s, means, base, plan, block);
         let mut options = crate::krylov::EigenOptions::new(DEFLATED.min(n / 2).max(1));
         options.max_applications = if previous.is_empty() {
             DEFLATION_APPLICATIONS
@@ -1396,6 +1409,7 @@ impl<S: PeriodicSystem> Interval<'_, S> {
             DEFLATION_APPLICATIONS / 2
         };
         options.relative_tolerance = Some(DEFLATION_TOLERANCE);
+        options.aim = 1.0;
         let found = crate::krylov::dominant_eigenpairs_from(n, &options, previous, &mut apply)?;
         let mut cols = Vec::new();
         for (c, z) in found.values.iter().enumerate() {
@@ -1432,15 +1446,46 @@ impl<S: PeriodicSystem> Interval<'_, S> {
     }
 }
 
-/// Φ d for directions d at a converged trim's point, on its grid: what the Krylov
-/// eigensolver applies (d with zero control rows gives Φ11 d in the first N rows). Exact
-/// derivatives (tangent batch) where the system has them, else forward differences.
+/// Φ d for directions d at a converged trim's point, on its grid (d with zero control
+/// rows gives Φ11 d in the first N rows). Exact derivatives (tangent batch) where the
+/// system has them, else forward differences.
 pub fn trim_directional<S: PeriodicSystem>(
     system: &S,
     farm: &mut dyn Farm,
     trim: &TrimSolution,
     dirs: &[Vec<f64>],
 ) -> Result<Vec<Vec<f64>>, ShootingError> {
+    at_trim(system, farm, trim, |iv, tf, base, plan| {
+        iv.directional(tf, &trim.s, &trim.trim_outputs, base, plan, dirs)
+    })
+}
+
+/// F v for state vectors v at a converged trim, F = Pᵀ Φ11 (fast) or Φ11 (classical):
+/// what the Krylov eigensolver applies, by directional derivatives as `trim_directional`.
+pub fn trim_eftm_times<S: PeriodicSystem>(
+    system: &S,
+    farm: &mut dyn Farm,
+    trim: &TrimSolution,
+    block: &[Vec<f64>],
+) -> Result<Vec<Vec<f64>>, ShootingError> {
+    at_trim(system, farm, trim, |iv, tf, base, plan| {
+        iv.eftm_times(tf, &trim.s, &trim.trim_outputs, base, plan, block)
+    })
+}
+
+/// Runs `f` on the trim's interval, farm and grid, with the solution vector at the trim
+/// when derivatives are differences (empty with exact ones).
+fn at_trim<S: PeriodicSystem, T>(
+    system: &S,
+    farm: &mut dyn Farm,
+    trim: &TrimSolution,
+    f: impl FnOnce(
+        &Interval<'_, S>,
+        &mut TimedFarm,
+        &[f64],
+        &IntegrationPlan,
+    ) -> Result<T, ShootingError>,
+) -> Result<T, ShootingError> {
     let mut setup = ShootingSetup {
         theory: trim.theory,
         integration: trim.integration,
@@ -1466,7 +1511,7 @@ pub fn trim_directional<S: PeriodicSystem>(
         let res = tf.run(&plan, &batch).map_err(ShootingError::Farm)?;
         iv.solution_vector(&trim.s, res.column(0))
     };
-    iv.directional(&mut tf, &trim.s, &trim.trim_outputs, &base, &plan, dirs)
+    f(&iv, &mut tf, &base, &plan)
 }
 
 /// Forms Φ (and the Newton Jacobian with its scales) at a converged Krylov trim that

@@ -1145,36 +1145,17 @@ pub fn krylov_trim_modes<S: crate::system::PeriodicSystem>(
             let mut op = crate::krylov::dense_operator(f.as_ref());
             return Ok(op(block).unwrap_or_default());
         }
-        let dirs: Vec<Vec<f64>> = block
-            .iter()
-            .map(|v| {
-                let mut d = v.clone();
-                d.resize(m, 0.0);
-                d
-            })
-            .collect();
         let t0 = std::time::Instant::now();
-        let images = crate::shooting::trim_directional(system, farm, trim, &dirs)
+        let images = crate::shooting::trim_eftm_times(system, farm, trim, block)
             .map_err(|e| StabilityError::Integration(e.to_string()))?;
         integrated.2 += t0.elapsed().as_secs_f64();
         if exact {
-            integrated.0 += dirs.len();
-            integrated.1 += dirs.len();
+            integrated.0 += block.len();
+            integrated.1 += block.len();
         } else {
-            integrated.0 += dirs.len() + 1;
+            integrated.0 += block.len() + 1;
         }
-        Ok(images
-            .into_iter()
-            .map(|y| {
-                if fast {
-                    let mut out = vec![0.0; n];
-                    sym.apply_transpose(&y[..n], &mut out);
-                    out
-                } else {
-                    y[..n].to_vec()
-                }
-            })
-            .collect())
+        Ok(images)
     };
     let options = crate::krylov::EigenOptions::new(wanted);
     let found = crate::krylov::dominant_eigenpairs(n, &options, &mut apply)?;

@@ -160,6 +160,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         ));
     }
     check_fixed_step(&case)?;
+    warn_dense_eigen_time(&case, a.modes);
     iceoryx_log(a.verbose);
     let workers = check_workers(a.workers.workers.unwrap_or_else(report::cores))?;
     let worker_timeout = floquet_worker::timeout("--worker-timeout", a.worker_timeout, false)
@@ -207,6 +208,31 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
         modes: a.modes,
     };
     with_system!(case, sys => run.go(sys))
+}
+
+/// The dense EFTM eigenanalysis's time at N states, scaled as N³ from the one measured
+/// on the 2-core machine of docs/large-models.md (DENSE_EIGEN_MEASURED at N = 1990, its
+/// clusters of repeated eigenvalues included): an order of magnitude for a warning.
+fn dense_eigen_estimate_s(n: usize) -> f64 {
+    const DENSE_EIGEN_MEASURED: (f64, f64) = (260.0, 1990.0);
+    DENSE_EIGEN_MEASURED.0 * (n as f64 / DENSE_EIGEN_MEASURED.1).powi(3)
+}
+
+/// Says before the run starts when the dense eigenanalysis will take minutes, and how
+/// to avoid it (a warning, not a progress line: `--quiet` keeps it).
+fn warn_dense_eigen_time(case: &Case, modes: floquet_shared::stability::ModeMethod) {
+    let n = case.states();
+    let method = modes.resolve(n + case.controls());
+    let t = dense_eigen_estimate_s(n);
+    if method != floquet_shared::stability::ModeMethod::Dense || t < 60.0 {
+        return;
+    }
+    eprintln!(
+        "warning: the dense eigenanalysis of every mode at N = {n} takes of the order of \
+         {:.0} min on a 2-core workstation (it grows as N³); --modes 40 computes the 40 \
+         least-damped modes by Krylov-Schur in seconds to minutes",
+        t / 60.0
+    );
 }
 
 /// One `analyze` run, generic over the case's system.
