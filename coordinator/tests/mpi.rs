@@ -1,6 +1,7 @@
 //! The MPI farm, black-box under the real `mpirun` (built with `--features mpi`; `.ci/run`
 //! installs Open MPI and runs these): the conformance suite over `MpiFarm`, bit-identical
-//! JSON against the in-process run for a linear, a Duffing and a rotor case (and a sweep),
+//! JSON against the in-process run for a linear, a Duffing and a rotor case (the rotor also
+//! on the Krylov paths) and a sweep,
 //! bad input, too few ranks, a hung rank and a killed rank. Skipped, saying why, where
 //! `mpirun` is missing.
 #![cfg(feature = "mpi")]
@@ -84,23 +85,30 @@ fn the_mpi_farm_conforms() {
 }
 
 /// `mpirun -n 3 floquet analyze CASE --farm mpi` equals `floquet analyze CASE --workers 0`,
-/// timing aside, for a linear, a Duffing and a rotor case (exact Jacobians: tangent chunks).
+/// timing aside, for a linear, a Duffing and a rotor case (exact Jacobians: tangent chunks),
+/// and for the rotor on both Krylov paths (Newton-Krylov, Krylov-Schur modes).
 #[test]
 fn mpi_runs_are_bit_identical_to_in_process() {
     let _job = one_job();
     if !have_mpirun() {
         return;
     }
-    for case in [
-        case_path("hill-ring-q3.toml"),
-        "duffing-ring".to_string(),
-        case_path("paper-q3-e5-h1.toml"),
-    ] {
-        let (_, reference) = run_json(&["analyze", &case, "--workers", "0"], "mpi-ref");
-        let got = mpi_json(&["analyze", &case]);
-        assert_eq!(got["workers"], 2, "{case}");
+    let (hill, rotor) = (case_path("hill-ring-q3.toml"), case_path("paper-q3-e5-h1.toml"));
+    let (hill, rotor) = (hill.as_str(), rotor.as_str());
+    let runs: [&[&str]; 4] = [
+        &["analyze", hill],
+        &["analyze", "duffing-ring"],
+        &["analyze", rotor],
+        &["analyze", rotor, "--solver", "krylov", "--modes", "12"],
+    ];
+    for args in runs {
+        let mut serial = args.to_vec();
+        serial.extend_from_slice(&["--workers", "0"]);
+        let (_, reference) = run_json(&serial, "mpi-ref");
+        let got = mpi_json(args);
+        assert_eq!(got["workers"], 2, "{args:?}");
         assert!(got["timing"]["chunks_sent"].as_u64().unwrap() > 0);
-        assert_eq!(comparable(got), comparable(reference), "{case}");
+        assert_eq!(comparable(got), comparable(reference), "{args:?}");
     }
 }
 
