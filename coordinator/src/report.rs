@@ -147,6 +147,9 @@ pub struct KrylovReport {
     /// Operator applications (tangent directions integrated) and restarts.
     pub applications: usize,
     pub restarts: usize,
+    /// The largest basis (vectors of N): 2k + 32, grown by half whenever a full basis had
+    /// converged no more wanted pairs than the last.
+    pub basis: usize,
     /// The absolute residual a converged pair meets: 64 n ε ‖F‖ (‖F‖ estimated).
     pub tolerance: f64,
     pub norm_estimate: f64,
@@ -375,6 +378,7 @@ pub fn build(
             converged: k.converged,
             applications: k.applications,
             restarts: k.restarts,
+            basis: k.basis,
             tolerance: k.tolerance,
             norm_estimate: k.norm_estimate,
             next_estimate: k.next_estimate,
@@ -934,8 +938,8 @@ fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: Table
         let _ = writeln!(
             s,
             "   Krylov-Schur: the {} eigenvalues of largest {z} ({} asked for; {} tangent \
-             directions, {} restarts), {} of them converged to ‖F x − z x‖ ≤ {:.1e}",
-            k.computed, k.wanted, k.applications, k.restarts, k.converged, k.tolerance
+             directions, basis {}, {} restarts), {} of them converged to ‖F x − z x‖ ≤ {:.1e}",
+            k.computed, k.wanted, k.applications, k.basis, k.restarts, k.converged, k.tolerance
         );
         match (st.bound, st.damping_bound) {
             (Some(b), Some(d)) => {

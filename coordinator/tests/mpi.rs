@@ -93,7 +93,10 @@ fn mpi_runs_are_bit_identical_to_in_process() {
     if !have_mpirun() {
         return;
     }
-    let (hill, rotor) = (case_path("hill-ring-q3.toml"), case_path("paper-q3-e5-h1.toml"));
+    let (hill, rotor) = (
+        case_path("hill-ring-q3.toml"),
+        case_path("paper-q3-e5-h1.toml"),
+    );
     let (hill, rotor) = (hill.as_str(), rotor.as_str());
     let runs: [&[&str]; 4] = [
         &["analyze", hill],

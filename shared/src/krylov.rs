@@ -37,6 +37,13 @@ pub struct EigenOptions {
     pub block: usize,
     /// The largest basis before a restart (0: 2k + 4·block, at least k + 3·block).
     pub max_basis: usize,
+    /// How far the basis may grow when restarts stop making progress (0: 16k + 4·block;
+    /// at most the first basis: it never grows). Restarting cannot separate a cluster of
+    /// more eigenvalues of nearly equal modulus than the basis holds (nine blades' 180
+    /// lightly damped multipliers within 0.003 of the unit circle never converged with
+    /// 2k + 4·block): when the basis is full and no more wanted pairs have converged than
+    /// at the last full basis, it grows by half, up to this, instead of restarting.
+    pub basis_limit: usize,
     /// Most operator applications (vectors) in all.
     pub max_applications: usize,
     /// The residual a converged pair meets, relative to ‖H‖; None: the backward-stable
@@ -54,6 +61,7 @@ impl EigenOptions {
             wanted,
             block: 2 * crate::columns::CHUNK_WIDTH,
             max_basis: 0,
+            basis_limit: 0,
             max_applications: 20_000,
             relative_tolerance: None,
             // At M = 1994 residuals just inside 64nε‖H‖ left the multipliers 1.3e-8 off
@@ -87,6 +95,8 @@ pub struct DominantPairs {
     /// Operator applications (vectors).
     pub applications: usize,
     pub restarts: usize,
+    /// The largest basis the iteration used (grown from the first on stagnation).
+    pub basis: usize,
 }
 
 /// A fixed pseudo-random sequence in [−1, 1) (xorshift64*): start blocks and the
@@ -232,13 +242,22 @@ pub fn dominant_eigenpairs_from<E>(
 ) -> Result<DominantPairs, E> {
     let k = options.wanted.clamp(1, n.max(1));
     let b = options.block.clamp(1, n.max(1));
-    let max_basis = if options.max_basis > 0 {
+    let mut max_basis = if options.max_basis > 0 {
         options.max_basis
     } else {
         (2 * k + 4 * b).max(k + 3 * b)
     }
     .min(n)
     .max(k.min(n));
+    let basis_limit = if options.basis_limit > 0 {
+        options.basis_limit
+    } else {
+        16 * k + 4 * b
+    }
+    .min(n)
+    .max(max_basis);
+    // The most wanted pairs converged at a full basis so far.
+    let mut most_converged = 0usize;
     let mut noise = Noise(0x9E37_79B9_7F4A_7C15 ^ n as u64);
     let mut v: Vec<Vec<f64>> = Vec::new();
     let mut w: Vec<Vec<f64>> = Vec::new();
@@ -307,6 +326,7 @@ pub fn dominant_eigenpairs_from<E>(
                 next_estimate: f64::NAN,
                 applications,
                 restarts,
+                basis: max_basis,
             });
         };
         let cluster_tol = f64::EPSILON.sqrt() * norm_estimate;
@@ -360,9 +380,19 @@ pub fn dominant_eigenpairs_from<E>(
                 next_estimate: theta.get(kc).map_or(0.0, |z| z.norm()),
                 applications,
                 restarts,
+                basis: max_basis,
             });
         }
         if j < max_basis {
+            continue;
+        }
+        // No more wanted pairs converged than at the last full basis: grow instead of
+        // restarting (the pending block goes on extending the basis).
+        let converged_now = estimates.iter().filter(|r| **r <= tolerance).count();
+        let stalled = converged_now <= most_converged;
+        most_converged = most_converged.max(converged_now);
+        if stalled && max_basis < basis_limit {
+            max_basis = (max_basis + max_basis / 2).min(basis_limit);
             continue;
         }
         // Thick restart: keep the invariant subspace of H of the largest Ritz values, half
@@ -754,5 +784,66 @@ mod restarts {
                 d[k]
             );
         }
+    }
+    /// Nine blades' spectrum in miniature: 90 conjugate pairs within 0.003 of the unit
+    /// circle at angles all round it, the rest below 0.9, in a non-orthogonal basis. The
+    /// cluster is larger than the first basis (2k + 4b = 144 for k = 40): restarting
+    /// alone never separates it, growing the basis does, to the dense eigenvalues.
+    #[test]
+    fn a_cluster_larger_than_the_basis_converges_by_growing_it() {
+        let n = 600;
+        let mut noise = Noise(11);
+        let mut a = Mat::<f64>::zeros(n, n);
+        let mut i = 0;
+        while i + 1 < n {
+            let p = i / 2;
+            let r = if p < 90 {
+                0.99999 - 0.003 * (p as f64 / 90.0) + 1e-5 * noise.next()
+            } else {
+                0.9 * (1.0 - (p - 90) as f64 / 210.0) + 0.01 * noise.next()
+            };
+            let th = 0.05 + 2.39996 * p as f64 % std::f64::consts::PI;
+            a[(i, i)] = r * th.cos();
+            a[(i + 1, i + 1)] = r * th.cos();
+            a[(i, i + 1)] = r * th.sin();
+            a[(i + 1, i)] = -r * th.sin();
+            i += 2;
+        }
+        let s = Mat::from_fn(n, n, |r, c| (r == c) as u8 as f64 + 0.2 * noise.next());
+        use faer::linalg::solvers::DenseSolveCore;
+        let si = s.partial_piv_lu().inverse();
+        let a = &s * &a * &si;
+        let mut d = crate::eigen::eigenpairs(a.as_ref()).unwrap().values;
+        d.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
+
+        let o = EigenOptions::new(40);
+        let r = dominant_eigenpairs(n, &o, &mut dense_operator(a.as_ref())).unwrap();
+        assert!(r.basis > 144, "{}", r.basis);
+        assert!(r.converged.iter().all(|&c| c), "{:?}", r.residuals);
+        for (k, z) in r.values.iter().enumerate() {
+            assert!(
+                (z.norm() - d[k].norm()).abs() < 1e-10,
+                "{k}: {z} vs {}",
+                d[k]
+            );
+        }
+        let bound = r
+            .values
+            .iter()
+            .map(|z| z.norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(d[r.values.len()].norm() <= bound);
+
+        // The same budget without growth: the 40 do not converge.
+        let mut fixed = o;
+        fixed.basis_limit = 1;
+        fixed.max_applications = 4 * r.applications;
+        let f = dominant_eigenpairs(n, &fixed, &mut dense_operator(a.as_ref())).unwrap();
+        assert_eq!(f.basis, 144);
+        assert!(
+            f.converged.iter().any(|&c| !c),
+            "{} applications",
+            f.applications
+        );
     }
 }

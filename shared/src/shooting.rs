@@ -1410,6 +1410,8 @@ impl<S: PeriodicSystem> Interval<'_, S> {
         };
         options.relative_tolerance = Some(DEFLATION_TOLERANCE);
         options.aim = 1.0;
+        // A preconditioner's subspace at a fixed cost per Newton step: no growth.
+        options.basis_limit = 1;
         let found = crate::krylov::dominant_eigenpairs_from(n, &options, previous, &mut apply)?;
         let mut cols = Vec::new();
         for (c, z) in found.values.iter().enumerate() {

@@ -1088,6 +1088,8 @@ pub struct KrylovSummary {
     /// Operator applications (tangent directions) and restarts.
     pub applications: usize,
     pub restarts: usize,
+    /// The largest Krylov basis (vectors of N), grown from 2k + 32 when restarts stalled.
+    pub basis: usize,
     /// The absolute residual a converged pair meets (64 n ε ‖F‖, ‖F‖ estimated).
     pub tolerance: f64,
     /// ‖F‖_F estimated from the final Rayleigh quotient (a lower estimate).
@@ -1187,6 +1189,7 @@ pub fn krylov_trim_modes<S: crate::system::PeriodicSystem>(
         converged: found.converged.iter().filter(|&&c| c).count(),
         applications: found.applications,
         restarts: found.restarts,
+        basis: found.basis,
         tolerance: found.tolerance,
         norm_estimate: found.norm_estimate,
         bound: found.converged.iter().all(|&c| c).then(|| {
