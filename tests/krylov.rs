@@ -1,8 +1,8 @@
 //! The Krylov paths against the dense ones (docs/large-models.md): Krylov-Schur modes of
 //! the EFTM against every eigenpair of the formed matrix, Newton-Krylov trims against
 //! dense Newton, a cluster of repeated multipliers reported as one, the guarantee (no mode
-//! outside the computed set has a larger |z̄|) checked on every case, and the same bits for
-//! any number of threads.
+//! outside the computed set has a larger |z̄|) checked on every case, the verdict a set
+//! with unconverged pairs supports, and the same bits for any number of threads.
 
 use floquet_models::duffing::{DuffingParams, DuffingRing};
 use floquet_models::linear::LinearSystem;
@@ -11,7 +11,7 @@ use floquet_shared::farm::{SequentialFarm, ThreadFarm};
 use floquet_shared::integrate::Method;
 use floquet_shared::permutation::BladeShift;
 use floquet_shared::shooting::{solve_trim, NoObserver, Solver, Theory, TrimSolution};
-use floquet_shared::stability::{krylov_trim_modes, Mode};
+use floquet_shared::stability::{krylov_trim_modes, Mode, Verdict};
 use floquet_shared::system::PeriodicSystem;
 use floquet_tests::*;
 
@@ -274,4 +274,37 @@ fn a_dense_trim_followed_by_krylov_modes_integrates_no_jacobian_at_the_trim() {
     assert_eq!(s.tangent_integrations, s.applications);
     assert!(s.integrate_s > 0.0);
     check_against_dense(&dense.modes, &kr.modes, s.bound, 1e-8);
+}
+
+/// The system verdict of a Krylov set: the verdict of the modes when every pair
+/// converged; with one unconverged pair none (undetermined) unless a converged mode is
+/// unstable; an unconverged "unstable" pair decides nothing.
+#[test]
+fn unconverged_krylov_pairs_support_no_verdict_but_a_converged_unstable_mode_does() {
+    let sys = random_symmetric_linear(2, 4, 10, 6, 2);
+    let t = trim_with(&sys, Theory::Fast, Solver::Dense);
+    let (kr, s) = krylov(&sys, &t, 12);
+    assert_eq!(s.converged, s.computed);
+    let all = Verdict::of_system(&kr);
+    assert_eq!(Verdict::supported(&kr), Some(all));
+
+    // Every mode stable, then one pair unconverged.
+    let mut one_off = kr.clone();
+    for m in &mut one_off {
+        m.verdict = Verdict::Stable;
+    }
+    let first = one_off.iter().position(|m| m.primary).unwrap();
+    one_off[first].converged = false;
+    assert_eq!(Verdict::supported(&one_off), None);
+    // Flagged unstable but unconverged: still nothing.
+    one_off[first].verdict = Verdict::Unstable;
+    assert_eq!(Verdict::supported(&one_off), None);
+    // A converged unstable mode decides, whatever the unconverged ones.
+    let other = one_off
+        .iter()
+        .rposition(|m| m.primary && m.converged)
+        .unwrap();
+    one_off[other].verdict = Verdict::Unstable;
+    assert_eq!(Verdict::supported(&one_off), Some(Verdict::Unstable));
+    assert_eq!(Verdict::supported(&[]), None);
 }

@@ -95,6 +95,11 @@ pub const BUILTINS: &[Builtin] = &[
         text: include_str!("../../cases/elastic-q4-e85-h19.toml"),
     },
     Builtin {
+        name: "elastic-q9-e30-h19",
+        summary: "M = 1744: nine elastic blades, 180 multipliers near the unit circle (Krylov-Schur)",
+        text: include_str!("../../cases/elastic-q9-e30-h19.toml"),
+    },
+    Builtin {
         name: "ground-resonance-q4",
         summary: "ground resonance: articulated rotor with lag dampers on a soft support, vacuum",
         text: include_str!("../../cases/ground-resonance-q4.toml"),

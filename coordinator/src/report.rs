@@ -115,9 +115,10 @@ pub struct StabilityReport {
     /// Q in Eq. (15): the blade count for the fast theory, 1 for the classical one.
     pub symmetry_order: usize,
     /// The system's verdict: "unstable" if any mode is, else "neutral" if any is, else
-    /// "stable".
+    /// "stable"; "undetermined" when Krylov pairs did not converge and no converged one
+    /// is unstable (`Verdict::supported`).
     pub verdict: &'static str,
-    /// Index in `modes` of the least-damped mode (a primary member).
+    /// Index in `modes` of the least-damped mode (a primary member that converged).
     pub least_damped: Option<usize>,
     /// 1/T_c per rev, the modulus of `period_frequency`, as text ("1", "1/2").
     #[serde(skip)]
@@ -147,8 +148,8 @@ pub struct KrylovReport {
     /// Operator applications (tangent directions integrated) and restarts.
     pub applications: usize,
     pub restarts: usize,
-    /// The largest basis (vectors of N): 2k + 32, grown by half whenever a full basis had
-    /// converged no more wanted pairs than the last.
+    /// The largest basis held (vectors of N): 2k + 64, grown by half whenever a full basis
+    /// had converged no more wanted pairs than the last.
     pub basis: usize,
     /// The absolute residual a converged pair meets: 64 n ε ‖F‖ (‖F‖ estimated).
     pub tolerance: f64,
@@ -363,8 +364,11 @@ pub fn build(
     let c = case.controls();
     let stability = analysis.map(|a| StabilityReport {
         symmetry_order: a.order,
-        verdict: floquet_shared::stability::Verdict::of_system(&a.modes).name(),
-        least_damped: a.modes.iter().position(|m| m.primary),
+        verdict: floquet_shared::stability::Verdict::supported(&a.modes)
+            .map_or("undetermined", |v| v.name()),
+        // The first converged primary member: an unconverged Krylov pair's σ is not a
+        // damping (with every pair converged, the first primary).
+        least_damped: a.modes.iter().position(|m| m.primary && m.converged),
         period_modulus: period_modulus(case.symmetry()),
         method: a.mode_method.name(),
         bound: a.krylov.as_ref().and_then(|k| k.bound),
@@ -1002,7 +1006,24 @@ fn mode_table(s: &mut String, report: &Report, st: &StabilityReport, rows: Table
          matrix)/|z̄| over the interval (+ the RK4 truncation |λ|⁵h⁴/120); neutral: |σ| ≤ tol"
     );
     let name = |m: &ModeReport| m.label.clone().unwrap_or_else(|| m.dominant_state.clone());
-    let count = |v: &str| primary.iter().filter(|m| m.verdict == v).count();
+    // Verdicts of converged modes: an unconverged Krylov pair's decides nothing.
+    let count = |v: &str| {
+        primary
+            .iter()
+            .filter(|m| m.converged && m.verdict == v)
+            .count()
+    };
+    if st.verdict == "undetermined" {
+        let _ = writeln!(
+            s,
+            "\nStability: UNDETERMINED - {} of the {} computed eigenvalues did not converge, \
+             so their σ is not a damping and nothing is known of the modes not listed \
+             (--modes all computes every mode densely)",
+            st.modes.iter().filter(|m| !m.converged).count(),
+            st.modes.len()
+        );
+        return;
+    }
     if let Some(m) = st.least_damped.map(|i| &st.modes[i]) {
         let least = format!(
             "least damped: {} (σ = {:+.5e} ± {:.1e}, ζ = {:+.3e})",

@@ -118,7 +118,8 @@ class Result:
 
     Attributes: ``controls`` (name -> value, rad for a rotor), ``trim_converged``,
     ``iterations``, ``outputs`` (the trim outputs, e.g. thrust_coefficient),
-    ``state_names``, ``modes`` (one dict per eigenvalue, least damped first, with the
+    ``verdict`` ("stable", "neutral", "unstable", or "undetermined" when Krylov pairs did
+    not converge; None without a stability analysis), ``state_names``, ``modes`` (one dict per eigenvalue, least damped first, with the
     JSON's fields: damping, frame_frequency, label, shape, multiblade, ...),
     ``eigenvalues`` (z-bar of the EFTM, or z of the FTM), ``multipliers`` (z over the
     common period), ``exponents`` (damping + i frequency per rev of each mode, in the

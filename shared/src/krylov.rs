@@ -41,8 +41,9 @@ pub struct EigenOptions {
     /// at most the first basis: it never grows). Restarting cannot separate a cluster of
     /// more eigenvalues of nearly equal modulus than the basis holds (nine blades' 180
     /// lightly damped multipliers within 0.003 of the unit circle never converged with
-    /// 2k + 4·block): when the basis is full and no more wanted pairs have converged than
-    /// at the last full basis, it grows by half, up to this, instead of restarting.
+    /// 2k + 4·block): when the basis is full and no more wanted pairs have reached the aim
+    /// than at the last full basis (none, at the first), it grows by half, up to this,
+    /// instead of restarting.
     pub basis_limit: usize,
     /// Most operator applications (vectors) in all.
     pub max_applications: usize,
@@ -95,7 +96,7 @@ pub struct DominantPairs {
     /// Operator applications (vectors).
     pub applications: usize,
     pub restarts: usize,
-    /// The largest basis the iteration used (grown from the first on stagnation).
+    /// The largest basis the iteration held (the first one grown on stagnation).
     pub basis: usize,
 }
 
@@ -256,8 +257,11 @@ pub fn dominant_eigenpairs_from<E>(
     }
     .min(n)
     .max(max_basis);
-    // The most wanted pairs converged at a full basis so far.
+    // The most wanted pairs converged (at the aim) at a full basis so far; the largest
+    // basis held; whether a restart could not make room for a block.
     let mut most_converged = 0usize;
+    let mut largest = 0usize;
+    let mut stuck = false;
     let mut noise = Noise(0x9E37_79B9_7F4A_7C15 ^ n as u64);
     let mut v: Vec<Vec<f64>> = Vec::new();
     let mut w: Vec<Vec<f64>> = Vec::new();
@@ -303,6 +307,7 @@ pub fn dominant_eigenpairs_from<E>(
             next.extend(fresh);
         }
         let j = v.len();
+        largest = largest.max(j);
         let full = next.is_empty() || j >= max_basis;
         if j < (k + b).min(max_basis) && !full {
             continue;
@@ -326,7 +331,7 @@ pub fn dominant_eigenpairs_from<E>(
                 next_estimate: f64::NAN,
                 applications,
                 restarts,
-                basis: max_basis,
+                basis: largest,
             });
         };
         let cluster_tol = f64::EPSILON.sqrt() * norm_estimate;
@@ -348,7 +353,7 @@ pub fn dominant_eigenpairs_from<E>(
         };
         let estimates: Vec<f64> = (0..kc).map(estimate).collect();
         let all_converged = estimates.iter().all(|r| *r <= options.aim * tolerance);
-        let exhausted = next.is_empty() || applications >= options.max_applications;
+        let exhausted = next.is_empty() || applications >= options.max_applications || stuck;
         if all_converged || exhausted || kc >= j {
             // The reported residuals are the true ‖W y − θ V y‖, formed once.
             let pairs: Vec<(Vec<c64>, f64)> = (0..kc)
@@ -380,15 +385,18 @@ pub fn dominant_eigenpairs_from<E>(
                 next_estimate: theta.get(kc).map_or(0.0, |z| z.norm()),
                 applications,
                 restarts,
-                basis: max_basis,
+                basis: largest,
             });
         }
         if j < max_basis {
             continue;
         }
-        // No more wanted pairs converged than at the last full basis: grow instead of
-        // restarting (the pending block goes on extending the basis).
-        let converged_now = estimates.iter().filter(|r| **r <= tolerance).count();
+        // No more wanted pairs converged than at the last full basis (none, at the first):
+        // grow instead of restarting (the pending block goes on extending the basis).
+        let converged_now = estimates
+            .iter()
+            .filter(|r| **r <= options.aim * tolerance)
+            .count();
         let stalled = converged_now <= most_converged;
         most_converged = most_converged.max(converged_now);
         if stalled && max_basis < basis_limit {
@@ -413,6 +421,12 @@ pub fn dominant_eigenpairs_from<E>(
             }
         }
         let q = orthonormalize(&[], cols, None);
+        if q.len() >= j {
+            // The kept Ritz vectors span the whole basis (a cut conjugate pair or cluster
+            // at the basis's end): no room for a block, so no restart can make progress.
+            stuck = true;
+            continue;
+        }
         let mix = |basis: &[Vec<f64>]| -> Vec<Vec<f64>> {
             q.iter()
                 .map(|qc| {

@@ -195,6 +195,26 @@ impl Verdict {
             Verdict::Stable
         }
     }
+
+    /// The system's verdict the modes support. Over a complete set (dense) or a Krylov
+    /// set whose pairs all converged it is [`Verdict::of_system`]: every mode not listed
+    /// then lies below the bound, so is no less damped than the least damped listed. With
+    /// unconverged pairs a converged unstable mode still makes the system unstable;
+    /// otherwise None (undetermined): an unconverged pair's σ is not a damping (its Ritz
+    /// value may lie outside the spectrum) and nothing bounds the modes not listed. No
+    /// modes at all (a failed Krylov iteration) support nothing either.
+    pub fn supported(modes: &[Mode]) -> Option<Verdict> {
+        if modes.is_empty() {
+            return None;
+        }
+        if modes.iter().all(|m| m.converged) {
+            return Some(Verdict::of_system(modes));
+        }
+        modes
+            .iter()
+            .any(|m| m.primary && m.converged && m.verdict == Verdict::Unstable)
+            .then_some(Verdict::Unstable)
+    }
 }
 
 /// What is known of the integration error in the transition matrix, for the damping
@@ -1088,7 +1108,7 @@ pub struct KrylovSummary {
     /// Operator applications (tangent directions) and restarts.
     pub applications: usize,
     pub restarts: usize,
-    /// The largest Krylov basis (vectors of N), grown from 2k + 32 when restarts stalled.
+    /// The largest Krylov basis (vectors of N), grown from 2k + 64 when restarts stalled.
     pub basis: usize,
     /// The absolute residual a converged pair meets (64 n ε ‖F‖, ‖F‖ estimated).
     pub tolerance: f64,

@@ -53,7 +53,13 @@ pub fn point_modes<S: crate::system::PeriodicSystem>(
         .zip(&analysis.labels)
         .map(|(m, l)| PointMode {
             damping: m.damping,
-            damping_tolerance: m.damping_tolerance,
+            // An unconverged Krylov pair's σ is not a damping: no bound, so neutral, and
+            // no crossing is drawn from it.
+            damping_tolerance: if m.converged {
+                m.damping_tolerance
+            } else {
+                f64::INFINITY
+            },
             frequency: m.frequency,
             frame_frequency: m.frame_frequency,
             primary: m.primary,
