@@ -48,7 +48,7 @@ fn every_shipped_system_keeps_the_contract() {
         // Every shipped system has a tangent right-hand side.
         assert!(r.tangent_defect.is_some(), "{path}: {r:?}");
         println!("{path}: tangent defect {:?}", r.tangent_defect);
-        // Measured ≤ 5e-10: the difference quotient's own error.
+        // Measured ≤ 1.6e-9 (step 1e-7): the difference quotient's own rounding.
         assert!(r.tangent_defect.is_none_or(|d| d < 1e-8), "{path}: {r:?}");
     }
 }

@@ -100,6 +100,11 @@ pub const BUILTINS: &[Builtin] = &[
         text: include_str!("../../cases/elastic-q9-e30-h19.toml"),
     },
     Builtin {
+        name: "elastic-q9-e200-h19",
+        summary: "M = 9394: nine elastic blades of 200 ONERA elements (Newton-Krylov and Krylov-Schur)",
+        text: include_str!("../../cases/elastic-q9-e200-h19.toml"),
+    },
+    Builtin {
         name: "ground-resonance-q4",
         summary: "ground resonance: articulated rotor with lag dampers on a soft support, vacuum",
         text: include_str!("../../cases/ground-resonance-q4.toml"),

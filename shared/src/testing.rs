@@ -74,9 +74,17 @@ pub struct SystemReport {
 }
 
 /// Tolerance of the tangent check: Richardson-extrapolated central differences (relative
-/// steps 2e-6 and 1e-6) are good to about 1e-9 on the shipped models; a wrong or missing
-/// derivative term shows at O(1).
+/// steps `DIFFERENCE_STEP` and twice it) are good to about 1e-9 on the shipped models;
+/// a wrong or missing derivative term shows at O(1).
 pub const TANGENT_TOLERANCE: f64 = 1e-6;
+
+/// The tangent check's difference step along its directions (scaled by max(|v|, 1)).
+/// Small, because the ONERA stall terms have kinks in α: a step that straddles one at a
+/// station gives a quotient far from the one-sided derivatives. With 1800 stations (nine
+/// blades of 200 elements) a step of 1e-6 always straddled one (defects 2e-3 to 5e-2 on
+/// a different lift state at 199 and 200 elements); at 1e-7 the same checks agree to
+/// 5e-11, at 1e-8 to 5e-10 (rounding): the derivatives were right, the step was not.
+const DIFFERENCE_STEP: f64 = 1e-7;
 
 /// Relative tolerance of the symmetry and block-width checks: far above the round-off of a
 /// trigonometric model evaluated at ψ and ψ + ΔT, far below any modelling error.
@@ -331,7 +339,7 @@ fn check_tangent<S: PeriodicSystem>(
                     .map(|(a, b)| (a - b) / (2.0 * step))
                     .collect()
             };
-            let (coarse, fine) = (central(2e-6), central(1e-6));
+            let (coarse, fine) = (central(2.0 * DIFFERENCE_STEP), central(DIFFERENCE_STEP));
             let fd: Vec<f64> = coarse
                 .iter()
                 .zip(&fine)
