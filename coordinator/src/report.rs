@@ -432,9 +432,10 @@ pub fn build(
             .collect(),
     });
     let stability_s = analysis.map_or(0.0, |a| a.timing.stability_s);
-    // The Krylov modes' integrations count with the trim's.
+    // The Krylov modes' integrations count with the trim's (the analysis's timing sums
+    // their seconds).
     let krylov = analysis.and_then(|a| a.krylov.as_ref());
-    let integrate_s = trim.timing.integrate_s + krylov.map_or(0.0, |k| k.integrate_s);
+    let integrate_s = analysis.map_or(trim.timing.integrate_s, |a| a.timing.integrate_s);
     Report {
         case: case.name.clone(),
         kind: case.kind().name().to_string(),

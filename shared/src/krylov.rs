@@ -754,38 +754,52 @@ mod tests {
 mod restarts {
     use super::*;
 
-    /// A crowded spectrum like a rotor's: 100 conjugate pairs with moduli from 0.99 down,
-    /// the rest small, in a non-orthogonal basis. The basis (2k + 4b = 144) is far below
-    /// n = 400, so the 40 wanted converge only through thick restarts.
-    #[test]
-    fn restarted_iterations_converge_on_a_crowded_spectrum() {
-        let n = 400;
-        let mut noise = Noise(5);
+    /// The n × n matrix of 2 × 2 blocks r (cos θ, sin θ; −sin θ, cos θ), (r, θ) =
+    /// `pair(i, noise)` for the block at row i, in the non-orthogonal basis S = I +
+    /// `skew`·noise (S A S⁻¹), with its dense eigenvalues, largest |z| first.
+    fn rotations_in_skew_basis(
+        n: usize,
+        noise: &mut Noise,
+        skew: f64,
+        mut pair: impl FnMut(usize, &mut Noise) -> (f64, f64),
+    ) -> (Mat<f64>, Vec<c64>) {
+        use faer::linalg::solvers::DenseSolveCore;
         let mut a = Mat::<f64>::zeros(n, n);
         let mut i = 0;
         while i + 1 < n {
-            let r = if i < 200 {
-                0.99 - 0.002 * i as f64
-            } else {
-                0.05 * noise.next()
-            };
-            let th = 0.1 + 0.013 * i as f64;
+            let (r, th) = pair(i, noise);
             a[(i, i)] = r * th.cos();
             a[(i + 1, i + 1)] = r * th.cos();
             a[(i, i + 1)] = r * th.sin();
             a[(i + 1, i)] = -r * th.sin();
             i += 2;
         }
-        let s = Mat::from_fn(n, n, |r, c| (r == c) as u8 as f64 + 0.05 * noise.next());
-        use faer::linalg::solvers::DenseSolveCore;
+        let s = Mat::from_fn(n, n, |r, c| (r == c) as u8 as f64 + skew * noise.next());
         let si = s.partial_piv_lu().inverse();
         let a = &s * &a * &si;
+        let mut d = crate::eigen::eigenpairs(a.as_ref()).unwrap().values;
+        d.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
+        (a, d)
+    }
+
+    /// A crowded spectrum like a rotor's: 100 conjugate pairs with moduli from 0.99 down,
+    /// the rest small, in a non-orthogonal basis. The basis (2k + 4b = 144) is far below
+    /// n = 400, so the 40 wanted converge only through thick restarts.
+    #[test]
+    fn restarted_iterations_converge_on_a_crowded_spectrum() {
+        let n = 400;
+        let (a, d) = rotations_in_skew_basis(n, &mut Noise(5), 0.05, |i, noise| {
+            let r = if i < 200 {
+                0.99 - 0.002 * i as f64
+            } else {
+                0.05 * noise.next()
+            };
+            (r, 0.1 + 0.013 * i as f64)
+        });
         let mut op = dense_operator(a.as_ref());
         let r = dominant_eigenpairs(n, &EigenOptions::new(40), &mut op).unwrap();
         assert!(r.restarts > 0);
         assert!(r.converged.iter().all(|&c| c), "{:?}", r.residuals);
-        let mut d = crate::eigen::eigenpairs(a.as_ref()).unwrap().values;
-        d.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
         for (k, z) in r.values.iter().enumerate() {
             let nearest = d
                 .iter()
@@ -806,29 +820,15 @@ mod restarts {
     #[test]
     fn a_cluster_larger_than_the_basis_converges_by_growing_it() {
         let n = 600;
-        let mut noise = Noise(11);
-        let mut a = Mat::<f64>::zeros(n, n);
-        let mut i = 0;
-        while i + 1 < n {
+        let (a, d) = rotations_in_skew_basis(n, &mut Noise(11), 0.2, |i, noise| {
             let p = i / 2;
             let r = if p < 90 {
                 0.99999 - 0.003 * (p as f64 / 90.0) + 1e-5 * noise.next()
             } else {
                 0.9 * (1.0 - (p - 90) as f64 / 210.0) + 0.01 * noise.next()
             };
-            let th = 0.05 + 2.39996 * p as f64 % std::f64::consts::PI;
-            a[(i, i)] = r * th.cos();
-            a[(i + 1, i + 1)] = r * th.cos();
-            a[(i, i + 1)] = r * th.sin();
-            a[(i + 1, i)] = -r * th.sin();
-            i += 2;
-        }
-        let s = Mat::from_fn(n, n, |r, c| (r == c) as u8 as f64 + 0.2 * noise.next());
-        use faer::linalg::solvers::DenseSolveCore;
-        let si = s.partial_piv_lu().inverse();
-        let a = &s * &a * &si;
-        let mut d = crate::eigen::eigenpairs(a.as_ref()).unwrap().values;
-        d.sort_by(|x, y| y.norm().total_cmp(&x.norm()).then(y.im.total_cmp(&x.im)));
+            (r, 0.05 + 2.39996 * p as f64 % std::f64::consts::PI)
+        });
 
         let o = EigenOptions::new(40);
         let r = dominant_eigenpairs(n, &o, &mut dense_operator(a.as_ref())).unwrap();

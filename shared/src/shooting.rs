@@ -1448,22 +1448,9 @@ impl<S: PeriodicSystem> Interval<'_, S> {
     }
 }
 
-/// Φ d for directions d at a converged trim's point, on its grid (d with zero control
-/// rows gives Φ11 d in the first N rows). Exact derivatives (tangent batch) where the
-/// system has them, else forward differences.
-pub fn trim_directional<S: PeriodicSystem>(
-    system: &S,
-    farm: &mut dyn Farm,
-    trim: &TrimSolution,
-    dirs: &[Vec<f64>],
-) -> Result<Vec<Vec<f64>>, ShootingError> {
-    at_trim(system, farm, trim, |iv, tf, base, plan| {
-        iv.directional(tf, &trim.s, &trim.trim_outputs, base, plan, dirs)
-    })
-}
-
-/// F v for state vectors v at a converged trim, F = Pᵀ Φ11 (fast) or Φ11 (classical):
-/// what the Krylov eigensolver applies, by directional derivatives as `trim_directional`.
+/// F v for state vectors v at a converged trim, F = Pᵀ Φ11 (fast) or Φ11 (classical), on
+/// its grid: what the Krylov eigensolver applies. Exact derivatives (tangent batch) where
+/// the system has them, else forward differences.
 pub fn trim_eftm_times<S: PeriodicSystem>(
     system: &S,
     farm: &mut dyn Farm,
@@ -1532,18 +1519,15 @@ pub fn form_jacobian<S: PeriodicSystem>(
             d
         })
         .collect();
-    let cols = trim_directional(system, farm, trim, &dirs)?;
-    let phi = Mat::from_fn(m, m, |r, c| cols[c][r]);
-    let mut setup = ShootingSetup {
-        theory: trim.theory,
-        integration: trim.integration,
-        newton: NewtonConfig::default(),
-    };
-    setup.newton.derivatives = trim.derivatives;
-    let iv = Interval::new(system, setup)?;
-    let (jacobian, row_scale, col_scale) = iv.jacobian(&phi);
+    let (phi, (jacobian, row_scale, col_scale), exact) =
+        at_trim(system, farm, trim, |iv, tf, base, plan| {
+            let cols = iv.directional(tf, &trim.s, &trim.trim_outputs, base, plan, &dirs)?;
+            let phi = Mat::from_fn(m, m, |r, c| cols[c][r]);
+            let scaled = iv.jacobian(&phi);
+            Ok((phi, scaled, iv.exact))
+        })?;
     trim.integrations += m;
-    if iv.exact {
+    if exact {
         trim.tangent_integrations += m;
     }
     trim.phi = phi;
@@ -1697,7 +1681,7 @@ pub fn solve_trim<S: PeriodicSystem>(
 /// [`solve_trim`], and with `form_phi` false the converged Φ is not integrated once more
 /// when Newton's last Jacobian was not taken at the trim (a Broyden step): `phi` and
 /// `jacobian` are then 0×0 unless that last Jacobian was full. What the Krylov modes
-/// need, since they apply Φ11 by tangent directions (`trim_directional`): at M ≈ 2000
+/// need, since they apply Φ11 by tangent directions (`trim_eftm_times`): at M ≈ 2000
 /// this saves M directions, a third of the run.
 pub(crate) fn solve_trim_keeping<S: PeriodicSystem>(
     system: &S,

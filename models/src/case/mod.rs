@@ -178,9 +178,8 @@ impl Case {
         if self.newton.solver.resolve(m as usize) == floquet_shared::shooting::Solver::Krylov {
             // Nothing of size M²: the Krylov-Schur basis and its images (2 × 704 vectors of
             // n for the default 40 modes, 2(16k + 64) for k, the basis grown to its limit),
-            // the GMRES basis (≤ 400 of M),
-            // the deflation (≤ 100 of n), and a tangent batch's columns and results (≤ 500
-            // of M + K), twice over.
+            // the GMRES basis (≤ 400 of M), the deflation (≤ 100 of n), and a tangent
+            // batch's columns and results (≤ 500 of M + K), twice over.
             return 8 * 2 * (1408 * n + 400 * m + 100 * n + 500 * (m + k));
         }
         8 * (3 * m * m + 3 * m * (n + k) + 6 * m * m + 8 * n * n)
