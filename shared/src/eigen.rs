@@ -14,12 +14,18 @@
 //!   from the left invariant subspace, biorthogonalized against the right ones (Yᵀ X = I),
 //!   so each left/right pair belongs together.
 //!
+//! Both iterate on the Hessenberg form A = Q H Qᵀ, reduced once: a shift costs an O(n²)
+//! factorization of H − σI (LAPACK's `hsein` way), not an O(n³) one of A − σI, and the
+//! groups are repaired in parallel, each the same bits on any thread.
+//!
 //! Clusters are reported with their size and spread whether or not they needed repair.
 
-use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::evd;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{c64, diag::Diag, Mat, MatRef, Par};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// Eigenvalues with right (A x = λ x) and left (Aᵀ y = λ y, no conjugate) vectors.
 pub struct Eigenpairs {
@@ -33,7 +39,7 @@ pub struct Eigenpairs {
     pub repaired: usize,
 }
 
-/// A group of eigenvalues within √ε ‖A‖ of each other (transitively).
+/// A group of eigenvalues within √ε ‖A‖ of its first member (see [`clusters`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cluster {
     /// How many eigenvalues it holds (the multiplicity, for an exactly repeated one).
@@ -49,38 +55,56 @@ pub fn residual_bound(a: MatRef<'_, f64>) -> f64 {
 
 /// ‖A x − λ x‖ / ‖x‖ for a complex vector and a real matrix (`transpose`: Aᵀ).
 pub(crate) fn abs_residual(a: MatRef<'_, f64>, transpose: bool, lambda: c64, x: &[c64]) -> f64 {
-    let n = a.nrows();
-    let mut r = 0.0;
-    if transpose {
-        // (Aᵀx)_i = column i · x: contiguous in faer's column-major storage.
-        for i in 0..n {
-            let col = a.col(i);
-            let mut s = c64::new(0.0, 0.0);
-            for (j, xj) in x.iter().enumerate() {
-                s += xj * col[j];
+    let x = MatRef::from_column_major_slice(x, x.len(), 1);
+    residuals(a, transpose, &[lambda], x)[0]
+}
+
+/// ‖A x_j − λ_j x_j‖ / ‖x_j‖ for every column of `x` (`transpose`: Aᵀ). A is applied to
+/// blocks of columns as matrix products ([`apply`]), so it is read once per block, not once
+/// per vector: at n = 1990 the n vector-by-vector sweeps cost tens of seconds (memory
+/// bound), the products about a second.
+pub(crate) fn residuals(
+    a: MatRef<'_, f64>,
+    transpose: bool,
+    values: &[c64],
+    x: MatRef<'_, c64>,
+) -> Vec<f64> {
+    assert_eq!(values.len(), x.ncols());
+    let mut out = Vec::with_capacity(x.ncols());
+    let mut j0 = 0;
+    while j0 < x.ncols() {
+        let w = RESIDUAL_BLOCK.min(x.ncols() - j0);
+        let xb = x.subcols(j0, w);
+        let ax = apply(a, transpose, xb);
+        for j in 0..w {
+            let lambda = values[j0 + j];
+            let (mut r, mut s) = (0.0, 0.0);
+            for i in 0..x.nrows() {
+                r += (ax[(i, j)] - lambda * xb[(i, j)]).norm_sqr();
+                s += xb[(i, j)].norm_sqr();
             }
-            r += (s - lambda * x[i]).norm_sqr();
+            out.push(r.sqrt() / s.sqrt().max(f64::MIN_POSITIVE));
         }
-    } else {
-        // A x = Σ_j A[:, j] x_j, column by column (contiguous), real and imaginary parts.
-        let (mut re, mut im) = (vec![0.0; n], vec![0.0; n]);
-        for (j, xj) in x.iter().enumerate() {
-            let col = a.col(j);
-            for i in 0..n {
-                re[i] += col[i] * xj.re;
-                im[i] += col[i] * xj.im;
-            }
-        }
-        for i in 0..n {
-            r += (c64::new(re[i], im[i]) - lambda * x[i]).norm_sqr();
-        }
+        j0 += w;
     }
-    r.sqrt()
-        / x.iter()
-            .map(|v| v.norm_sqr())
-            .sum::<f64>()
-            .sqrt()
-            .max(f64::MIN_POSITIVE)
+    out
+}
+
+/// Columns per product in [`residuals`].
+const RESIDUAL_BLOCK: usize = 64;
+
+/// A Q (`transpose`: Aᵀ Q) for a real A and a complex Q, as two real products (the real
+/// and the imaginary part): no complex copy of A.
+fn apply(a: MatRef<'_, f64>, transpose: bool, q: MatRef<'_, c64>) -> Mat<c64> {
+    let (n, k) = (q.nrows(), q.ncols());
+    let re = Mat::<f64>::from_fn(n, k, |i, j| q[(i, j)].re);
+    let im = Mat::<f64>::from_fn(n, k, |i, j| q[(i, j)].im);
+    let (ar, ai) = if transpose {
+        (a.transpose() * &re, a.transpose() * &im)
+    } else {
+        (a * &re, a * &im)
+    };
+    Mat::<c64>::from_fn(ar.nrows(), k, |i, j| c64::new(ar[(i, j)], ai[(i, j)]))
 }
 
 /// Why the eigenpairs of a matrix could not be computed.
@@ -132,6 +156,9 @@ pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, EigenError> {
     };
     let bound = residual_bound(a);
     let groups = clusters(&ep.values, f64::EPSILON.sqrt() * a.norm_l2());
+    let right_res = residuals(a, false, &ep.values, ep.right.as_ref());
+    let left_res = residuals(a, true, &ep.values, ep.left.as_ref());
+    let mut failing: Vec<&[usize]> = Vec::new();
     for g in &groups {
         if g.len() > 1 {
             let mut spread: f64 = 0.0;
@@ -147,16 +174,55 @@ pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, EigenError> {
                 });
             }
         }
-        let good = g.iter().all(|&k| {
-            abs_residual(a, false, ep.values[k], &column(&ep.right, k)) <= bound
-                && abs_residual(a, true, ep.values[k], &column(&ep.left, k)) <= bound
-        });
+        let good = g
+            .iter()
+            .all(|&k| right_res[k] <= bound && left_res[k] <= bound);
         if !good {
-            repair(a, &mut ep, g, bound)?;
-            ep.repaired += g.len();
+            failing.push(g);
         } else if g.len() > 1 {
             biorthogonalize(a, &mut ep, g, bound);
         }
+    }
+    if failing.is_empty() {
+        return Ok(ep);
+    }
+    // The repairs: A = Q H Qᵀ once, then each group on its own (they read only their own
+    // members' values and vectors), on every core, claimed in order; each group's result
+    // is the same bits whichever thread computed it, and they are applied in group order.
+    let form = HessenbergForm::new(a);
+    let next = AtomicUsize::new(0);
+    let done: Mutex<Vec<Option<Result<Repaired, EigenError>>>> =
+        Mutex::new((0..failing.len()).map(|_| None).collect());
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |p| p.get())
+        .min(failing.len());
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::SeqCst);
+                if i >= failing.len() {
+                    return;
+                }
+                let r = repair(a, &form, &ep, failing[i], bound);
+                done.lock().expect("no thread panics holding it")[i] = Some(r);
+            });
+        }
+    });
+    for (g, r) in failing
+        .iter()
+        .zip(done.into_inner().expect("threads joined"))
+    {
+        let r = r.expect("every group repaired")?;
+        for (j, &member) in g.iter().enumerate() {
+            if let Some(v) = r.values.get(j) {
+                ep.values[member] = *v;
+            }
+            for i in 0..n {
+                ep.right[(i, member)] = r.right[(i, j)];
+                ep.left[(i, member)] = r.left[(i, j)];
+            }
+        }
+        ep.repaired += g.len();
     }
     Ok(ep)
 }
@@ -230,11 +296,11 @@ pub fn adapt_to_symmetry(
         }
         let xr = &x * &w;
         let yr = &y * winv.transpose();
-        let ok = (0..k).all(|j| {
-            let lam = ep.values[g[j]];
-            abs_residual(a, false, lam, &column(&xr, j)) <= bound
-                && abs_residual(a, true, lam, &column(&yr, j)) <= bound
-        });
+        let lams: Vec<c64> = g.iter().map(|&m| ep.values[m]).collect();
+        let ok = residuals(a, false, &lams, xr.as_ref())
+            .into_iter()
+            .chain(residuals(a, true, &lams, yr.as_ref()))
+            .all(|r| r <= bound);
         if !ok {
             continue;
         }
@@ -263,7 +329,10 @@ fn biorthogonalize(a: MatRef<'_, f64>, ep: &mut Eigenpairs, g: &[usize], bound: 
     if !yb.is_all_finite() {
         return;
     }
-    let ok = (0..k).all(|j| abs_residual(a, true, ep.values[g[j]], &column(&yb, j)) <= bound);
+    let lams: Vec<c64> = g.iter().map(|&m| ep.values[m]).collect();
+    let ok = residuals(a, true, &lams, yb.as_ref())
+        .into_iter()
+        .all(|r| r <= bound);
     if ok {
         for (j, &member) in g.iter().enumerate() {
             for i in 0..n {
@@ -331,37 +400,30 @@ fn faer_eigenpairs(a: MatRef<'_, f64>) -> Result<Raw, EigenError> {
     Ok((values, right, left))
 }
 
-/// Groups of indices whose eigenvalues are within `tol` of each other (transitively),
-/// each group in increasing index order, groups ordered by their first index.
+/// Groups of indices whose eigenvalues lie within `tol` of the group's first member (its
+/// seed: the lowest index not yet in a group), each group in increasing index order,
+/// groups ordered by their first index. Not transitive: at n = 1990 the rotor's EFTM has
+/// hundreds of heavily damped multipliers below 1e-3 whose nearest neighbours are each
+/// within √ε ‖A‖, and chaining them made one "cluster" of 659 with a spread of 1e-3 (far
+/// from nearly equal), whose block repair was most of the eigenanalysis. A group's spread
+/// is at most 2 `tol`.
 pub(crate) fn clusters(values: &[c64], tol: f64) -> Vec<Vec<usize>> {
     let n = values.len();
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn root(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
+    let mut taken = vec![false; n];
+    let mut groups: Vec<Vec<usize>> = Vec::new();
     for i in 0..n {
+        if taken[i] {
+            continue;
+        }
+        let mut g = vec![i];
+        taken[i] = true;
         for j in i + 1..n {
-            if (values[i] - values[j]).norm() <= tol {
-                let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
-                if ri != rj {
-                    parent[ri.max(rj)] = ri.min(rj);
-                }
+            if !taken[j] && (values[i] - values[j]).norm() <= tol {
+                taken[j] = true;
+                g.push(j);
             }
         }
-    }
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    let mut index_of = vec![usize::MAX; n];
-    for i in 0..n {
-        let r = root(&mut parent, i);
-        if index_of[r] == usize::MAX {
-            index_of[r] = groups.len();
-            groups.push(Vec::new());
-        }
-        groups[index_of[r]].push(i);
+        groups.push(g);
     }
     groups
 }
@@ -383,18 +445,22 @@ fn shift(a: MatRef<'_, f64>, centre: c64) -> c64 {
 /// invariant subspace of the eigenvalues nearest the shift.
 fn subspace(
     a: MatRef<'_, f64>,
-    lu: &faer::linalg::solvers::PartialPivLu<c64>,
+    lu: &ShiftedHessenberg<'_>,
     transpose: bool,
     start: &Mat<c64>,
 ) -> Result<Mat<c64>, EigenError> {
     let n = a.nrows();
     // Start: the vectors faer gave (they lie mostly in the right subspace) plus a fixed
     // spread over all components, so a degenerate start still has full rank.
-    let mut x = Mat::<c64>::from_fn(n, start.ncols(), |i, j| {
+    let x = Mat::<c64>::from_fn(n, start.ncols(), |i, j| {
         let t = (i * 7 + j * 13 + 1) as f64;
         start[(i, j)] + c64::new((0.37 * t).sin(), (0.61 * t).cos()) * 1e-3
     });
-    x = orthonormal(&x);
+    // The iteration runs in the Hessenberg basis (x_H = Qᵀ x, A = Q H Qᵀ): no product with
+    // Q per step, and ‖H X_H − X_H M‖ = ‖A X − X M‖ up to the reduction's rounding, far
+    // below the bound.
+    let form = lu.form;
+    let mut x = apply(form.q.as_ref(), true, orthonormal(&x).as_ref());
     // Until the basis spans an invariant subspace to the residual bound: ‖A Q − Q H‖ with
     // H = Qᴴ A Q. A cluster whose members spread over a fraction of the distance to the
     // next eigenvalue converges by that fraction per step, so a few steps may not do.
@@ -402,30 +468,14 @@ fn subspace(
     // (Ritz or biorthogonal) then meets the bound itself (a basis stopped at √k × the
     // bound left members of a 45-fold cluster just above it).
     let bound = residual_bound(a) / 4.0;
-    // A Q (or Aᵀ Q) for complex Q as two real products (real and imaginary parts).
-    let op = |q: &Mat<c64>| {
-        let k = q.ncols();
-        let re = Mat::<f64>::from_fn(n, k, |i, j| q[(i, j)].re);
-        let im = Mat::<f64>::from_fn(n, k, |i, j| q[(i, j)].im);
-        let (ar, ai) = if transpose {
-            (a.transpose() * &re, a.transpose() * &im)
-        } else {
-            (a * &re, a * &im)
-        };
-        Mat::<c64>::from_fn(n, k, |i, j| c64::new(ar[(i, j)], ai[(i, j)]))
-    };
     for step in 0..MAX_INVERSE_STEPS {
-        let y = if transpose {
-            lu.solve_transpose(&x)
-        } else {
-            lu.solve(&x)
-        };
+        let y = lu.solve(x, transpose);
         if !y.is_all_finite() {
             return Err(EigenError::InverseIterationOverflow);
         }
         x = orthonormal(&y);
         if step >= 1 {
-            let ax = op(&x);
+            let ax = apply(form.h.as_ref(), transpose, x.as_ref());
             let h = x.adjoint() * &ax;
             let r = &ax - &x * &h;
             if r.norm_l2() <= bound {
@@ -433,7 +483,170 @@ fn subspace(
             }
         }
     }
-    Ok(x)
+    Ok(apply(form.q.as_ref(), false, x.as_ref()))
+}
+
+/// A = Q H Qᵀ: faer's Hessenberg reduction and its orthogonal Q, formed once per matrix
+/// for all its repairs. A shifted solve then factors H − σI, which has one subdiagonal, in
+/// O(n²) (LAPACK's `hsein` does inverse iteration the same way), where factoring A − σI
+/// costs O(n³) complex work per repaired cluster: at n = 1990 the rotor's EFTM has
+/// hundreds of them, and that factorization was nearly all of the eigenanalysis.
+struct HessenbergForm {
+    h: Mat<f64>,
+    q: Mat<f64>,
+}
+
+impl HessenbergForm {
+    fn new(a: MatRef<'_, f64>) -> HessenbergForm {
+        let n = a.nrows();
+        let mut h = a.to_owned();
+        let mut q = Mat::<f64>::identity(n, n);
+        if n > 1 {
+            let bs =
+                faer::linalg::qr::no_pivoting::factor::recommended_block_size::<f64>(n - 1, n - 1);
+            let mut householder = Mat::<f64>::zeros(bs, n - 1);
+            let mut buf = MemBuffer::new(StackReq::any_of(&[
+                evd::hessenberg::hessenberg_in_place_scratch::<f64>(
+                    n,
+                    bs,
+                    Par::Seq,
+                    Default::default(),
+                ),
+                faer::linalg::householder::apply_block_householder_sequence_on_the_right_in_place_scratch::<f64>(
+                    n - 1,
+                    bs,
+                    n - 1,
+                ),
+            ]));
+            let stack = MemStack::new(&mut buf);
+            evd::hessenberg::hessenberg_in_place(
+                h.as_mut(),
+                householder.as_mut(),
+                Par::Seq,
+                stack,
+                Default::default(),
+            );
+            // The reflectors sit below the subdiagonal of h (as in faer's own evd).
+            faer::linalg::householder::apply_block_householder_sequence_on_the_right_in_place_with_conj(
+                h.as_ref().submatrix(1, 0, n - 1, n - 1),
+                householder.as_ref(),
+                faer::Conj::No,
+                q.as_mut().submatrix_mut(1, 1, n - 1, n - 1),
+                Par::Seq,
+                stack,
+            );
+            for j in 0..n {
+                for i in j + 2..n {
+                    h[(i, j)] = 0.0;
+                }
+            }
+        }
+        HessenbergForm { h, q }
+    }
+
+    /// H − σI factored by Gaussian elimination with partial pivoting: each column has one
+    /// entry below the diagonal, so the elimination is a sequence of row pairs (j, j + 1),
+    /// swapped when the lower entry is larger, then the lower row reduced by l_j times the
+    /// upper one; U is what remains. An exact zero pivot is replaced by ε‖H‖ (`hsein`'s
+    /// rule), so inverse iteration at an exact eigenvalue still gives its vector.
+    fn shifted(&self, sigma: c64) -> ShiftedHessenberg<'_> {
+        let n = self.h.nrows();
+        let mut u = Mat::<c64>::from_fn(n, n, |i, j| {
+            let d = if i == j { sigma } else { c64::new(0.0, 0.0) };
+            c64::new(self.h[(i, j)], 0.0) - d
+        });
+        let tiny = f64::EPSILON * self.h.norm_l2().max(f64::MIN_POSITIVE);
+        let mut swap = vec![false; n.saturating_sub(1)];
+        let mut l = vec![c64::new(0.0, 0.0); n.saturating_sub(1)];
+        // Column by column (contiguous): column c gets the row pairs 0..c already chosen,
+        // then chooses its own from its entries (c, c + 1).
+        for c in 0..n {
+            let mut col = u.as_mut().col_mut(c);
+            for j in 0..c.min(n - 1) {
+                if swap[j] {
+                    let t = col[j];
+                    col[j] = col[j + 1];
+                    col[j + 1] = t;
+                }
+                let t = l[j] * col[j];
+                col[j + 1] -= t;
+            }
+            if c + 1 < n {
+                if col[c + 1].norm() > col[c].norm() {
+                    swap[c] = true;
+                    let t = col[c];
+                    col[c] = col[c + 1];
+                    col[c + 1] = t;
+                }
+                if col[c] == c64::new(0.0, 0.0) {
+                    col[c] = c64::new(tiny, 0.0);
+                }
+                l[c] = col[c + 1] / col[c];
+                col[c + 1] = c64::new(0.0, 0.0);
+            } else if col[c] == c64::new(0.0, 0.0) {
+                col[c] = c64::new(tiny, 0.0);
+            }
+        }
+        ShiftedHessenberg {
+            form: self,
+            u,
+            swap,
+            l,
+        }
+    }
+}
+
+/// (H − σI)⁻¹ (and (A − σI)⁻¹ = Q (H − σI)⁻¹ Qᵀ) through the factors of
+/// [`HessenbergForm::shifted`]:
+/// M (H − σI) = U with M = M_{n−2} ⋯ M_0, M_j = E_j P_j (the swap, then the elimination).
+struct ShiftedHessenberg<'h> {
+    form: &'h HessenbergForm,
+    u: Mat<c64>,
+    swap: Vec<bool>,
+    l: Vec<c64>,
+}
+
+impl ShiftedHessenberg<'_> {
+    /// (H − σI)⁻¹ X, or with `transpose` (Hᵀ − σI)⁻¹ X (a transpose, no conjugate: the
+    /// left vectors satisfy Aᵀ y = λ y), X in the Hessenberg basis.
+    fn solve(&self, x: Mat<c64>, transpose: bool) -> Mat<c64> {
+        let n = self.u.nrows();
+        let mut z = x;
+        let ts = faer::linalg::triangular_solve::solve_upper_triangular_in_place;
+        let tl = faer::linalg::triangular_solve::solve_lower_triangular_in_place;
+        if !transpose {
+            // U y = M b: the row pairs in order, then faer's triangular solve.
+            for c in 0..z.ncols() {
+                let mut b = z.as_mut().col_mut(c);
+                for j in 0..n.saturating_sub(1) {
+                    if self.swap[j] {
+                        let t = b[j];
+                        b[j] = b[j + 1];
+                        b[j + 1] = t;
+                    }
+                    let t = self.l[j] * b[j];
+                    b[j + 1] -= t;
+                }
+            }
+            ts(self.u.as_ref(), z.as_mut(), Par::Seq);
+        } else {
+            // Uᵀ w = b, then y = Mᵀ w = M_0ᵀ ⋯ M_{n−2}ᵀ w with M_jᵀ = P_j E_jᵀ.
+            tl(self.u.transpose(), z.as_mut(), Par::Seq);
+            for c in 0..z.ncols() {
+                let mut b = z.as_mut().col_mut(c);
+                for j in (0..n.saturating_sub(1)).rev() {
+                    let t = self.l[j] * b[j + 1];
+                    b[j] -= t;
+                    if self.swap[j] {
+                        let t = b[j];
+                        b[j] = b[j + 1];
+                        b[j + 1] = t;
+                    }
+                }
+            }
+        }
+        z
+    }
 }
 
 /// Most steps of (block) inverse iteration per repair.
@@ -442,10 +655,11 @@ const MAX_INVERSE_STEPS: usize = 40;
 /// Recomputes the right and left vectors (and, for a cluster, the Ritz values) of group `g`.
 fn repair(
     a: MatRef<'_, f64>,
-    ep: &mut Eigenpairs,
+    form: &HessenbergForm,
+    ep: &Eigenpairs,
     g: &[usize],
     bound: f64,
-) -> Result<(), EigenError> {
+) -> Result<Repaired, EigenError> {
     let n = a.nrows();
     let k = g.len();
     let centre = g.iter().map(|&i| ep.values[i]).sum::<c64>() / k as f64;
@@ -454,16 +668,11 @@ fn repair(
     // One factorization of A − σI: its solves give the right subspace, its transpose
     // solves the left one.
     let sigma = shift(a, centre);
-    let lu = Mat::<c64>::from_fn(n, n, |i, j| {
-        let d = if i == j { sigma } else { c64::new(0.0, 0.0) };
-        c64::new(a[(i, j)], 0.0) - d
-    })
-    .partial_piv_lu();
+    let lu = form.shifted(sigma);
     let q = subspace(a, &lu, false, &start_r)?;
     let p = subspace(a, &lu, true, &start_l)?;
     // Rayleigh-Ritz in the right subspace: H = Qᴴ A Q.
-    let a_c = Mat::<c64>::from_fn(n, n, |i, j| c64::new(a[(i, j)], 0.0));
-    let aq = &a_c * &q;
+    let aq = apply(a, false, q.as_ref());
     let h = q.adjoint() * &aq;
     let (theta, x) = if k == 1 {
         (vec![h[(0, 0)]], q.clone())
@@ -479,8 +688,8 @@ fn repair(
         // quotient), keep the basis; whatever is kept is checked again by the caller's
         // residual report.
         let worst = |t: &[c64], v: &Mat<c64>| {
-            (0..k)
-                .map(|j| abs_residual(a, false, t[j], &column(v, j)))
+            residuals(a, false, t, v.as_ref())
+                .into_iter()
                 .fold(0.0, f64::max)
         };
         let quotients: Vec<c64> = (0..k).map(|j| h[(j, j)]).collect();
@@ -503,10 +712,9 @@ fn repair(
     // Y_l = P W with Hₗ = Pᴴ Aᵀ P = W Θₗ W⁻¹, paired by the nearest θₗ, whose residual is
     // the left subspace's.
     if k > 1 {
-        let over = (0..k).any(|j| abs_residual(a, true, theta[j], &column(&y, j)) > bound);
-        if over {
-            let a_c = Mat::<c64>::from_fn(n, n, |i, j| c64::new(a[(j, i)], 0.0));
-            let hl = p.adjoint() * (&a_c * &p);
+        let current = residuals(a, true, &theta, y.as_ref());
+        if current.iter().any(|&r| r > bound) {
+            let hl = p.adjoint() * apply(a, true, p.as_ref());
             if let Ok(ritz) = hl.eigen() {
                 let yl = &p * ritz.U();
                 let theta_l: Vec<c64> = (0..k).map(|i| ritz.S()[i]).collect();
@@ -521,9 +729,7 @@ fn repair(
                         .expect("as many left Ritz values as members");
                     let l = free.remove(pos);
                     let cand = column(&yl, l);
-                    if abs_residual(a, true, theta[j], &cand)
-                        < abs_residual(a, true, theta[j], &column(&y, j))
-                    {
+                    if abs_residual(a, true, theta[j], &cand) < current[j] {
                         for i in 0..n {
                             y[(i, j)] = cand[i];
                         }
@@ -534,7 +740,12 @@ fn repair(
     }
     // Assign Ritz values to the group's members by nearness to the original values.
     let mut free: Vec<usize> = (0..k).collect();
-    for &member in g {
+    let mut out = Repaired {
+        values: Vec::new(),
+        right: Mat::zeros(n, k),
+        left: Mat::zeros(n, k),
+    };
+    for (col, &member) in g.iter().enumerate() {
         let pos = (0..free.len())
             .min_by(|&u, &v| {
                 (theta[free[u]] - ep.values[member])
@@ -544,14 +755,22 @@ fn repair(
             .expect("as many Ritz values as members");
         let j = free.remove(pos);
         if k > 1 {
-            ep.values[member] = theta[j];
+            out.values.push(theta[j]);
         }
         for i in 0..n {
-            ep.right[(i, member)] = x[(i, j)];
-            ep.left[(i, member)] = y[(i, j)];
+            out.right[(i, col)] = x[(i, j)];
+            out.left[(i, col)] = y[(i, j)];
         }
     }
-    Ok(())
+    Ok(out)
+}
+
+/// A repaired group, column j for its j-th member: the Ritz values (empty for a single
+/// eigenvalue, which keeps its own), right and left vectors.
+struct Repaired {
+    values: Vec<c64>,
+    right: Mat<c64>,
+    left: Mat<c64>,
 }
 
 #[cfg(test)]
@@ -683,6 +902,115 @@ mod tests {
             for (y, x) in [(&yi, &xj), (&yj, &xi)] {
                 let c = dot(y, x).norm() / (nrm(y) * nrm(x));
                 assert!(c < 1e-8, "{z}: off-diagonal yᵀx = {c:e}");
+            }
+        }
+    }
+
+    /// The Hessenberg route of the repairs solves what a dense factorization of A − σI
+    /// solves: (A − σI) Y = X and (Aᵀ − σI) Y = X, checked by multiplying back, on a
+    /// nonsymmetric matrix whose Hessenberg elimination swaps rows (large subdiagonal).
+    #[test]
+    fn shifted_hessenberg_solves_are_solves_of_the_shifted_matrix() {
+        let n = 37;
+        let a = Mat::from_fn(n, n, |i, j| {
+            let t = (i * 13 + j * 7 + 3) as f64;
+            (0.9 * t).sin() + if i == j + 1 { 3.0 } else { 0.0 }
+        });
+        let form = HessenbergForm::new(a.as_ref());
+        // Q orthogonal and Q H Qᵀ = A.
+        let qtq = form.q.transpose() * &form.q;
+        assert!((&qtq - Mat::<f64>::identity(n, n)).norm_l2() < 1e-13);
+        let back = &form.q * &form.h * form.q.transpose();
+        assert!((&back - &a).norm_l2() < 1e-13 * a.norm_l2());
+        let sigma = c64::new(0.31, -0.47);
+        let lu = form.shifted(sigma);
+        assert!(
+            lu.swap.iter().any(|&s| s),
+            "the test should exercise row swaps"
+        );
+        let x = Mat::<c64>::from_fn(n, 3, |i, j| {
+            c64::new((i + j) as f64, 1.0 - (i * j) as f64 * 0.1)
+        });
+        let a_c = Mat::<c64>::from_fn(n, n, |i, j| c64::new(a[(i, j)], 0.0));
+        let eye = Mat::<c64>::from_fn(n, n, |i, j| if i == j { sigma } else { c64::new(0.0, 0.0) });
+        for transpose in [false, true] {
+            let inner = lu.solve(apply(form.q.as_ref(), true, x.as_ref()), transpose);
+            let y = apply(form.q.as_ref(), false, inner.as_ref());
+            let m = if transpose {
+                a_c.transpose() - &eye
+            } else {
+                &a_c - &eye
+            };
+            let r = (&m * &y - &x).norm_l2() / x.norm_l2();
+            assert!(r < 1e-12, "transpose {transpose}: relative defect {r:e}");
+        }
+    }
+
+    /// Clusters are not chained: a row of eigenvalues 0.6 tol apart (each within tol of
+    /// its neighbour, as the rotor's near-zero multipliers are) splits into groups whose
+    /// spread is at most 2 tol, while an exact double and a pair 0.5 tol apart stay groups.
+    #[test]
+    fn clusters_are_seeded_not_chained() {
+        let tol = 1e-6;
+        let mut values: Vec<c64> = (0..50)
+            .map(|i| c64::new(0.6 * tol * i as f64, 0.0))
+            .collect();
+        values.push(c64::new(0.5, 0.2));
+        values.push(c64::new(0.5, 0.2));
+        values.push(c64::new(0.7, 0.0));
+        values.push(c64::new(0.7 + 0.5 * tol, 0.0));
+        let groups = clusters(&values, tol);
+        let mut seen = vec![0; values.len()];
+        for g in &groups {
+            for &i in g {
+                seen[i] += 1;
+            }
+            for &i in g {
+                for &j in g {
+                    assert!((values[i] - values[j]).norm() <= 2.0 * tol, "{g:?}");
+                }
+            }
+        }
+        assert!(seen.iter().all(|&c| c == 1), "every index in one group");
+        let chain = groups.iter().filter(|g| g[0] < 50).count();
+        assert!(chain >= 50 / 3, "the row split into {chain} groups");
+        assert!(groups.contains(&vec![50, 51]) && groups.contains(&vec![52, 53]));
+    }
+
+    /// The block residuals are the vector-by-vector ones (a second way, written here).
+    #[test]
+    fn block_residuals_are_the_columnwise_ones() {
+        let n = 150;
+        let a = Mat::from_fn(n, n, |i, j| ((i * 5 + j * 11) as f64 * 0.37).cos());
+        let x = Mat::<c64>::from_fn(n, 70, |i, j| {
+            c64::new(
+                (i as f64 * 0.1 + j as f64).sin(),
+                (j as f64 - i as f64 * 0.3).cos(),
+            )
+        });
+        let lams: Vec<c64> = (0..70)
+            .map(|j| c64::new(0.1 * j as f64, -0.05 * j as f64))
+            .collect();
+        for transpose in [false, true] {
+            let got = residuals(a.as_ref(), transpose, &lams, x.as_ref());
+            for j in 0..70 {
+                let mut r = 0.0;
+                let mut s = 0.0;
+                for i in 0..n {
+                    let mut v = c64::new(0.0, 0.0);
+                    for c in 0..n {
+                        let aic = if transpose { a[(c, i)] } else { a[(i, c)] };
+                        v += x[(c, j)] * aic;
+                    }
+                    r += (v - lams[j] * x[(i, j)]).norm_sqr();
+                    s += x[(i, j)].norm_sqr();
+                }
+                let want = (r / s).sqrt();
+                assert!(
+                    (got[j] - want).abs() <= 1e-12 * want,
+                    "{transpose} {j}: {} vs {want}",
+                    got[j]
+                );
             }
         }
     }

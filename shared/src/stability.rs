@@ -426,8 +426,10 @@ pub fn floquet_modes(
     let adapted = crate::eigen::adapt_to_symmetry(f, &mut ep, &|x: &[c64]| {
         (0..x.len()).map(|r| x[blades.source(r)]).collect()
     });
+    // Eq. (35) of every pair at once (A read once per block of vectors).
+    let abs = crate::eigen::residuals(f, false, &ep.values, ep.right.as_ref());
     let pairs = Pairs {
-        residual: Box::new(move |_, z, x| eigenpair_residual(f, z, x)),
+        residual: Box::new(move |k, z, _| abs[k] / z.norm()),
         bound: residual_bound(f),
         f_norm: f.norm_l2(),
         ep,

@@ -212,9 +212,10 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
 
 /// The dense EFTM eigenanalysis's time at N states, scaled as N³ from the one measured
 /// on the 2-core machine of docs/large-models.md (DENSE_EIGEN_MEASURED at N = 1990, its
-/// clusters of repeated eigenvalues included): an order of magnitude for a warning.
+/// clusters of repeated eigenvalues and their repairs included): an order of magnitude
+/// for a warning.
 fn dense_eigen_estimate_s(n: usize) -> f64 {
-    const DENSE_EIGEN_MEASURED: (f64, f64) = (260.0, 1990.0);
+    const DENSE_EIGEN_MEASURED: (f64, f64) = (55.0, 1990.0);
     DENSE_EIGEN_MEASURED.0 * (n as f64 / DENSE_EIGEN_MEASURED.1).powi(3)
 }
 
@@ -224,14 +225,18 @@ fn warn_dense_eigen_time(case: &Case, modes: floquet_shared::stability::ModeMeth
     let n = case.states();
     let method = modes.resolve(n + case.controls());
     let t = dense_eigen_estimate_s(n);
-    if method != floquet_shared::stability::ModeMethod::Dense || t < 60.0 {
+    if method != floquet_shared::stability::ModeMethod::Dense || t < 30.0 {
         return;
     }
+    let time = if t < 120.0 {
+        format!("{:.0} s", t)
+    } else {
+        format!("{:.0} min", t / 60.0)
+    };
     eprintln!(
         "warning: the dense eigenanalysis of every mode at N = {n} takes of the order of \
-         {:.0} min on a 2-core workstation (it grows as N³); --modes 40 computes the 40 \
-         least-damped modes by Krylov-Schur in seconds to minutes",
-        t / 60.0
+         {time} on a 2-core workstation (it grows as N³); --modes 40 computes the 40 \
+         least-damped modes by Krylov-Schur in seconds to minutes"
     );
 }
 
