@@ -308,3 +308,78 @@ fn unconverged_krylov_pairs_support_no_verdict_but_a_converged_unstable_mode_doe
     assert_eq!(Verdict::supported(&one_off), Some(Verdict::Unstable));
     assert_eq!(Verdict::supported(&[]), None);
 }
+
+/// A stop (Ctrl-C, SIGTERM) raised while no batch runs ends the analysis at the next
+/// serial phase's boundary as interrupted, instead of running on and reporting success:
+/// raised during the trim's last batch it is seen before the eigenanalysis; raised before
+/// the run, before the first grid selection, with nothing integrated (adaptive and fixed
+/// steps alike).
+#[test]
+fn a_stop_between_batches_ends_the_analysis_as_interrupted() {
+    use floquet_shared::analysis::{analyze, AnalysisError, AnalysisOptions};
+    use floquet_shared::columns::{ColumnBatch, ColumnResults, IntegrationPlan};
+    use floquet_shared::farm::{Farm, FarmError};
+    use floquet_shared::shooting::ShootingError;
+    use floquet_shared::stability::ModeMethod;
+    /// Integrates normally; reports a stop after `after` batches.
+    struct StopAfter<'a> {
+        inner: SequentialFarm<'a, DuffingRing>,
+        batches: usize,
+        after: usize,
+    }
+    impl Farm for StopAfter<'_> {
+        fn integrate(
+            &mut self,
+            plan: &IntegrationPlan,
+            batch: &ColumnBatch,
+        ) -> Result<ColumnResults, FarmError> {
+            self.batches += 1;
+            self.inner.integrate(plan, batch)
+        }
+        fn workers(&self) -> usize {
+            0
+        }
+        fn interrupted(&mut self) -> bool {
+            self.batches >= self.after
+        }
+    }
+    let sys = DuffingRing::new(DuffingParams {
+        blades: 4,
+        ..DuffingParams::default()
+    });
+    for method in [Method::Rk4, Method::Dp45] {
+        let mut st = setup(Theory::Fast, method, 240);
+        st.newton.solver = Solver::Dense;
+        let options = AnalysisOptions {
+            setup: st,
+            start: None,
+            modes: ModeMethod::Dense,
+        };
+        let run = |after| {
+            let mut farm = StopAfter {
+                inner: SequentialFarm::new(&sys),
+                batches: 0,
+                after,
+            };
+            let r = analyze(&sys, &mut farm, &options, &mut NoObserver);
+            (r, farm.batches)
+        };
+        // The batches a whole analysis takes.
+        let (whole, batches) = run(usize::MAX);
+        assert!(whole.is_ok(), "{method:?}");
+        let interrupted = |r: &Result<_, AnalysisError>| {
+            matches!(
+                r,
+                Err(AnalysisError::Shooting(ShootingError::Farm(
+                    FarmError::Interrupted
+                )))
+            )
+        };
+        let (r, n) = run(0);
+        assert!(interrupted(&r), "{method:?}: stopped before the run");
+        assert_eq!(n, 0, "{method:?}: nothing integrated after the stop");
+        let (r, n) = run(batches);
+        assert!(interrupted(&r), "{method:?}: stopped in the last batch");
+        assert_eq!(n, batches, "{method:?}");
+    }
+}

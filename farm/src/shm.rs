@@ -83,6 +83,8 @@ pub struct ShmFarm {
     max_task_len: usize,
     timeout: Duration,
     stats: FarmStats,
+    /// A Ctrl-C or SIGTERM seen between batches (iceoryx2's flag is consumed when read).
+    stopped: bool,
 }
 
 /// What a worker sent about a chunk.
@@ -243,6 +245,7 @@ impl ShmFarm {
             max_task_len,
             timeout: opts.worker_timeout,
             stats: FarmStats::default(),
+            stopped: false,
         };
         let expected = if own {
             let exe = match &opts.worker_exe {
@@ -670,6 +673,12 @@ impl Farm for ShmFarm {
 
     fn stats(&self) -> FarmStats {
         self.stats.clone()
+    }
+
+    fn interrupted(&mut self) -> bool {
+        self.stopped =
+            self.stopped || iceoryx2_bb_posix::signal::SignalHandler::termination_requested();
+        self.stopped
     }
 }
 

@@ -85,6 +85,15 @@ pub trait Farm {
     fn stats(&self) -> FarmStats {
         FarmStats::default()
     }
+
+    /// Whether the run was asked to stop (Ctrl-C, SIGTERM) while no batch was running.
+    /// A batch reports a stop itself ([`FarmError::Interrupted`]); the engine asks this
+    /// between its serial phases (before and after a grid selection, after the trim and
+    /// after the eigenanalysis), which would otherwise run to the end and report success.
+    /// Once true it stays true.
+    fn interrupted(&mut self) -> bool {
+        false
+    }
 }
 
 /// A farm's own instrumentation, accumulated over all batches.
@@ -131,6 +140,10 @@ impl<'a, S: PeriodicSystem> SequentialFarm<'a, S> {
 }
 
 impl<S: PeriodicSystem> Farm for SequentialFarm<'_, S> {
+    fn interrupted(&mut self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
     fn integrate(
         &mut self,
         plan: &IntegrationPlan,
@@ -217,6 +230,10 @@ impl<'a, S: PeriodicSystem> ThreadFarm<'a, S> {
 }
 
 impl<S: PeriodicSystem> Farm for ThreadFarm<'_, S> {
+    fn interrupted(&mut self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
+    }
+
     fn integrate(
         &mut self,
         plan: &IntegrationPlan,

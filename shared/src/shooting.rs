@@ -999,7 +999,17 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
 
     /// The plan for the next grid pass, chosen at `anchor`.
     fn plan_at(&mut self, anchor: &[f64]) -> Result<IntegrationPlan, ShootingError> {
+        // A grid selection is serial work no batch would interrupt.
+        let stopped = |farm: &mut dyn Farm| {
+            if farm.interrupted() {
+                Err(ShootingError::Farm(FarmError::Interrupted))
+            } else {
+                Ok(())
+            }
+        };
+        stopped(self.farm.farm)?;
         let (grid, evals) = self.iv.grid(anchor)?;
+        stopped(self.farm.farm)?;
         self.grid_rhs += evals;
         self.grid_steps = grid.steps();
         self.grid = grid.clone();
