@@ -6,7 +6,7 @@ use floquet_shared::faer::{c64, Mat};
 use floquet_shared::faer::{linalg::matmul::matmul, Accum, MatMut, MatRef, Par};
 use floquet_shared::farm::SequentialFarm;
 use floquet_shared::integrate::{
-    adaptive_grid, integrate_on_grid, IntegrationConfig, Method, Stages, Tolerances,
+    adaptive_grid, integrate_on_grid, IntegrationConfig, Method, Probes, Stages, Tolerances,
 };
 use floquet_shared::ode::BlockOde;
 use floquet_shared::permutation::{BladeShift, Ratio};
@@ -254,9 +254,18 @@ pub fn reference_solve<O: BlockOde<Workspace = ()>>(ode: &O, y: &mut [f64], t1: 
         h0: 0.01,
         max_steps: 1_000_000,
     };
-    let grid = adaptive_grid(ode, Method::Dp45, y, 1, 0.0, 0.0, t1, tol)
-        .unwrap()
-        .grid;
+    let grid = adaptive_grid(
+        ode,
+        Method::Dp45,
+        y,
+        1,
+        Probes::Differences(0.0),
+        0.0,
+        t1,
+        tol,
+    )
+    .unwrap()
+    .grid;
     let mut st = Stages::new(y.len(), 1);
     integrate_on_grid(ode, Method::Dp45, &grid, y, 1, &mut (), &mut st).unwrap();
 }

@@ -8,8 +8,9 @@
 //! that bound (right and left alike) and, where it fails, recomputed:
 //!
 //! - an isolated eigenvalue by inverse iteration with the shifted matrix A − σI;
-//! - a cluster (eigenvalues within √ε ‖A‖ of each other, where individual eigenvectors are
-//!   not determined to more than half the digits) by block inverse iteration for its
+//! - a cluster (eigenvalues within √ε ‖A‖ of each other, transitively, where individual
+//!   eigenvectors are not determined to more than half the digits) by block inverse
+//!   iteration for its
 //!   invariant subspace, then Rayleigh-Ritz inside it; the left vectors of a cluster come
 //!   from the left invariant subspace, biorthogonalized against the right ones (Yᵀ X = I),
 //!   so each left/right pair belongs together.
@@ -39,7 +40,7 @@ pub struct Eigenpairs {
     pub repaired: usize,
 }
 
-/// A group of eigenvalues within √ε ‖A‖ of its first member (see [`clusters`]).
+/// A group of eigenvalues within √ε ‖A‖ of each other (transitively).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cluster {
     /// How many eigenvalues it holds (the multiplicity, for an exactly repeated one).
@@ -186,29 +187,52 @@ pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, EigenError> {
     if failing.is_empty() {
         return Ok(ep);
     }
-    // The repairs: A = Q H Qᵀ once, then each group on its own (they read only their own
-    // members' values and vectors), on every core, claimed in order; each group's result
-    // is the same bits whichever thread computed it, and they are applied in group order.
+    // The repairs: A = Q H Qᵀ once, then each group on its own.
     let form = HessenbergForm::new(a);
+    repair_groups(a, &form, &mut ep, &failing, bound)?;
+    ep.repaired = failing.iter().map(|g| g.len()).sum();
+    Ok(ep)
+}
+
+/// Repairs `groups` (their members' values and vectors replaced in `ep`) on every core,
+/// claimed largest first; each group reads only its own members, so its result is the same bits
+/// whichever thread computed it, and results are applied in group order (the first error
+/// in group order is the one returned). Each thread holds a complex n × n factor, so
+/// there are as many as 2 GB of them hold (at least one).
+fn repair_groups(
+    a: MatRef<'_, f64>,
+    form: &HessenbergForm,
+    ep: &mut Eigenpairs,
+    groups: &[&[usize]],
+    bound: f64,
+) -> Result<(), EigenError> {
+    let n = a.nrows();
     let next = AtomicUsize::new(0);
     let done: Mutex<Vec<Option<Result<Repaired, EigenError>>>> =
-        Mutex::new((0..failing.len()).map(|_| None).collect());
+        Mutex::new((0..groups.len()).map(|_| None).collect());
+    let factor_bytes = (n * n * 16).max(1);
     let threads = std::thread::available_parallelism()
         .map_or(1, |p| p.get())
-        .min(failing.len());
+        .min((2usize << 30) / factor_bytes)
+        .clamp(1, groups.len().max(1));
+    let shared: &Eigenpairs = ep;
+    // Largest first, so a long chain does not start last.
+    let mut order: Vec<usize> = (0..groups.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(groups[i].len()));
     std::thread::scope(|scope| {
         for _ in 0..threads {
             scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::SeqCst);
-                if i >= failing.len() {
+                let claimed = next.fetch_add(1, Ordering::SeqCst);
+                if claimed >= groups.len() {
                     return;
                 }
-                let r = repair(a, &form, &ep, failing[i], bound);
+                let i = order[claimed];
+                let r = repair(a, form, shared, groups[i], bound);
                 done.lock().expect("no thread panics holding it")[i] = Some(r);
             });
         }
     });
-    for (g, r) in failing
+    for (g, r) in groups
         .iter()
         .zip(done.into_inner().expect("threads joined"))
     {
@@ -222,9 +246,8 @@ pub fn eigenpairs(a: MatRef<'_, f64>) -> Result<Eigenpairs, EigenError> {
                 ep.left[(i, member)] = r.left[(i, j)];
             }
         }
-        ep.repaired += g.len();
     }
-    Ok(ep)
+    Ok(())
 }
 
 /// Within each cluster whose invariant subspace a symmetry S of the matrix maps onto
@@ -400,30 +423,43 @@ fn faer_eigenpairs(a: MatRef<'_, f64>) -> Result<Raw, EigenError> {
     Ok((values, right, left))
 }
 
-/// Groups of indices whose eigenvalues lie within `tol` of the group's first member (its
-/// seed: the lowest index not yet in a group), each group in increasing index order,
-/// groups ordered by their first index. Not transitive: at n = 1990 the rotor's EFTM has
-/// hundreds of heavily damped multipliers below 1e-3 whose nearest neighbours are each
-/// within √ε ‖A‖, and chaining them made one "cluster" of 659 with a spread of 1e-3 (far
-/// from nearly equal), whose block repair was most of the eigenanalysis. A group's spread
-/// is at most 2 `tol`.
+/// Groups of indices whose eigenvalues are within `tol` of each other (transitively),
+/// each group in increasing index order, groups ordered by their first index. Chained, so
+/// every group is separated from every other eigenvalue by more than `tol`, which block
+/// inverse iteration needs to find the group's subspace: seeded groups (each member within
+/// `tol` of the first) left non-members within `tol` of members, and their repairs missed
+/// the bound on about 1% of test matrices and on 300 of the rotor's near-zero multipliers
+/// at n = 1990. The price is long chains there (659 multipliers below 1e-3, spread 1e-3),
+/// one group whose repair is most of the eigenanalysis.
 pub(crate) fn clusters(values: &[c64], tol: f64) -> Vec<Vec<usize>> {
     let n = values.len();
-    let mut taken = vec![false; n];
-    let mut groups: Vec<Vec<usize>> = Vec::new();
-    for i in 0..n {
-        if taken[i] {
-            continue;
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
         }
-        let mut g = vec![i];
-        taken[i] = true;
+        i
+    }
+    for i in 0..n {
         for j in i + 1..n {
-            if !taken[j] && (values[i] - values[j]).norm() <= tol {
-                taken[j] = true;
-                g.push(j);
+            if (values[i] - values[j]).norm() <= tol {
+                let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+                if ri != rj {
+                    parent[ri.max(rj)] = ri.min(rj);
+                }
             }
         }
-        groups.push(g);
+    }
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut index_of = vec![usize::MAX; n];
+    for i in 0..n {
+        let r = root(&mut parent, i);
+        if index_of[r] == usize::MAX {
+            index_of[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[index_of[r]].push(i);
     }
     groups
 }
@@ -440,7 +476,7 @@ fn shift(a: MatRef<'_, f64>, centre: c64) -> c64 {
     centre + c64::new(1e-13, 7e-14) * a.norm_l2().max(f64::MIN_POSITIVE)
 }
 
-/// Block inverse iteration on A (or Aᵀ) with `lu` = the factorization of A − σI (its
+/// Block inverse iteration on A (or Aᵀ) with `lu` = the factorization of H − σI (its
 /// transpose solves serve Aᵀ), from the columns of `start`: an orthonormal basis of the
 /// invariant subspace of the eigenvalues nearest the shift.
 fn subspace(
@@ -946,11 +982,11 @@ mod tests {
         }
     }
 
-    /// Clusters are not chained: a row of eigenvalues 0.6 tol apart (each within tol of
-    /// its neighbour, as the rotor's near-zero multipliers are) splits into groups whose
-    /// spread is at most 2 tol, while an exact double and a pair 0.5 tol apart stay groups.
+    /// Clusters are chained: a row of eigenvalues 0.6 tol apart is one group, an exact
+    /// double and a pair 0.5 tol apart are groups, and nothing outside a group lies
+    /// within tol of it.
     #[test]
-    fn clusters_are_seeded_not_chained() {
+    fn clusters_are_chains_separated_by_more_than_tol() {
         let tol = 1e-6;
         let mut values: Vec<c64> = (0..50)
             .map(|i| c64::new(0.6 * tol * i as f64, 0.0))
@@ -960,21 +996,101 @@ mod tests {
         values.push(c64::new(0.7, 0.0));
         values.push(c64::new(0.7 + 0.5 * tol, 0.0));
         let groups = clusters(&values, tol);
-        let mut seen = vec![0; values.len()];
+        assert!(groups.contains(&(0..50).collect::<Vec<_>>()));
+        assert!(groups.contains(&vec![50, 51]) && groups.contains(&vec![52, 53]));
         for g in &groups {
-            for &i in g {
-                seen[i] += 1;
-            }
-            for &i in g {
-                for &j in g {
-                    assert!((values[i] - values[j]).norm() <= 2.0 * tol, "{g:?}");
+            for i in (0..values.len()).filter(|i| !g.contains(i)) {
+                for &m in g {
+                    assert!((values[i] - values[m]).norm() > tol);
                 }
             }
         }
-        assert!(seen.iter().all(|&c| c == 1), "every index in one group");
-        let chain = groups.iter().filter(|g| g[0] < 50).count();
-        assert!(chain >= 50 / 3, "the row split into {chain} groups");
-        assert!(groups.contains(&vec![50, 51]) && groups.contains(&vec![52, 53]));
+    }
+
+    /// Rows of close eigenvalues: an exact double complex pair beside rows of distinct
+    /// eigenvalues spaced 0.2-1.1 tol apart (each within tol of a neighbour), under random
+    /// similarities. Groups seeded at their first member instead of chained left 14 in
+    /// 1000 such matrices with residuals up to 112 times the bound (found in review); as
+    /// chains every pair meets it, and the eigenvalues stay within tol of the exact ones.
+    #[test]
+    fn rows_of_close_eigenvalues_are_repaired_as_chains() {
+        let mut st: u64 = 5000;
+        let mut rnd = move || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (st >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut chained = 0;
+        for trial in 0..300 {
+            let nominal = 4e-8;
+            // (a, b): a real eigenvalue a (b = 0) or the rotation block a ± ib.
+            let mut blocks = vec![(0.2, 0.6), (0.2, 0.6), (0.3, 0.0), (0.3, 0.0)];
+            let mut v = 0.2;
+            for _ in 0..4 {
+                v += nominal * (0.2 + 0.9 * rnd());
+                blocks.push((v, 0.6));
+            }
+            let mut v = 0.3;
+            for _ in 0..4 {
+                v -= nominal * (0.2 + 0.9 * rnd());
+                blocks.push((v, 0.0));
+            }
+            for k in 0..10 {
+                blocks.push((-0.8 + 0.07 * k as f64, 0.0));
+            }
+            let n: usize = blocks.iter().map(|b| if b.1 == 0.0 { 1 } else { 2 }).sum();
+            let mut d = Mat::<f64>::zeros(n, n);
+            let mut exact = Vec::new();
+            let mut o = 0;
+            for &(a, b) in &blocks {
+                if b == 0.0 {
+                    d[(o, o)] = a;
+                    exact.push(c64::new(a, 0.0));
+                    o += 1;
+                } else {
+                    d[(o, o)] = a;
+                    d[(o, o + 1)] = b;
+                    d[(o + 1, o)] = -b;
+                    d[(o + 1, o + 1)] = a;
+                    exact.extend([c64::new(a, b), c64::new(a, -b)]);
+                    o += 2;
+                }
+            }
+            let s = Mat::from_fn(n, n, |i, j| {
+                0.3 * (rnd() - 0.5) + if i == j { 1.5 } else { 0.0 }
+            });
+            let a = &s * &d * s.partial_piv_lu().inverse();
+            let ep = eigenpairs(a.as_ref()).unwrap();
+            let bound = residual_bound(a.as_ref());
+            let tol = f64::EPSILON.sqrt() * a.norm_l2();
+            let rr = residuals(a.as_ref(), false, &ep.values, ep.right.as_ref());
+            let rl = residuals(a.as_ref(), true, &ep.values, ep.left.as_ref());
+            for k in 0..n {
+                assert!(
+                    rr[k] <= bound && rl[k] <= bound,
+                    "trial {trial}, pair {k}: right {:.1}, left {:.1} × the bound",
+                    rr[k] / bound,
+                    rl[k] / bound
+                );
+            }
+            for z in &exact {
+                let near = ep
+                    .values
+                    .iter()
+                    .map(|v| (v - z).norm())
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    near <= tol,
+                    "trial {trial}: {z} nearest {near:e} (tol {tol:e})"
+                );
+            }
+            chained += usize::from(ep.clusters.iter().flatten().any(|c| c.size > 4));
+        }
+        assert!(
+            chained > 0,
+            "the rows must chain into groups of more than 4"
+        );
     }
 
     /// The block residuals are the vector-by-vector ones (a second way, written here).

@@ -13,7 +13,7 @@
 
 use crate::columns::{ColumnBatch, ColumnError, ColumnResults, IntegrationPlan, ShootingOde};
 use crate::farm::{Farm, FarmError};
-use crate::integrate::{adaptive_grid, AdaptiveError, Grid, IntegrationConfig, Tolerances};
+use crate::integrate::{adaptive_grid, AdaptiveError, Grid, IntegrationConfig, Probes, Tolerances};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
 use faer::linalg::solvers::Solve;
@@ -551,15 +551,31 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
 
     /// The grid on which batches near `s` are integrated, and the column right-hand sides
     /// choosing it cost: uniform for RK4; for the adaptive methods the grid error control
-    /// picks for the block [s, s + δ w_1, …, s + δ w_p] (see [`probe_block`]), so it
-    /// resolves the base trajectory and its sensitivity alike. A function of s alone.
+    /// picks for s with probes along directions w_1 … w_p ([`probe_directions`]), so it
+    /// resolves the base trajectory and its sensitivity alike. With exact derivatives the
+    /// probes are tangent directions (a tangent chunk: s and CHUNK_WIDTH directions through
+    /// the variational equations, the same cost as any chunk of a Jacobian); otherwise the
+    /// block [s, s + δ w_1, …, s + δ w_p] ([`probe_block`]) of solutions, whose right-hand
+    /// sides cost the rotor 2.3 times its tangent lanes (measured at M = 534). A function of
+    /// s alone.
     fn grid(&self, s: &[f64]) -> Result<(Grid, usize), ShootingError> {
         if let Some(g) = &self.fixed {
             return Ok((g.clone(), 0));
         }
         let n = self.system.states();
         let k = self.system.trim_integrands();
-        let (block, width) = probe_block(s, PROBES, PROBE_STEP);
+        let (block, width, probes) = if self.exact {
+            // Padded with zero directions to a whole tangent chunk, the width every
+            // system's variational right-hand side is integrated at.
+            let lanes = crate::columns::CHUNK_WIDTH;
+            let mut block = s.to_vec();
+            block.extend_from_slice(&probe_directions(s, lanes));
+            block.resize(s.len() * (1 + lanes), 0.0);
+            (block, 1 + lanes, Probes::Tangents)
+        } else {
+            let (block, width) = probe_block(s, PROBES, PROBE_STEP);
+            (block, width, Probes::Differences(PROBE_STEP))
+        };
         let rows = s.len();
         let nc = rows - n;
         let mut controls = Vec::with_capacity(nc * width);
@@ -572,7 +588,7 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
         let ode = ShootingOde {
             system: self.system,
             controls: &controls,
-            tangent: false,
+            tangent: probes == Probes::Tangents,
         };
         let ic = self.setup.integration;
         let tol = Tolerances {
@@ -581,10 +597,8 @@ impl<'a, S: PeriodicSystem> Interval<'a, S> {
             h0: 2.0 * PI / ic.steps_per_rev as f64,
             max_steps: MAX_ADAPTIVE_STEPS,
         };
-        let g = adaptive_grid(
-            &ode, ic.method, &y0, width, PROBE_STEP, 0.0, self.t_end, tol,
-        )
-        .map_err(ShootingError::Grid)?;
+        let g = adaptive_grid(&ode, ic.method, &y0, width, probes, 0.0, self.t_end, tol)
+            .map_err(ShootingError::Grid)?;
         Ok((g.grid, g.rhs_evaluations))
     }
 
@@ -663,7 +677,7 @@ pub fn probe_block(s: &[f64], probes: usize, delta: f64) -> (Vec<f64>, usize) {
     let m = s.len();
     let p = probes.min(m);
     let mut block = s.to_vec();
-    let mut state: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut draw = ProbeDraw::new();
     for j in 0..p {
         let start = block.len();
         block.extend_from_slice(s);
@@ -672,19 +686,52 @@ pub fn probe_block(s: &[f64], probes: usize, delta: f64) -> (Vec<f64>, usize) {
             col[j] += delta * s[j].abs().max(1.0);
         } else {
             for (i, v) in col.iter_mut().enumerate() {
-                // xorshift64*: a fixed sequence, no dependence on anything but its seed.
-                state ^= state >> 12;
-                state ^= state << 25;
-                state ^= state >> 27;
-                let r =
-                    (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
-                let sign = if r < 0.5 { -1.0 } else { 1.0 };
-                let mag = 0.5 + (2.0 * r).fract() * 0.5;
+                let (sign, mag) = draw.next();
                 *v += delta * sign * mag * s[i].abs().max(1.0);
             }
         }
     }
     (block, p + 1)
+}
+
+/// The directions w_1 … w_p of [`probe_block`] themselves, column-major (the tangent
+/// probes of the step selection).
+pub fn probe_directions(s: &[f64], probes: usize) -> Vec<f64> {
+    let m = s.len();
+    let p = probes.min(m);
+    let mut dirs = vec![0.0; m * p];
+    let mut draw = ProbeDraw::new();
+    for (j, col) in dirs.chunks_mut(m).enumerate() {
+        if m <= probes {
+            col[j] = s[j].abs().max(1.0);
+        } else {
+            for (i, v) in col.iter_mut().enumerate() {
+                let (sign, mag) = draw.next();
+                *v = sign * mag * s[i].abs().max(1.0);
+            }
+        }
+    }
+    dirs
+}
+
+/// The probes' fixed pseudo-random sequence (xorshift64*: no dependence on anything but
+/// its seed): a sign and a magnitude in [0.5, 1) per entry.
+struct ProbeDraw(u64);
+
+impl ProbeDraw {
+    fn new() -> ProbeDraw {
+        ProbeDraw(0x9E37_79B9_7F4A_7C15)
+    }
+
+    fn next(&mut self) -> (f64, f64) {
+        let state = &mut self.0;
+        *state ^= *state >> 12;
+        *state ^= *state << 25;
+        *state ^= *state >> 27;
+        let r = (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64;
+        let sign = if r < 0.5 { -1.0 } else { 1.0 };
+        (sign, 0.5 + (2.0 * r).fract() * 0.5)
+    }
 }
 
 /// The Jacobian at the converged iterate.

@@ -215,7 +215,7 @@ pub fn run_analyze(a: AnalyzeArgs) -> Result<(), Failure> {
 /// clusters of repeated eigenvalues and their repairs included): an order of magnitude
 /// for a warning.
 fn dense_eigen_estimate_s(n: usize) -> f64 {
-    const DENSE_EIGEN_MEASURED: (f64, f64) = (55.0, 1990.0);
+    const DENSE_EIGEN_MEASURED: (f64, f64) = (95.0, 1990.0);
     DENSE_EIGEN_MEASURED.0 * (n as f64 / DENSE_EIGEN_MEASURED.1).powi(3)
 }
 

@@ -64,6 +64,18 @@ impl std::fmt::Display for AdaptiveError {
 
 impl std::error::Error for AdaptiveError {}
 
+/// What the columns after the base column of an [`adaptive_grid`] block are.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Probes {
+    /// Perturbed solutions base + δ·w_j: their error is controlled on the scaled
+    /// difference (y_j − y_0)/δ, the linearized response along w_j up to O(δ).
+    Differences(f64),
+    /// Tangent directions integrated by the variational equations beside the base
+    /// column (a tangent chunk's layout): their error is controlled on themselves, the
+    /// δ → 0 limit of the differences, at a tangent chunk's cost.
+    Tangents,
+}
+
 /// Error-control settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerances {
@@ -85,17 +97,18 @@ pub struct AdaptiveGrid {
 }
 
 /// Chooses a grid from `t0` to `t1` for the block `y0` (column-major `dim × width`):
-/// column 0 is the base column, columns 1.. are probes base + `probe_step`·w_j. A step is
-/// accepted when the error norm (Hairer-Nørsett-Wanner II.4: the RMS of
-/// `err_i / (atol + rtol·max(|y_i|, |ŷ_i|))`, for DOP853 its 5(3) combination) of the base
-/// column and of every probe's scaled difference is at most 1.
+/// column 0 is the base column, columns 1.. are probes ([`Probes`]: perturbed solutions
+/// or tangent directions). A step is accepted when the error norm (Hairer-Nørsett-Wanner
+/// II.4: the RMS of `err_i / (atol + rtol·max(|y_i|, |ŷ_i|))`, for DOP853 its 5(3)
+/// combination) of the base column and of every probe (its scaled difference, or the
+/// tangent itself) is at most 1.
 #[allow(clippy::too_many_arguments)]
 pub fn adaptive_grid<O: BlockOde>(
     ode: &O,
     method: Method,
     y0: &[f64],
     width: usize,
-    probe_step: f64,
+    probes: Probes,
     t0: f64,
     t1: f64,
     tol: Tolerances,
@@ -108,7 +121,7 @@ pub fn adaptive_grid<O: BlockOde>(
     };
     let dim = ode.dim();
     assert_eq!(y0.len(), dim * width, "probe block shape");
-    assert!(width >= 1 && (width == 1 || probe_step > 0.0));
+    assert!(width >= 1 && (width == 1 || probes != Probes::Differences(0.0)));
     let mut ws = ode.workspace(width);
     let mut s = Stages::new(dim, width);
     let mut y = y0.to_vec();
@@ -154,22 +167,12 @@ pub fn adaptive_grid<O: BlockOde>(
         let err = match method {
             Method::Dp45 => {
                 combine(&s.k[..7], &dopri::ERR, &mut e_a);
-                block_norm(dim, width, probe_step, &y, &s.ynew, h, tol, &e_a, None)
+                block_norm(dim, width, probes, &y, &s.ynew, h, tol, &e_a, None)
             }
             _ => {
                 combine(&s.k[..12], &dop853::ERR5, &mut e_a);
                 combine(&s.k[..12], &dop853::ERR3, &mut e_b);
-                block_norm(
-                    dim,
-                    width,
-                    probe_step,
-                    &y,
-                    &s.ynew,
-                    h,
-                    tol,
-                    &e_a,
-                    Some(&e_b),
-                )
+                block_norm(dim, width, probes, &y, &s.ynew, h, tol, &e_a, Some(&e_b))
             }
         };
         if !err.is_finite() {
@@ -229,15 +232,15 @@ pub fn adaptive_grid<O: BlockOde>(
     })
 }
 
-/// The step's error norm: the largest over the base column and the probes' scaled
-/// differences. `e5` (and for DOP853 `e3`) are the unscaled error combinations of the
+/// The step's error norm: the largest over the base column and the probes (their scaled
+/// differences, or the tangents themselves). `e5` (and for DOP853 `e3`) are the unscaled error combinations of the
 /// stages (multiplied by h here); without `e3` (DP45) the norm is the RMS, with it
 /// (DOP853) Hairer's `T5 / sqrt(n (T5 + 0.01 T3))` of the sums of squares T5, T3.
 #[allow(clippy::too_many_arguments)]
 fn block_norm(
     dim: usize,
     width: usize,
-    probe_step: f64,
+    probes: Probes,
     y: &[f64],
     ynew: &[f64],
     h: f64,
@@ -251,12 +254,17 @@ fn block_norm(
     let mut sc = vec![0.0; dim];
     for j in 0..width {
         for i in 0..dim {
-            let (y_old, y_new, a, b) = if j == 0 {
-                (y[i], ynew[i], e5[i], e3.map_or(0.0, |e| e[i]))
-            } else {
-                // Scaled differences from the base column.
-                let d = |v: &[f64]| (v[j * dim + i] - v[i]) / probe_step;
-                (d(y), d(ynew), d(e5), e3.map_or(0.0, d))
+            let (y_old, y_new, a, b) = match probes {
+                _ if j == 0 => (y[i], ynew[i], e5[i], e3.map_or(0.0, |e| e[i])),
+                Probes::Differences(delta) => {
+                    // Scaled differences from the base column.
+                    let d = |v: &[f64]| (v[j * dim + i] - v[i]) / delta;
+                    (d(y), d(ynew), d(e5), e3.map_or(0.0, d))
+                }
+                Probes::Tangents => {
+                    let at = |v: &[f64]| v[j * dim + i];
+                    (at(y), at(ynew), at(e5), e3.map_or(0.0, at))
+                }
             };
             sc[i] = tol.atol + tol.rtol * y_old.abs().max(y_new.abs());
             ea[i] = h * a;

@@ -17,7 +17,7 @@ mod rk4;
 use crate::ode::BlockOde;
 use faer::{MatMut, MatRef};
 
-pub use adaptive::{adaptive_grid, AdaptiveError, AdaptiveGrid, Tolerances};
+pub use adaptive::{adaptive_grid, AdaptiveError, AdaptiveGrid, Probes, Tolerances};
 
 /// Which one-step method advances the block across each grid interval.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -110,7 +110,7 @@ fn adaptive_grid_meets_tolerance_and_refines() {
                 h0: 0.1,
                 max_steps: 100_000,
             };
-            let grid = adaptive_grid(&ode, method, &y0, 1, 0.0, 0.0, t1, tol)
+            let grid = adaptive_grid(&ode, method, &y0, 1, Probes::Differences(0.0), 0.0, t1, tol)
                 .unwrap()
                 .grid;
             assert_eq!(grid.start(), 0.0);
@@ -146,7 +146,17 @@ fn probes_make_the_grid_see_the_linearized_response() {
         max_steps: 100_000,
     };
     for method in [Method::Dp45, Method::Dop853] {
-        let blind = adaptive_grid(&ode, method, &[0.0, 0.0], 1, 0.0, 0.0, t1, tol).unwrap();
+        let blind = adaptive_grid(
+            &ode,
+            method,
+            &[0.0, 0.0],
+            1,
+            Probes::Differences(0.0),
+            0.0,
+            t1,
+            tol,
+        )
+        .unwrap();
         assert!(
             blind.grid.steps() < 20,
             "{method:?}: {}",
@@ -155,7 +165,17 @@ fn probes_make_the_grid_see_the_linearized_response() {
         let delta = 1e-4;
         let w = [0.7, -0.4];
         let block = [0.0, 0.0, delta * w[0], delta * w[1]];
-        let seen = adaptive_grid(&ode, method, &block, 2, delta, 0.0, t1, tol).unwrap();
+        let seen = adaptive_grid(
+            &ode,
+            method,
+            &block,
+            2,
+            Probes::Differences(delta),
+            0.0,
+            t1,
+            tol,
+        )
+        .unwrap();
         // The linearized response (here the solution itself) on that grid is accurate.
         let mut y = w.to_vec();
         let mut st = Stages::new(2, 1);
