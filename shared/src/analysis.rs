@@ -13,7 +13,7 @@
 //! # }
 //! ```
 
-use crate::farm::{Farm, FarmError};
+use crate::farm::{check_stop, Farm};
 use crate::shooting::{solve_trim_keeping, Observer, ShootingError, ShootingSetup, TrimSolution};
 use crate::stability::{
     condition_number, krylov_trim_modes, trim_modes, KrylovSummary, Mode, ModeMethod,
@@ -116,10 +116,8 @@ pub fn analyze<S: PeriodicSystem>(
     let form_phi = !matches!(method, ModeMethod::Krylov { .. });
     let mut trim = solve_trim_keeping(system, farm, &options.setup, start, observer, form_phi)
         .map_err(AnalysisError::Shooting)?;
-    let stop = || AnalysisError::Shooting(ShootingError::Farm(FarmError::Interrupted));
-    if farm.interrupted() {
-        return Err(stop());
-    }
+    let stopped = |e| AnalysisError::Shooting(ShootingError::Farm(e));
+    check_stop(farm).map_err(stopped)?;
     let ts = Instant::now();
     if method == ModeMethod::Dense && trim.phi.nrows() == 0 {
         crate::shooting::form_jacobian(system, farm, &mut trim).map_err(AnalysisError::Shooting)?;
@@ -141,9 +139,7 @@ pub fn analyze<S: PeriodicSystem>(
             })
         }
     };
-    if farm.interrupted() {
-        return Err(stop());
-    }
+    check_stop(farm).map_err(stopped)?;
     let labels = modes
         .iter()
         .map(|m| system.mode_label(&m.vector, Some(m.phase_index), m.frame_frequency.rotating))

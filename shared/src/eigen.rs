@@ -10,8 +10,7 @@
 //! - an isolated eigenvalue by inverse iteration with the shifted matrix A − σI;
 //! - a cluster (eigenvalues within √ε ‖A‖ of each other, transitively, where individual
 //!   eigenvectors are not determined to more than half the digits) by block inverse
-//!   iteration for its
-//!   invariant subspace, then Rayleigh-Ritz inside it; the left vectors of a cluster come
+//!   iteration for its invariant subspace, then Rayleigh-Ritz inside it; the left vectors of a cluster come
 //!   from the left invariant subspace, biorthogonalized against the right ones (Yᵀ X = I),
 //!   so each left/right pair belongs together.
 //!
@@ -497,8 +496,8 @@ fn subspace(
     // below the bound.
     let form = lu.form;
     let mut x = apply(form.q.as_ref(), true, orthonormal(&x).as_ref());
-    // Until the basis spans an invariant subspace to the residual bound: ‖A Q − Q H‖ with
-    // H = Qᴴ A Q. A cluster whose members spread over a fraction of the distance to the
+    // Until the basis spans an invariant subspace to the residual bound: ‖A X − X M‖ with
+    // M = Xᴴ A X. A cluster whose members spread over a fraction of the distance to the
     // next eigenvalue converges by that fraction per step, so a few steps may not do.
     // A quarter of the per-vector bound for the whole basis: every vector drawn from it
     // (Ritz or biorthogonal) then meets the bound itself (a basis stopped at √k × the
@@ -598,21 +597,11 @@ impl HessenbergForm {
         // then chooses its own from its entries (c, c + 1).
         for c in 0..n {
             let mut col = u.as_mut().col_mut(c);
-            for j in 0..c.min(n - 1) {
-                if swap[j] {
-                    let t = col[j];
-                    col[j] = col[j + 1];
-                    col[j + 1] = t;
-                }
-                let t = l[j] * col[j];
-                col[j + 1] -= t;
-            }
+            row_pairs(&swap[..c.min(n - 1)], &l, &mut col);
             if c + 1 < n {
                 if col[c + 1].norm() > col[c].norm() {
                     swap[c] = true;
-                    let t = col[c];
-                    col[c] = col[c + 1];
-                    col[c + 1] = t;
+                    swap_pair(&mut col, c);
                 }
                 if col[c] == c64::new(0.0, 0.0) {
                     col[c] = c64::new(tiny, 0.0);
@@ -653,16 +642,7 @@ impl ShiftedHessenberg<'_> {
         if !transpose {
             // U y = M b: the row pairs in order, then faer's triangular solve.
             for c in 0..z.ncols() {
-                let mut b = z.as_mut().col_mut(c);
-                for j in 0..n.saturating_sub(1) {
-                    if self.swap[j] {
-                        let t = b[j];
-                        b[j] = b[j + 1];
-                        b[j + 1] = t;
-                    }
-                    let t = self.l[j] * b[j];
-                    b[j + 1] -= t;
-                }
+                row_pairs(&self.swap, &self.l, &mut z.as_mut().col_mut(c));
             }
             ts(self.u.as_ref(), z.as_mut(), Par::Seq);
         } else {
@@ -674,15 +654,33 @@ impl ShiftedHessenberg<'_> {
                     let t = self.l[j] * b[j + 1];
                     b[j] -= t;
                     if self.swap[j] {
-                        let t = b[j];
-                        b[j] = b[j + 1];
-                        b[j + 1] = t;
+                        swap_pair(&mut b, j);
                     }
                 }
             }
         }
         z
     }
+}
+
+/// M_{m−1} ⋯ M_0 b for the first m = `swap.len()` row pairs of a Hessenberg elimination
+/// ([`HessenbergForm::shifted`]): pair j swaps entries j and j + 1 if `swap[j]`, then
+/// takes l_j times entry j from entry j + 1.
+fn row_pairs(swap: &[bool], l: &[c64], b: &mut faer::ColMut<'_, c64>) {
+    for (j, &swapped) in swap.iter().enumerate() {
+        if swapped {
+            swap_pair(b, j);
+        }
+        let t = l[j] * b[j];
+        b[j + 1] -= t;
+    }
+}
+
+/// Exchanges entries j and j + 1.
+fn swap_pair(b: &mut faer::ColMut<'_, c64>, j: usize) {
+    let t = b[j];
+    b[j] = b[j + 1];
+    b[j + 1] = t;
 }
 
 /// Most steps of (block) inverse iteration per repair.
@@ -701,7 +699,7 @@ fn repair(
     let centre = g.iter().map(|&i| ep.values[i]).sum::<c64>() / k as f64;
     let start_r = Mat::<c64>::from_fn(n, k, |i, j| ep.right[(i, g[j])]);
     let start_l = Mat::<c64>::from_fn(n, k, |i, j| ep.left[(i, g[j])]);
-    // One factorization of A − σI: its solves give the right subspace, its transpose
+    // One factorization of H − σI: its solves give the right subspace, its transpose
     // solves the left one.
     let sigma = shift(a, centre);
     let lu = form.shifted(sigma);
@@ -813,6 +811,14 @@ struct Repaired {
 mod tests {
     use super::*;
 
+    /// The distance from z to the nearest of `values`.
+    fn nearest(values: &[c64], z: c64) -> f64 {
+        values
+            .iter()
+            .map(|v| (v - z).norm())
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// A = S D S⁻¹ with a fixed, well-conditioned S and a block-diagonal D.
     fn similar(d: &Mat<f64>) -> Mat<f64> {
         let n = d.nrows();
@@ -889,11 +895,7 @@ mod tests {
         }
         // The eigenvalues themselves: simple ones to 1e-12, the Jordan pair to √ε.
         for z in &exact {
-            let near = ep
-                .values
-                .iter()
-                .map(|v| (v - z).norm())
-                .fold(f64::INFINITY, f64::min);
+            let near = nearest(&ep.values, *z);
             let tol = if (z.re - 0.5).abs() < 1e-12 {
                 1e-7
             } else {
@@ -1075,11 +1077,7 @@ mod tests {
                 );
             }
             for z in &exact {
-                let near = ep
-                    .values
-                    .iter()
-                    .map(|v| (v - z).norm())
-                    .fold(f64::INFINITY, f64::min);
+                let near = nearest(&ep.values, *z);
                 assert!(
                     near <= tol,
                     "trial {trial}: {z} nearest {near:e} (tol {tol:e})"

@@ -96,6 +96,16 @@ pub trait Farm {
     }
 }
 
+/// `Err(Interrupted)` when `farm` was asked to stop between batches
+/// ([`Farm::interrupted`]): the check the engine makes around its serial phases.
+pub fn check_stop(farm: &mut dyn Farm) -> Result<(), FarmError> {
+    if farm.interrupted() {
+        Err(FarmError::Interrupted)
+    } else {
+        Ok(())
+    }
+}
+
 /// A farm's own instrumentation, accumulated over all batches.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FarmStats {

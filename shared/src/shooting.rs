@@ -12,7 +12,7 @@
 //! ([`JacobianUpdate`]).
 
 use crate::columns::{ColumnBatch, ColumnError, ColumnResults, IntegrationPlan, ShootingOde};
-use crate::farm::{Farm, FarmError};
+use crate::farm::{check_stop, Farm, FarmError};
 use crate::integrate::{adaptive_grid, AdaptiveError, Grid, IntegrationConfig, Probes, Tolerances};
 use crate::permutation::BladeShift;
 use crate::system::PeriodicSystem;
@@ -695,7 +695,8 @@ pub fn probe_block(s: &[f64], probes: usize, delta: f64) -> (Vec<f64>, usize) {
 }
 
 /// The directions w_1 … w_p of [`probe_block`] themselves, column-major (the tangent
-/// probes of the step selection).
+/// probes of the step selection). `probe_block` keeps its own product order
+/// (δ·sign·mag·max rather than δ·w) so the difference probes' grids keep their bits.
 pub fn probe_directions(s: &[f64], probes: usize) -> Vec<f64> {
     let m = s.len();
     let p = probes.min(m);
@@ -1047,16 +1048,9 @@ impl<S: PeriodicSystem> Run<'_, '_, S> {
     /// The plan for the next grid pass, chosen at `anchor`.
     fn plan_at(&mut self, anchor: &[f64]) -> Result<IntegrationPlan, ShootingError> {
         // A grid selection is serial work no batch would interrupt.
-        let stopped = |farm: &mut dyn Farm| {
-            if farm.interrupted() {
-                Err(ShootingError::Farm(FarmError::Interrupted))
-            } else {
-                Ok(())
-            }
-        };
-        stopped(self.farm.farm)?;
+        check_stop(self.farm.farm).map_err(ShootingError::Farm)?;
         let (grid, evals) = self.iv.grid(anchor)?;
-        stopped(self.farm.farm)?;
+        check_stop(self.farm.farm).map_err(ShootingError::Farm)?;
         self.grid_rhs += evals;
         self.grid_steps = grid.steps();
         self.grid = grid.clone();

@@ -429,7 +429,9 @@ pub fn floquet_modes(
     // Eq. (35) of every pair at once (A read once per block of vectors).
     let abs = crate::eigen::residuals(f, false, &ep.values, ep.right.as_ref());
     let pairs = Pairs {
-        residual: Box::new(move |k, z, _| abs[k] / z.norm()),
+        residuals: (0..abs.len())
+            .map(|k| abs[k] / ep.values[k].norm())
+            .collect(),
         bound: residual_bound(f),
         f_norm: f.norm_l2(),
         ep,
@@ -454,14 +456,11 @@ pub fn floquet_modes(
     )
 }
 
-/// Eq. (35) of pair k with eigenvalue z and vector x.
-pub(crate) type Residual<'f> = Box<dyn Fn(usize, c64, &[c64]) -> f64 + 'f>;
-
 /// Eigenpairs of an (E)FTM as [`modes_of_pairs`] reads them, whoever computed them.
-pub(crate) struct Pairs<'f> {
+pub(crate) struct Pairs {
     pub ep: Eigenpairs,
-    /// Eq. (35) of pair k (its relative residual).
-    pub residual: Residual<'f>,
+    /// Eq. (35) of each pair (its relative residual).
+    pub residuals: Vec<f64>,
     /// The absolute residual a backward-stable pair meets.
     pub bound: f64,
     /// ‖F‖ (or its estimate).
@@ -475,7 +474,7 @@ pub(crate) struct Pairs<'f> {
 /// (A(0) x)_d.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn modes_of_pairs(
-    pairs: Pairs<'_>,
+    pairs: Pairs,
     n: usize,
     revs: crate::permutation::Ratio,
     power: usize,
@@ -486,7 +485,7 @@ pub(crate) fn modes_of_pairs(
 ) -> Result<Vec<Mode>, StabilityError> {
     let Pairs {
         ep,
-        residual,
+        residuals,
         bound,
         f_norm,
         adapted,
@@ -561,7 +560,7 @@ pub(crate) fn modes_of_pairs(
                 k,
                 m,
                 primary,
-                &*residual,
+                residuals[k],
                 &ep,
                 x,
                 &ctx,
@@ -791,7 +790,7 @@ fn mode_of(
     k: usize,
     m: Member,
     primary: bool,
-    residual_of: &dyn Fn(usize, c64, &[c64]) -> f64,
+    residual: f64,
     ep: &Eigenpairs,
     x: Vec<c64>,
     ctx: &Interval,
@@ -811,7 +810,6 @@ fn mode_of(
             *v /= dot;
         }
     }
-    let residual = residual_of(k, z, &x);
     let residual_bound = bound / z.norm().max(f64::MIN_POSITIVE);
     let damping = qf / (2.0 * PI) * z.norm().ln();
     // The physical mode: the same on both members (p and frequencies from the pair's
@@ -1236,7 +1234,7 @@ pub fn krylov_trim_modes<S: crate::system::PeriodicSystem>(
             clusters,
             repaired: 0,
         },
-        residual: Box::new(move |k, _, _| residuals[k]),
+        residuals,
         bound: found.tolerance,
         f_norm: found.norm_estimate,
         adapted: vec![false; count],
